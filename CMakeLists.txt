@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+project(meshmorph VERSION 0.1.0 LANGUAGES CXX)
+
+option(MESHMORPH_BUILD_TESTS "Build the tests" ON)
+option(MESHMORPH_BUILD_BENCH "Build the benchmarks" ON)
+
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+include(cmake/warnings.cmake)
+
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# The library: one folder per pipeline stage (see docs/design.md).
+add_library(meshmorph
+  src/errors.cpp
+  src/mesh/halfedge_mesh.cpp
+  src/mesh/mesh.cpp
+  src/mesh/polygon_soup.cpp
+  src/mesh/diagnosis.cpp
+  src/io/file.cpp
+  src/io/mesh_io.cpp
+  src/io/obj.cpp
+  src/io/off.cpp
+  src/io/ply.cpp
+  src/io/ply_mesh.cpp
+  src/io/stl.cpp
+  src/io/json.cpp
+)
+add_library(meshmorph::meshmorph ALIAS meshmorph)
+target_include_directories(meshmorph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_features(meshmorph PUBLIC cxx_std_20)
+target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json)
+meshmorph_warnings(meshmorph)
+
+add_executable(meshmorph_cli
+  apps/cli/main.cpp
+  apps/cli/cmd_info.cpp
+  apps/cli/cmd_check.cpp
+)
+set_target_properties(meshmorph_cli PROPERTIES OUTPUT_NAME meshmorph)
+target_link_libraries(meshmorph_cli PRIVATE meshmorph CLI11::CLI11)
+target_compile_definitions(meshmorph_cli PRIVATE MESHMORPH_VERSION="${PROJECT_VERSION}")
+meshmorph_warnings(meshmorph_cli)
+
+if(MESHMORPH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MESHMORPH_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

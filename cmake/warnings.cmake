@@ -1,0 +1,4 @@
+# -Wall -Wextra -Werror on meshmorph's own targets (not on dependencies).
+function(meshmorph_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+endfunction()

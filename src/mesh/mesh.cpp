@@ -1,0 +1,88 @@
+#include "meshmorph/mesh/mesh.h"
+
+#include "meshmorph/errors.h"
+
+namespace meshmorph {
+
+Vec3 Mesh::face_vector_area(Face f) const {
+  const auto [a, b, c] = topology.face_vertices(f);
+  return 0.5 * cross(position(b) - position(a), position(c) - position(a));
+}
+
+BoundingBox Mesh::bounding_box() const {
+  BoundingBox box;
+  for (const Vec3& p : positions) box.add(p);
+  return box;
+}
+
+Mesh build_mesh(const PolygonSoup& soup) {
+  const std::size_t nv_file = soup.positions.size();
+  std::vector<std::uint32_t> new_id(nv_file, Handle<VertexTag>::invalid_index);
+  Mesh m;
+  for (const auto& t : soup.triangles)
+    for (auto v : t) {
+      MM_ASSERT(v < nv_file, "triangle refers to a missing vertex");
+      new_id[v] = 0;
+    }
+  for (std::uint32_t v = 0; v < nv_file; ++v) {
+    if (new_id[v] == Handle<VertexTag>::invalid_index) continue;
+    new_id[v] = static_cast<std::uint32_t>(m.positions.size());
+    m.positions.push_back(soup.positions[v]);
+    m.input_vertex.push_back(v);
+    if (soup.has_colors()) m.colors.push_back(soup.colors[v]);
+  }
+  std::vector<std::array<std::uint32_t, 3>> tris(soup.triangles.size());
+  for (std::size_t f = 0; f < tris.size(); ++f)
+    for (int k = 0; k < 3; ++k) tris[f][k] = new_id[soup.triangles[f][k]];
+  m.topology = HalfedgeMesh::from_triangles(m.positions.size(), tris);
+
+  // Corner k of soup triangle f is vertex t[k]; halfedge(f) runs t0 -> t1, so the halfedge whose
+  // to_vertex is t[k] is halfedge(f) advanced (k + 2) % 3 times.
+  auto corner_halfedge = [&](std::uint32_t f, int k) {
+    Halfedge h = m.topology.halfedge(Face(f));
+    for (int i = 0; i < (k + 2) % 3; ++i) h = m.topology.next(h);
+    return h;
+  };
+  if (soup.has_uvs()) {
+    m.uvs = soup.uvs;
+    m.halfedge_uv.assign(m.topology.n_halfedges(), -1);
+  }
+  if (soup.has_normals()) {
+    m.normals = soup.normals;
+    m.halfedge_normal.assign(m.topology.n_halfedges(), -1);
+  }
+  if (soup.has_uvs() || soup.has_normals())
+    for (std::uint32_t f = 0; f < tris.size(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const Halfedge h = corner_halfedge(f, k);
+        if (soup.has_uvs()) m.halfedge_uv[h.idx] = soup.corner_uv[3 * f + k];
+        if (soup.has_normals()) m.halfedge_normal[h.idx] = soup.corner_normal[3 * f + k];
+      }
+  return m;
+}
+
+PolygonSoup to_soup(const Mesh& m) {
+  PolygonSoup s;
+  s.positions = m.positions;
+  s.colors = m.colors;
+  s.uvs = m.uvs;
+  s.normals = m.normals;
+  const std::size_t nf = m.topology.n_faces();
+  s.triangles.resize(nf);
+  s.face_line.assign(nf, 0);
+  if (m.has_uvs()) s.corner_uv.resize(3 * nf);
+  if (m.has_normals()) s.corner_normal.resize(3 * nf);
+  for (Face f : m.topology.faces()) {
+    // halfedge(f) points to corner 1 (see build_mesh).
+    Halfedge h = m.topology.halfedge(f);
+    for (int i = 0; i < 3; ++i, h = m.topology.next(h)) {
+      const int k = (i + 1) % 3;
+      s.triangles[f.idx][k] = m.topology.to_vertex(h).idx;
+      if (m.has_uvs()) s.corner_uv[3 * f.idx + k] = m.halfedge_uv[h.idx];
+      if (m.has_normals()) s.corner_normal[3 * f.idx + k] = m.halfedge_normal[h.idx];
+    }
+  }
+  return s;
+}
+
+}  // namespace meshmorph

@@ -1,0 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(MESHMORPH_TEST_DATA ${PROJECT_SOURCE_DIR}/data/meshes)
+
+function(meshmorph_test name)
+  add_executable(${name} ${name}.cpp ${ARGN})
+  target_link_libraries(${name} PRIVATE meshmorph GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    MESHMORPH_TEST_DATA="${MESHMORPH_TEST_DATA}"
+    MESHMORPH_CLI="$<TARGET_FILE:meshmorph_cli>")
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  meshmorph_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+meshmorph_test(mesh_test)
+meshmorph_test(io_test)
+meshmorph_test(cli_test)
+add_dependencies(cli_test meshmorph_cli)

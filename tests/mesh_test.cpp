@@ -1,0 +1,267 @@
+// Halfedge connectivity, soup-to-mesh building and the topology diagnosis, on real meshes and on
+// generated ones with known topology.
+#include <algorithm>
+#include <random>
+#include <set>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/mesh/diagnosis.h"
+#include "meshmorph/mesh/mesh.h"
+#include "test_meshes.h"
+
+namespace meshmorph {
+namespace {
+
+using test::data_mesh;
+using test::known_meshes;
+
+// Every structural invariant of a halfedge mesh, and agreement with the soup it was built from.
+void expect_valid_halfedge_mesh(const Mesh& m, const PolygonSoup& soup, const Diagnosis& d) {
+  const HalfedgeMesh& t = m.topology;
+  ASSERT_EQ(t.n_faces(), soup.triangles.size());
+  ASSERT_EQ(t.n_edges(), d.edges);
+  ASSERT_EQ(t.n_vertices(), d.vertices);
+  std::size_t boundary_halfedges = 0;
+  for (Halfedge h : t.halfedges()) {
+    ASSERT_EQ(t.next(t.prev(h)), h);
+    ASSERT_EQ(t.prev(t.next(h)), h);
+    ASSERT_EQ(HalfedgeMesh::opposite(HalfedgeMesh::opposite(h)), h);
+    ASSERT_EQ(t.to_vertex(h), t.from_vertex(t.next(h)));
+    ASSERT_NE(t.to_vertex(h), t.from_vertex(h));
+    ASSERT_EQ(t.face(t.next(h)), t.face(h));
+    if (t.is_boundary(h)) {
+      ++boundary_halfedges;
+      ASSERT_FALSE(t.is_boundary(HalfedgeMesh::opposite(h))) << "an edge with no face";
+    } else {
+      ASSERT_EQ(t.next(t.next(t.next(h))), h) << "faces are triangles";
+    }
+  }
+  std::size_t loop_edges = 0;
+  for (auto l : d.boundary_loop_lengths) loop_edges += l;
+  EXPECT_EQ(boundary_halfedges, loop_edges);
+  std::size_t valence_sum = 0;
+  for (Vertex v : t.vertices()) {
+    ASSERT_FALSE(t.is_isolated(v));
+    std::set<std::uint32_t> seen;
+    t.for_each_outgoing(v, [&](Halfedge h) {
+      EXPECT_EQ(t.from_vertex(h), v);
+      seen.insert(h.idx);
+    });
+    EXPECT_EQ(seen.size(), t.valence(v));
+    valence_sum += t.valence(v);
+  }
+  EXPECT_EQ(valence_sum, 2 * t.n_edges());
+  // Faces keep the soup's vertices in the soup's cyclic order.
+  for (Face f : t.faces()) {
+    const auto fv = t.face_vertices(f);
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(m.input_vertex[fv[k].idx], soup.triangles[f.idx][k]);
+  }
+}
+
+TEST(Diagnosis, KnownTopologyOfRealMeshes) {
+  for (const auto& k : known_meshes()) {
+    SCOPED_TRACE(k.file);
+    PolygonSoup soup = read_soup(data_mesh(k.file));
+    const Diagnosis d = diagnose(soup);
+    EXPECT_TRUE(d.manifold());
+    EXPECT_TRUE(d.orientable);
+    EXPECT_EQ(d.faces_reoriented, 0u);
+    EXPECT_EQ(d.components.size(), k.components);
+    EXPECT_EQ(d.boundary_loop_lengths.size(), k.boundary_loops);
+    EXPECT_EQ(d.euler_characteristic, static_cast<long>(d.vertices) - static_cast<long>(d.edges) + static_cast<long>(d.faces));
+    long chi_sum = 0;
+    for (const auto& c : d.components) {
+      ASSERT_TRUE(c.genus.has_value());
+      chi_sum += c.euler_characteristic;
+      EXPECT_EQ(c.euler_characteristic, 2 - 2 * *c.genus - static_cast<long>(c.boundary_loops));
+    }
+    EXPECT_EQ(chi_sum, d.euler_characteristic);
+    if (k.components == 1) {
+      ASSERT_TRUE(d.genus.has_value());
+      EXPECT_EQ(*d.genus, k.genus);
+    } else {
+      EXPECT_FALSE(d.genus.has_value());
+      for (const auto& c : d.components) EXPECT_EQ(*c.genus, k.genus);
+    }
+    EXPECT_TRUE(d.usable());
+    EXPECT_EQ(d.usability_problem(), "");
+    const Mesh m = build_mesh(soup);
+    expect_valid_halfedge_mesh(m, soup, d);
+  }
+}
+
+TEST(Diagnosis, GeneratedSurfaces) {
+  {
+    PolygonSoup s = test::grid(5, 4);
+    const Diagnosis d = diagnose(s);
+    EXPECT_EQ(d.genus, 0);
+    ASSERT_EQ(d.boundary_loop_lengths.size(), 1u);
+    EXPECT_EQ(d.boundary_loop_lengths[0], 2u * (5 + 4));
+    expect_valid_halfedge_mesh(build_mesh(s), s, d);
+  }
+  {
+    PolygonSoup s = test::torus(12, 8);
+    const Diagnosis d = diagnose(s);
+    EXPECT_EQ(d.euler_characteristic, 0);
+    EXPECT_EQ(d.genus, 1);
+    EXPECT_TRUE(d.boundary_loop_lengths.empty());
+    expect_valid_halfedge_mesh(build_mesh(s), s, d);
+  }
+  {
+    PolygonSoup s = test::octahedron();
+    const Diagnosis d = diagnose(s);
+    EXPECT_EQ(d.genus, 0);
+    EXPECT_EQ(d.edges, 12u);
+  }
+}
+
+TEST(Diagnosis, MoebiusStripIsNotOrientable) {
+  PolygonSoup s = test::moebius(16);
+  const Diagnosis d = diagnose(s);
+  EXPECT_TRUE(d.manifold());
+  EXPECT_FALSE(d.orientable);
+  EXPECT_FALSE(d.genus.has_value());
+  EXPECT_FALSE(d.usable());
+  EXPECT_NE(d.usability_problem().find("not orientable"), std::string::npos) << d.usability_problem();
+}
+
+TEST(Diagnosis, NonManifoldEdge) {
+  // Three triangles on the edge (0, 1).
+  PolygonSoup s = test::make_soup({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}}, {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}});
+  const Diagnosis d = diagnose(s);
+  EXPECT_EQ(d.non_manifold_edge_count, 1u);
+  ASSERT_EQ(d.non_manifold_edges.size(), 1u);
+  EXPECT_EQ(d.non_manifold_edges[0], (std::array<std::uint32_t, 2>{0, 1}));
+  EXPECT_FALSE(d.usable());
+  EXPECT_THROW(build_mesh(s), TopologyError);
+}
+
+TEST(Diagnosis, NonManifoldVertex) {
+  // Two triangles touching at vertex 0 only (a bow tie), and two closed octahedra sharing a vertex.
+  PolygonSoup s = test::make_soup({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {-1, 0, 0}, {-1, -1, 0}}, {{0, 1, 2}, {0, 3, 4}});
+  Diagnosis d = diagnose(s);
+  EXPECT_EQ(d.non_manifold_edge_count, 0u);
+  EXPECT_EQ(d.non_manifold_vertex_count, 1u);
+  EXPECT_EQ(d.non_manifold_vertices, std::vector<std::uint32_t>{0});
+  EXPECT_THROW(build_mesh(s), TopologyError);
+
+  PolygonSoup o = test::octahedron();
+  const auto n = static_cast<std::uint32_t>(o.positions.size());
+  for (std::uint32_t v = 1; v < n; ++v) o.positions.push_back(o.positions[v] + Vec3{2, 0, 0});
+  const std::size_t nf = o.triangles.size();
+  for (std::size_t f = 0; f < nf; ++f) {
+    auto t = o.triangles[f];
+    for (auto& v : t) v = v == 0 ? 0 : v + n - 1;  // vertex 0 is shared
+    o.triangles.push_back(t);
+  }
+  d = diagnose(o);
+  EXPECT_EQ(d.non_manifold_vertex_count, 1u);
+  EXPECT_EQ(d.components.size(), 1u);
+  EXPECT_FALSE(d.usable());
+  EXPECT_THROW(build_mesh(o), TopologyError);
+}
+
+TEST(Diagnosis, RepairsInconsistentOrientationOfARealMesh) {
+  PolygonSoup original = read_soup(data_mesh("cow.off"));
+  PolygonSoup s = original;
+  std::mt19937 rng(7);
+  std::set<std::size_t> flipped;
+  while (flipped.size() < 200) flipped.insert(rng() % s.triangles.size());
+  for (auto f : flipped) std::swap(s.triangles[f][1], s.triangles[f][2]);
+  const Diagnosis d = diagnose(s);
+  EXPECT_TRUE(d.orientable);
+  EXPECT_EQ(d.faces_reoriented, flipped.size());
+  EXPECT_EQ(s.triangles, original.triangles) << "the repair restores every flipped face";
+  // With most faces flipped the repair flips the few others, keeping the majority orientation.
+  PolygonSoup most = original;
+  for (std::size_t f = 0; f < most.triangles.size(); ++f)
+    if (!flipped.contains(f)) std::swap(most.triangles[f][1], most.triangles[f][2]);
+  const Diagnosis dm = diagnose(most);
+  EXPECT_EQ(dm.faces_reoriented, flipped.size());
+  EXPECT_EQ(dm.genus, 0);
+}
+
+TEST(Diagnosis, DefectCounts) {
+  // Vertex 4 is unused, vertex 5 duplicates vertex 0, face 2 is degenerate (collinear).
+  PolygonSoup s = test::make_soup({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}, {5, 5, 5}, {0, 0, 0}, {2, 2, 0}},
+                                  {{0, 1, 2}, {1, 3, 2}, {0, 3, 6}, {5, 2, 1}});
+  const Diagnosis d = diagnose(s);
+  EXPECT_EQ(d.unreferenced_vertices, 1u);
+  EXPECT_EQ(d.file_vertices, 7u);
+  EXPECT_EQ(d.vertices, 6u);
+  EXPECT_EQ(d.duplicate_vertices, 1u);
+  EXPECT_EQ(d.degenerate_face_count, 1u);
+  EXPECT_EQ(d.degenerate_faces, std::vector<std::uint32_t>{2});
+  EXPECT_EQ(d.bounding_box.max, (Vec3{2, 2, 0}));
+}
+
+TEST(Diagnosis, MorphIncompatibilityNamesBothValues) {
+  auto diag = [](const char* f) {
+    PolygonSoup s = read_soup(data_mesh(f));
+    return diagnose(s);
+  };
+  const Diagnosis cow = diag("cow.off"), bull = diag("bull.off"), elk = diag("elk.off"), bones = diag("bones.off"),
+                  head = diag("head.off"), devil = diag("mannequin-devil.off");
+  EXPECT_EQ(morph_incompatibility(cow, bull), "");
+  EXPECT_EQ(morph_incompatibility(cow, elk), "source has genus 0, target has genus 1: a morph needs the same genus");
+  EXPECT_EQ(morph_incompatibility(bones, cow),
+            "source has 26 connected components, target has 1 connected component: a morph needs one component on each side");
+  EXPECT_EQ(morph_incompatibility(devil, head),
+            "source has 1 boundary loops, target has 3: a morph needs the same number of boundary loops");
+  PolygonSoup m = test::moebius(10);
+  const Diagnosis md = diagnose(m);
+  EXPECT_NE(morph_incompatibility(cow, md).find("target (generated) cannot be used: the surface is not orientable"), std::string::npos);
+}
+
+TEST(Mesh, SoupRoundTripKeepsFacesAndAttributes) {
+  PolygonSoup s = test::grid(3, 3);
+  s.uvs = {{0, 0}, {1, 0}, {0, 1}};
+  s.normals = {{0, 0, 1}};
+  for (std::size_t c = 0; c < 3 * s.triangles.size(); ++c) {
+    s.corner_uv.push_back(static_cast<std::int32_t>(c % 3));
+    s.corner_normal.push_back(0);
+  }
+  s.colors.assign(s.positions.size(), Color{0.5f, 0.25f, 1, 1});
+  const Mesh m = build_mesh(s);
+  const PolygonSoup back = to_soup(m);
+  EXPECT_EQ(back.triangles, s.triangles);
+  EXPECT_EQ(back.corner_uv, s.corner_uv);
+  EXPECT_EQ(back.corner_normal, s.corner_normal);
+  EXPECT_EQ(back.colors, s.colors);
+  // The corner of face(h) at to_vertex(h) carries the soup corner's attribute.
+  for (Face f : m.topology.faces()) {
+    Halfedge h = m.topology.halfedge(f);
+    for (int i = 0; i < 3; ++i, h = m.topology.next(h)) {
+      const int k = (i + 1) % 3;
+      EXPECT_EQ(m.halfedge_uv[h.idx], s.corner_uv[3 * f.idx + k]);
+    }
+  }
+}
+
+TEST(Mesh, UnreferencedVerticesAreDroppedButRemembered) {
+  PolygonSoup s = test::make_soup({{9, 9, 9}, {0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{1, 2, 3}});
+  const Mesh m = build_mesh(s);
+  EXPECT_EQ(m.positions.size(), 3u);
+  EXPECT_EQ(m.input_vertex, (std::vector<std::uint32_t>{1, 2, 3}));
+  EXPECT_DOUBLE_EQ(norm(m.face_vector_area(Face(0))), 0.5);
+}
+
+TEST(Triangulation, NonConvexPolygonIsCoveredExactly) {
+  // An L-shaped hexagon (area 3) tilted out of the xy-plane: ear clipping must not use the reflex corner's diagonal outside.
+  std::vector<Vec3> p = {{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {1, 1, 0}, {1, 2, 0}, {0, 2, 0}};
+  for (auto& x : p) x = {x.x, x.y * 0.6, x.y * 0.8};
+  std::vector<std::array<std::uint32_t, 3>> t;
+  triangulate_polygon(p, t);
+  ASSERT_EQ(t.size(), 4u);
+  double area = 0;
+  const Vec3 up = normalized(Vec3{0, -0.8, 0.6});
+  for (const auto& tri : t) {
+    const Vec3 n = 0.5 * cross(p[tri[1]] - p[tri[0]], p[tri[2]] - p[tri[0]]);
+    EXPECT_GT(dot(n, up), 0) << "every triangle keeps the polygon's orientation";
+    area += norm(n);
+  }
+  EXPECT_NEAR(area, 3.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace meshmorph
