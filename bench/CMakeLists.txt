@@ -1,1 +1,6 @@
+find_package(benchmark REQUIRED)
 
+add_executable(io_bench io_bench.cpp)
+target_link_libraries(io_bench PRIVATE meshmorph benchmark::benchmark)
+target_compile_definitions(io_bench PRIVATE MESHMORPH_TEST_DATA="${PROJECT_SOURCE_DIR}/data/meshes")
+meshmorph_warnings(io_bench)

@@ -1,0 +1,16 @@
+// Exact geometric predicates on double coordinates (CGAL's filtered exact predicates, kept out of
+// this header for compile time). Every topological decision in meshmorph goes through these.
+#pragma once
+
+#include "meshmorph/geometry/vec.h"
+
+namespace meshmorph {
+
+/// +1 if a, b, c turn counter-clockwise, -1 if clockwise, 0 if collinear. Exact.
+int orient2d(Vec2 a, Vec2 b, Vec2 c);
+
+/// +1 if d lies inside the circle through a, b, c (counter-clockwise), -1 outside, 0 on it. Exact.
+/// Precondition: orient2d(a, b, c) > 0.
+int incircle(Vec2 a, Vec2 b, Vec2 c, Vec2 d);
+
+}  // namespace meshmorph
