@@ -15,10 +15,14 @@ include(cmake/warnings.cmake)
 
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(CGAL REQUIRED)
 
 # The library: one folder per pipeline stage (see docs/design.md).
 add_library(meshmorph
   src/errors.cpp
+  src/geometry/predicates.cpp
+  src/geometry/polygon.cpp
+  src/maps/one_ring.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp
@@ -35,7 +39,7 @@ add_library(meshmorph
 add_library(meshmorph::meshmorph ALIAS meshmorph)
 target_include_directories(meshmorph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(meshmorph PUBLIC cxx_std_20)
-target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json)
+target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL)
 meshmorph_warnings(meshmorph)
 
 add_executable(meshmorph_cli

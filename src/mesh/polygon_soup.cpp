@@ -1,6 +1,6 @@
 #include "meshmorph/mesh/polygon_soup.h"
 
-#include <numeric>
+#include "meshmorph/geometry/polygon.h"
 
 namespace meshmorph {
 
@@ -27,36 +27,8 @@ void triangulate_polygon(std::span<const Vec3> p, std::vector<std::array<std::ui
   std::vector<Vec2> q(n);
   for (std::uint32_t i = 0; i < n; ++i) q[i] = {dot(p[i], u), dot(p[i], w)};
 
-  // Ear clipping: the polygon is counter-clockwise in (u, w) by the choice of normal.
-  std::vector<std::uint32_t> ring(n);
-  std::iota(ring.begin(), ring.end(), 0u);
-  const std::size_t first = out.size();
-  auto inside = [&](Vec2 x, Vec2 a, Vec2 b, Vec2 c) {
-    return cross(b - a, x - a) >= 0 && cross(c - b, x - b) >= 0 && cross(a - c, x - c) >= 0;
-  };
-  while (ring.size() > 3) {
-    const std::size_t m = ring.size();
-    bool clipped = false;
-    for (std::size_t i = 0; i < m && !clipped; ++i) {
-      const std::uint32_t ia = ring[(i + m - 1) % m], ib = ring[i], ic = ring[(i + 1) % m];
-      if (cross(q[ib] - q[ia], q[ic] - q[ib]) <= 0) continue;  // reflex or flat corner
-      bool empty = true;
-      for (std::uint32_t j : ring)
-        if (j != ia && j != ib && j != ic && inside(q[j], q[ia], q[ib], q[ic])) {
-          empty = false;
-          break;
-        }
-      if (!empty) continue;
-      out.push_back({ia, ib, ic});
-      ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(i));
-      clipped = true;
-    }
-    if (!clipped) {  // degenerate (collinear or self-intersecting): fall back to a fan
-      out.resize(first);
-      return fan();
-    }
-  }
-  out.push_back({ring[0], ring[1], ring[2]});
+  // The polygon is counter-clockwise in (u, w) by the choice of normal.
+  if (!constrained_delaunay_polygon(q, out)) fan();  // degenerate or self-intersecting polygon
 }
 
 }  // namespace meshmorph
