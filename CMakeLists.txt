@@ -23,6 +23,7 @@ add_library(meshmorph
   src/geometry/predicates.cpp
   src/geometry/polygon.cpp
   src/maps/one_ring.cpp
+  src/maps/priority.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp

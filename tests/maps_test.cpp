@@ -6,6 +6,7 @@
 #include "meshmorph/geometry/polygon.h"
 #include "meshmorph/geometry/predicates.h"
 #include "meshmorph/maps/one_ring.h"
+#include "meshmorph/maps/priority.h"
 #include "test_meshes.h"
 
 namespace meshmorph {
@@ -108,6 +109,68 @@ TEST(OneRing, EveryVertexOfRealMeshesFlattensAndRetriangulates) {
       EXPECT_GT(boundary_vertices, 0u);
     }
   }
+}
+
+
+// A ring of k points at distance eps around (0, 0, f(0, 0)) on the surface z = f(x, y).
+template <class F>
+std::vector<Vec3> ring_on_graph(F f, int k, double eps, double phase = 0.1) {
+  std::vector<Vec3> ring;
+  for (int i = 0; i < k; ++i) {
+    const double t = 2 * std::numbers::pi * i / k + phase, x = eps * std::cos(t), y = eps * std::sin(t);
+    ring.push_back({x, y, f(x, y)});
+  }
+  return ring;
+}
+
+TEST(Priority, CurvatureOfPlaneSphereAndSaddle) {
+  const auto plane = ring_on_graph([](double x, double y) { return 0.3 * x - 0.2 * y; }, 7, 0.1);
+  const RingMeasures p = ring_measures({0, 0, 0}, plane, false);
+  EXPECT_NEAR(p.curvature, 0, 1e-9);
+  EXPECT_NEAR(p.area, 7 * 0.5 * 0.01 * std::sin(2 * std::numbers::pi / 7) * std::sqrt(1 + 0.09 + 0.04), 1e-12);
+  // Sphere of radius 2: |κ1| + |κ2| = 1. The vertex sits on the sphere, so use its lower cap.
+  const double r = 2;
+  const auto sphere = ring_on_graph([&](double x, double y) { return r - std::sqrt(r * r - x * x - y * y); }, 8, 0.01);
+  EXPECT_NEAR(ring_measures({0, 0, 0}, sphere, false).curvature, 1.0, 0.01);
+  // Saddle z = x² − y²: κ = ±2, so |κ1| + |κ2| = 4, although the mean curvature is 0.
+  const auto saddle = ring_on_graph([](double x, double y) { return x * x - y * y; }, 8, 0.01);
+  EXPECT_NEAR(ring_measures({0, 0, 0}, saddle, false).curvature, 4.0, 0.4);
+  // A boundary vertex on a flat half disk has no curvature either.
+  std::vector<Vec3> half;
+  for (int i = 0; i <= 4; ++i) half.push_back({std::cos(std::numbers::pi * i / 4), std::sin(std::numbers::pi * i / 4), 0});
+  EXPECT_NEAR(ring_measures({0, 0, 0}, half, true).curvature, 0, 1e-9);
+}
+
+TEST(Priority, FlatRegionsComeBeforeSharpOnes) {
+  // A grid with a sharp bump in the middle: every vertex of the flat part must rank before every
+  // vertex on the bump (same ring area, far less curvature).
+  PolygonSoup s = test::grid(20, 20);
+  for (auto& p : s.positions) {
+    const double d2 = (p.x - 0.5) * (p.x - 0.5) + (p.y - 0.5) * (p.y - 0.5);
+    if (d2 < 0.04) p.z = 0.3 * std::exp(-d2 / 0.005);
+  }
+  diagnose(s);
+  const Mesh m = build_mesh(s);
+  const HalfedgeMesh& t = m.topology;
+  std::vector<RingMeasures> measures(t.n_vertices());
+  double max_area = 0, max_curv = 0;
+  for (Vertex v : t.vertices()) {
+    std::vector<Vec3> pos;
+    for (Vertex w : one_ring(t, v)) pos.push_back(m.position(w));
+    measures[v.idx] = ring_measures(m.position(v), pos, t.is_boundary(v));
+    max_area = std::max(max_area, measures[v.idx].area);
+    max_curv = std::max(max_curv, measures[v.idx].curvature);
+  }
+  double worst_flat = 0, best_bump = 1e300;
+  for (Vertex v : t.vertices()) {
+    if (t.is_boundary(v)) continue;
+    const Vec3 p = m.position(v);
+    const double d2 = (p.x - 0.5) * (p.x - 0.5) + (p.y - 0.5) * (p.y - 0.5);
+    const double prio = removal_priority(measures[v.idx], max_area, max_curv);
+    if (d2 > 0.06) worst_flat = std::max(worst_flat, prio);
+    if (d2 < 0.01) best_bump = std::min(best_bump, prio);
+  }
+  EXPECT_LT(worst_flat, best_bump);
 }
 
 }  // namespace
