@@ -14,13 +14,14 @@ namespace {
 
 using test::data_mesh;
 
-// The counter-clockwise 1-ring of v; for a boundary vertex from the neighbour after v along the
-// boundary to the one before it.
 std::vector<Vertex> one_ring(const HalfedgeMesh& t, Vertex v) {
   std::vector<Vertex> ring;
-  t.for_each_outgoing(v, [&](Halfedge h) { ring.push_back(t.to_vertex(h)); });
+  t.ring(v, ring);
   return ring;
 }
+
+// The angle at a in the triangle (a, b, c).
+double angle_at(Vec3 a, Vec3 b, Vec3 c) { return std::atan2(norm(cross(b - a, c - a)), dot(b - a, c - a)); }
 
 TEST(OneRing, FlatRingIsAnIsometry) {
   const int k = 7;
@@ -86,6 +87,14 @@ TEST(OneRing, EveryVertexOfRealMeshesFlattensAndRetriangulates) {
         const Vec2 a = f.points[i], b = f.points[(i + 1) % k];
         const double step = std::atan2(cross(a, b), dot(a, b));
         ASSERT_GT(step, 0) << "vertex " << v.idx;
+        // Each flattened wedge is a real face of the mesh, its angle scaled by a.
+        const Vertex ra = ring[i], rb = ring[(i + 1) % k];
+        bool is_face = false;
+        t.for_each_outgoing(v, [&](Halfedge h) {
+          if (t.to_vertex(h) == ra && !t.is_boundary(h) && t.to_vertex(t.next(h)) == rb) is_face = true;
+        });
+        ASSERT_TRUE(is_face) << "vertex " << v.idx << ": (v, r" << i << ", r" << i + 1 << ") is not a face";
+        EXPECT_NEAR(step, f.exponent * angle_at(m.position(v), m.position(ra), m.position(rb)), 1e-9);
         turned += step;
       }
       EXPECT_NEAR(turned, boundary ? std::numbers::pi : 2 * std::numbers::pi, 1e-9) << "vertex " << v.idx;

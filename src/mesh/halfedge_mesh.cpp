@@ -112,6 +112,20 @@ std::array<Vertex, 3> HalfedgeMesh::face_vertices(Face f) const {
   return {from_vertex(h), to_vertex(h), to_vertex(next(h))};
 }
 
+void HalfedgeMesh::ring(Vertex v, std::vector<Vertex>& out) const {
+  out.clear();
+  const Halfedge last = halfedge(v);
+  if (!last.valid()) return;
+  // An interior vertex starts anywhere; a boundary vertex just after its boundary halfedge, which
+  // then comes last (the hole lies between it and the first).
+  const Halfedge first = is_boundary(last) ? ccw_rotated(last) : last;
+  Halfedge h = first;
+  do {
+    out.push_back(to_vertex(h));
+    h = ccw_rotated(h);
+  } while (h != first);
+}
+
 std::size_t HalfedgeMesh::valence(Vertex v) const {
   std::size_t n = 0;
   for_each_outgoing(v, [&](Halfedge) { ++n; });

@@ -22,10 +22,11 @@ struct FlattenedRing {
   bool valid = false;
 };
 
-/// Flattens the ring `ring` (K neighbour positions in counter-clockwise order around `center`).
-/// For an interior vertex the ring is closed (neighbour K−1 connects back to 0, K >= 3); for a
-/// boundary vertex it runs from the boundary neighbour after v to the one before it (K >= 2) and
-/// its first and last points land on the positive and negative x-axis.
+/// Flattens the ring `ring` (K neighbour positions in counter-clockwise order around `center`,
+/// as HalfedgeMesh::ring gives them: the faces are (v, r_i, r_i+1)). For an interior vertex the ring
+/// is closed (K faces, K >= 3); for a boundary vertex it runs from one boundary neighbour to the
+/// other (K − 1 faces, K >= 2), and its first and last points land on the positive and negative
+/// x-axis.
 FlattenedRing flatten_one_ring(Vec3 center, std::span<const Vec3> ring, bool boundary);
 
 }  // namespace meshmorph

@@ -93,6 +93,11 @@ class HalfedgeMesh {
   /// Number of edges at v.
   std::size_t valence(Vertex v) const;
 
+  /// The neighbours of v counter-clockwise, r_0 .. r_K-1, such that every face at v is
+  /// (v, r_i, r_i+1): K faces for an interior vertex (the ring closes), K - 1 for a boundary vertex,
+  /// whose ring starts and ends at its two boundary neighbours. Replaces the contents of `out`.
+  void ring(Vertex v, std::vector<Vertex>& out) const;
+
   /// Calls fn(h) for every outgoing halfedge of v, counter-clockwise, starting at halfedge(v).
   template <class Fn>
   void for_each_outgoing(Vertex v, Fn&& fn) const {
