@@ -24,6 +24,8 @@ add_library(meshmorph
   src/geometry/polygon.cpp
   src/maps/one_ring.cpp
   src/maps/priority.cpp
+  src/maps/level_mesh.cpp
+  src/maps/maps.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp

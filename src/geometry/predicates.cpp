@@ -2,15 +2,36 @@
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 
+#include <cmath>
+
 namespace meshmorph {
 namespace {
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 K::Point_2 p(Vec2 v) { return {v.x, v.y}; }
 }  // namespace
 
-int orient2d(Vec2 a, Vec2 b, Vec2 c) { return static_cast<int>(CGAL::orientation(p(a), p(b), p(c))); }
+// A static filter first (Shewchuk's error bounds for the plain double determinant: when the
+// determinant is farther from zero than the bound, its sign is exact), CGAL's exact evaluation
+// otherwise. The filter is most of the speed: CGAL's interval filter switches rounding modes.
+int orient2d(Vec2 a, Vec2 b, Vec2 c) {
+  const double left = (a.x - c.x) * (b.y - c.y), right = (a.y - c.y) * (b.x - c.x);
+  const double det = left - right;
+  const double bound = 3.3306690738754716e-16 * (std::abs(left) + std::abs(right));
+  if (det > bound) return 1;
+  if (-det > bound) return -1;
+  return static_cast<int>(CGAL::orientation(p(a), p(b), p(c)));
+}
 
 int incircle(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
+  const double adx = a.x - d.x, ady = a.y - d.y, bdx = b.x - d.x, bdy = b.y - d.y, cdx = c.x - d.x, cdy = c.y - d.y;
+  const double bc = bdx * cdy - cdx * bdy, ca = cdx * ady - adx * cdy, ab = adx * bdy - bdx * ady;
+  const double al = adx * adx + ady * ady, bl = bdx * bdx + bdy * bdy, cl = cdx * cdx + cdy * cdy;
+  const double det = al * bc + bl * ca + cl * ab;
+  const double permanent = (std::abs(bdx * cdy) + std::abs(cdx * bdy)) * al + (std::abs(cdx * ady) + std::abs(adx * cdy)) * bl +
+                           (std::abs(adx * bdy) + std::abs(bdx * ady)) * cl;
+  const double bound = 1.1102230246251577e-15 * permanent;
+  if (det > bound) return 1;
+  if (-det > bound) return -1;
   return static_cast<int>(CGAL::side_of_oriented_circle(p(a), p(b), p(c), p(d)));
 }
 

@@ -107,11 +107,6 @@ HalfedgeMesh HalfedgeMesh::from_triangles(std::size_t n_vertices,
   return m;
 }
 
-std::array<Vertex, 3> HalfedgeMesh::face_vertices(Face f) const {
-  const Halfedge h = halfedge(f);
-  return {from_vertex(h), to_vertex(h), to_vertex(next(h))};
-}
-
 void HalfedgeMesh::ring(Vertex v, std::vector<Vertex>& out) const {
   out.clear();
   const Halfedge last = halfedge(v);

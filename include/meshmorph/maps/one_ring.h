@@ -29,4 +29,10 @@ struct FlattenedRing {
 /// x-axis.
 FlattenedRing flatten_one_ring(Vec3 center, std::span<const Vec3> ring, bool boundary);
 
+/// The flattening of an interior vertex on a feature line whose two line neighbours are r_0 and
+/// r_split (0 < split < K): each side of the line is mapped to a half disk, so that r_0 lands on
+/// the positive and r_split on the negative x-axis and the segment between them passes through the
+/// origin (the removed vertex). Angles are scaled per side (π/Θ_side); radii use a = 2π/Θ.
+FlattenedRing flatten_one_ring_split(Vec3 center, std::span<const Vec3> ring, std::size_t split);
+
 }  // namespace meshmorph

@@ -89,7 +89,10 @@ class HalfedgeMesh {
   Halfedge cw_rotated(Halfedge h) const { return next(opposite(h)); }
 
   /// The three vertices of a face, in order.
-  std::array<Vertex, 3> face_vertices(Face f) const;
+  std::array<Vertex, 3> face_vertices(Face f) const {
+    const Halfedge h = halfedge(f);
+    return {from_vertex(h), to_vertex(h), to_vertex(next(h))};
+  }
   /// Number of edges at v.
   std::size_t valence(Vertex v) const;
 

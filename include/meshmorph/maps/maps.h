@@ -1,0 +1,85 @@
+// MAPS: the multiresolution adaptive parameterization of a mesh over a coarse base domain
+// (Lee, Sweldens, Schröder, Cowsar, Dobkin 1998; paper §3.1). Feature points become base vertices,
+// feature lines and boundary loops become chains of base edges.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "meshmorph/geometry/vec.h"
+#include "meshmorph/mesh/mesh.h"
+
+namespace meshmorph {
+
+/// A path of mesh edges given by its vertices (Mesh vertex ids, not file ids). A closed line repeats
+/// its first vertex at the end.
+struct FeatureLine {
+  std::vector<std::uint32_t> vertices;
+  std::string name;
+};
+
+/// The features of one mesh: points that must be base vertices, lines that must be base chains.
+struct Features {
+  std::vector<std::uint32_t> points;   // Mesh vertex ids
+  std::vector<std::string> point_names;  // same size as points, or empty
+  std::vector<FeatureLine> lines;
+};
+
+/// A point of the base domain: a base face and barycentric weights of its three corners.
+struct BasePoint {
+  std::uint32_t face = 0;
+  Vec3 bary;  // weights of faces[face][0..2]; non-negative, summing to 1
+};
+
+/// The coarsest level of the hierarchy. Base vertices are fine vertices (positions unchanged).
+struct BaseDomain {
+  std::vector<std::uint32_t> vertex;                  // #B: the Mesh vertex each base vertex is
+  std::vector<std::array<std::uint32_t, 3>> faces;  // #BF: counter-clockwise base vertex ids
+};
+
+struct MapsOptions {
+  std::size_t base_size = 0;     // stop when a level has at most this many vertices; 0: as coarse as allowed
+  double lambda = 0.5;           // priority weight of area against curvature (MAPS' λ)
+  std::size_t max_valence = 16;  // vertices of higher valence are not removed at that level
+};
+
+/// Why removals were refused, over the whole hierarchy (a vertex can be refused on several levels).
+struct MapsStats {
+  std::vector<std::size_t> level_vertices;  // vertices per level, finest first
+  std::size_t removed = 0;
+  std::size_t refused_valence = 0;   // valence above max_valence
+  std::size_t refused_flatten = 0;   // the flattening is not a valid chart (an angle a·θ >= π)
+  std::size_t refused_retriangulation = 0;  // no valid constrained triangulation of the hole
+  std::size_t refused_link = 0;      // a new edge exists already (the link condition)
+  std::size_t refused_fold = 0;      // a fine triangle would fold in its base chart
+};
+
+/// Π: every fine vertex as a point of the base domain, the base domain itself, and the hierarchy's
+/// statistics. Π of a base vertex is a corner of one of its faces.
+struct Parameterization {
+  BaseDomain base;
+  std::vector<BasePoint> point;  // #V: Π(v) for every Mesh vertex
+  std::vector<std::int32_t> base_vertex_of;  // #V: the base vertex a Mesh vertex is, or -1
+  MapsStats stats;
+};
+
+/// Builds the MAPS hierarchy of `mesh`, keeping `features`; boundary loops act as feature lines.
+/// Every removal is refused that would break the link condition, change the topology, fold the
+/// flattening or invert a fine triangle in its base chart (see count_inverted_triangles).
+/// Throws InputError for invalid features (see validate_features).
+Parameterization build_maps(const Mesh& mesh, const Features& features = {}, const MapsOptions& options = {});
+
+/// Throws InputError naming the feature (by name, else by index) when a point id is out of range or
+/// repeated, a line is not a path of mesh edges, or two lines share a vertex other than a common end.
+void validate_features(const Mesh& mesh, const Features& features);
+
+/// The number of fine triangles that are inverted or degenerate in their base-domain chart. The
+/// chart of a fine triangle is the isometric unfolding of the base faces its corners lie in: one
+/// face's own plane, or the fan around a base vertex common to all of them unfolded along the
+/// shortest arc that holds them, every face of the arc holding a corner (../shared/DESIGN.md,
+/// "Charts"). A triangle with no such chart counts as inverted. 0 for a valid parameterization.
+std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param);
+
+}  // namespace meshmorph

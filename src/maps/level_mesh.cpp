@@ -1,0 +1,324 @@
+#include "level_mesh.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/geometry/predicates.h"
+
+namespace meshmorph::detail {
+
+LevelMesh::LevelMesh(const Mesh& mesh)
+    : mesh_(mesh),
+      vertex_faces_(mesh.positions.size()),
+      alive_(mesh.positions.size(), 1),
+      alive_count_(mesh.positions.size()),
+      point_face_(mesh.positions.size(), kNone),
+      point_bary_(mesh.positions.size()),
+      version_(mesh.positions.size(), 0),
+      fans_(mesh.positions.size()) {
+  const HalfedgeMesh& t = mesh.topology;
+  faces_.reserve(t.n_faces());
+  for (Face f : t.faces()) {
+    const auto v = t.face_vertices(f);
+    add_face({v[0].idx, v[1].idx, v[2].idx});
+  }
+}
+
+LevelMesh::LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>> faces, std::vector<char> alive,
+                     std::vector<std::uint32_t> point_face, std::vector<Vec3> point_bary)
+    : mesh_(mesh),
+      vertex_faces_(mesh.positions.size()),
+      alive_(std::move(alive)),
+      point_face_(std::move(point_face)),
+      point_bary_(std::move(point_bary)),
+      version_(mesh.positions.size(), 0),
+      fans_(mesh.positions.size()) {
+  alive_count_ = static_cast<std::size_t>(std::count(alive_.begin(), alive_.end(), 1));
+  for (const auto& f : faces) add_face(f);
+  for (std::uint32_t p = 0; p < point_face_.size(); ++p)
+    if (point_face_[p] != kNone) face_points_[point_face_[p]].push_back(p);
+}
+
+void LevelMesh::link(std::uint32_t f) {
+  for (auto v : faces_[f]) {
+    vertex_faces_[v].push_back(f);
+    touch(v);
+  }
+}
+
+void LevelMesh::unlink(std::uint32_t f) {
+  for (auto v : faces_[f]) {
+    auto& list = vertex_faces_[v];
+    list.erase(std::find(list.begin(), list.end(), f));
+    touch(v);
+  }
+}
+
+std::uint32_t LevelMesh::add_face(std::array<std::uint32_t, 3> f) {
+  std::uint32_t id;
+  if (!free_faces_.empty()) {
+    id = free_faces_.back();
+    free_faces_.pop_back();
+    faces_[id] = f;
+    face_alive_[id] = 1;
+    face_points_[id].clear();
+  } else {
+    id = static_cast<std::uint32_t>(faces_.size());
+    faces_.push_back(f);
+    face_alive_.push_back(1);
+    face_points_.emplace_back();
+  }
+  link(id);
+  return id;
+}
+
+void LevelMesh::kill_face(std::uint32_t f) {
+  unlink(f);
+  face_alive_[f] = 0;
+}
+
+void LevelMesh::revive_face(std::uint32_t f) {
+  face_alive_[f] = 1;
+  link(f);
+}
+
+void LevelMesh::release_face(std::uint32_t f) {
+  face_points_[f].clear();
+  free_faces_.push_back(f);
+}
+
+void LevelMesh::set_alive(std::uint32_t v, bool a) {
+  if (static_cast<bool>(alive_[v]) == a) return;
+  alive_[v] = a;
+  alive_count_ += a ? 1 : static_cast<std::size_t>(-1);
+  if (a) point_face_[v] = kNone;
+  touch(v);
+}
+
+void LevelMesh::set_point(std::uint32_t p, std::uint32_t face, Vec3 bary) {
+  point_face_[p] = face;
+  point_bary_[p] = bary;
+  face_points_[face].push_back(p);
+}
+
+bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const {
+  const auto& vf = vertex_faces_[v];
+  const std::size_t n = vf.size();
+  ring.clear();
+  faces.clear();
+  if (n == 0) return false;
+  // Face (v, a, b) continues at the face (v, b, c): find, per face, the one that follows it.
+  std::uint32_t start = kNone;
+  auto corners = [&](std::uint32_t f) {
+    const auto& t = faces_[f];
+    const int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
+    return std::pair{t[(k + 1) % 3], t[(k + 2) % 3]};
+  };
+  // A face whose first ring vertex is no other face's second starts a boundary fan.
+  for (std::size_t i = 0; i < n && start == kNone; ++i) {
+    const std::uint32_t a = corners(vf[i]).first;
+    bool is_second = false;
+    for (std::size_t j = 0; j < n; ++j)
+      if (corners(vf[j]).second == a) is_second = true;
+    if (!is_second) start = static_cast<std::uint32_t>(i);
+  }
+  boundary = start != kNone;
+  if (!boundary) start = 0;
+  std::uint32_t f = vf[start];
+  for (std::size_t step = 0; step < n; ++step) {
+    const auto [a, b] = corners(f);
+    ring.push_back(a);
+    faces.push_back(f);
+    std::uint32_t next = kNone;
+    for (std::size_t j = 0; j < n; ++j)
+      if (corners(vf[j]).first == b) next = vf[j];
+    if (step + 1 == n) {
+      if (boundary) {
+        if (next != kNone) return false;
+        ring.push_back(b);
+      } else if (next != faces.front()) {
+        return false;
+      }
+      break;
+    }
+    if (next == kNone) return false;
+    f = next;
+  }
+  return true;
+}
+
+bool LevelMesh::has_edge(std::uint32_t a, std::uint32_t b) const {
+  for (auto f : vertex_faces_[a]) {
+    const auto& t = faces_[f];
+    if (t[0] == b || t[1] == b || t[2] == b) return true;
+  }
+  return false;
+}
+
+bool LevelMesh::has_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) const {
+  for (auto f : vertex_faces_[a]) {
+    const auto& t = faces_[f];
+    const bool hb = t[0] == b || t[1] == b || t[2] == b, hc = t[0] == c || t[1] == c || t[2] == c;
+    if (hb && hc) return true;
+  }
+  return false;
+}
+
+const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
+  Fan& f = fans_[w];
+  if (f.version == version_[w]) return f;
+  f.version = version_[w];
+  f.angle.clear();
+  f.radius.clear();
+  f.dir.clear();
+  f.dir_wrapped.clear();
+  if (!ring(w, f.ring, f.faces, f.boundary)) {
+    f.ring.clear();
+    f.faces.clear();
+    return f;
+  }
+  const Vec3 c = mesh_.positions[w];
+  const std::size_t k = f.ring.size();
+  f.angle.push_back(0);
+  for (std::size_t i = 0; i < f.faces.size(); ++i) {
+    const Vec3 a = mesh_.positions[f.ring[i]] - c, b = mesh_.positions[f.ring[(i + 1) % k]] - c;
+    f.angle.push_back(f.angle.back() + std::atan2(norm(cross(a, b)), dot(a, b)));
+  }
+  for (auto r : f.ring) f.radius.push_back(norm(mesh_.positions[r] - c));
+  const double total = f.angle.back();
+  f.dir.clear();
+  f.dir_wrapped.clear();
+  for (double a : f.angle) {
+    f.dir.push_back({std::cos(a), std::sin(a)});
+    f.dir_wrapped.push_back({std::cos(a + total), std::sin(a + total)});
+  }
+  return f;
+}
+
+int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
+  if (center) *center = kNone;
+  const auto fv = mesh_.topology.face_vertices(t);
+  const std::array<std::uint32_t, 3> p = {fv[0].idx, fv[1].idx, fv[2].idx};
+  auto is_vertex = [&](int k) { return static_cast<bool>(alive_[p[k]]); };
+  auto slot = [&](std::uint32_t f, std::uint32_t v) {
+    const auto& tri = faces_[f];
+    return tri[0] == v ? 0 : tri[1] == v ? 1 : tri[2] == v ? 2 : -1;
+  };
+
+  // One face holds every corner: its barycentric coordinates are an affine chart.
+  std::uint32_t f0 = kNone;
+  for (int k = 0; k < 3 && f0 == kNone; ++k)
+    if (!is_vertex(k)) f0 = point_face_[p[k]];
+  if (f0 == kNone) {  // three level vertices: the level face they span, if any
+    for (auto f : vertex_faces_[p[0]]) {
+      const int s1 = slot(f, p[1]), s2 = slot(f, p[2]);
+      if (s1 >= 0 && s2 >= 0) return (slot(f, p[0]) + 1) % 3 == s1 ? 1 : -1;
+    }
+    return 0;
+  }
+  {
+    Vec2 q[3];
+    bool same = true;
+    for (int k = 0; k < 3 && same; ++k) {
+      if (is_vertex(k)) {
+        const int s = slot(f0, p[k]);
+        if (s < 0) same = false;
+        else q[k] = s == 0 ? Vec2{0, 0} : s == 1 ? Vec2{1, 0} : Vec2{0, 1};
+      } else if (point_face_[p[k]] != f0) {
+        same = false;
+      } else {
+        q[k] = {point_bary_[p[k]].y, point_bary_[p[k]].z};
+      }
+    }
+    if (same) return orient2d(q[0], q[1], q[2]);
+  }
+
+  // Otherwise the fan around a level vertex w common to every corner's face, unfolded isometrically
+  // along the shortest arc that holds the corners. w: the lowest-numbered vertex that qualifies.
+  std::array<std::uint32_t, 3> cand = faces_[f0];
+  std::sort(cand.begin(), cand.end());
+  for (std::uint32_t w : cand) {
+    bool ok = true;
+    for (int k = 0; k < 3 && ok; ++k) {
+      if (is_vertex(k)) ok = p[k] == w || has_edge(w, p[k]);
+      else ok = slot(point_face_[p[k]], w) >= 0;
+    }
+    if (!ok) continue;
+    const Fan& fan_w = fan(w);
+    const std::size_t n = fan_w.ring.size();
+    if (n == 0) return 0;
+    const std::size_t nf = fan_w.faces.size();
+    // Each corner as (first ray, weights on rays r and r+1): a face corner in fan face i weighs
+    // rays i and i+1; a vertex corner is a ray (or the centre).
+    int first_ray[3];
+    double w0[3], w1[3];
+    for (int k = 0; k < 3; ++k) {
+      if (is_vertex(k)) {
+        if (p[k] == w) {
+          first_ray[k] = -1, w0[k] = w1[k] = 0;
+          continue;
+        }
+        const auto it = std::find(fan_w.ring.begin(), fan_w.ring.end(), p[k]);
+        first_ray[k] = static_cast<int>(it - fan_w.ring.begin());
+        w0[k] = 1, w1[k] = 0;
+        // Of a boundary fan's end rays, or a ray reached only as the end of the last face, all is well.
+      } else {
+        const std::uint32_t g = point_face_[p[k]];
+        const auto it = std::find(fan_w.faces.begin(), fan_w.faces.end(), g);
+        if (it == fan_w.faces.end()) return 0;
+        const auto i = static_cast<std::size_t>(it - fan_w.faces.begin());
+        const Vec3 b = point_bary_[p[k]];
+        const auto& tri = faces_[g];
+        auto weight = [&](std::uint32_t v) { return tri[0] == v ? b.x : tri[1] == v ? b.y : b.z; };
+        first_ray[k] = static_cast<int>(i);
+        w0[k] = weight(fan_w.ring[i]);
+        w1[k] = weight(fan_w.ring[(i + 1) % n]);
+      }
+    }
+    // The arc: the faces from `start` on, as few as hold every corner (for a closed fan the start
+    // is the corner ray that makes it shortest).
+    auto span_from = [&](std::size_t s) {
+      std::size_t span = 0;
+      for (int k = 0; k < 3; ++k) {
+        if (first_ray[k] < 0) continue;
+        const std::size_t rel = (static_cast<std::size_t>(first_ray[k]) + n - s) % n;
+        span = std::max(span, rel + (is_vertex(k) ? 0 : 1));
+      }
+      return span;
+    };
+    std::size_t start = n, span = n + 2;
+    for (int s = 0; s < 3; ++s) {
+      if (first_ray[s] < 0) continue;
+      const auto st = static_cast<std::size_t>(first_ray[s]);
+      if (fan_w.boundary) {
+        if (start == n || st < start) start = st;
+        span = span_from(start);
+      } else if (span_from(st) < span) {
+        span = span_from(st), start = st;
+      }
+    }
+    if (start == n || span > nf) return 0;
+    if (center) *center = w;
+    // Rays before the start lie past the cut: a full turn on. Orientation does not mind that the
+    // unfolding is not rotated to start at angle 0.
+    auto ray_point = [&](std::size_t ray, bool wrapped) {
+      return fan_w.radius[ray % n] * (wrapped ? fan_w.dir_wrapped[ray] : fan_w.dir[ray]);
+    };
+    Vec2 q[3];
+    for (int k = 0; k < 3; ++k) {
+      if (first_ray[k] < 0) {
+        q[k] = {0, 0};
+        continue;
+      }
+      const auto i = static_cast<std::size_t>(first_ray[k]);
+      const bool wrapped = !fan_w.boundary && i < start;
+      q[k] = w0[k] * ray_point(i, wrapped);
+      if (w1[k] != 0) q[k] = q[k] + w1[k] * ray_point(i + 1, wrapped);
+    }
+    return orient2d(q[0], q[1], q[2]);
+  }
+  return 0;
+}
+
+}  // namespace meshmorph::detail

@@ -1,0 +1,87 @@
+// The mutable level of the MAPS hierarchy: a triangle mesh over a subset of the fine vertices, the
+// parameter points of the removed fine vertices, and the chart of a fine triangle. Private to maps/.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "meshmorph/geometry/vec.h"
+#include "meshmorph/mesh/mesh.h"
+
+namespace meshmorph::detail {
+
+inline constexpr std::uint32_t kNone = 0xffffffffu;
+
+class LevelMesh {
+ public:
+  /// The finest level: the mesh itself, every vertex alive.
+  explicit LevelMesh(const Mesh& mesh);
+  /// A given level: `faces` over fine vertex ids, `alive` level vertices, and for every other fine
+  /// vertex its face and barycentric weights.
+  LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>> faces, std::vector<char> alive,
+            std::vector<std::uint32_t> point_face, std::vector<Vec3> point_bary);
+
+  const Mesh& mesh() const { return mesh_; }
+  bool alive(std::uint32_t v) const { return alive_[v]; }
+  std::size_t alive_count() const { return alive_count_; }
+  bool face_alive(std::uint32_t f) const { return face_alive_[f]; }
+  std::size_t face_slots() const { return faces_.size(); }
+  const std::array<std::uint32_t, 3>& face(std::uint32_t f) const { return faces_[f]; }
+  const std::vector<std::uint32_t>& vertex_faces(std::uint32_t v) const { return vertex_faces_[v]; }
+  const std::vector<std::uint32_t>& face_points(std::uint32_t f) const { return face_points_[f]; }
+  std::uint32_t point_face(std::uint32_t p) const { return point_face_[p]; }
+  Vec3 point_bary(std::uint32_t p) const { return point_bary_[p]; }
+
+  /// The ring of a level vertex counter-clockwise with faces[i] = (v, ring[i], ring[i+1]) (see
+  /// HalfedgeMesh::ring). False if its faces do not form one fan.
+  bool ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const;
+  bool has_edge(std::uint32_t a, std::uint32_t b) const;
+  bool has_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) const;
+
+  // Editing, for the hierarchy. Killed faces keep their slot and point list until released.
+  std::uint32_t add_face(std::array<std::uint32_t, 3> f);
+  void kill_face(std::uint32_t f);
+  void revive_face(std::uint32_t f);
+  void release_face(std::uint32_t f);  // a killed face's slot may be reused
+  void set_alive(std::uint32_t v, bool alive);
+  /// Parameterizes a removed vertex in a face (appending it to the face's list; the caller keeps
+  /// the lists of killed faces consistent).
+  void set_point(std::uint32_t p, std::uint32_t face, Vec3 bary);
+  void clear_face_points(std::uint32_t f) { face_points_[f].clear(); }
+  void restore_point(std::uint32_t p, std::uint32_t face, Vec3 bary) { point_face_[p] = face, point_bary_[p] = bary; }
+
+  /// Orientation of fine face t in its base chart: +1 positive, 0 degenerate or no chart, -1
+  /// inverted. `center`, if given, receives the level vertex whose fan the chart unfolds (kNone
+  /// when the chart is a single face): the chart changes when that fan does.
+  int chart_orientation(Face t, std::uint32_t* center = nullptr);
+
+ private:
+  struct Fan {
+    std::uint32_t version = kNone;
+    bool boundary = false;
+    std::vector<std::uint32_t> ring, faces;
+    std::vector<double> angle;  // #ring + 1: cumulative angle at the centre before ring[i]; last = total
+    std::vector<double> radius;
+    std::vector<Vec2> dir, dir_wrapped;  // #ring + 1: unit vectors at angle[i] and angle[i] + total
+  };
+  const Fan& fan(std::uint32_t w);
+  void touch(std::uint32_t v) { ++version_[v]; }
+  void link(std::uint32_t f);
+  void unlink(std::uint32_t f);
+
+  const Mesh& mesh_;
+  std::vector<std::array<std::uint32_t, 3>> faces_;
+  std::vector<char> face_alive_;
+  std::vector<std::vector<std::uint32_t>> face_points_;
+  std::vector<std::uint32_t> free_faces_;
+  std::vector<std::vector<std::uint32_t>> vertex_faces_;
+  std::vector<char> alive_;
+  std::size_t alive_count_ = 0;
+  std::vector<std::uint32_t> point_face_;
+  std::vector<Vec3> point_bary_;
+  std::vector<std::uint32_t> version_;
+  std::vector<Fan> fans_;
+};
+
+}  // namespace meshmorph::detail

@@ -1,0 +1,415 @@
+#include "meshmorph/maps/maps.h"
+
+#include <algorithm>
+#include <numeric>
+#include <string>
+
+#include "level_mesh.h"
+#include "meshmorph/errors.h"
+#include "meshmorph/geometry/polygon.h"
+#include "meshmorph/maps/one_ring.h"
+#include "meshmorph/maps/priority.h"
+
+namespace meshmorph {
+namespace {
+
+using detail::kNone;
+using detail::LevelMesh;
+
+enum class Role : std::uint8_t { free, line, boundary, fixed };
+
+std::string feature_name(const std::string& name, const char* kind, std::size_t index) {
+  return name.empty() ? std::string(kind) + " " + std::to_string(index) : std::string(kind) + " '" + name + "'";
+}
+
+class Hierarchy {
+ public:
+  Hierarchy(const Mesh& mesh, const Features& features, const MapsOptions& options)
+      : mesh_(mesh), options_(options), level_(mesh), role_(mesh.positions.size(), Role::free),
+        line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
+        stamp_(mesh.topology.n_faces(), 0), center_(mesh.topology.n_faces(), kNone), centered_(mesh.positions.size()) {
+    const HalfedgeMesh& t = mesh.topology;
+    for (Vertex v : t.vertices())
+      if (t.is_boundary(v)) role_[v.idx] = Role::boundary;
+    for (auto p : features.points) role_[p] = Role::fixed;
+    for (const auto& line : features.lines) {
+      const auto& l = line.vertices;
+      const bool closed = l.size() > 2 && l.front() == l.back();
+      for (std::size_t i = 0; i < l.size(); ++i) {
+        const std::uint32_t v = l[i];
+        const bool end = !closed && (i == 0 || i + 1 == l.size());
+        if (end || (closed && i == 0) || role_[v] != Role::free) {
+          role_[v] = Role::fixed;  // ends, junctions, lines on the boundary
+          continue;
+        }
+        if (closed && i + 1 == l.size()) continue;
+        role_[v] = Role::line;
+        line_prev_[v] = l[i - 1];
+        line_next_[v] = l[i + 1];
+      }
+    }
+  }
+
+  void run() {
+    stats_.level_vertices.push_back(level_.alive_count());
+    std::vector<std::uint32_t> candidates;
+    std::vector<double> priority(mesh_.positions.size());
+    std::vector<std::uint32_t> blocked(mesh_.positions.size(), 0);
+    std::uint32_t level = 0;
+    while (!done()) {
+      ++level;
+      candidates.clear();
+      std::vector<RingMeasures> measures;
+      double max_area = 0, max_curvature = 0;
+      for (std::uint32_t v = 0; v < mesh_.positions.size(); ++v) {
+        if (!level_.alive(v) || role_[v] == Role::fixed) continue;
+        bool boundary = false;
+        if (!level_.ring(v, ring_, ring_faces_, boundary)) continue;
+        positions_.clear();
+        for (auto r : ring_) positions_.push_back(mesh_.positions[r]);
+        const RingMeasures m = ring_measures(mesh_.positions[v], positions_, boundary);
+        max_area = std::max(max_area, m.area);
+        max_curvature = std::max(max_curvature, m.curvature);
+        candidates.push_back(v);
+        measures.push_back(m);
+      }
+      for (std::size_t i = 0; i < candidates.size(); ++i)
+        priority[candidates[i]] = removal_priority(measures[i], max_area, max_curvature, options_.lambda);
+      std::stable_sort(candidates.begin(), candidates.end(), [&](auto a, auto b) { return priority[a] < priority[b]; });
+      std::size_t removed = 0;
+      for (std::uint32_t v : candidates) {
+        if (blocked[v] == level) continue;
+        if (done()) break;
+        if (!try_remove(v)) continue;
+        ++removed;
+        for (auto r : ring_) blocked[r] = level;  // the removed set stays independent
+      }
+      if (removed == 0) break;
+      stats_.level_vertices.push_back(level_.alive_count());
+    }
+  }
+
+  Parameterization result() const {
+    Parameterization out;
+    const std::size_t nv = mesh_.positions.size();
+    out.base_vertex_of.assign(nv, -1);
+    for (std::uint32_t v = 0; v < nv; ++v)
+      if (level_.alive(v)) {
+        out.base_vertex_of[v] = static_cast<std::int32_t>(out.base.vertex.size());
+        out.base.vertex.push_back(v);
+      }
+    std::vector<std::uint32_t> face_id(level_.face_slots(), kNone);
+    for (std::uint32_t f = 0; f < level_.face_slots(); ++f) {
+      if (!level_.face_alive(f)) continue;
+      face_id[f] = static_cast<std::uint32_t>(out.base.faces.size());
+      const auto& t = level_.face(f);
+      out.base.faces.push_back({static_cast<std::uint32_t>(out.base_vertex_of[t[0]]), static_cast<std::uint32_t>(out.base_vertex_of[t[1]]),
+                                static_cast<std::uint32_t>(out.base_vertex_of[t[2]])});
+    }
+    out.point.resize(nv);
+    for (std::uint32_t v = 0; v < nv; ++v) {
+      if (level_.alive(v)) {
+        const std::uint32_t f = level_.vertex_faces(v).front();
+        const auto& t = level_.face(f);
+        out.point[v] = {face_id[f], {t[0] == v ? 1.0 : 0.0, t[1] == v ? 1.0 : 0.0, t[2] == v ? 1.0 : 0.0}};
+      } else {
+        out.point[v] = {face_id[level_.point_face(v)], level_.point_bary(v)};
+      }
+    }
+    out.stats = stats_;
+    return out;
+  }
+
+ private:
+  bool done() const { return options_.base_size > 0 && level_.alive_count() <= options_.base_size; }
+
+  // Removes v if every check passes; leaves ring_ holding v's ring either way.
+  bool try_remove(std::uint32_t v) {
+    bool boundary = false;
+    if (!level_.ring(v, ring_, ring_faces_, boundary)) return false;
+    const std::size_t k = ring_.size();
+    if (k > options_.max_valence) return ++stats_.refused_valence, false;
+    if (role_[v] == Role::boundary && !boundary) return false;  // cannot happen in a valid level
+
+    // Flatten: a disk, a half disk at the boundary, two half disks on a feature line.
+    std::size_t split = 0;
+    if (role_[v] == Role::line) {
+      const auto it = std::find(ring_.begin(), ring_.end(), line_prev_[v]);
+      if (it == ring_.end()) return false;
+      const auto r = it - ring_.begin();
+      std::rotate(ring_.begin(), ring_.begin() + r, ring_.end());
+      std::rotate(ring_faces_.begin(), ring_faces_.begin() + r, ring_faces_.end());
+      split = static_cast<std::size_t>(std::find(ring_.begin(), ring_.end(), line_next_[v]) - ring_.begin());
+      if (split < 2 || split + 2 > k) return ++stats_.refused_retriangulation, false;  // one face on a side
+    }
+    if (boundary && k < 3) return ++stats_.refused_retriangulation, false;  // a boundary ear
+    positions_.clear();
+    for (auto r : ring_) positions_.push_back(mesh_.positions[r]);
+    const FlattenedRing flat = split ? flatten_one_ring_split(mesh_.positions[v], positions_, split)
+                                     : flatten_one_ring(mesh_.positions[v], positions_, boundary);
+    if (!flat.valid) return ++stats_.refused_flatten, false;
+
+    // Retriangulate the hole in the flattening (constrained Delaunay; a line's two sides apart).
+    tris_.clear();
+    if (split) {
+      std::vector<Vec2> side;
+      std::vector<std::uint32_t> index;
+      for (int s = 0; s < 2; ++s) {
+        side.clear();
+        index.clear();
+        for (std::size_t i = s == 0 ? 0 : split; i != (s == 0 ? split + 1 : k + 1); ++i) {
+          index.push_back(static_cast<std::uint32_t>(i % k));
+          side.push_back(flat.points[i % k]);
+        }
+        const std::size_t first = tris_.size();
+        if (!constrained_delaunay_polygon(side, tris_)) return ++stats_.refused_retriangulation, false;
+        for (std::size_t t = first; t < tris_.size(); ++t)
+          for (auto& c : tris_[t]) c = index[c];
+      }
+    } else if (!constrained_delaunay_polygon(flat.points, tris_)) {
+      return ++stats_.refused_retriangulation, false;
+    }
+
+    // Link condition: an edge of the retriangulation that is not a ring edge must be new.
+    for (const auto& t : tris_)
+      for (int e = 0; e < 3; ++e) {
+        const std::uint32_t a = t[e], b = t[(e + 1) % 3];
+        const bool ring_edge = (a + 1) % k == b || (b + 1) % k == a;
+        const bool closing = boundary && ((a == k - 1 && b == 0) || (a == 0 && b == k - 1));
+        if ((!ring_edge || closing) && level_.has_edge(ring_[a], ring_[b])) return ++stats_.refused_link, false;
+      }
+    if (k == 3 && !boundary && level_.has_face(ring_[0], ring_[1], ring_[2])) return ++stats_.refused_link, false;
+
+    // Where the points of the old faces (and v itself) land: flattened linearly in their old face,
+    // located in the new triangles.
+    moved_.clear();
+    auto mu = [&](std::uint32_t x) -> Vec2 {
+      if (x == v) return {0, 0};
+      return flat.points[static_cast<std::size_t>(std::find(ring_.begin(), ring_.end(), x) - ring_.begin())];
+    };
+    auto locate = [&](Vec2 z, std::uint32_t p) {
+      double best = -1e300;
+      std::size_t best_t = 0;
+      Vec3 best_w;
+      for (std::size_t t = 0; t < tris_.size(); ++t) {
+        const Vec2 a = flat.points[tris_[t][0]], b = flat.points[tris_[t][1]], c = flat.points[tris_[t][2]];
+        const double d = cross(b - a, c - a);
+        const Vec3 w{cross(b - z, c - z) / d, cross(c - z, a - z) / d, cross(a - z, b - z) / d};
+        const double m = std::min({w.x, w.y, w.z});
+        if (m > best) best = m, best_t = t, best_w = w;
+      }
+      if (best < -1e-9) return false;
+      best_w = {std::max(best_w.x, 0.0), std::max(best_w.y, 0.0), std::max(best_w.z, 0.0)};
+      moved_.push_back({p, static_cast<std::uint32_t>(best_t), best_w / (best_w.x + best_w.y + best_w.z), level_.point_face(p),
+                        level_.point_bary(p)});
+      return true;
+    };
+    // A point on a ring edge (weight 0 at v) stays on that edge, which the new triangulation keeps:
+    // its edge parameter is carried over exactly, so that lines and boundaries stay base chains.
+    auto keep_on_edge = [&](std::uint32_t p, std::uint32_t x, double wx, std::uint32_t y, double wy) {
+      for (std::size_t t = 0; t < tris_.size(); ++t) {
+        Vec3 w;
+        int found = 0;
+        for (int c = 0; c < 3; ++c) {
+          const std::uint32_t r = ring_[tris_[t][c]];
+          if (r == x) w[c] = wx, ++found;
+          if (r == y) w[c] = wy, ++found;
+        }
+        if (found == 2) {
+          moved_.push_back({p, static_cast<std::uint32_t>(t), w, level_.point_face(p), level_.point_bary(p)});
+          return true;
+        }
+      }
+      return false;
+    };
+    if (!locate({0, 0}, v)) return ++stats_.refused_fold, false;
+    for (auto f : ring_faces_) {
+      const auto& t = level_.face(f);
+      const Vec2 m0 = mu(t[0]), m1 = mu(t[1]), m2 = mu(t[2]);
+      const int sv = t[0] == v ? 0 : t[1] == v ? 1 : 2;
+      for (auto p : level_.face_points(f)) {
+        const Vec3 b = level_.point_bary(p);
+        if (b[sv] == 0) {
+          if (!keep_on_edge(p, t[(sv + 1) % 3], b[(sv + 1) % 3], t[(sv + 2) % 3], b[(sv + 2) % 3])) return ++stats_.refused_fold, false;
+        } else if (!locate(b.x * m0 + b.y * m1 + b.z * m2, p)) {
+          return ++stats_.refused_fold, false;
+        }
+      }
+    }
+
+    // Apply, check every fine triangle whose chart may have changed, then keep or undo.
+    for (auto f : ring_faces_) level_.kill_face(f);
+    new_faces_.clear();
+    for (const auto& t : tris_) new_faces_.push_back(level_.add_face({ring_[t[0]], ring_[t[1]], ring_[t[2]]}));
+    level_.set_alive(v, false);
+    for (const auto& m : moved_) level_.set_point(m.point, new_faces_[m.local_face], m.bary);
+    if (!charts_valid()) {
+      for (auto f : new_faces_) {
+        level_.kill_face(f);
+        level_.release_face(f);
+      }
+      for (auto f : ring_faces_) level_.revive_face(f);
+      level_.set_alive(v, true);
+      for (const auto& m : moved_)
+        if (m.point != v) level_.restore_point(m.point, m.old_face, m.old_bary);
+      return ++stats_.refused_fold, false;
+    }
+    for (auto f : ring_faces_) level_.release_face(f);
+    commit_centers();
+    if (role_[v] == Role::line) {
+      const std::uint32_t a = line_prev_[v], b = line_next_[v];
+      if (role_[a] == Role::line) line_next_[a] = b;
+      if (role_[b] == Role::line) line_prev_[b] = a;
+    }
+    ++stats_.removed;
+    return true;
+  }
+
+  // Every fine triangle whose chart may have changed is positive in it: those with a corner that
+  // moved (v and the points of its old faces) or at a ring vertex, and those unfolded around a ring
+  // vertex, whose fan changed. Any other chart lies in faces that did not change. The charts' new centres are kept
+  // in pending_ until the removal is committed.
+  bool charts_valid() {
+    ++stamp_value_;
+    pending_.clear();
+    const HalfedgeMesh& t = mesh_.topology;
+    auto check = [&](Face f) {
+      if (stamp_[f.idx] == stamp_value_) return true;
+      stamp_[f.idx] = stamp_value_;
+      std::uint32_t c = kNone;
+      if (level_.chart_orientation(f, &c) <= 0) return false;
+      if (c != center_[f.idx]) pending_.push_back({f.idx, c});
+      return true;
+    };
+    auto check_around = [&](std::uint32_t p) {
+      bool ok = true;
+      t.for_each_outgoing(Vertex(p), [&](Halfedge h) { ok = ok && (t.is_boundary(h) || check(t.face(h))); });
+      return ok;
+    };
+    for (const auto& m : moved_)
+      if (!check_around(m.point)) return false;
+    // A triangle with a ring vertex as a corner may now have another chart centre (new edges
+    // between ring vertices).
+    for (auto w : ring_)
+      if (!check_around(w)) return false;
+    for (auto w : ring_) {
+      auto& list = centered_[w];
+      std::size_t keep = 0;
+      for (auto f : list) {
+        if (center_[f] != w) continue;  // stale: re-centred since
+        list[keep++] = f;
+        if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
+      }
+      list.resize(keep);
+    }
+    return true;
+  }
+
+  void commit_centers() {
+    for (const auto& [f, c] : pending_) {
+      center_[f] = c;
+      if (c != kNone) centered_[c].push_back(f);
+    }
+  }
+
+  struct Move {
+    std::uint32_t point, local_face;
+    Vec3 bary;
+    std::uint32_t old_face;
+    Vec3 old_bary;
+  };
+
+  const Mesh& mesh_;
+  MapsOptions options_;
+  LevelMesh level_;
+  std::vector<Role> role_;
+  std::vector<std::uint32_t> line_prev_, line_next_;
+  std::vector<std::uint32_t> stamp_;
+  std::uint32_t stamp_value_ = 0;
+  std::vector<std::uint32_t> center_;                 // #F fine: the fan its chart unfolds, or kNone
+  std::vector<std::vector<std::uint32_t>> centered_;  // #V: fine faces whose chart is its fan (may hold stale ones)
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> pending_;
+  MapsStats stats_;
+  // Scratch reused across removals.
+  std::vector<std::uint32_t> ring_, ring_faces_, new_faces_;
+  std::vector<Vec3> positions_;
+  std::vector<LocalTriangle> tris_;
+  std::vector<Move> moved_;
+};
+
+}  // namespace
+
+void validate_features(const Mesh& mesh, const Features& features) {
+  const std::size_t nv = mesh.positions.size();
+  const HalfedgeMesh& t = mesh.topology;
+  auto point_name = [&](std::size_t i) { return feature_name(i < features.point_names.size() ? features.point_names[i] : "", "feature point", i); };
+  std::vector<std::int64_t> point_of(nv, -1);
+  for (std::size_t i = 0; i < features.points.size(); ++i) {
+    const std::uint32_t p = features.points[i];
+    if (p >= nv) throw InputError(point_name(i) + ": vertex " + std::to_string(p) + " out of range (the mesh has " + std::to_string(nv) + " vertices)");
+    if (point_of[p] >= 0) throw InputError(point_name(i) + ": vertex " + std::to_string(p) + " is already " + point_name(static_cast<std::size_t>(point_of[p])));
+    point_of[p] = static_cast<std::int64_t>(i);
+  }
+  // Interior vertices of lines, to find lines that cross.
+  std::vector<std::int64_t> interior_of(nv, -1);
+  std::vector<char> is_end(nv, 0);
+  for (std::size_t li = 0; li < features.lines.size(); ++li) {
+    const auto& l = features.lines[li].vertices;
+    const std::string name = feature_name(features.lines[li].name, "feature line", li);
+    if (l.size() < 2) throw InputError(name + ": a line needs at least two vertices");
+    const bool closed = l.size() > 2 && l.front() == l.back();
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      if (l[i] >= nv) throw InputError(name + ": vertex " + std::to_string(l[i]) + " out of range (the mesh has " + std::to_string(nv) + " vertices)");
+      if (i > 0) {
+        bool edge = false;
+        t.for_each_outgoing(Vertex(l[i - 1]), [&](Halfedge h) { edge = edge || t.to_vertex(h).idx == l[i]; });
+        if (!edge) throw InputError(name + ": vertices " + std::to_string(l[i - 1]) + " and " + std::to_string(l[i]) + " are not joined by a mesh edge");
+      }
+      for (std::size_t j = 0; j < i; ++j)
+        if (l[j] == l[i] && !(closed && j == 0 && i + 1 == l.size()))
+          throw InputError(name + ": vertex " + std::to_string(l[i]) + " appears twice");
+    }
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      const bool end = closed ? i == 0 || i + 1 == l.size() : i == 0 || i + 1 == l.size();
+      if (end) {
+        if (interior_of[l[i]] >= 0)
+          throw InputError(name + " ends inside " + feature_name(features.lines[interior_of[l[i]]].name, "feature line", static_cast<std::size_t>(interior_of[l[i]])) +
+                           " (at vertex " + std::to_string(l[i]) + "): lines may only meet at their ends");
+        is_end[l[i]] = 1;
+        continue;
+      }
+      if (interior_of[l[i]] >= 0 || is_end[l[i]])
+        throw InputError(name + " crosses " +
+                         (interior_of[l[i]] >= 0 ? feature_name(features.lines[interior_of[l[i]]].name, "feature line", static_cast<std::size_t>(interior_of[l[i]]))
+                                                 : std::string("another line's end")) +
+                         " at vertex " + std::to_string(l[i]) + ": lines may only meet at their ends");
+      interior_of[l[i]] = static_cast<std::int64_t>(li);
+    }
+  }
+}
+
+Parameterization build_maps(const Mesh& mesh, const Features& features, const MapsOptions& options) {
+  validate_features(mesh, features);
+  Hierarchy h(mesh, features, options);
+  h.run();
+  return h.result();
+}
+
+std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param) {
+  const std::size_t nv = mesh.positions.size();
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  for (const auto& f : param.base.faces) faces.push_back({param.base.vertex[f[0]], param.base.vertex[f[1]], param.base.vertex[f[2]]});
+  std::vector<char> alive(nv, 0);
+  for (auto v : param.base.vertex) alive[v] = 1;
+  std::vector<std::uint32_t> face(nv, kNone);
+  std::vector<Vec3> bary(nv);
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (!alive[v]) face[v] = param.point[v].face, bary[v] = param.point[v].bary;
+  LevelMesh level(mesh, std::move(faces), std::move(alive), std::move(face), std::move(bary));
+  std::size_t inverted = 0;
+  for (Face f : mesh.topology.faces())
+    if (level.chart_orientation(f) <= 0) ++inverted;
+  return inverted;
+}
+
+}  // namespace meshmorph

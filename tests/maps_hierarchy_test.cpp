@@ -1,0 +1,254 @@
+// The MAPS hierarchy on real meshes: Π is a valid parameterization (no fine triangle inverted in
+// its base chart, barycentric coordinates valid), the base domain keeps the topology, features are
+// kept (points as base vertices, lines and boundary loops as base chains), bad features are refused.
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/maps/maps.h"
+#include "test_meshes.h"
+
+namespace meshmorph {
+namespace {
+
+using test::data_mesh;
+
+struct BaseTopology {
+  long euler;
+  std::size_t boundary_loops;
+  std::set<std::pair<std::uint32_t, std::uint32_t>> boundary_edges;  // as Mesh vertex ids, directed as in the faces
+  std::set<std::pair<std::uint32_t, std::uint32_t>> edges;           // undirected, as Mesh vertex ids (min, max)
+};
+
+BaseTopology base_topology(const Parameterization& p) {
+  PolygonSoup s;
+  s.path = "base";
+  for (auto v : p.base.vertex) (void)v, s.positions.push_back({});
+  s.triangles = p.base.faces;
+  s.face_line.assign(s.triangles.size(), 0);
+  const Diagnosis d = diagnose(s);
+  EXPECT_TRUE(d.manifold());
+  EXPECT_TRUE(d.orientable);
+  EXPECT_EQ(d.faces_reoriented, 0u) << "base faces are consistently oriented";
+  EXPECT_EQ(d.unreferenced_vertices, 0u);
+  BaseTopology b{d.euler_characteristic, d.boundary_loop_lengths.size(), {}, {}};
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> count;
+  for (const auto& f : p.base.faces)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = p.base.vertex[f[k]], c = p.base.vertex[f[(k + 1) % 3]];
+      b.edges.insert(std::minmax(a, c));
+      count[std::minmax(a, c)]++;
+    }
+  for (const auto& f : p.base.faces)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = p.base.vertex[f[k]], c = p.base.vertex[f[(k + 1) % 3]];
+      if (count[std::minmax(a, c)] == 1) b.boundary_edges.insert({a, c});
+    }
+  return b;
+}
+
+// The base edge a point lies on (a zero barycentric weight), as Mesh vertex ids, or (-1, -1).
+std::pair<std::int64_t, std::int64_t> edge_of(const Parameterization& p, std::uint32_t v) {
+  const BasePoint& bp = p.point[v];
+  const auto& f = p.base.faces[bp.face];
+  const double w[3] = {bp.bary.x, bp.bary.y, bp.bary.z};
+  for (int k = 0; k < 3; ++k)
+    if (w[k] == 0) return {p.base.vertex[f[(k + 1) % 3]], p.base.vertex[f[(k + 2) % 3]]};
+  return {-1, -1};
+}
+
+// Every property MAPS promises, on one mesh with its features.
+void expect_valid_maps(const Mesh& m, const Diagnosis& d, const Features& features, const Parameterization& p) {
+  const std::size_t nv = m.positions.size();
+  ASSERT_EQ(p.point.size(), nv);
+  EXPECT_EQ(count_inverted_triangles(m, p), 0u);
+  EXPECT_EQ(p.stats.removed + p.base.vertex.size(), nv);
+  EXPECT_TRUE(std::is_sorted(p.stats.level_vertices.rbegin(), p.stats.level_vertices.rend()));
+  const BaseTopology b = base_topology(p);
+  EXPECT_EQ(b.euler, d.euler_characteristic) << "the base domain has the mesh's topology";
+  EXPECT_EQ(b.boundary_loops, d.boundary_loop_lengths.size());
+  for (std::uint32_t v = 0; v < nv; ++v) {
+    const BasePoint& bp = p.point[v];
+    ASSERT_LT(bp.face, p.base.faces.size());
+    EXPECT_GE(std::min({bp.bary.x, bp.bary.y, bp.bary.z}), 0.0);
+    EXPECT_NEAR(bp.bary.x + bp.bary.y + bp.bary.z, 1.0, 1e-12);
+    if (p.base_vertex_of[v] >= 0) {
+      const auto& f = p.base.faces[bp.face];
+      const int k = f[0] == static_cast<std::uint32_t>(p.base_vertex_of[v]) ? 0 : f[1] == static_cast<std::uint32_t>(p.base_vertex_of[v]) ? 1 : 2;
+      ASSERT_EQ(f[k], static_cast<std::uint32_t>(p.base_vertex_of[v]));
+      EXPECT_EQ((k == 0 ? bp.bary.x : k == 1 ? bp.bary.y : bp.bary.z), 1.0);
+    }
+  }
+  // Boundary loops are base chains: every boundary vertex is a base vertex or lies on a base
+  // boundary edge.
+  const HalfedgeMesh& t = m.topology;
+  for (Vertex v : t.vertices()) {
+    if (!t.is_boundary(v) || p.base_vertex_of[v.idx] >= 0) continue;
+    const auto [a, c] = edge_of(p, v.idx);
+    ASSERT_GE(a, 0) << "boundary vertex " << v.idx << " is inside a base face";
+    EXPECT_TRUE(b.boundary_edges.contains({static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(c)}) ||
+                b.boundary_edges.contains({static_cast<std::uint32_t>(c), static_cast<std::uint32_t>(a)}))
+        << "boundary vertex " << v.idx << " lies on an interior base edge";
+  }
+  for (auto fp : features.points) EXPECT_GE(p.base_vertex_of[fp], 0) << "feature point " << fp;
+  // Feature lines are base chains: the line's base vertices are joined by base edges, and every
+  // line vertex between two of them lies on that edge.
+  for (const auto& line : features.lines) {
+    const auto& l = line.vertices;
+    EXPECT_GE(p.base_vertex_of[l.front()], 0);
+    EXPECT_GE(p.base_vertex_of[l.back()], 0);
+    std::size_t prev = 0;
+    for (std::size_t i = 1; i < l.size(); ++i) {
+      if (p.base_vertex_of[l[i]] < 0) continue;
+      const std::uint32_t a = l[prev], c = l[i];
+      EXPECT_TRUE(b.edges.contains(std::minmax(a, c))) << line.name << ": base vertices " << a << " and " << c << " are not joined";
+      for (std::size_t j = prev + 1; j < i; ++j) {
+        const auto e = edge_of(p, l[j]);
+        EXPECT_EQ(std::minmax<std::int64_t>(e.first, e.second), std::minmax<std::int64_t>(a, c)) << line.name << ": vertex " << l[j];
+      }
+      prev = i;
+    }
+  }
+}
+
+// A path of mesh edges from `start`, walking `steps` edges, each to the unvisited neighbour
+// farthest along `dir`, never entering `avoid`.
+FeatureLine walk_line(const Mesh& m, std::uint32_t start, Vec3 dir, int steps, const std::string& name,
+                      const std::vector<std::uint32_t>& avoid = {}) {
+  FeatureLine line{{start}, name};
+  std::set<std::uint32_t> seen(avoid.begin(), avoid.end());
+  seen.insert(start);
+  for (int s = 0; s < steps; ++s) {
+    std::uint32_t best = Handle<VertexTag>::invalid_index;
+    double best_d = -1e300;
+    m.topology.for_each_outgoing(Vertex(line.vertices.back()), [&](Halfedge h) {
+      const std::uint32_t w = m.topology.to_vertex(h).idx;
+      const double dd = dot(m.positions[w], dir);
+      if (!seen.contains(w) && dd > best_d) best_d = dd, best = w;
+    });
+    if (best == Handle<VertexTag>::invalid_index) break;
+    line.vertices.push_back(best);
+    seen.insert(best);
+  }
+  return line;
+}
+
+TEST(Maps, ValidOnRealMeshesWithoutFeatures) {
+  for (const char* file : {"cow.off", "armadillo.off", "knot1.off", "elephant.off", "mannequin-devil.off", "head.off"}) {
+    SCOPED_TRACE(file);
+    const LoadedMesh lm = load_mesh(data_mesh(file));
+    const Parameterization p = build_maps(lm.mesh);
+    EXPECT_LT(p.base.vertex.size(), lm.mesh.positions.size() / 10) << "the hierarchy reduces the mesh";
+    expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
+  }
+}
+
+TEST(Maps, KeepsFeaturePointsAndLines) {
+  for (const char* file : {"cow.off", "knot1.off", "elephant.off", "mannequin-devil.off"}) {
+    SCOPED_TRACE(file);
+    const LoadedMesh lm = load_mesh(data_mesh(file));
+    const Mesh& m = lm.mesh;
+    const auto n = static_cast<std::uint32_t>(m.positions.size());
+    Features f;
+    f.points = {n / 7, n / 3, (2 * n) / 3};
+    f.point_names = {"a", "b", "c"};
+    // Two lines: one open, and one starting at a feature point.
+    f.lines.push_back(walk_line(m, n / 2, {1, 0.2, 0.1}, 12, "east"));
+    f.lines.push_back(walk_line(m, n / 3, {0, 1, 0.3}, 8, "north"));
+    // Keep the lines apart (a crossing is an error, tested below).
+    std::set<std::uint32_t> first(f.lines[0].vertices.begin(), f.lines[0].vertices.end());
+    auto& second = f.lines[1].vertices;
+    for (std::size_t i = 1; i < second.size(); ++i)
+      if (first.contains(second[i])) {
+        second.resize(i);
+        break;
+      }
+    ASSERT_GE(second.size(), 2u);
+    const Parameterization p = build_maps(m, f);
+    expect_valid_maps(m, lm.diagnosis, f, p);
+  }
+}
+
+TEST(Maps, EveryVertexAFeatureKeepsTheMesh) {
+  const LoadedMesh lm = load_mesh(data_mesh("cactus.off"));
+  Features f;
+  for (std::uint32_t v = 0; v < lm.mesh.positions.size(); ++v) f.points.push_back(v);
+  const Parameterization p = build_maps(lm.mesh, f);
+  EXPECT_EQ(p.base.vertex.size(), lm.mesh.positions.size());
+  EXPECT_EQ(p.base.faces.size(), lm.mesh.topology.n_faces());
+  expect_valid_maps(lm.mesh, lm.diagnosis, f, p);
+}
+
+TEST(Maps, BaseSizeStopsTheHierarchy) {
+  const LoadedMesh lm = load_mesh(data_mesh("cow.off"));
+  const Parameterization p = build_maps(lm.mesh, {}, {.base_size = 500});
+  EXPECT_LE(p.base.vertex.size(), 500u);
+  EXPECT_GT(p.base.vertex.size(), 400u);
+  expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
+}
+
+TEST(Maps, FlatRegionsAreRemovedFirst) {
+  // A grid with a sharp bump: the first removals (stopped early by base_size) are all flat.
+  PolygonSoup s = test::grid(20, 20);
+  for (auto& q : s.positions) {
+    const double d2 = (q.x - 0.5) * (q.x - 0.5) + (q.y - 0.5) * (q.y - 0.5);
+    if (d2 < 0.04) q.z = 0.3 * std::exp(-d2 / 0.005);
+  }
+  const Diagnosis d = diagnose(s);
+  const Mesh m = build_mesh(s);
+  const Parameterization p = build_maps(m, {}, {.base_size = m.positions.size() - 40});
+  std::size_t removed = 0;
+  for (std::uint32_t v = 0; v < m.positions.size(); ++v) {
+    if (p.base_vertex_of[v] >= 0) continue;
+    ++removed;
+    const Vec3 q = m.positions[v];
+    EXPECT_GT((q.x - 0.5) * (q.x - 0.5) + (q.y - 0.5) * (q.y - 0.5), 0.06) << "vertex " << v << " on the bump went first";
+  }
+  EXPECT_EQ(removed, 40u);
+  expect_valid_maps(m, d, {}, build_maps(m));
+}
+
+TEST(Maps, BadFeaturesAreRefusedByName) {
+  const LoadedMesh lm = load_mesh(data_mesh("cow.off"));
+  const Mesh& m = lm.mesh;
+  auto message = [&](const Features& f) {
+    try {
+      validate_features(m, f);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  Features f;
+  f.points = {5, 999999};
+  f.point_names = {"nose", "tail"};
+  EXPECT_EQ(message(f), "feature point 'tail': vertex 999999 out of range (the mesh has 2904 vertices)");
+  f.points = {5, 5};
+  EXPECT_EQ(message(f), "feature point 'tail': vertex 5 is already feature point 'nose'");
+  f = {};
+  f.lines.push_back({{0, 1500}, "mouth"});
+  EXPECT_NE(message(f).find("feature line 'mouth': vertices 0 and 1500 are not joined by a mesh edge"), std::string::npos) << message(f);
+  const FeatureLine a = walk_line(m, 100, {1, 0, 0}, 10, "a");
+  FeatureLine b{{}, "b"};
+  // b crosses a at a's middle vertex: from one neighbour of it, through it, to another.
+  const std::uint32_t mid = a.vertices[5];
+  std::vector<std::uint32_t> nbrs;
+  m.topology.for_each_outgoing(Vertex(mid), [&](Halfedge h) { nbrs.push_back(m.topology.to_vertex(h).idx); });
+  for (auto x : nbrs)
+    if (x != a.vertices[4] && x != a.vertices[6] && b.vertices.empty()) b.vertices = {x, mid};
+  for (auto y : nbrs)
+    if (y != a.vertices[4] && y != a.vertices[6] && y != b.vertices[0] && b.vertices.size() == 2) b.vertices.push_back(y);
+  f.lines = {a, b};
+  EXPECT_NE(message(f).find("feature line 'b' crosses feature line 'a' at vertex " + std::to_string(mid)), std::string::npos) << message(f);
+  // Meeting at a shared end is fine.
+  FeatureLine c = walk_line(m, a.vertices.back(), {0, 1, 0}, 5, "c", a.vertices);
+  ASSERT_GE(c.vertices.size(), 3u);
+  f.lines = {a, c};
+  EXPECT_EQ(message(f), "accepted");
+  const Parameterization p = build_maps(m, f);
+  expect_valid_maps(m, lm.diagnosis, f, p);
+}
+
+}  // namespace
+}  // namespace meshmorph
