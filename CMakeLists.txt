@@ -26,6 +26,7 @@ add_library(meshmorph
   src/maps/priority.cpp
   src/maps/level_mesh.cpp
   src/maps/maps.cpp
+  src/maps/inverse.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp

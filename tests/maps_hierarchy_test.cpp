@@ -3,9 +3,11 @@
 // kept (points as base vertices, lines and boundary loops as base chains), bad features are refused.
 #include <algorithm>
 #include <map>
+#include <random>
 #include <set>
 
 #include "meshmorph/errors.h"
+#include "meshmorph/maps/inverse.h"
 #include "meshmorph/maps/maps.h"
 #include "test_meshes.h"
 
@@ -248,6 +250,51 @@ TEST(Maps, BadFeaturesAreRefusedByName) {
   EXPECT_EQ(message(f), "accepted");
   const Parameterization p = build_maps(m, f);
   expect_valid_maps(m, lm.diagnosis, f, p);
+}
+
+
+// Π⁻¹(Π(p)) = p within 1e-9 of the bounding-box diagonal, for every vertex and for random points
+// of every fine triangle; Π of a vertex through the index agrees with the hierarchy's Π.
+void expect_round_trips(const Mesh& m, const Parameterization& p) {
+  const ParameterizationIndex index(m, p);
+  EXPECT_GE(index.entries(), m.topology.n_faces());
+  const double tol = 1e-9 * m.bounding_box().diagonal();
+  double worst = 0;
+  for (std::uint32_t v = 0; v < m.positions.size(); ++v) {
+    const SurfacePoint s = index.to_surface(p.point[v]);
+    worst = std::max(worst, norm(index.position(s) - m.positions[v]));
+  }
+  EXPECT_LE(worst, tol) << "vertices";
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  worst = 0;
+  double worst_base = 0;
+  for (Face f : m.topology.faces()) {
+    double a = u(rng), b = u(rng);
+    if (a + b > 1) a = 1 - a, b = 1 - b;
+    const SurfacePoint s{f.idx, {1 - a - b, a, b}};
+    const BasePoint bp = index.to_base(s);
+    EXPECT_NEAR(bp.bary.x + bp.bary.y + bp.bary.z, 1.0, 1e-12);
+    worst = std::max(worst, norm(index.position(index.to_surface(bp)) - index.position(s)));
+    // A corner of the face: Π through the index matches the hierarchy's Π of that vertex.
+    const auto fv = m.topology.face_vertices(f);
+    const BasePoint corner = index.to_base({f.idx, {1, 0, 0}});
+    worst_base = std::max(worst_base, norm(index.base_position(corner) - index.base_position(p.point[fv[0].idx])));
+  }
+  EXPECT_LE(worst, tol) << "random surface points";
+  EXPECT_LE(worst_base, tol) << "Π of vertices";
+}
+
+TEST(Maps, InverseRoundTrips) {
+  for (const char* file : {"cow.off", "knot1.off", "elephant.off", "mannequin-devil.off", "head.off"}) {
+    SCOPED_TRACE(file);
+    const LoadedMesh lm = load_mesh(data_mesh(file));
+    expect_round_trips(lm.mesh, build_maps(lm.mesh));
+  }
+  const LoadedMesh cow = load_mesh(data_mesh("cow.off"));
+  Features f;
+  f.lines.push_back(walk_line(cow.mesh, 10, {1, 0, 0}, 15, "l"));
+  expect_round_trips(cow.mesh, build_maps(cow.mesh, f));
 }
 
 }  // namespace

@@ -35,4 +35,18 @@ int incircle(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
   return static_cast<int>(CGAL::side_of_oriented_circle(p(a), p(b), p(c), p(d)));
 }
 
+int orient_barycentric(Vec3 a, Vec3 b, Vec3 c) {
+  const double m1 = b.y * c.z - b.z * c.y, m2 = b.x * c.z - b.z * c.x, m3 = b.x * c.y - b.y * c.x;
+  const double det = a.x * m1 - a.y * m2 + a.z * m3;
+  const double permanent = std::abs(a.x) * (std::abs(b.y * c.z) + std::abs(b.z * c.y)) +
+                           std::abs(a.y) * (std::abs(b.x * c.z) + std::abs(b.z * c.x)) +
+                           std::abs(a.z) * (std::abs(b.x * c.y) + std::abs(b.y * c.x));
+  // Shewchuk's bound for a 3x3 determinant of doubles: (7 + 56 eps) eps times the permanent.
+  const double bound = 7.771561172376103e-16 * permanent;
+  if (det > bound) return 1;
+  if (-det > bound) return -1;
+  const K::Vector_3 u(a.x, a.y, a.z), v(b.x, b.y, b.z), w(c.x, c.y, c.z);
+  return static_cast<int>(K().orientation_3_object()(u, v, w));
+}
+
 }  // namespace meshmorph

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/predicates.h"
@@ -38,6 +39,20 @@ LevelMesh::LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>>
   for (const auto& f : faces) add_face(f);
   for (std::uint32_t p = 0; p < point_face_.size(); ++p)
     if (point_face_[p] != kNone) face_points_[point_face_[p]].push_back(p);
+}
+
+LevelMesh LevelMesh::from_parameterization(const Mesh& mesh, const Parameterization& param) {
+  const std::size_t nv = mesh.positions.size();
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  faces.reserve(param.base.faces.size());
+  for (const auto& f : param.base.faces) faces.push_back({param.base.vertex[f[0]], param.base.vertex[f[1]], param.base.vertex[f[2]]});
+  std::vector<char> alive(nv, 0);
+  for (auto v : param.base.vertex) alive[v] = 1;
+  std::vector<std::uint32_t> face(nv, kNone);
+  std::vector<Vec3> bary(nv);
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (!alive[v]) face[v] = param.point[v].face, bary[v] = param.point[v].bary;
+  return LevelMesh(mesh, std::move(faces), std::move(alive), std::move(face), std::move(bary));
 }
 
 void LevelMesh::link(std::uint32_t f) {
@@ -156,6 +171,27 @@ bool LevelMesh::has_edge(std::uint32_t a, std::uint32_t b) const {
   return false;
 }
 
+bool LevelMesh::is_boundary_edge(std::uint32_t a, std::uint32_t b) const {
+  int n = 0;
+  for (auto f : vertex_faces_[a]) {
+    const auto& t = faces_[f];
+    if (t[0] == b || t[1] == b || t[2] == b) ++n;
+  }
+  return n == 1;
+}
+
+double LevelMesh::expected_angle(std::uint32_t p) {
+  if (alive_[p]) {
+    const Fan& f = fan(p);
+    return f.angle.empty() ? 0.0 : f.angle.back();
+  }
+  const Vec3 b = point_bary_[p];
+  const auto& t = faces_[point_face_[p]];
+  for (int k = 0; k < 3; ++k)
+    if (b[k] == 0 && is_boundary_edge(t[(k + 1) % 3], t[(k + 2) % 3])) return std::numbers::pi;
+  return 2 * std::numbers::pi;
+}
+
 bool LevelMesh::has_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) const {
   for (auto f : vertex_faces_[a]) {
     const auto& t = faces_[f];
@@ -197,7 +233,39 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
 }
 
 int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
-  if (center) *center = kNone;
+  Chart c;
+  const int o = chart(t, c, false);
+  if (center) *center = c.center;
+  return o;
+}
+
+namespace {
+
+// The angle at a in the planar triangle (a, b, c).
+double corner_angle(Vec2 a, Vec2 b, Vec2 c) {
+  const Vec2 u = b - a, v = c - a;
+  return std::atan2(std::abs(cross(u, v)), dot(u, v));
+}
+
+void set_angles(LevelMesh::Chart& out, const Vec2 (&iso)[3]) {
+  for (int k = 0; k < 3; ++k) out.angle[k] = corner_angle(iso[k], iso[(k + 1) % 3], iso[(k + 2) % 3]);
+}
+
+}  // namespace
+
+std::array<Vec2, 3> LevelMesh::isometric_frame(std::uint32_t f) const {
+  const auto& t = faces_[f];
+  const Vec3 a = mesh_.positions[t[0]], b = mesh_.positions[t[1]], c = mesh_.positions[t[2]];
+  const double l01 = norm(b - a), l02 = norm(c - a);
+  const double x = dot(b - a, c - a) / l01;
+  return {Vec2{0, 0}, Vec2{l01, 0}, Vec2{x, std::sqrt(std::max(0.0, l02 * l02 - x * x))}};
+}
+
+int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
+  out.center = kNone;
+  out.faces.clear();
+  out.face_corners.clear();
+  auto unit = [](int s) { return s == 0 ? Vec2{0, 0} : s == 1 ? Vec2{1, 0} : Vec2{0, 1}; };
   const auto fv = mesh_.topology.face_vertices(t);
   const std::array<std::uint32_t, 3> p = {fv[0].idx, fv[1].idx, fv[2].idx};
   auto is_vertex = [&](int k) { return static_cast<bool>(alive_[p[k]]); };
@@ -205,33 +273,49 @@ int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
     const auto& tri = faces_[f];
     return tri[0] == v ? 0 : tri[1] == v ? 1 : tri[2] == v ? 2 : -1;
   };
+  // A single level face f holding every corner, with the corners' barycentric weights: the chart is
+  // the face's barycentric frame (exact orientation) and its isometric embedding (angles).
+  auto single_face = [&](std::uint32_t f, const Vec3 (&b)[3]) {
+    Vec2 iso[3];
+    const auto frame = isometric_frame(f);
+    for (int k = 0; k < 3; ++k) {
+      out.corner[k] = {b[k].y, b[k].z};
+      iso[k] = b[k].x * frame[0] + b[k].y * frame[1] + b[k].z * frame[2];
+    }
+    set_angles(out, iso);
+    if (with_faces) out.faces.push_back(f), out.face_corners.push_back({unit(0), unit(1), unit(2)});
+    return orient_barycentric(b[0], b[1], b[2]);
+  };
+  auto unit_bary = [](int s) { return Vec3{s == 0 ? 1.0 : 0.0, s == 1 ? 1.0 : 0.0, s == 2 ? 1.0 : 0.0}; };
 
-  // One face holds every corner: its barycentric coordinates are an affine chart.
   std::uint32_t f0 = kNone;
   for (int k = 0; k < 3 && f0 == kNone; ++k)
     if (!is_vertex(k)) f0 = point_face_[p[k]];
   if (f0 == kNone) {  // three level vertices: the level face they span, if any
     for (auto f : vertex_faces_[p[0]]) {
-      const int s1 = slot(f, p[1]), s2 = slot(f, p[2]);
-      if (s1 >= 0 && s2 >= 0) return (slot(f, p[0]) + 1) % 3 == s1 ? 1 : -1;
+      const int s0 = slot(f, p[0]), s1 = slot(f, p[1]), s2 = slot(f, p[2]);
+      if (s1 >= 0 && s2 >= 0) {
+        const Vec3 b[3] = {unit_bary(s0), unit_bary(s1), unit_bary(s2)};
+        return single_face(f, b);
+      }
     }
     return 0;
   }
   {
-    Vec2 q[3];
+    Vec3 b[3];
     bool same = true;
     for (int k = 0; k < 3 && same; ++k) {
       if (is_vertex(k)) {
-        const int s = slot(f0, p[k]);
-        if (s < 0) same = false;
-        else q[k] = s == 0 ? Vec2{0, 0} : s == 1 ? Vec2{1, 0} : Vec2{0, 1};
+        const int sl = slot(f0, p[k]);
+        if (sl < 0) same = false;
+        else b[k] = unit_bary(sl);
       } else if (point_face_[p[k]] != f0) {
         same = false;
       } else {
-        q[k] = {point_bary_[p[k]].y, point_bary_[p[k]].z};
+        b[k] = point_bary_[p[k]];
       }
     }
-    if (same) return orient2d(q[0], q[1], q[2]);
+    if (same) return single_face(f0, b);
   }
 
   // Otherwise the fan around a level vertex w common to every corner's face, unfolded isometrically
@@ -250,7 +334,7 @@ int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
     if (n == 0) return 0;
     const std::size_t nf = fan_w.faces.size();
     // Each corner as (first ray, weights on rays r and r+1): a face corner in fan face i weighs
-    // rays i and i+1; a vertex corner is a ray (or the centre).
+    // rays i and i+1; a vertex corner is a ray (or the centre, first ray -1).
     int first_ray[3];
     double w0[3], w1[3];
     for (int k = 0; k < 3; ++k) {
@@ -262,7 +346,6 @@ int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
         const auto it = std::find(fan_w.ring.begin(), fan_w.ring.end(), p[k]);
         first_ray[k] = static_cast<int>(it - fan_w.ring.begin());
         w0[k] = 1, w1[k] = 0;
-        // Of a boundary fan's end rays, or a ray reached only as the end of the last face, all is well.
       } else {
         const std::uint32_t g = point_face_[p[k]];
         const auto it = std::find(fan_w.faces.begin(), fan_w.faces.end(), g);
@@ -278,19 +361,19 @@ int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
     }
     // The arc: the faces from `start` on, as few as hold every corner (for a closed fan the start
     // is the corner ray that makes it shortest).
-    auto span_from = [&](std::size_t s) {
+    auto span_from = [&](std::size_t st) {
       std::size_t span = 0;
       for (int k = 0; k < 3; ++k) {
         if (first_ray[k] < 0) continue;
-        const std::size_t rel = (static_cast<std::size_t>(first_ray[k]) + n - s) % n;
+        const std::size_t rel = (static_cast<std::size_t>(first_ray[k]) + n - st) % n;
         span = std::max(span, rel + (is_vertex(k) ? 0 : 1));
       }
       return span;
     };
     std::size_t start = n, span = n + 2;
-    for (int s = 0; s < 3; ++s) {
-      if (first_ray[s] < 0) continue;
-      const auto st = static_cast<std::size_t>(first_ray[s]);
+    for (int sk = 0; sk < 3; ++sk) {
+      if (first_ray[sk] < 0) continue;
+      const auto st = static_cast<std::size_t>(first_ray[sk]);
       if (fan_w.boundary) {
         if (start == n || st < start) start = st;
         span = span_from(start);
@@ -299,7 +382,7 @@ int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
       }
     }
     if (start == n || span > nf) return 0;
-    if (center) *center = w;
+    out.center = w;
     // Rays before the start lie past the cut: a full turn on. Orientation does not mind that the
     // unfolding is not rotated to start at angle 0.
     auto ray_point = [&](std::size_t ray, bool wrapped) {
@@ -316,7 +399,45 @@ int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
       q[k] = w0[k] * ray_point(i, wrapped);
       if (w1[k] != 0) q[k] = q[k] + w1[k] * ray_point(i + 1, wrapped);
     }
-    return orient2d(q[0], q[1], q[2]);
+    for (int k = 0; k < 3; ++k) out.corner[k] = q[k];
+    set_angles(out, q);
+    // Corners on one ray of the fan (or its centre) are collinear, whatever the rounding says.
+    {
+      long ray = -2;
+      bool one_ray = true;
+      for (int k = 0; k < 3 && one_ray; ++k) {
+        if (first_ray[k] < 0) continue;
+        // A point weighing only ray i, or only ray i + 1, lies on that ray.
+        const long on = w1[k] == 0 ? first_ray[k] : w0[k] == 0 ? static_cast<long>((static_cast<std::size_t>(first_ray[k]) + 1) % n) : -1;
+        if (on < 0 || (ray != -2 && ray != on)) one_ray = false;
+        ray = on;
+      }
+      if (one_ray) return 0;
+    }
+    const int o = orient2d(q[0], q[1], q[2]);
+    if (o <= 0) return o;
+    // A valid chart holds no level vertex strictly inside the triangle: the centre (unless it is
+    // a corner) and the arc's rays are fine vertices with triangles of their own.
+    auto inside = [&](Vec2 x) { return orient2d(q[0], q[1], x) > 0 && orient2d(q[1], q[2], x) > 0 && orient2d(q[2], q[0], x) > 0; };
+    if (inside({0, 0})) return 0;
+    for (std::size_t d = 0; d <= span; ++d) {
+      const std::size_t i = (start + d) % n;
+      if (inside(ray_point(i, !fan_w.boundary && i < start))) return 0;
+    }
+    if (with_faces)
+      for (std::size_t d = 0; d < span; ++d) {
+        const std::size_t i = (start + d) % n;
+        const bool wrapped = !fan_w.boundary && i < start;
+        const std::uint32_t g = fan_w.faces[i];
+        std::array<Vec2, 3> c;
+        for (int s2 = 0; s2 < 3; ++s2) {
+          const std::uint32_t x = faces_[g][s2];
+          c[s2] = x == w ? Vec2{0, 0} : x == fan_w.ring[i] ? ray_point(i, wrapped) : ray_point(i + 1, wrapped);
+        }
+        out.faces.push_back(g);
+        out.face_corners.push_back(c);
+      }
+    return o;
   }
   return 0;
 }

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "meshmorph/geometry/vec.h"
+#include "meshmorph/maps/maps.h"
 #include "meshmorph/mesh/mesh.h"
 
 namespace meshmorph::detail {
@@ -21,6 +22,9 @@ class LevelMesh {
   /// vertex its face and barycentric weights.
   LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>> faces, std::vector<char> alive,
             std::vector<std::uint32_t> point_face, std::vector<Vec3> point_bary);
+
+  /// The base level of a parameterization.
+  static LevelMesh from_parameterization(const Mesh& mesh, const Parameterization& param);
 
   const Mesh& mesh() const { return mesh_; }
   bool alive(std::uint32_t v) const { return alive_[v]; }
@@ -51,10 +55,28 @@ class LevelMesh {
   void clear_face_points(std::uint32_t f) { face_points_[f].clear(); }
   void restore_point(std::uint32_t p, std::uint32_t face, Vec3 bary) { point_face_[p] = face, point_bary_[p] = bary; }
 
+  /// The base domain's total angle at a fine vertex: the cone angle at a level vertex (the sum of
+  /// its faces' angles), π on a boundary edge, 2π elsewhere. A valid parameterization has the angles
+  /// of the fine triangles at the vertex, in their charts, sum to this.
+  double expected_angle(std::uint32_t p);
+  bool is_boundary_edge(std::uint32_t a, std::uint32_t b) const;
+
   /// Orientation of fine face t in its base chart: +1 positive, 0 degenerate or no chart, -1
   /// inverted. `center`, if given, receives the level vertex whose fan the chart unfolds (kNone
   /// when the chart is a single face): the chart changes when that fan does.
   int chart_orientation(Face t, std::uint32_t* center = nullptr);
+
+  /// The chart of fine face t: its corners' positions and, with `with_faces`, the level faces the
+  /// chart covers with their corners' positions in it (for one face: its barycentric frame).
+  struct Chart {
+    std::uint32_t center = kNone;
+    Vec2 corner[3];
+    double angle[3];  // the angles at the corners in the isometric chart
+    std::vector<std::uint32_t> faces;
+    std::vector<std::array<Vec2, 3>> face_corners;
+  };
+  /// Returns the orientation as chart_orientation does; `out` is filled when it is not 0.
+  int chart(Face t, Chart& out, bool with_faces);
 
  private:
   struct Fan {
@@ -66,6 +88,7 @@ class LevelMesh {
     std::vector<Vec2> dir, dir_wrapped;  // #ring + 1: unit vectors at angle[i] and angle[i] + total
   };
   const Fan& fan(std::uint32_t w);
+  std::array<Vec2, 3> isometric_frame(std::uint32_t f) const;
   void touch(std::uint32_t v) { ++version_[v]; }
   void link(std::uint32_t f);
   void unlink(std::uint32_t f);

@@ -1,6 +1,7 @@
 #include "meshmorph/maps/maps.h"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <string>
 
@@ -27,7 +28,15 @@ class Hierarchy {
   Hierarchy(const Mesh& mesh, const Features& features, const MapsOptions& options)
       : mesh_(mesh), options_(options), level_(mesh), role_(mesh.positions.size(), Role::free),
         line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
-        stamp_(mesh.topology.n_faces(), 0), center_(mesh.topology.n_faces(), kNone), centered_(mesh.positions.size()) {
+        stamp_(mesh.topology.n_faces(), 0), center_(mesh.topology.n_faces(), kNone), centered_(mesh.positions.size()),
+        angle_(mesh.topology.n_faces()), pending_slot_(mesh.topology.n_faces(), 0), vertex_stamp_(mesh.positions.size(), 0) {
+    for (Face f : mesh.topology.faces()) {
+      const auto v = mesh.topology.face_vertices(f);
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 a = mesh.positions[v[k].idx], b = mesh.positions[v[(k + 1) % 3].idx], c = mesh.positions[v[(k + 2) % 3].idx];
+        angle_[f.idx][k] = std::atan2(norm(cross(b - a, c - a)), dot(b - a, c - a));
+      }
+    }
     const HalfedgeMesh& t = mesh.topology;
     for (Vertex v : t.vertices())
       if (t.is_boundary(v)) role_[v.idx] = Role::boundary;
@@ -272,13 +281,15 @@ class Hierarchy {
   bool charts_valid() {
     ++stamp_value_;
     pending_.clear();
+    pending_angles_.clear();
     const HalfedgeMesh& t = mesh_.topology;
     auto check = [&](Face f) {
       if (stamp_[f.idx] == stamp_value_) return true;
       stamp_[f.idx] = stamp_value_;
-      std::uint32_t c = kNone;
-      if (level_.chart_orientation(f, &c) <= 0) return false;
-      if (c != center_[f.idx]) pending_.push_back({f.idx, c});
+      if (level_.chart(f, chart_, false) <= 0) return false;
+      if (chart_.center != center_[f.idx]) pending_.push_back({f.idx, chart_.center});
+      pending_slot_[f.idx] = static_cast<std::uint32_t>(pending_angles_.size());
+      pending_angles_.push_back({f.idx, {chart_.angle[0], chart_.angle[1], chart_.angle[2]}});
       return true;
     };
     auto check_around = [&](std::uint32_t p) {
@@ -302,6 +313,25 @@ class Hierarchy {
       }
       list.resize(keep);
     }
+    // Winding: at every corner of a re-charted triangle, the angles of the fine triangles around it
+    // add up to the base domain's angle there. With every triangle positive this makes Π a local
+    // homeomorphism: no two fine triangles overlap.
+    for (std::size_t i = 0; i < pending_angles_.size(); ++i) {
+      const auto fv = t.face_vertices(Face(pending_angles_[i].first));
+      for (Vertex v : fv) {
+        if (vertex_stamp_[v.idx] == stamp_value_) continue;
+        vertex_stamp_[v.idx] = stamp_value_;
+        double sum = 0;
+        t.for_each_outgoing(v, [&](Halfedge h) {
+          if (t.is_boundary(h)) return;
+          const Face g = t.face(h);
+          const auto gv = t.face_vertices(g);
+          const int k = gv[0] == v ? 0 : gv[1] == v ? 1 : 2;
+          sum += stamp_[g.idx] == stamp_value_ ? pending_angles_[pending_slot_[g.idx]].second[k] : angle_[g.idx][k];
+        });
+        if (std::abs(sum - level_.expected_angle(v.idx)) > 1e-6) return false;
+      }
+    }
     return true;
   }
 
@@ -310,6 +340,7 @@ class Hierarchy {
       center_[f] = c;
       if (c != kNone) centered_[c].push_back(f);
     }
+    for (const auto& [f, a] : pending_angles_) angle_[f] = a;
   }
 
   struct Move {
@@ -329,6 +360,10 @@ class Hierarchy {
   std::vector<std::uint32_t> center_;                 // #F fine: the fan its chart unfolds, or kNone
   std::vector<std::vector<std::uint32_t>> centered_;  // #V: fine faces whose chart is its fan (may hold stale ones)
   std::vector<std::pair<std::uint32_t, std::uint32_t>> pending_;
+  std::vector<std::array<double, 3>> angle_;  // #F fine: the angles at its corners in its chart
+  std::vector<std::pair<std::uint32_t, std::array<double, 3>>> pending_angles_;
+  std::vector<std::uint32_t> pending_slot_, vertex_stamp_;
+  detail::LevelMesh::Chart chart_;
   MapsStats stats_;
   // Scratch reused across removals.
   std::vector<std::uint32_t> ring_, ring_faces_, new_faces_;
@@ -396,20 +431,28 @@ Parameterization build_maps(const Mesh& mesh, const Features& features, const Ma
 }
 
 std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param) {
-  const std::size_t nv = mesh.positions.size();
-  std::vector<std::array<std::uint32_t, 3>> faces;
-  for (const auto& f : param.base.faces) faces.push_back({param.base.vertex[f[0]], param.base.vertex[f[1]], param.base.vertex[f[2]]});
-  std::vector<char> alive(nv, 0);
-  for (auto v : param.base.vertex) alive[v] = 1;
-  std::vector<std::uint32_t> face(nv, kNone);
-  std::vector<Vec3> bary(nv);
-  for (std::uint32_t v = 0; v < nv; ++v)
-    if (!alive[v]) face[v] = param.point[v].face, bary[v] = param.point[v].bary;
-  LevelMesh level(mesh, std::move(faces), std::move(alive), std::move(face), std::move(bary));
-  std::size_t inverted = 0;
-  for (Face f : mesh.topology.faces())
-    if (level.chart_orientation(f) <= 0) ++inverted;
-  return inverted;
+  LevelMesh level = LevelMesh::from_parameterization(mesh, param);
+  const HalfedgeMesh& t = mesh.topology;
+  std::vector<char> bad(t.n_faces(), 0);
+  std::vector<double> angle_sum(mesh.positions.size(), 0.0);
+  LevelMesh::Chart chart;
+  for (Face f : t.faces()) {
+    if (level.chart(f, chart, false) <= 0) {
+      bad[f.idx] = 1;
+      continue;
+    }
+    const auto v = t.face_vertices(f);
+    for (int k = 0; k < 3; ++k) angle_sum[v[k].idx] += chart.angle[k];
+  }
+  // A vertex whose triangles do not wind once around it in the base domain (overlap) makes its
+  // triangles count too.
+  for (Vertex v : t.vertices()) {
+    if (std::abs(angle_sum[v.idx] - level.expected_angle(v.idx)) <= 1e-6) continue;
+    t.for_each_outgoing(v, [&](Halfedge h) {
+      if (!t.is_boundary(h)) bad[t.face(h).idx] = 1;
+    });
+  }
+  return static_cast<std::size_t>(std::count(bad.begin(), bad.end(), 1));
 }
 
 }  // namespace meshmorph

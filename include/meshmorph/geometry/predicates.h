@@ -13,4 +13,9 @@ int orient2d(Vec2 a, Vec2 b, Vec2 c);
 /// Precondition: orient2d(a, b, c) > 0.
 int incircle(Vec2 a, Vec2 b, Vec2 c, Vec2 d);
 
+/// The sign of det[a; b; c] for barycentric (or homogeneous) coordinates: +1 when the three
+/// points are counter-clockwise in the triangle they refer to, 0 when collinear (e.g. all on one
+/// edge: a zero weight in every row makes the determinant exactly 0). Exact.
+int orient_barycentric(Vec3 a, Vec3 b, Vec3 c);
+
 }  // namespace meshmorph

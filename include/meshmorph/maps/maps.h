@@ -75,7 +75,10 @@ Parameterization build_maps(const Mesh& mesh, const Features& features = {}, con
 /// repeated, a line is not a path of mesh edges, or two lines share a vertex other than a common end.
 void validate_features(const Mesh& mesh, const Features& features);
 
-/// The number of fine triangles that are inverted or degenerate in their base-domain chart. The
+/// The number of fine triangles that are inverted, degenerate or overlapping others in their
+/// base-domain chart: a triangle counts when its chart orientation is not positive, when its
+/// chart holds a base vertex strictly inside, or when at one of its corners the fine triangles'
+/// angles do not add up to the base domain's angle there (they wind around it more than once). The
 /// chart of a fine triangle is the isometric unfolding of the base faces its corners lie in: one
 /// face's own plane, or the fan around a base vertex common to all of them unfolded along the
 /// shortest arc that holds them, every face of the arc holding a corner (../shared/DESIGN.md,

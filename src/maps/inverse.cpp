@@ -1,0 +1,123 @@
+#include "meshmorph/maps/inverse.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "level_mesh.h"
+#include "meshmorph/errors.h"
+
+namespace meshmorph {
+namespace {
+
+// Barycentric weights of x in the triangle (a, b, c), in doubles.
+Vec3 weights(Vec2 x, Vec2 a, Vec2 b, Vec2 c) {
+  const double d = cross(b - a, c - a);
+  return {cross(b - x, c - x) / d, cross(c - x, a - x) / d, cross(a - x, b - x) / d};
+}
+
+Vec3 clamp_normalize(Vec3 w) {
+  w = {std::max(w.x, 0.0), std::max(w.y, 0.0), std::max(w.z, 0.0)};
+  return w / (w.x + w.y + w.z);
+}
+
+double min3(Vec3 w) { return std::min({w.x, w.y, w.z}); }
+
+}  // namespace
+
+ParameterizationIndex::ParameterizationIndex(const Mesh& mesh, const Parameterization& param) : mesh_(mesh), param_(param) {
+  const std::size_t nf = mesh.topology.n_faces(), nb = param.base.faces.size();
+  // Level face ids of the rebuilt base level are the base face ids (added in order).
+  detail::LevelMesh level = detail::LevelMesh::from_parameterization(mesh, param);
+  detail::LevelMesh::Chart chart;
+  fine_begin_.assign(nf + 1, 0);
+  entries_.reserve(nf + nf / 8);
+  for (Face t : mesh.topology.faces()) {
+    fine_begin_[t.idx] = static_cast<std::uint32_t>(entries_.size());
+    if (level.chart(t, chart, true) <= 0) throw InvariantError("Π⁻¹ index: fine face " + std::to_string(t.idx) + " has no valid chart");
+    for (std::size_t i = 0; i < chart.faces.size(); ++i) {
+      const auto& c = chart.face_corners[i];
+      Entry e{t.idx, chart.faces[i], {}};
+      // The chart point x is c0 + w1 (c1 - c0) + w2 (c2 - c0) in the base face's frame.
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 w = weights(chart.corner[k], c[0], c[1], c[2]);
+        e.corner[k] = {w.y, w.z};
+      }
+      entries_.push_back(e);
+    }
+  }
+  fine_begin_[nf] = static_cast<std::uint32_t>(entries_.size());
+
+  // Bucket grids: about two entries per cell.
+  std::vector<std::uint32_t> per_face(nb, 0);
+  for (const auto& e : entries_) ++per_face[e.base_face];
+  grid_size_.resize(nb);
+  grid_first_cell_.assign(nb + 1, 0);
+  for (std::size_t b = 0; b < nb; ++b) {
+    grid_size_[b] = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::ceil(std::sqrt(per_face[b] / 2.0))));
+    grid_first_cell_[b + 1] = grid_first_cell_[b] + grid_size_[b] * grid_size_[b];
+  }
+  auto cells_of = [&](const Entry& e, auto&& fn) {
+    const std::uint32_t k = grid_size_[e.base_face];
+    double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+    for (const Vec2& c : e.corner) {
+      lo[0] = std::min(lo[0], c.x), hi[0] = std::max(hi[0], c.x);
+      lo[1] = std::min(lo[1], c.y), hi[1] = std::max(hi[1], c.y);
+    }
+    constexpr double eps = 1e-9;  // a triangle touching the face at a corner or edge, up to rounding
+    if (hi[0] < -eps || hi[1] < -eps || lo[0] > 1 + eps || lo[1] > 1 + eps) return;
+    auto cell = [&](double x) { return std::min<std::uint32_t>(k - 1, static_cast<std::uint32_t>(std::clamp(x, 0.0, 1.0) * k)); };
+    for (std::uint32_t j = cell(lo[1]); j <= cell(hi[1]); ++j)
+      for (std::uint32_t i = cell(lo[0]); i <= cell(hi[0]); ++i) fn(grid_first_cell_[e.base_face] + j * k + i);
+  };
+  cell_begin_.assign(grid_first_cell_[nb] + 1, 0);
+  for (const auto& e : entries_) cells_of(e, [&](std::uint32_t c) { ++cell_begin_[c + 1]; });
+  for (std::size_t c = 0; c + 1 < cell_begin_.size(); ++c) cell_begin_[c + 1] += cell_begin_[c];
+  cell_entries_.resize(cell_begin_.back());
+  std::vector<std::uint32_t> fill(cell_begin_.begin(), cell_begin_.end() - 1);
+  for (std::uint32_t i = 0; i < entries_.size(); ++i) cells_of(entries_[i], [&](std::uint32_t c) { cell_entries_[fill[c]++] = i; });
+}
+
+BasePoint ParameterizationIndex::to_base(SurfacePoint p) const {
+  double best = -1e300;
+  BasePoint out;
+  for (std::uint32_t i = fine_begin_[p.face]; i < fine_begin_[p.face + 1]; ++i) {
+    const Entry& e = entries_[i];
+    const Vec2 x = p.bary.x * e.corner[0] + p.bary.y * e.corner[1] + p.bary.z * e.corner[2];
+    const Vec3 w{1 - x.x - x.y, x.x, x.y};
+    if (min3(w) > best) best = min3(w), out = {e.base_face, w};
+  }
+  out.bary = clamp_normalize(out.bary);
+  return out;
+}
+
+SurfacePoint ParameterizationIndex::to_surface(BasePoint b) const {
+  const Vec2 x{b.bary.y, b.bary.z};
+  const std::uint32_t k = grid_size_[b.face];
+  const auto ci = std::min<std::uint32_t>(k - 1, static_cast<std::uint32_t>(std::clamp(x.x, 0.0, 1.0) * k));
+  const auto cj = std::min<std::uint32_t>(k - 1, static_cast<std::uint32_t>(std::clamp(x.y, 0.0, 1.0) * k));
+  const std::uint32_t cell = grid_first_cell_[b.face] + cj * k + ci;
+  double best = -1e300;
+  SurfacePoint out;
+  for (std::uint32_t i = cell_begin_[cell]; i < cell_begin_[cell + 1]; ++i) {
+    const Entry& e = entries_[cell_entries_[i]];
+    const Vec3 w = weights(x, e.corner[0], e.corner[1], e.corner[2]);
+    if (min3(w) > best) best = min3(w), out = {e.fine_face, w};
+    if (best >= 0) break;
+  }
+  MM_ASSERT(best > -1e-6, "Π⁻¹: no fine triangle over base point");
+  out.bary = clamp_normalize(out.bary);
+  return out;
+}
+
+Vec3 ParameterizationIndex::position(SurfacePoint p) const {
+  const auto v = mesh_.topology.face_vertices(Face(p.face));
+  return p.bary.x * mesh_.positions[v[0].idx] + p.bary.y * mesh_.positions[v[1].idx] + p.bary.z * mesh_.positions[v[2].idx];
+}
+
+Vec3 ParameterizationIndex::base_position(BasePoint b) const {
+  const auto& f = param_.base.faces[b.face];
+  return b.bary.x * mesh_.positions[param_.base.vertex[f[0]]] + b.bary.y * mesh_.positions[param_.base.vertex[f[1]]] +
+         b.bary.z * mesh_.positions[param_.base.vertex[f[2]]];
+}
+
+}  // namespace meshmorph
