@@ -27,6 +27,8 @@ class LevelMesh {
   static LevelMesh from_parameterization(const Mesh& mesh, const Parameterization& param);
 
   const Mesh& mesh() const { return mesh_; }
+  /// Bumped whenever the faces at v change.
+  std::uint32_t version(std::uint32_t v) const { return version_[v]; }
   bool alive(std::uint32_t v) const { return alive_[v]; }
   std::size_t alive_count() const { return alive_count_; }
   bool face_alive(std::uint32_t f) const { return face_alive_[f]; }

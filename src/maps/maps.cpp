@@ -29,14 +29,9 @@ class Hierarchy {
       : mesh_(mesh), options_(options), level_(mesh), role_(mesh.positions.size(), Role::free),
         line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
         stamp_(mesh.topology.n_faces(), 0), center_(mesh.topology.n_faces(), kNone), centered_(mesh.positions.size()),
-        angle_(mesh.topology.n_faces()), pending_slot_(mesh.topology.n_faces(), 0), vertex_stamp_(mesh.positions.size(), 0) {
-    for (Face f : mesh.topology.faces()) {
-      const auto v = mesh.topology.face_vertices(f);
-      for (int k = 0; k < 3; ++k) {
-        const Vec3 a = mesh.positions[v[k].idx], b = mesh.positions[v[(k + 1) % 3].idx], c = mesh.positions[v[(k + 2) % 3].idx];
-        angle_[f.idx][k] = std::atan2(norm(cross(b - a, c - a)), dot(b - a, c - a));
-      }
-    }
+        angle_(mesh.topology.n_faces()), angle_valid_(mesh.topology.n_faces(), 0),
+        pending_slot_(mesh.topology.n_faces(), 0), vertex_stamp_(mesh.positions.size(), 0),
+        move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0) {
     const HalfedgeMesh& t = mesh.topology;
     for (Vertex v : t.vertices())
       if (t.is_boundary(v)) role_[v.idx] = Role::boundary;
@@ -132,10 +127,28 @@ class Hierarchy {
  private:
   bool done() const { return options_.base_size > 0 && level_.alive_count() <= options_.base_size; }
 
+  // A fingerprint of everything a removal of v depends on: the versions of v and its ring
+  // vertices (bumped whenever their faces change). A refused removal is not retried until it changes.
+  std::uint64_t fingerprint(std::uint32_t v) const {
+    std::uint64_t h = level_.version(v) * 0x9E3779B97F4A7C15ull;
+    for (auto r : ring_) h = (h ^ (level_.version(r) + r)) * 0xBF58476D1CE4E5B9ull;
+    return h;
+  }
+
   // Removes v if every check passes; leaves ring_ holding v's ring either way.
   bool try_remove(std::uint32_t v) {
     bool boundary = false;
     if (!level_.ring(v, ring_, ring_faces_, boundary)) return false;
+    const std::uint64_t fp = fingerprint(v);
+    if (refused_[v] == fp) return false;  // nothing changed since the last refusal
+    if (!remove(v, boundary)) {
+      refused_[v] = fingerprint(v);
+      return false;
+    }
+    return true;
+  }
+
+  bool remove(std::uint32_t v, bool boundary) {
     const std::size_t k = ring_.size();
     if (k > options_.max_valence) return ++stats_.refused_valence, false;
     if (role_[v] == Role::boundary && !boundary) return false;  // cannot happen in a valid level
@@ -188,6 +201,7 @@ class Hierarchy {
         if ((!ring_edge || closing) && level_.has_edge(ring_[a], ring_[b])) return ++stats_.refused_link, false;
       }
     if (k == 3 && !boundary && level_.has_face(ring_[0], ring_[1], ring_[2])) return ++stats_.refused_link, false;
+    removed_ = v;
 
     // Where the points of the old faces (and v itself) land: flattened linearly in their old face,
     // located in the new triangles.
@@ -276,16 +290,39 @@ class Hierarchy {
 
   // Every fine triangle whose chart may have changed is positive in it: those with a corner that
   // moved (v and the points of its old faces) or at a ring vertex, and those unfolded around a ring
-  // vertex, whose fan changed. Any other chart lies in faces that did not change. The charts' new centres are kept
-  // in pending_ until the removal is committed.
+  // vertex, whose fan changed. Any other chart lies in faces that did not change. A triangle whose
+  // three corners moved from one old face into one new face is skipped: the move is affine and
+  // orientation-preserving on it. The charts' new centres are kept in pending_ until the removal
+  // is committed.
   bool charts_valid() {
     ++stamp_value_;
     pending_.clear();
     pending_angles_.clear();
+    pending_invalid_.clear();
     const HalfedgeMesh& t = mesh_.topology;
+    for (std::uint32_t i = 0; i < moved_.size(); ++i) {
+      move_stamp_[moved_[i].point] = stamp_value_;
+      move_index_[moved_[i].point] = i;
+    }
+    auto affine_move = [&](Face f) {
+      const auto fv = t.face_vertices(f);
+      std::uint32_t old_face = kNone, new_face = kNone;
+      for (Vertex x : fv) {
+        if (move_stamp_[x.idx] != stamp_value_) return false;
+        const Move& m = moved_[move_index_[x.idx]];
+        if (m.point == removed_ || (old_face != kNone && (m.old_face != old_face || m.local_face != new_face))) return false;
+        old_face = m.old_face, new_face = m.local_face;
+      }
+      return true;
+    };
     auto check = [&](Face f) {
       if (stamp_[f.idx] == stamp_value_) return true;
       stamp_[f.idx] = stamp_value_;
+      if (affine_move(f)) {
+        pending_slot_[f.idx] = kNone;
+        pending_invalid_.push_back(f.idx);  // its cached angles are stale once committed
+        return true;
+      }
       if (level_.chart(f, chart_, false) <= 0) return false;
       if (chart_.center != center_[f.idx]) pending_.push_back({f.idx, chart_.center});
       pending_slot_[f.idx] = static_cast<std::uint32_t>(pending_angles_.size());
@@ -297,12 +334,13 @@ class Hierarchy {
       t.for_each_outgoing(Vertex(p), [&](Halfedge h) { ok = ok && (t.is_boundary(h) || check(t.face(h))); });
       return ok;
     };
-    for (const auto& m : moved_)
-      if (!check_around(m.point)) return false;
-    // A triangle with a ring vertex as a corner may now have another chart centre (new edges
-    // between ring vertices).
+    // Folds show first next to the hole's boundary: at v and at the ring vertices (whose triangles
+    // may also have a new chart centre, through new edges between ring vertices).
+    if (!check_around(removed_)) return false;
     for (auto w : ring_)
       if (!check_around(w)) return false;
+    for (const auto& m : moved_)
+      if (!check_around(m.point)) return false;
     for (auto w : ring_) {
       auto& list = centered_[w];
       std::size_t keep = 0;
@@ -322,14 +360,30 @@ class Hierarchy {
         if (vertex_stamp_[v.idx] == stamp_value_) continue;
         vertex_stamp_[v.idx] = stamp_value_;
         double sum = 0;
+        bool ok = true;
         t.for_each_outgoing(v, [&](Halfedge h) {
-          if (t.is_boundary(h)) return;
+          if (!ok || t.is_boundary(h)) return;
           const Face g = t.face(h);
           const auto gv = t.face_vertices(g);
           const int k = gv[0] == v ? 0 : gv[1] == v ? 1 : 2;
-          sum += stamp_[g.idx] == stamp_value_ ? pending_angles_[pending_slot_[g.idx]].second[k] : angle_[g.idx][k];
+          if (stamp_[g.idx] == stamp_value_) {
+            if (pending_slot_[g.idx] == kNone) {  // moved affinely: chart it now, as it will be
+              if (level_.chart(g, chart_, false) <= 0) return void(ok = false);
+              pending_slot_[g.idx] = static_cast<std::uint32_t>(pending_angles_.size());
+              pending_angles_.push_back({g.idx, {chart_.angle[0], chart_.angle[1], chart_.angle[2]}});
+            }
+            sum += pending_angles_[pending_slot_[g.idx]].second[k];
+          } else {
+            // Untouched by this removal: the cache holds its angles, or they are computed now.
+            if (!angle_valid_[g.idx]) {
+              if (level_.chart(g, chart_, false) <= 0) return void(ok = false);
+              angle_[g.idx] = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
+              angle_valid_[g.idx] = 1;
+            }
+            sum += angle_[g.idx][k];
+          }
         });
-        if (std::abs(sum - level_.expected_angle(v.idx)) > 1e-6) return false;
+        if (!ok || std::abs(sum - level_.expected_angle(v.idx)) > 1e-6) return false;
       }
     }
     return true;
@@ -340,7 +394,8 @@ class Hierarchy {
       center_[f] = c;
       if (c != kNone) centered_[c].push_back(f);
     }
-    for (const auto& [f, a] : pending_angles_) angle_[f] = a;
+    for (auto f : pending_invalid_) angle_valid_[f] = 0;
+    for (const auto& [f, a] : pending_angles_) angle_[f] = a, angle_valid_[f] = 1;
   }
 
   struct Move {
@@ -360,9 +415,13 @@ class Hierarchy {
   std::vector<std::uint32_t> center_;                 // #F fine: the fan its chart unfolds, or kNone
   std::vector<std::vector<std::uint32_t>> centered_;  // #V: fine faces whose chart is its fan (may hold stale ones)
   std::vector<std::pair<std::uint32_t, std::uint32_t>> pending_;
-  std::vector<std::array<double, 3>> angle_;  // #F fine: the angles at its corners in its chart
   std::vector<std::pair<std::uint32_t, std::array<double, 3>>> pending_angles_;
-  std::vector<std::uint32_t> pending_slot_, vertex_stamp_;
+  std::vector<std::array<double, 3>> angle_;  // #F fine: angles at its corners in its chart, where valid
+  std::vector<char> angle_valid_;
+  std::vector<std::uint32_t> pending_invalid_;
+  std::vector<std::uint32_t> pending_slot_, vertex_stamp_, move_stamp_, move_index_;
+  std::uint32_t removed_ = kNone;  // the vertex being removed
+  std::vector<std::uint64_t> refused_;  // #V: fingerprint at the last refusal
   detail::LevelMesh::Chart chart_;
   MapsStats stats_;
   // Scratch reused across removals.
