@@ -122,43 +122,41 @@ bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vec
   const std::size_t n = vf.size();
   ring.clear();
   faces.clear();
-  if (n == 0) return false;
-  // Face (v, a, b) continues at the face (v, b, c): find, per face, the one that follows it.
-  std::uint32_t start = kNone;
-  auto corners = [&](std::uint32_t f) {
-    const auto& t = faces_[f];
+  if (n == 0 || n > 64) return false;
+  // Face i is (v, a[i], b[i]); it continues at the face whose a is its b.
+  std::uint32_t a[64], b[64];
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& t = faces_[vf[i]];
     const int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
-    return std::pair{t[(k + 1) % 3], t[(k + 2) % 3]};
-  };
-  // A face whose first ring vertex is no other face's second starts a boundary fan.
-  for (std::size_t i = 0; i < n && start == kNone; ++i) {
-    const std::uint32_t a = corners(vf[i]).first;
-    bool is_second = false;
-    for (std::size_t j = 0; j < n; ++j)
-      if (corners(vf[j]).second == a) is_second = true;
-    if (!is_second) start = static_cast<std::uint32_t>(i);
+    a[i] = t[(k + 1) % 3], b[i] = t[(k + 2) % 3];
   }
-  boundary = start != kNone;
+  // A face whose a is no face's b starts a boundary fan.
+  std::size_t start = n;
+  for (std::size_t i = 0; i < n && start == n; ++i) {
+    bool is_b = false;
+    for (std::size_t j = 0; j < n && !is_b; ++j) is_b = b[j] == a[i];
+    if (!is_b) start = i;
+  }
+  boundary = start != n;
   if (!boundary) start = 0;
-  std::uint32_t f = vf[start];
+  std::size_t i = start;
   for (std::size_t step = 0; step < n; ++step) {
-    const auto [a, b] = corners(f);
-    ring.push_back(a);
-    faces.push_back(f);
-    std::uint32_t next = kNone;
-    for (std::size_t j = 0; j < n; ++j)
-      if (corners(vf[j]).first == b) next = vf[j];
+    ring.push_back(a[i]);
+    faces.push_back(vf[i]);
+    std::size_t next = n;
+    for (std::size_t j = 0; j < n && next == n; ++j)
+      if (a[j] == b[i]) next = j;
     if (step + 1 == n) {
       if (boundary) {
-        if (next != kNone) return false;
-        ring.push_back(b);
-      } else if (next != faces.front()) {
+        if (next != n) return false;
+        ring.push_back(b[i]);
+      } else if (next != start) {
         return false;
       }
       break;
     }
-    if (next == kNone) return false;
-    f = next;
+    if (next == n) return false;
+    i = next;
   }
   return true;
 }
@@ -179,6 +177,8 @@ bool LevelMesh::is_boundary_edge(std::uint32_t a, std::uint32_t b) const {
   }
   return n == 1;
 }
+
+bool LevelMesh::is_boundary_vertex(std::uint32_t v) { return fan(v).boundary; }
 
 double LevelMesh::expected_angle(std::uint32_t p) {
   if (alive_[p]) {
@@ -263,6 +263,7 @@ std::array<Vec2, 3> LevelMesh::isometric_frame(std::uint32_t f) const {
 
 int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
   out.center = kNone;
+  out.arc_size = 0;
   out.faces.clear();
   out.face_corners.clear();
   auto unit = [](int s) { return s == 0 ? Vec2{0, 0} : s == 1 ? Vec2{1, 0} : Vec2{0, 1}; };
@@ -280,7 +281,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     const auto frame = isometric_frame(f);
     for (int k = 0; k < 3; ++k) {
       out.corner[k] = {b[k].y, b[k].z};
-      iso[k] = b[k].x * frame[0] + b[k].y * frame[1] + b[k].z * frame[2];
+      iso[k] = out.position[k] = b[k].x * frame[0] + b[k].y * frame[1] + b[k].z * frame[2];
     }
     set_angles(out, iso);
     if (with_faces) out.faces.push_back(f), out.face_corners.push_back({unit(0), unit(1), unit(2)});
@@ -319,7 +320,8 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
   }
 
   // Otherwise the fan around a level vertex w common to every corner's face, unfolded isometrically
-  // along the shortest arc that holds the corners. w: the lowest-numbered vertex that qualifies.
+  // along the shortest arc that holds the corners. w: the lowest-numbered vertex that qualifies (a
+  // corner at a level vertex must be w or one of its neighbours).
   std::array<std::uint32_t, 3> cand = faces_[f0];
   std::sort(cand.begin(), cand.end());
   for (std::uint32_t w : cand) {
@@ -383,6 +385,8 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     }
     if (start == n || span > nf) return 0;
     out.center = w;
+    out.arc_size = span;
+    for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_w.faces[(start + d) % n];
     // Rays before the start lie past the cut: a full turn on. Orientation does not mind that the
     // unfolding is not rotated to start at angle 0.
     auto ray_point = [&](std::size_t ray, bool wrapped) {
@@ -399,7 +403,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
       q[k] = w0[k] * ray_point(i, wrapped);
       if (w1[k] != 0) q[k] = q[k] + w1[k] * ray_point(i + 1, wrapped);
     }
-    for (int k = 0; k < 3; ++k) out.corner[k] = q[k];
+    for (int k = 0; k < 3; ++k) out.corner[k] = out.position[k] = q[k];
     set_angles(out, q);
     // Corners on one ray of the fan (or its centre) are collinear, whatever the rounding says.
     {

@@ -43,6 +43,7 @@ class LevelMesh {
   /// HalfedgeMesh::ring). False if its faces do not form one fan.
   bool ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const;
   bool has_edge(std::uint32_t a, std::uint32_t b) const;
+  bool is_boundary_vertex(std::uint32_t v);
   bool has_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) const;
 
   // Editing, for the hierarchy. Killed faces keep their slot and point list until released.
@@ -73,7 +74,11 @@ class LevelMesh {
   struct Chart {
     std::uint32_t center = kNone;
     Vec2 corner[3];
-    double angle[3];  // the angles at the corners in the isometric chart
+    double angle[3];    // the angles at the corners in the isometric chart
+    static constexpr std::size_t kArc = 4;
+    std::uint32_t arc[kArc];   // a fan chart's faces in order (the first kArc of them)
+    std::size_t arc_size = 0;  // how many faces the fan chart unfolds (0 for a single face)
+    Vec2 position[3];   // the corners in an isometric chart (corner[] may be a barycentric frame)
     std::vector<std::uint32_t> faces;
     std::vector<std::array<Vec2, 3>> face_corners;
   };

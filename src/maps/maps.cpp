@@ -29,7 +29,7 @@ class Hierarchy {
       : mesh_(mesh), options_(options), level_(mesh), role_(mesh.positions.size(), Role::free),
         line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
         stamp_(mesh.topology.n_faces(), 0), center_(mesh.topology.n_faces(), kNone), centered_(mesh.positions.size()),
-        angle_(mesh.topology.n_faces()), angle_valid_(mesh.topology.n_faces(), 0),
+        arc_(mesh.topology.n_faces()), angle_(mesh.topology.n_faces()), angle_valid_(mesh.topology.n_faces(), 0),
         pending_slot_(mesh.topology.n_faces(), 0), vertex_stamp_(mesh.positions.size(), 0),
         move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0) {
     const HalfedgeMesh& t = mesh.topology;
@@ -289,8 +289,8 @@ class Hierarchy {
   }
 
   // Every fine triangle whose chart may have changed is positive in it: those with a corner that
-  // moved (v and the points of its old faces) or at a ring vertex, and those unfolded around a ring
-  // vertex, whose fan changed. Any other chart lies in faces that did not change. A triangle whose
+  // moved (v and the points of its old faces), those unfolded around a ring vertex (whose fan
+  // changed), and fan-charted ones at a ring vertex. Any other chart lies in faces that did not change. A triangle whose
   // three corners moved from one old face into one new face is skipped: the move is affine and
   // orientation-preserving on it. The charts' new centres are kept in pending_ until the removal
   // is committed.
@@ -299,6 +299,8 @@ class Hierarchy {
     pending_.clear();
     pending_angles_.clear();
     pending_invalid_.clear();
+    pending_arcs_.clear();
+    changed_.clear();
     const HalfedgeMesh& t = mesh_.topology;
     for (std::uint32_t i = 0; i < moved_.size(); ++i) {
       move_stamp_[moved_[i].point] = stamp_value_;
@@ -321,12 +323,23 @@ class Hierarchy {
       if (affine_move(f)) {
         pending_slot_[f.idx] = kNone;
         pending_invalid_.push_back(f.idx);  // its cached angles are stale once committed
-        return true;
+        return true;  // an affine move of a whole fan keeps every winding
       }
       if (level_.chart(f, chart_, false) <= 0) return false;
       if (chart_.center != center_[f.idx]) pending_.push_back({f.idx, chart_.center});
+      if (chart_.center != kNone) {
+        Arc a;
+        a.size = static_cast<std::uint8_t>(std::min<std::size_t>(chart_.arc_size, 255));
+        for (std::size_t d = 0; d < chart_.arc_size && d < Arc::kMax; ++d) a.face[d] = chart_.arc[d];
+        pending_arcs_.push_back({f.idx, a});
+      }
+      const std::array<double, 3> angles = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
+      // Only triangles whose angles changed can change a vertex's winding.
+      const bool same = angle_valid_[f.idx] && std::abs(angle_[f.idx][0] - angles[0]) < 1e-12 &&
+                        std::abs(angle_[f.idx][1] - angles[1]) < 1e-12 && std::abs(angle_[f.idx][2] - angles[2]) < 1e-12;
       pending_slot_[f.idx] = static_cast<std::uint32_t>(pending_angles_.size());
-      pending_angles_.push_back({f.idx, {chart_.angle[0], chart_.angle[1], chart_.angle[2]}});
+      pending_angles_.push_back({f.idx, angles});
+      if (!same) changed_.push_back(f.idx);
       return true;
     };
     auto check_around = [&](std::uint32_t p) {
@@ -334,19 +347,52 @@ class Hierarchy {
       t.for_each_outgoing(Vertex(p), [&](Halfedge h) { ok = ok && (t.is_boundary(h) || check(t.face(h))); });
       return ok;
     };
-    // Folds show first next to the hole's boundary: at v and at the ring vertices (whose triangles
-    // may also have a new chart centre, through new edges between ring vertices).
+    // Folds show first next to the hole's boundary, at v.
     if (!check_around(removed_)) return false;
-    for (auto w : ring_)
-      if (!check_around(w)) return false;
     for (const auto& m : moved_)
       if (!check_around(m.point)) return false;
+    // A fan-charted triangle at a ring vertex may have a new centre: new edges between ring
+    // vertices let a lower-numbered vertex qualify. (A single-face chart whose corners did not
+    // move keeps its face.)
+    diagonal_.clear();
+    for (const auto& tri : tris_)
+      for (int e = 0; e < 3; ++e) {
+        const std::uint32_t a = tri[e], b = tri[(e + 1) % 3];
+        if ((a + 1) % ring_.size() != b && (b + 1) % ring_.size() != a) diagonal_.push_back({ring_[a], ring_[b]});
+      }
+    for (auto w : ring_) {
+      bool ok = true;
+      t.for_each_outgoing(Vertex(w), [&](Halfedge h) {
+        if (!ok || t.is_boundary(h) || center_[t.face(h).idx] == kNone) return;
+        // Recheck when a new edge joins w to a vertex of one of the triangle's corner faces.
+        const auto fv = t.face_vertices(t.face(h));
+        bool affected = false;
+        for (const auto& [x, y] : diagonal_) {
+          const std::uint32_t other = x == w ? y : y == w ? x : kNone;
+          if (other == kNone) continue;
+          for (Vertex c : fv)
+            if (!level_.alive(c.idx)) {
+              const auto& face = level_.face(level_.point_face(c.idx));
+              affected = affected || face[0] == other || face[1] == other || face[2] == other;
+            }
+        }
+        if (affected) ok = check(t.face(h));
+      });
+      if (!ok) return false;
+    }
     for (auto w : ring_) {
       auto& list = centered_[w];
       std::size_t keep = 0;
+      const std::size_t fan_faces = level_.vertex_faces(w).size();
       for (auto f : list) {
         if (center_[f] != w) continue;  // stale: re-centred since
         list[keep++] = f;
+        // The chart is the unfolding of its arc's faces: unchanged while they all live and the arc
+        // stays the shortest way round (boundary fans have one way only).
+        const Arc& a = arc_[f];
+        bool unchanged = a.size <= Arc::kMax && (level_.is_boundary_vertex(w) || 2u * a.size + 1 <= fan_faces);
+        for (std::size_t d = 0; d < a.size && d < Arc::kMax && unchanged; ++d) unchanged = level_.face_alive(a.face[d]);
+        if (unchanged) continue;
         if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
       }
       list.resize(keep);
@@ -354,8 +400,8 @@ class Hierarchy {
     // Winding: at every corner of a re-charted triangle, the angles of the fine triangles around it
     // add up to the base domain's angle there. With every triangle positive this makes Π a local
     // homeomorphism: no two fine triangles overlap.
-    for (std::size_t i = 0; i < pending_angles_.size(); ++i) {
-      const auto fv = t.face_vertices(Face(pending_angles_[i].first));
+    for (auto changed : changed_) {
+      const auto fv = t.face_vertices(Face(changed));
       for (Vertex v : fv) {
         if (vertex_stamp_[v.idx] == stamp_value_) continue;
         vertex_stamp_[v.idx] = stamp_value_;
@@ -395,6 +441,7 @@ class Hierarchy {
       if (c != kNone) centered_[c].push_back(f);
     }
     for (auto f : pending_invalid_) angle_valid_[f] = 0;
+    for (const auto& [f, a] : pending_arcs_) arc_[f] = a;
     for (const auto& [f, a] : pending_angles_) angle_[f] = a, angle_valid_[f] = 1;
   }
 
@@ -416,6 +463,15 @@ class Hierarchy {
   std::vector<std::vector<std::uint32_t>> centered_;  // #V: fine faces whose chart is its fan (may hold stale ones)
   std::vector<std::pair<std::uint32_t, std::uint32_t>> pending_;
   std::vector<std::pair<std::uint32_t, std::array<double, 3>>> pending_angles_;
+  struct Arc {
+    static constexpr std::size_t kMax = detail::LevelMesh::Chart::kArc;
+    std::uint8_t size = 0;
+    std::uint32_t face[kMax];
+  };
+  std::vector<Arc> arc_;  // #F fine: the faces a fan chart unfolds
+  std::vector<std::pair<std::uint32_t, Arc>> pending_arcs_;
+  std::vector<std::uint32_t> changed_;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> diagonal_;
   std::vector<std::array<double, 3>> angle_;  // #F fine: angles at its corners in its chart, where valid
   std::vector<char> angle_valid_;
   std::vector<std::uint32_t> pending_invalid_;
@@ -487,6 +543,62 @@ Parameterization build_maps(const Mesh& mesh, const Features& features, const Ma
   Hierarchy h(mesh, features, options);
   h.run();
   return h.result();
+}
+
+Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {
+  LevelMesh level = LevelMesh::from_parameterization(mesh, param);
+  const HalfedgeMesh& t = mesh.topology;
+  struct Sample {
+    double weight, angle, area_ratio;
+  };
+  std::vector<Sample> samples;
+  samples.reserve(t.n_faces());
+  LevelMesh::Chart chart;
+  double fine_area = 0, base_area = 0;
+  for (Face f : t.faces()) {
+    if (level.chart(f, chart, false) <= 0) continue;
+    const auto v = t.face_vertices(f);
+    const Vec3 a = mesh.positions[v[0].idx], b = mesh.positions[v[1].idx], c = mesh.positions[v[2].idx];
+    // The fine triangle embedded isometrically: p0 = 0, p1 on the x-axis.
+    const double l1 = norm(b - a);
+    const double px = dot(b - a, c - a) / l1, py = norm(cross(b - a, c - a)) / l1;
+    const Vec2 e1 = chart.position[1] - chart.position[0], e2 = chart.position[2] - chart.position[0];
+    // J = [e1 e2] · [[l1 px] [0 py]]^-1
+    const double j00 = e1.x / l1, j10 = e1.y / l1;
+    const double j01 = (e2.x - px * j00) / py, j11 = (e2.y - px * j10) / py;
+    const double det = j00 * j11 - j01 * j10;
+    const double fro = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11;
+    const double disc = std::sqrt(std::max(0.0, fro * fro - 4 * det * det));
+    const double s1 = std::sqrt((fro + disc) / 2), s2 = std::sqrt(std::max(0.0, (fro - disc) / 2));
+    const double area = 0.5 * l1 * py;
+    fine_area += area;
+    base_area += area * det;
+    samples.push_back({area, s2 > 0 ? s1 / s2 : 1e300, det});
+  }
+  Distortion d;
+  if (samples.empty() || !(fine_area > 0)) return d;
+  const double scale = base_area / fine_area;
+  auto summarize = [&](auto value, double& mean, double& p95, double& max) {
+    std::vector<std::pair<double, double>> vw;
+    for (const auto& s : samples) vw.push_back({value(s), s.weight});
+    std::sort(vw.begin(), vw.end());
+    double acc = 0;
+    mean = 0;
+    for (const auto& [x, w] : vw) mean += x * w;
+    mean /= fine_area;
+    p95 = vw.back().first;
+    for (const auto& [x, w] : vw) {
+      acc += w;
+      if (acc >= 0.95 * fine_area) {
+        p95 = x;
+        break;
+      }
+    }
+    max = vw.back().first;
+  };
+  summarize([](const Sample& s) { return s.angle; }, d.angle_mean, d.angle_p95, d.angle_max);
+  summarize([&](const Sample& s) { return std::abs(std::log(s.area_ratio / scale)); }, d.area_mean, d.area_p95, d.area_max);
+  return d;
 }
 
 std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param) {

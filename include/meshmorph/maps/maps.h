@@ -75,6 +75,16 @@ Parameterization build_maps(const Mesh& mesh, const Features& features = {}, con
 /// repeated, a line is not a path of mesh edges, or two lines share a vertex other than a common end.
 void validate_features(const Mesh& mesh, const Features& features);
 
+/// How far Π is from an isometry, over the fine triangles (weights: their areas). For each triangle
+/// the linear map J from the triangle to its base chart (both isometric) has singular values
+/// σ1 >= σ2: the angle distortion is σ1/σ2 (1: conformal), the area distortion |log(det J / s)|,
+/// with s the ratio of the base domain's total area to the mesh's (0: area-preserving up to scale).
+struct Distortion {
+  double angle_mean = 0, angle_p95 = 0, angle_max = 0;
+  double area_mean = 0, area_p95 = 0, area_max = 0;
+};
+Distortion measure_distortion(const Mesh& mesh, const Parameterization& param);
+
 /// The number of fine triangles that are inverted, degenerate or overlapping others in their
 /// base-domain chart: a triangle counts when its chart orientation is not positive, when its
 /// chart holds a base vertex strictly inside, or when at one of its corners the fine triangles'
