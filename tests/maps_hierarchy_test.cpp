@@ -141,8 +141,13 @@ TEST(Maps, ValidOnRealMeshesWithoutFeatures) {
     SCOPED_TRACE(file);
     const LoadedMesh lm = load_mesh(data_mesh(file));
     const Parameterization p = build_maps(lm.mesh);
-    EXPECT_LT(p.base.vertex.size(), lm.mesh.positions.size() / 10) << "the hierarchy reduces the mesh";
+    EXPECT_LT(p.base.vertex.size(), lm.mesh.positions.size() / 8) << "the hierarchy reduces the mesh";
+    EXPECT_LE(p.base.vertex.size(), std::max<std::size_t>(default_base_size(lm.mesh.positions.size()), 200));
     expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
+    // As coarse as the checks allow.
+    const Parameterization coarse = build_maps(lm.mesh, {}, {.base_size = 1});
+    EXPECT_LE(coarse.base.vertex.size(), p.base.vertex.size());
+    expect_valid_maps(lm.mesh, lm.diagnosis, {}, coarse);
   }
 }
 
@@ -208,7 +213,7 @@ TEST(Maps, FlatRegionsAreRemovedFirst) {
     EXPECT_GT((q.x - 0.5) * (q.x - 0.5) + (q.y - 0.5) * (q.y - 0.5), 0.06) << "vertex " << v << " on the bump went first";
   }
   EXPECT_EQ(removed, 40u);
-  expect_valid_maps(m, d, {}, build_maps(m));
+  expect_valid_maps(m, d, {}, build_maps(m, {}, {.base_size = 1}));
 }
 
 TEST(Maps, BadFeaturesAreRefusedByName) {
@@ -290,6 +295,7 @@ TEST(Maps, InverseRoundTrips) {
     SCOPED_TRACE(file);
     const LoadedMesh lm = load_mesh(data_mesh(file));
     expect_round_trips(lm.mesh, build_maps(lm.mesh));
+    expect_round_trips(lm.mesh, build_maps(lm.mesh, {}, {.base_size = 1}));
   }
   const LoadedMesh cow = load_mesh(data_mesh("cow.off"));
   Features f;

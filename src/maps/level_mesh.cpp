@@ -83,7 +83,9 @@ std::uint32_t LevelMesh::add_face(std::array<std::uint32_t, 3> f) {
     faces_.push_back(f);
     face_alive_.push_back(1);
     face_points_.emplace_back();
+    frames_.emplace_back();
   }
+  frames_[id] = compute_frame(id);
   link(id);
   return id;
 }
@@ -247,13 +249,16 @@ double corner_angle(Vec2 a, Vec2 b, Vec2 c) {
   return std::atan2(std::abs(cross(u, v)), dot(u, v));
 }
 
+// The third angle of a planar triangle is π minus the others (one atan2 less).
 void set_angles(LevelMesh::Chart& out, const Vec2 (&iso)[3]) {
-  for (int k = 0; k < 3; ++k) out.angle[k] = corner_angle(iso[k], iso[(k + 1) % 3], iso[(k + 2) % 3]);
+  out.angle[0] = corner_angle(iso[0], iso[1], iso[2]);
+  out.angle[1] = corner_angle(iso[1], iso[2], iso[0]);
+  out.angle[2] = std::max(0.0, std::numbers::pi - out.angle[0] - out.angle[1]);
 }
 
 }  // namespace
 
-std::array<Vec2, 3> LevelMesh::isometric_frame(std::uint32_t f) const {
+std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
   const auto& t = faces_[f];
   const Vec3 a = mesh_.positions[t[0]], b = mesh_.positions[t[1]], c = mesh_.positions[t[2]];
   const double l01 = norm(b - a), l02 = norm(c - a);
@@ -278,7 +283,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
   // the face's barycentric frame (exact orientation) and its isometric embedding (angles).
   auto single_face = [&](std::uint32_t f, const Vec3 (&b)[3]) {
     Vec2 iso[3];
-    const auto frame = isometric_frame(f);
+    const auto& frame = frames_[f];
     for (int k = 0; k < 3; ++k) {
       out.corner[k] = {b[k].y, b[k].z};
       iso[k] = out.position[k] = b[k].x * frame[0] + b[k].y * frame[1] + b[k].z * frame[2];

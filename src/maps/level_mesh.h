@@ -95,13 +95,14 @@ class LevelMesh {
     std::vector<Vec2> dir, dir_wrapped;  // #ring + 1: unit vectors at angle[i] and angle[i] + total
   };
   const Fan& fan(std::uint32_t w);
-  std::array<Vec2, 3> isometric_frame(std::uint32_t f) const;
+  std::array<Vec2, 3> compute_frame(std::uint32_t f) const;
   void touch(std::uint32_t v) { ++version_[v]; }
   void link(std::uint32_t f);
   void unlink(std::uint32_t f);
 
   const Mesh& mesh_;
   std::vector<std::array<std::uint32_t, 3>> faces_;
+  std::vector<std::array<Vec2, 3>> frames_;  // each face embedded isometrically in the plane
   std::vector<char> face_alive_;
   std::vector<std::vector<std::uint32_t>> face_points_;
   std::vector<std::uint32_t> free_faces_;

@@ -538,9 +538,13 @@ void validate_features(const Mesh& mesh, const Features& features) {
   }
 }
 
+std::size_t default_base_size(std::size_t vertices) { return std::clamp<std::size_t>(vertices / 64, 100, 2000); }
+
 Parameterization build_maps(const Mesh& mesh, const Features& features, const MapsOptions& options) {
   validate_features(mesh, features);
-  Hierarchy h(mesh, features, options);
+  MapsOptions o = options;
+  if (o.base_size == 0) o.base_size = default_base_size(mesh.positions.size());
+  Hierarchy h(mesh, features, o);
   h.run();
   return h.result();
 }

@@ -40,7 +40,7 @@ struct BaseDomain {
 };
 
 struct MapsOptions {
-  std::size_t base_size = 0;     // stop when a level has at most this many vertices; 0: as coarse as allowed
+  std::size_t base_size = 0;     // stop when a level has at most this many vertices; 0: default_base_size(); 1: as coarse as allowed
   double lambda = 0.5;           // priority weight of area against curvature (MAPS' λ)
   std::size_t max_valence = 16;  // vertices of higher valence are not removed at that level
 };
@@ -64,6 +64,10 @@ struct Parameterization {
   std::vector<std::int32_t> base_vertex_of;  // #V: the base vertex a Mesh vertex is, or -1
   MapsStats stats;
 };
+
+/// The default base size: 1/64 of the vertices, at least 100 and at most 2000 (on bunny00, 37.7k
+/// vertices, it gives 589 base vertices at a mean angle distortion of 1.05; see docs/maps.md).
+std::size_t default_base_size(std::size_t vertices);
 
 /// Builds the MAPS hierarchy of `mesh`, keeping `features`; boundary loops act as feature lines.
 /// Every removal is refused that would break the link condition, change the topology, fold the
