@@ -16,6 +16,8 @@ include(cmake/warnings.cmake)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 
 # The library: one folder per pipeline stage (see docs/design.md).
 add_library(meshmorph
@@ -27,6 +29,7 @@ add_library(meshmorph
   src/maps/level_mesh.cpp
   src/maps/maps.cpp
   src/maps/inverse.cpp
+  src/maps/feature_file.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp
@@ -39,17 +42,20 @@ add_library(meshmorph
   src/io/ply_mesh.cpp
   src/io/stl.cpp
   src/io/json.cpp
+  src/io/render.cpp
 )
 add_library(meshmorph::meshmorph ALIAS meshmorph)
 target_include_directories(meshmorph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(meshmorph PUBLIC cxx_std_20)
-target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL)
+target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL PkgConfig::STB)
 meshmorph_warnings(meshmorph)
 
 add_executable(meshmorph_cli
   apps/cli/main.cpp
   apps/cli/cmd_info.cpp
   apps/cli/cmd_check.cpp
+  apps/cli/cmd_maps.cpp
+  apps/cli/cmd_render.cpp
 )
 set_target_properties(meshmorph_cli PROPERTIES OUTPUT_NAME meshmorph)
 target_link_libraries(meshmorph_cli PRIVATE meshmorph CLI11::CLI11)

@@ -302,3 +302,84 @@ TEST_F(CliTest, HelpVersionAndUsageErrors) {
 
 }  // namespace
 }  // namespace meshmorph
+
+namespace meshmorph {
+namespace {
+
+class MapsCliTest : public CliTest {};
+
+TEST_F(MapsCliTest, WritesBaseDomainPictureAndReport) {
+  const std::string base = (dir_ / "base.obj").string(), viz = (dir_ / "viz.ply").string(), report = (dir_ / "r.json").string();
+  const auto r = run_cli({"maps", data_mesh("cow.off").string(), "-o", base, "--viz", viz, "--report", report});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("0 fine triangles inverted or overlapping"), std::string::npos) << r.out;
+  std::ifstream in(report);
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["inverted_triangles"], 0);
+  EXPECT_EQ(j["fine"]["faces"], 5804);
+  EXPECT_GT(j["levels"].size(), 3u);
+  EXPECT_LT(j["distortion"]["angle"]["mean"].get<double>(), 2.0);
+  PolygonSoup b = read_soup(base);
+  EXPECT_EQ(b.positions.size(), j["base"]["vertices"].get<std::size_t>());
+  EXPECT_EQ(diagnose(b).genus, 0);
+  const PolygonSoup v = read_soup(viz);
+  EXPECT_TRUE(v.has_colors());
+  EXPECT_EQ(v.triangles.size(), 5804u);
+  // The picture of it.
+  const std::string png = (dir_ / "viz.png").string();
+  const auto pr = run_cli({"render", viz, "-o", png, "--size", "64x48"});
+  ASSERT_EQ(pr.exit_code, 0) << pr.err;
+  std::ifstream pin(png, std::ios::binary);
+  std::string header(24, '\0');
+  pin.read(header.data(), 24);
+  EXPECT_EQ(header.substr(1, 3), "PNG");
+  EXPECT_EQ(static_cast<unsigned char>(header[19]), 64u);  // width, big endian
+  EXPECT_EQ(static_cast<unsigned char>(header[23]), 48u);
+  expect_bad_input({"render", viz, "-o", png, "--size", "big"}, "--size", 0, "--size must be WIDTHxHEIGHT");
+}
+
+TEST_F(MapsCliTest, KeepsFeaturesFromTheFeaturesFile) {
+  // Vertex 0 and its first two neighbours in file order make a line on the target side.
+  const LoadedMesh cow = load_mesh(data_mesh("cow.off"));
+  std::vector<std::uint32_t> nb;
+  cow.mesh.topology.for_each_outgoing(Vertex(0), [&](Halfedge h) { nb.push_back(cow.mesh.topology.to_vertex(h).idx); });
+  const std::string features = file("f.json", "{\"points\": [{\"source\": 100, \"target\": 200, \"name\": \"nose\"},\n"
+                                               "            {\"source_xyz\": [0.5, 0, 0], \"target\": 300}],\n"
+                                               " \"lines\": [{\"source\": [0, " + std::to_string(nb[0]) + "], \"target\": [" +
+                                                   std::to_string(nb[0]) + ", 0, " + std::to_string(nb[1]) + "], \"name\": \"mouth\"}]}\n");
+  const std::string base = (dir_ / "base.obj").string(), report = (dir_ / "r.json").string();
+  for (const char* side : {"source", "target"}) {
+    const auto r = run_cli({"maps", data_mesh("cow.off").string(), "--features", features, "--side", side, "-o", base, "--report", report});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::ifstream in(report);
+    const auto j = nlohmann::json::parse(in);
+    EXPECT_EQ(j["features"]["points"], 2);
+    EXPECT_EQ(j["features"]["lines"], 1);
+    EXPECT_EQ(j["inverted_triangles"], 0);
+    const PolygonSoup b = read_soup(base);
+    const Vec3 p100 = cow.mesh.positions[side == std::string("source") ? 100 : 200];
+    EXPECT_NE(std::find(b.positions.begin(), b.positions.end(), p100), b.positions.end()) << "the feature point is a base vertex";
+  }
+}
+
+TEST_F(MapsCliTest, BadFeaturesExitTwoNamingTheFeature) {
+  const std::string cow = data_mesh("cow.off").string(), base = (dir_ / "base.obj").string();
+  std::string f = file("range.json", "{\"points\": [{\"source\": 5, \"target\": 6}, {\"source\": 99999, \"target\": 7, \"name\": \"tail\"}]}");
+  expect_bad_input({"maps", cow, "--features", f, "-o", base}, f, 0, "feature point 'tail': vertex 99999 out of range");
+  f = file("dup.json", "{\"points\": [{\"source\": 5, \"target\": 6, \"name\": \"a\"}, {\"source\": 5, \"target\": 7, \"name\": \"b\"}]}");
+  expect_bad_input({"maps", cow, "--features", f, "-o", base}, f, 0, "feature point 'b': vertex 5 is already feature point 'a'");
+  f = file("path.json", "{\"lines\": [{\"source\": [0, 1500], \"target\": [1, 2], \"name\": \"brow\"}]}");
+  expect_bad_input({"maps", cow, "--features", f, "-o", base}, f, 0, "feature line 'brow': vertices 0 and 1500 are not joined by a mesh edge");
+  f = file("syntax.json", "{\"points\": [\n  {\"source\": 5, \"target\": 6},\n  {\"source\": 7 \"target\": 8}\n]}");
+  expect_bad_input({"maps", cow, "--features", f, "-o", base}, f, 3, "invalid JSON");
+  f = file("shape.json", "{\"points\": [{\"source\": -4, \"target\": 6}]}");
+  expect_bad_input({"maps", cow, "--features", f, "-o", base}, f, 0, "feature point 0: expected a vertex id");
+  f = file("key.json", "{\"pointz\": []}");
+  expect_bad_input({"maps", cow, "--features", f, "-o", base}, f, 0, "unknown key \"pointz\"");
+  // An output over the input is refused before any work.
+  expect_bad_input({"maps", cow, "-o", cow}, cow, 0, "refusing to write over the input file");
+  expect_bad_input({"maps", cow, "-o", (dir_ / "no" / "base.obj").string()}, (dir_ / "no" / "base.obj").string(), 0, "does not exist");
+}
+
+}  // namespace
+}  // namespace meshmorph

@@ -16,6 +16,12 @@ namespace {
 
 using test::data_mesh;
 
+MapsOptions sized(std::size_t base_size) {
+  MapsOptions o;
+  o.base_size = base_size;
+  return o;
+}
+
 struct BaseTopology {
   long euler;
   std::size_t boundary_loops;
@@ -145,7 +151,7 @@ TEST(Maps, ValidOnRealMeshesWithoutFeatures) {
     EXPECT_LE(p.base.vertex.size(), std::max<std::size_t>(default_base_size(lm.mesh.positions.size()), 200));
     expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
     // As coarse as the checks allow.
-    const Parameterization coarse = build_maps(lm.mesh, {}, {.base_size = 1});
+    const Parameterization coarse = build_maps(lm.mesh, {}, sized(1));
     EXPECT_LE(coarse.base.vertex.size(), p.base.vertex.size());
     expect_valid_maps(lm.mesh, lm.diagnosis, {}, coarse);
   }
@@ -189,7 +195,7 @@ TEST(Maps, EveryVertexAFeatureKeepsTheMesh) {
 
 TEST(Maps, BaseSizeStopsTheHierarchy) {
   const LoadedMesh lm = load_mesh(data_mesh("cow.off"));
-  const Parameterization p = build_maps(lm.mesh, {}, {.base_size = 500});
+  const Parameterization p = build_maps(lm.mesh, {}, sized(500));
   EXPECT_LE(p.base.vertex.size(), 500u);
   EXPECT_GT(p.base.vertex.size(), 400u);
   expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
@@ -204,7 +210,7 @@ TEST(Maps, FlatRegionsAreRemovedFirst) {
   }
   const Diagnosis d = diagnose(s);
   const Mesh m = build_mesh(s);
-  const Parameterization p = build_maps(m, {}, {.base_size = m.positions.size() - 40});
+  const Parameterization p = build_maps(m, {}, sized(m.positions.size() - 40));
   std::size_t removed = 0;
   for (std::uint32_t v = 0; v < m.positions.size(); ++v) {
     if (p.base_vertex_of[v] >= 0) continue;
@@ -213,7 +219,7 @@ TEST(Maps, FlatRegionsAreRemovedFirst) {
     EXPECT_GT((q.x - 0.5) * (q.x - 0.5) + (q.y - 0.5) * (q.y - 0.5), 0.06) << "vertex " << v << " on the bump went first";
   }
   EXPECT_EQ(removed, 40u);
-  expect_valid_maps(m, d, {}, build_maps(m, {}, {.base_size = 1}));
+  expect_valid_maps(m, d, {}, build_maps(m, {}, sized(1)));
 }
 
 TEST(Maps, BadFeaturesAreRefusedByName) {
@@ -295,7 +301,7 @@ TEST(Maps, InverseRoundTrips) {
     SCOPED_TRACE(file);
     const LoadedMesh lm = load_mesh(data_mesh(file));
     expect_round_trips(lm.mesh, build_maps(lm.mesh));
-    expect_round_trips(lm.mesh, build_maps(lm.mesh, {}, {.base_size = 1}));
+    expect_round_trips(lm.mesh, build_maps(lm.mesh, {}, sized(1)));
   }
   const LoadedMesh cow = load_mesh(data_mesh("cow.off"));
   Features f;

@@ -90,6 +90,7 @@ class Hierarchy {
       }
       if (removed == 0) break;
       stats_.level_vertices.push_back(level_.alive_count());
+      if (options_.on_level) options_.on_level(level, level_.alive_count());
     }
   }
 

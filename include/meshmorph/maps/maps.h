@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,7 @@ struct MapsOptions {
   std::size_t base_size = 0;     // stop when a level has at most this many vertices; 0: default_base_size(); 1: as coarse as allowed
   double lambda = 0.5;           // priority weight of area against curvature (MAPS' λ)
   std::size_t max_valence = 16;  // vertices of higher valence are not removed at that level
+  std::function<void(std::size_t level, std::size_t vertices)> on_level;  // progress, after each level
 };
 
 /// Why removals were refused, over the whole hierarchy (a vertex can be refused on several levels).

@@ -1,0 +1,52 @@
+// The features file shared by `maps`, `correspond` and `morph` (docs/formats.md, "Features"):
+//   {"points": [{"source": 12, "target": 407, "name": "nose"}],
+//    "lines":  [{"source": [12, 13, 19], "target": [407, 412, 420, 433], "name": "mouth"}]}
+// Ids are 0-based vertex ids in file order; "source_xyz" / "target_xyz" give a position instead,
+// snapped to the nearest vertex.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "meshmorph/geometry/vec.h"
+#include "meshmorph/maps/maps.h"
+
+namespace meshmorph {
+
+enum class Side { source, target };
+
+/// One side of a feature point or line vertex as written in the file: a file vertex id or a position.
+struct FeatureRef {
+  std::optional<std::uint32_t> id;
+  std::optional<Vec3> xyz;
+};
+
+struct FeaturePairPoint {
+  std::string name;
+  FeatureRef side[2];  // [source, target]
+};
+
+struct FeaturePairLine {
+  std::string name;
+  std::vector<FeatureRef> side[2];
+};
+
+struct FeatureFile {
+  std::string path;
+  std::vector<FeaturePairPoint> points;
+  std::vector<FeaturePairLine> lines;
+};
+
+/// Reads and checks the structure of a features file. Throws InputError naming the file, the
+/// line of a JSON syntax error, and the feature (by name or index) of a structural error.
+FeatureFile read_feature_file(const std::filesystem::path& path);
+
+/// The features of one side, as Mesh vertex ids of `mesh` (file ids mapped through
+/// Mesh::input_vertex, positions snapped to the nearest vertex), validated (validate_features).
+/// Throws InputError naming the feature when an id is out of range or names an unused vertex.
+Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh);
+
+}  // namespace meshmorph
