@@ -4,3 +4,8 @@ add_executable(io_bench io_bench.cpp)
 target_link_libraries(io_bench PRIVATE meshmorph benchmark::benchmark)
 target_compile_definitions(io_bench PRIVATE MESHMORPH_TEST_DATA="${PROJECT_SOURCE_DIR}/data/meshes")
 meshmorph_warnings(io_bench)
+
+add_executable(maps_bench maps_bench.cpp)
+target_link_libraries(maps_bench PRIVATE meshmorph benchmark::benchmark)
+target_compile_definitions(maps_bench PRIVATE MESHMORPH_TEST_DATA="${PROJECT_SOURCE_DIR}/data/meshes")
+meshmorph_warnings(maps_bench)
