@@ -84,8 +84,13 @@ std::uint32_t LevelMesh::add_face(std::array<std::uint32_t, 3> f) {
     face_alive_.push_back(1);
     face_points_.emplace_back();
     frames_.emplace_back();
+    face_angles_.emplace_back();
   }
   frames_[id] = compute_frame(id);
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 a = mesh_.positions[f[k]], b = mesh_.positions[f[(k + 1) % 3]], c = mesh_.positions[f[(k + 2) % 3]];
+    face_angles_[id][k] = std::atan2(norm(cross(b - a, c - a)), dot(b - a, c - a));
+  }
   link(id);
   return id;
 }
@@ -207,23 +212,27 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
   Fan& f = fans_[w];
   if (f.version == version_[w]) return f;
   f.version = version_[w];
+  f.dirs_ready = false;
   f.angle.clear();
   f.radius.clear();
-  f.dir.clear();
-  f.dir_wrapped.clear();
   if (!ring(w, f.ring, f.faces, f.boundary)) {
     f.ring.clear();
     f.faces.clear();
     return f;
   }
   const Vec3 c = mesh_.positions[w];
-  const std::size_t k = f.ring.size();
   f.angle.push_back(0);
-  for (std::size_t i = 0; i < f.faces.size(); ++i) {
-    const Vec3 a = mesh_.positions[f.ring[i]] - c, b = mesh_.positions[f.ring[(i + 1) % k]] - c;
-    f.angle.push_back(f.angle.back() + std::atan2(norm(cross(a, b)), dot(a, b)));
+  for (auto g : f.faces) {
+    const auto& t = faces_[g];
+    f.angle.push_back(f.angle.back() + face_angles_[g][t[0] == w ? 0 : t[1] == w ? 1 : 2]);
   }
   for (auto r : f.ring) f.radius.push_back(norm(mesh_.positions[r] - c));
+  return f;
+}
+
+const LevelMesh::Fan& LevelMesh::fan_with_directions(std::uint32_t w) {
+  Fan& f = const_cast<Fan&>(fan(w));
+  if (f.dirs_ready || f.ring.empty()) return f;
   const double total = f.angle.back();
   f.dir.clear();
   f.dir_wrapped.clear();
@@ -231,6 +240,7 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
     f.dir.push_back({std::cos(a), std::sin(a)});
     f.dir_wrapped.push_back({std::cos(a + total), std::sin(a + total)});
   }
+  f.dirs_ready = true;
   return f;
 }
 
@@ -336,7 +346,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
       else ok = slot(point_face_[p[k]], w) >= 0;
     }
     if (!ok) continue;
-    const Fan& fan_w = fan(w);
+    const Fan& fan_w = fan_with_directions(w);
     const std::size_t n = fan_w.ring.size();
     if (n == 0) return 0;
     const std::size_t nf = fan_w.faces.size();

@@ -93,8 +93,10 @@ class LevelMesh {
     std::vector<double> angle;  // #ring + 1: cumulative angle at the centre before ring[i]; last = total
     std::vector<double> radius;
     std::vector<Vec2> dir, dir_wrapped;  // #ring + 1: unit vectors at angle[i] and angle[i] + total
+    bool dirs_ready = false;             // dir and dir_wrapped are made only when a chart needs them
   };
   const Fan& fan(std::uint32_t w);
+  const Fan& fan_with_directions(std::uint32_t w);
   std::array<Vec2, 3> compute_frame(std::uint32_t f) const;
   void touch(std::uint32_t v) { ++version_[v]; }
   void link(std::uint32_t f);
@@ -103,6 +105,7 @@ class LevelMesh {
   const Mesh& mesh_;
   std::vector<std::array<std::uint32_t, 3>> faces_;
   std::vector<std::array<Vec2, 3>> frames_;  // each face embedded isometrically in the plane
+  std::vector<std::array<double, 3>> face_angles_;  // each face's corner angles
   std::vector<char> face_alive_;
   std::vector<std::vector<std::uint32_t>> face_points_;
   std::vector<std::uint32_t> free_faces_;

@@ -29,12 +29,32 @@ class Hierarchy {
       : mesh_(mesh), options_(options), level_(mesh), role_(mesh.positions.size(), Role::free),
         line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
         stamp_(mesh.topology.n_faces(), 0), center_(mesh.topology.n_faces(), kNone), centered_(mesh.positions.size()),
+        fine_faces_(mesh.topology.n_faces()),
         arc_(mesh.topology.n_faces()), angle_(mesh.topology.n_faces()), angle_valid_(mesh.topology.n_faces(), 0),
         pending_slot_(mesh.topology.n_faces(), 0), vertex_stamp_(mesh.positions.size(), 0),
         move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0) {
     const HalfedgeMesh& t = mesh.topology;
     for (Vertex v : t.vertices())
       if (t.is_boundary(v)) role_[v.idx] = Role::boundary;
+    // The fine faces at each fine vertex, with the vertex's corner, in contiguous rows.
+    vf_begin_.assign(mesh.positions.size() + 1, 0);
+    for (Face f : t.faces()) {
+      const auto v = t.face_vertices(f);
+      fine_faces_[f.idx] = {v[0].idx, v[1].idx, v[2].idx};
+      for (Vertex x : v) ++vf_begin_[x.idx + 1];
+    }
+    for (std::size_t v = 0; v < mesh.positions.size(); ++v) vf_begin_[v + 1] += vf_begin_[v];
+    vf_face_.resize(vf_begin_.back());
+    vf_corner_.resize(vf_begin_.back());
+    {
+      std::vector<std::uint32_t> fill(vf_begin_.begin(), vf_begin_.end() - 1);
+      for (Face f : t.faces())
+        for (std::uint8_t k = 0; k < 3; ++k) {
+          const std::uint32_t x = fine_faces_[f.idx][k];
+          vf_face_[fill[x]] = f.idx;
+          vf_corner_[fill[x]++] = k;
+        }
+    }
     for (auto p : features.points) role_[p] = Role::fixed;
     for (const auto& line : features.lines) {
       const auto& l = line.vertices;
@@ -278,8 +298,11 @@ class Hierarchy {
         if (m.point != v) level_.restore_point(m.point, m.old_face, m.old_bary);
       return ++stats_.refused_fold, false;
     }
-    for (auto f : ring_faces_) level_.release_face(f);
-    commit_centers();
+    commit_charts();
+    for (auto f : ring_faces_) {
+      level_.release_face(f);
+      if (f < face_arcs_.size()) face_arcs_[f].clear();
+    }
     if (role_[v] == Role::line) {
       const std::uint32_t a = line_prev_[v], b = line_next_[v];
       if (role_[a] == Role::line) line_next_[a] = b;
@@ -302,17 +325,15 @@ class Hierarchy {
     pending_invalid_.clear();
     pending_arcs_.clear();
     changed_.clear();
-    const HalfedgeMesh& t = mesh_.topology;
     for (std::uint32_t i = 0; i < moved_.size(); ++i) {
       move_stamp_[moved_[i].point] = stamp_value_;
       move_index_[moved_[i].point] = i;
     }
     auto affine_move = [&](Face f) {
-      const auto fv = t.face_vertices(f);
       std::uint32_t old_face = kNone, new_face = kNone;
-      for (Vertex x : fv) {
-        if (move_stamp_[x.idx] != stamp_value_) return false;
-        const Move& m = moved_[move_index_[x.idx]];
+      for (std::uint32_t x : fine_faces_[f.idx]) {
+        if (move_stamp_[x] != stamp_value_) return false;
+        const Move& m = moved_[move_index_[x]];
         if (m.point == removed_ || (old_face != kNone && (m.old_face != old_face || m.local_face != new_face))) return false;
         old_face = m.old_face, new_face = m.local_face;
       }
@@ -344,9 +365,9 @@ class Hierarchy {
       return true;
     };
     auto check_around = [&](std::uint32_t p) {
-      bool ok = true;
-      t.for_each_outgoing(Vertex(p), [&](Halfedge h) { ok = ok && (t.is_boundary(h) || check(t.face(h))); });
-      return ok;
+      for (std::uint32_t i = vf_begin_[p]; i < vf_begin_[p + 1]; ++i)
+        if (!check(Face(vf_face_[i]))) return false;
+      return true;
     };
     // Folds show first next to the hole's boundary, at v.
     if (!check_around(removed_)) return false;
@@ -362,88 +383,114 @@ class Hierarchy {
         if ((a + 1) % ring_.size() != b && (b + 1) % ring_.size() != a) diagonal_.push_back({ring_[a], ring_[b]});
       }
     for (auto w : ring_) {
-      bool ok = true;
-      t.for_each_outgoing(Vertex(w), [&](Halfedge h) {
-        if (!ok || t.is_boundary(h) || center_[t.face(h).idx] == kNone) return;
+      bool has_diagonal = false;
+      for (const auto& [x, y] : diagonal_) has_diagonal = has_diagonal || x == w || y == w;
+      if (!has_diagonal) continue;
+      for (std::uint32_t i = vf_begin_[w]; i < vf_begin_[w + 1]; ++i) {
+        const std::uint32_t f = vf_face_[i];
+        if (center_[f] == kNone) continue;
         // Recheck when a new edge joins w to a vertex of one of the triangle's corner faces.
-        const auto fv = t.face_vertices(t.face(h));
         bool affected = false;
         for (const auto& [x, y] : diagonal_) {
           const std::uint32_t other = x == w ? y : y == w ? x : kNone;
           if (other == kNone) continue;
-          for (Vertex c : fv)
-            if (!level_.alive(c.idx)) {
-              const auto& face = level_.face(level_.point_face(c.idx));
+          for (std::uint32_t c : fine_faces_[f])
+            if (!level_.alive(c)) {
+              const auto& face = level_.face(level_.point_face(c));
               affected = affected || face[0] == other || face[1] == other || face[2] == other;
             }
         }
-        if (affected) ok = check(t.face(h));
-      });
-      if (!ok) return false;
-    }
-    for (auto w : ring_) {
-      auto& list = centered_[w];
-      std::size_t keep = 0;
-      const std::size_t fan_faces = level_.vertex_faces(w).size();
-      for (auto f : list) {
-        if (center_[f] != w) continue;  // stale: re-centred since
-        list[keep++] = f;
-        // The chart is the unfolding of its arc's faces: unchanged while they all live and the arc
-        // stays the shortest way round (boundary fans have one way only).
-        const Arc& a = arc_[f];
-        bool unchanged = a.size <= Arc::kMax && (level_.is_boundary_vertex(w) || 2u * a.size + 1 <= fan_faces);
-        for (std::size_t d = 0; d < a.size && d < Arc::kMax && unchanged; ++d) unchanged = level_.face_alive(a.face[d]);
-        if (unchanged) continue;
-        if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
+        if (affected && !check(Face(f))) return false;
       }
-      list.resize(keep);
+    }
+    // A fan chart is the unfolding of its arc's faces: it changes when one of them is removed
+    // (the triangles listed under the killed faces), or when the fan around its centre shrinks
+    // so that the other way round becomes shorter (arcs of at least half the fan). Boundary fans
+    // have one way only.
+    for (auto g : ring_faces_)
+      for (auto f : g < face_arcs_.size() ? face_arcs_[g] : no_arcs_) {
+        if (center_[f] == kNone) continue;
+        const Arc& a = arc_[f];
+        bool listed = false;
+        for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) listed = listed || a.face[d] == g;
+        if (listed && !check(Face(f))) return false;
+      }
+    for (auto w : ring_) {
+      const std::size_t fan_faces = level_.vertex_faces(w).size();
+      const bool boundary = level_.is_boundary_vertex(w);
+      for (std::size_t b = 0; b < kArcBuckets; ++b) {
+        const std::size_t size = b + 1;  // the last bucket holds every longer arc
+        if (boundary && b + 1 < kArcBuckets) continue;
+        if (b + 1 < kArcBuckets && 2 * size + 1 <= fan_faces) continue;
+        auto& list = centered_[w][b];
+        std::size_t keep = 0;
+        for (auto f : list) {
+          if (center_[f] != w || bucket(arc_[f].size) != b) continue;  // stale
+          list[keep++] = f;
+          if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
+        }
+        list.resize(keep);
+      }
     }
     // Winding: at every corner of a re-charted triangle, the angles of the fine triangles around it
     // add up to the base domain's angle there. With every triangle positive this makes Π a local
     // homeomorphism: no two fine triangles overlap.
-    for (auto changed : changed_) {
-      const auto fv = t.face_vertices(Face(changed));
-      for (Vertex v : fv) {
-        if (vertex_stamp_[v.idx] == stamp_value_) continue;
-        vertex_stamp_[v.idx] = stamp_value_;
+    for (std::size_t ci = 0; ci < changed_.size(); ++ci) {
+      for (std::uint32_t v : fine_faces_[changed_[ci]]) {
+        if (vertex_stamp_[v] == stamp_value_) continue;
+        vertex_stamp_[v] = stamp_value_;
         double sum = 0;
-        bool ok = true;
-        t.for_each_outgoing(v, [&](Halfedge h) {
-          if (!ok || t.is_boundary(h)) return;
-          const Face g = t.face(h);
-          const auto gv = t.face_vertices(g);
-          const int k = gv[0] == v ? 0 : gv[1] == v ? 1 : 2;
-          if (stamp_[g.idx] == stamp_value_) {
-            if (pending_slot_[g.idx] == kNone) {  // moved affinely: chart it now, as it will be
-              if (level_.chart(g, chart_, false) <= 0) return void(ok = false);
-              pending_slot_[g.idx] = static_cast<std::uint32_t>(pending_angles_.size());
-              pending_angles_.push_back({g.idx, {chart_.angle[0], chart_.angle[1], chart_.angle[2]}});
+        for (std::uint32_t i = vf_begin_[v]; i < vf_begin_[v + 1]; ++i) {
+          const std::uint32_t g = vf_face_[i];
+          const int k = vf_corner_[i];
+          if (stamp_[g] == stamp_value_) {
+            if (pending_slot_[g] == kNone) {  // moved affinely: chart it now, as it will be
+              if (level_.chart(Face(g), chart_, false) <= 0) return false;
+              pending_slot_[g] = static_cast<std::uint32_t>(pending_angles_.size());
+              pending_angles_.push_back({g, {chart_.angle[0], chart_.angle[1], chart_.angle[2]}});
             }
-            sum += pending_angles_[pending_slot_[g.idx]].second[k];
+            sum += pending_angles_[pending_slot_[g]].second[k];
           } else {
             // Untouched by this removal: the cache holds its angles, or they are computed now.
-            if (!angle_valid_[g.idx]) {
-              if (level_.chart(g, chart_, false) <= 0) return void(ok = false);
-              angle_[g.idx] = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
-              angle_valid_[g.idx] = 1;
+            if (!angle_valid_[g]) {
+              if (level_.chart(Face(g), chart_, false) <= 0) return false;
+              angle_[g] = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
+              angle_valid_[g] = 1;
             }
-            sum += angle_[g.idx][k];
+            sum += angle_[g][k];
           }
-        });
-        if (!ok || std::abs(sum - level_.expected_angle(v.idx)) > 1e-6) return false;
+        }
+        if (std::abs(sum - level_.expected_angle(v)) > 1e-6) return false;
       }
     }
     return true;
   }
 
-  void commit_centers() {
-    for (const auto& [f, c] : pending_) {
-      center_[f] = c;
-      if (c != kNone) centered_[c].push_back(f);
+  static std::size_t bucket(std::size_t arc_size) { return std::min(arc_size, kArcBuckets) - 1; }
+
+  // Keeps what the checks of a committed removal found: charts' centres and arcs (indexed by
+  // centre and by face), angles.
+  void commit_charts() {
+    for (const auto& [f, c] : pending_) center_[f] = c;
+    for (const auto& [f, a] : pending_arcs_) {
+      const Arc& old = arc_[f];
+      bool same = old.size == a.size && old.size <= Arc::kMax;
+      for (std::size_t d = 0; same && d < a.size; ++d) same = old.face[d] == a.face[d];
+      arc_[f] = a;
+      if (same && !arc_new_centre(f)) continue;
+      centered_[center_[f]][bucket(a.size)].push_back(f);
+      for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) {
+        if (face_arcs_.size() <= a.face[d]) face_arcs_.resize(a.face[d] + 1);
+        face_arcs_[a.face[d]].push_back(f);
+      }
     }
     for (auto f : pending_invalid_) angle_valid_[f] = 0;
-    for (const auto& [f, a] : pending_arcs_) arc_[f] = a;
     for (const auto& [f, a] : pending_angles_) angle_[f] = a, angle_valid_[f] = 1;
+  }
+  bool arc_new_centre(std::uint32_t f) const {
+    for (const auto& [g, c] : pending_)
+      if (g == f) return true;
+    return false;
   }
 
   struct Move {
@@ -461,7 +508,13 @@ class Hierarchy {
   std::vector<std::uint32_t> stamp_;
   std::uint32_t stamp_value_ = 0;
   std::vector<std::uint32_t> center_;                 // #F fine: the fan its chart unfolds, or kNone
-  std::vector<std::vector<std::uint32_t>> centered_;  // #V: fine faces whose chart is its fan (may hold stale ones)
+  static constexpr std::size_t kArcBuckets = 5;  // arcs of 1, 2, 3, 4 and more faces
+  std::vector<std::array<std::vector<std::uint32_t>, kArcBuckets>> centered_;  // #V: fine faces charted in its fan, by arc size (may hold stale ones)
+  const std::vector<std::uint32_t> no_arcs_;
+  std::vector<std::vector<std::uint32_t>> face_arcs_;  // level face: fine faces whose fan chart unfolds it (may hold stale ones)
+  std::vector<std::array<std::uint32_t, 3>> fine_faces_;  // #F fine: its corners
+  std::vector<std::uint32_t> vf_begin_, vf_face_;         // fine faces at each fine vertex
+  std::vector<std::uint8_t> vf_corner_;                   // the vertex's corner in each
   std::vector<std::pair<std::uint32_t, std::uint32_t>> pending_;
   std::vector<std::pair<std::uint32_t, std::array<double, 3>>> pending_angles_;
   struct Arc {
