@@ -28,10 +28,9 @@ class Hierarchy {
   Hierarchy(const Mesh& mesh, const Features& features, const MapsOptions& options)
       : mesh_(mesh), options_(options), level_(mesh), role_(mesh.positions.size(), Role::free),
         line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
-        stamp_(mesh.topology.n_faces(), 0), center_(mesh.topology.n_faces(), kNone), centered_(mesh.positions.size()),
+        centered_(mesh.positions.size()),
         fine_faces_(mesh.topology.n_faces()),
-        arc_(mesh.topology.n_faces()), angle_(mesh.topology.n_faces()), angle_valid_(mesh.topology.n_faces(), 0),
-        pending_slot_(mesh.topology.n_faces(), 0), vertex_stamp_(mesh.positions.size(), 0),
+        face_(mesh.topology.n_faces()), vertex_stamp_(mesh.positions.size(), 0),
         move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0) {
     const HalfedgeMesh& t = mesh.topology;
     for (Vertex v : t.vertices())
@@ -340,15 +339,15 @@ class Hierarchy {
       return true;
     };
     auto check = [&](Face f) {
-      if (stamp_[f.idx] == stamp_value_) return true;
-      stamp_[f.idx] = stamp_value_;
+      if (face_[f.idx].stamp == stamp_value_) return true;
+      face_[f.idx].stamp = stamp_value_;
       if (affine_move(f)) {
-        pending_slot_[f.idx] = kNone;
+        face_[f.idx].pending_slot = kNone;
         pending_invalid_.push_back(f.idx);  // its cached angles are stale once committed
         return true;  // an affine move of a whole fan keeps every winding
       }
       if (level_.chart(f, chart_, false) <= 0) return false;
-      if (chart_.center != center_[f.idx]) pending_.push_back({f.idx, chart_.center});
+      if (chart_.center != face_[f.idx].center) pending_.push_back({f.idx, chart_.center});
       if (chart_.center != kNone) {
         Arc a;
         a.size = static_cast<std::uint8_t>(std::min<std::size_t>(chart_.arc_size, 255));
@@ -357,9 +356,9 @@ class Hierarchy {
       }
       const std::array<double, 3> angles = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
       // Only triangles whose angles changed can change a vertex's winding.
-      const bool same = angle_valid_[f.idx] && std::abs(angle_[f.idx][0] - angles[0]) < 1e-12 &&
-                        std::abs(angle_[f.idx][1] - angles[1]) < 1e-12 && std::abs(angle_[f.idx][2] - angles[2]) < 1e-12;
-      pending_slot_[f.idx] = static_cast<std::uint32_t>(pending_angles_.size());
+      const bool same = face_[f.idx].angle_valid && std::abs(face_[f.idx].angle[0] - angles[0]) < 1e-12 &&
+                        std::abs(face_[f.idx].angle[1] - angles[1]) < 1e-12 && std::abs(face_[f.idx].angle[2] - angles[2]) < 1e-12;
+      face_[f.idx].pending_slot = static_cast<std::uint32_t>(pending_angles_.size());
       pending_angles_.push_back({f.idx, angles});
       if (!same) changed_.push_back(f.idx);
       return true;
@@ -388,7 +387,7 @@ class Hierarchy {
       if (!has_diagonal) continue;
       for (std::uint32_t i = vf_begin_[w]; i < vf_begin_[w + 1]; ++i) {
         const std::uint32_t f = vf_face_[i];
-        if (center_[f] == kNone) continue;
+        if (face_[f].center == kNone) continue;
         // Recheck when a new edge joins w to a vertex of one of the triangle's corner faces.
         bool affected = false;
         for (const auto& [x, y] : diagonal_) {
@@ -409,8 +408,8 @@ class Hierarchy {
     // have one way only.
     for (auto g : ring_faces_)
       for (auto f : g < face_arcs_.size() ? face_arcs_[g] : no_arcs_) {
-        if (center_[f] == kNone) continue;
-        const Arc& a = arc_[f];
+        if (face_[f].center == kNone) continue;
+        const Arc& a = face_[f].arc;
         bool listed = false;
         for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) listed = listed || a.face[d] == g;
         if (listed && !check(Face(f))) return false;
@@ -425,7 +424,7 @@ class Hierarchy {
         auto& list = centered_[w][b];
         std::size_t keep = 0;
         for (auto f : list) {
-          if (center_[f] != w || bucket(arc_[f].size) != b) continue;  // stale
+          if (face_[f].center != w || bucket(face_[f].arc.size) != b) continue;  // stale
           list[keep++] = f;
           if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
         }
@@ -443,21 +442,21 @@ class Hierarchy {
         for (std::uint32_t i = vf_begin_[v]; i < vf_begin_[v + 1]; ++i) {
           const std::uint32_t g = vf_face_[i];
           const int k = vf_corner_[i];
-          if (stamp_[g] == stamp_value_) {
-            if (pending_slot_[g] == kNone) {  // moved affinely: chart it now, as it will be
+          if (face_[g].stamp == stamp_value_) {
+            if (face_[g].pending_slot == kNone) {  // moved affinely: chart it now, as it will be
               if (level_.chart(Face(g), chart_, false) <= 0) return false;
-              pending_slot_[g] = static_cast<std::uint32_t>(pending_angles_.size());
+              face_[g].pending_slot = static_cast<std::uint32_t>(pending_angles_.size());
               pending_angles_.push_back({g, {chart_.angle[0], chart_.angle[1], chart_.angle[2]}});
             }
-            sum += pending_angles_[pending_slot_[g]].second[k];
+            sum += pending_angles_[face_[g].pending_slot].second[k];
           } else {
             // Untouched by this removal: the cache holds its angles, or they are computed now.
-            if (!angle_valid_[g]) {
+            if (!face_[g].angle_valid) {
               if (level_.chart(Face(g), chart_, false) <= 0) return false;
-              angle_[g] = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
-              angle_valid_[g] = 1;
+              face_[g].angle = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
+              face_[g].angle_valid = 1;
             }
-            sum += angle_[g][k];
+            sum += face_[g].angle[k];
           }
         }
         if (std::abs(sum - level_.expected_angle(v)) > 1e-6) return false;
@@ -471,21 +470,21 @@ class Hierarchy {
   // Keeps what the checks of a committed removal found: charts' centres and arcs (indexed by
   // centre and by face), angles.
   void commit_charts() {
-    for (const auto& [f, c] : pending_) center_[f] = c;
+    for (const auto& [f, c] : pending_) face_[f].center = c;
     for (const auto& [f, a] : pending_arcs_) {
-      const Arc& old = arc_[f];
+      const Arc& old = face_[f].arc;
       bool same = old.size == a.size && old.size <= Arc::kMax;
       for (std::size_t d = 0; same && d < a.size; ++d) same = old.face[d] == a.face[d];
-      arc_[f] = a;
+      face_[f].arc = a;
       if (same && !arc_new_centre(f)) continue;
-      centered_[center_[f]][bucket(a.size)].push_back(f);
+      centered_[face_[f].center][bucket(a.size)].push_back(f);
       for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) {
         if (face_arcs_.size() <= a.face[d]) face_arcs_.resize(a.face[d] + 1);
         face_arcs_[a.face[d]].push_back(f);
       }
     }
-    for (auto f : pending_invalid_) angle_valid_[f] = 0;
-    for (const auto& [f, a] : pending_angles_) angle_[f] = a, angle_valid_[f] = 1;
+    for (auto f : pending_invalid_) face_[f].angle_valid = 0;
+    for (const auto& [f, a] : pending_angles_) face_[f].angle = a, face_[f].angle_valid = 1;
   }
   bool arc_new_centre(std::uint32_t f) const {
     for (const auto& [g, c] : pending_)
@@ -505,9 +504,7 @@ class Hierarchy {
   LevelMesh level_;
   std::vector<Role> role_;
   std::vector<std::uint32_t> line_prev_, line_next_;
-  std::vector<std::uint32_t> stamp_;
   std::uint32_t stamp_value_ = 0;
-  std::vector<std::uint32_t> center_;                 // #F fine: the fan its chart unfolds, or kNone
   static constexpr std::size_t kArcBuckets = 5;  // arcs of 1, 2, 3, 4 and more faces
   std::vector<std::array<std::vector<std::uint32_t>, kArcBuckets>> centered_;  // #V: fine faces charted in its fan, by arc size (may hold stale ones)
   const std::vector<std::uint32_t> no_arcs_;
@@ -522,14 +519,22 @@ class Hierarchy {
     std::uint8_t size = 0;
     std::uint32_t face[kMax];
   };
-  std::vector<Arc> arc_;  // #F fine: the faces a fan chart unfolds
   std::vector<std::pair<std::uint32_t, Arc>> pending_arcs_;
   std::vector<std::uint32_t> changed_;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> diagonal_;
-  std::vector<std::array<double, 3>> angle_;  // #F fine: angles at its corners in its chart, where valid
-  std::vector<char> angle_valid_;
   std::vector<std::uint32_t> pending_invalid_;
-  std::vector<std::uint32_t> pending_slot_, vertex_stamp_, move_stamp_, move_index_;
+  // What the checks keep per fine face, together (one cache line): the stamp of the last check,
+  // the fan its chart unfolds (kNone for a single face) and its arc, the chart's angles.
+  struct FaceState {
+    std::uint32_t stamp = 0;
+    std::uint32_t center = kNone;
+    std::uint32_t pending_slot = 0;
+    bool angle_valid = false;
+    Arc arc;
+    std::array<double, 3> angle{};
+  };
+  std::vector<FaceState> face_;  // #F fine
+  std::vector<std::uint32_t> vertex_stamp_, move_stamp_, move_index_;
   std::uint32_t removed_ = kNone;  // the vertex being removed
   std::vector<std::uint64_t> refused_;  // #V: fingerprint at the last refusal
   detail::LevelMesh::Chart chart_;
