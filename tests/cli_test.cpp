@@ -190,6 +190,9 @@ TEST_F(CliTest, InconsistentOrientationIsRepairedWithAWarning) {
   r = run_cli({"--quiet", "info", p});
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_EQ(r.err, "");
+  r = run_cli({"info", p, "-q"});  // global options may follow the subcommand
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_EQ(r.err, "");
 }
 
 TEST_F(CliTest, SeveralComponentsCannotBeMorphed) {

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   CLI::App app{"meshmorph: dense correspondence and morphs between triangle meshes of different connectivity", "meshmorph"};
   app.set_version_flag("--version", std::string("meshmorph ") + MESHMORPH_VERSION);
   app.require_subcommand(1);
+  app.fallthrough();  // global options (--quiet) may also follow the subcommand
   cli::GlobalOptions global;
   app.add_flag("-q,--quiet", global.quiet, "Print no warnings or progress (errors are still printed)");
   const cli::Command commands[] = {cli::add_info(app, global), cli::add_check(app, global), cli::add_maps(app, global),
