@@ -18,11 +18,17 @@ LevelMesh::LevelMesh(const Mesh& mesh)
       point_bary_(mesh.positions.size()),
       version_(mesh.positions.size(), 0),
       fans_(mesh.positions.size()) {
-  const HalfedgeMesh& t = mesh.topology;
-  faces_.reserve(t.n_faces());
+  cache_fine_faces();
+  faces_.reserve(fine_faces_.size());
+  for (const auto& f : fine_faces_) add_face(f);
+}
+
+void LevelMesh::cache_fine_faces() {
+  const HalfedgeMesh& t = mesh_.topology;
+  fine_faces_.resize(t.n_faces());
   for (Face f : t.faces()) {
     const auto v = t.face_vertices(f);
-    add_face({v[0].idx, v[1].idx, v[2].idx});
+    fine_faces_[f.idx] = {v[0].idx, v[1].idx, v[2].idx};
   }
 }
 
@@ -36,6 +42,7 @@ LevelMesh::LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>>
       version_(mesh.positions.size(), 0),
       fans_(mesh.positions.size()) {
   alive_count_ = static_cast<std::size_t>(std::count(alive_.begin(), alive_.end(), 1));
+  cache_fine_faces();
   for (const auto& f : faces) add_face(f);
   for (std::uint32_t p = 0; p < point_face_.size(); ++p)
     if (point_face_[p] != kNone) face_points_[point_face_[p]].push_back(p);
@@ -185,12 +192,17 @@ bool LevelMesh::is_boundary_edge(std::uint32_t a, std::uint32_t b) const {
   return n == 1;
 }
 
-bool LevelMesh::is_boundary_vertex(std::uint32_t v) { return fan(v).boundary; }
+// Level vertices keep the fine mesh's boundary: removals never open or close a boundary.
+bool LevelMesh::is_boundary_vertex(std::uint32_t v) const { return mesh_.topology.is_boundary(Vertex(v)); }
 
 double LevelMesh::expected_angle(std::uint32_t p) {
-  if (alive_[p]) {
-    const Fan& f = fan(p);
-    return f.angle.empty() ? 0.0 : f.angle.back();
+  if (alive_[p]) {  // the cone angle: the sum of the faces' angles at p
+    double sum = 0;
+    for (auto f : vertex_faces_[p]) {
+      const auto& t = faces_[f];
+      sum += face_angles_[f][t[0] == p ? 0 : t[1] == p ? 1 : 2];
+    }
+    return sum;
   }
   const Vec3 b = point_bary_[p];
   const auto& t = faces_[point_face_[p]];
@@ -282,8 +294,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
   out.faces.clear();
   out.face_corners.clear();
   auto unit = [](int s) { return s == 0 ? Vec2{0, 0} : s == 1 ? Vec2{1, 0} : Vec2{0, 1}; };
-  const auto fv = mesh_.topology.face_vertices(t);
-  const std::array<std::uint32_t, 3> p = {fv[0].idx, fv[1].idx, fv[2].idx};
+  const std::array<std::uint32_t, 3>& p = fine_faces_[t.idx];
   auto is_vertex = [&](int k) { return static_cast<bool>(alive_[p[k]]); };
   auto slot = [&](std::uint32_t f, std::uint32_t v) {
     const auto& tri = faces_[f];

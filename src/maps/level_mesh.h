@@ -27,6 +27,8 @@ class LevelMesh {
   static LevelMesh from_parameterization(const Mesh& mesh, const Parameterization& param);
 
   const Mesh& mesh() const { return mesh_; }
+  /// The corners of a fine face, in face_vertices order (cached: the halfedges are far in memory).
+  const std::array<std::uint32_t, 3>& fine_face(std::uint32_t t) const { return fine_faces_[t]; }
   /// Bumped whenever the faces at v change.
   std::uint32_t version(std::uint32_t v) const { return version_[v]; }
   bool alive(std::uint32_t v) const { return alive_[v]; }
@@ -43,7 +45,7 @@ class LevelMesh {
   /// HalfedgeMesh::ring). False if its faces do not form one fan.
   bool ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const;
   bool has_edge(std::uint32_t a, std::uint32_t b) const;
-  bool is_boundary_vertex(std::uint32_t v);
+  bool is_boundary_vertex(std::uint32_t v) const;
   bool has_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) const;
 
   // Editing, for the hierarchy. Killed faces keep their slot and point list until released.
@@ -102,7 +104,10 @@ class LevelMesh {
   void link(std::uint32_t f);
   void unlink(std::uint32_t f);
 
+  void cache_fine_faces();
+
   const Mesh& mesh_;
+  std::vector<std::array<std::uint32_t, 3>> fine_faces_;  // #F fine: corners (face_vertices order)
   std::vector<std::array<std::uint32_t, 3>> faces_;
   std::vector<std::array<Vec2, 3>> frames_;  // each face embedded isometrically in the plane
   std::vector<std::array<double, 3>> face_angles_;  // each face's corner angles
