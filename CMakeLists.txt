@@ -16,6 +16,7 @@ include(cmake/warnings.cmake)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
+find_package(TinyGLTF REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 
@@ -43,11 +44,12 @@ add_library(meshmorph
   src/io/stl.cpp
   src/io/json.cpp
   src/io/render.cpp
+  src/io/gltf.cpp
 )
 add_library(meshmorph::meshmorph ALIAS meshmorph)
 target_include_directories(meshmorph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(meshmorph PUBLIC cxx_std_20)
-target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL PkgConfig::STB)
+target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL PkgConfig::STB TinyGLTF::TinyGLTF)
 meshmorph_warnings(meshmorph)
 
 add_executable(meshmorph_cli

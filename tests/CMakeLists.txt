@@ -16,6 +16,7 @@ endfunction()
 
 meshmorph_test(mesh_test)
 meshmorph_test(io_test)
+target_link_libraries(io_test PRIVATE TinyGLTF::TinyGLTF)
 meshmorph_test(cli_test)
 add_dependencies(cli_test meshmorph_cli)
 meshmorph_test(geometry_test)

@@ -323,3 +323,43 @@ TEST(Files, WritesAreAtomicAndNeverOverAnInput) {
 
 }  // namespace
 }  // namespace meshmorph
+
+#include <tiny_gltf.h>
+
+#include "meshmorph/io/gltf.h"
+
+namespace meshmorph {
+namespace {
+
+TEST(Gltf, GlbReadsBackWithPositionsColoursAndIndices) {
+  TempDir dir;
+  const PolygonSoup dino = read_soup(data_mesh("dino.off"));
+  const fs::path p = dir / "dino.glb";
+  write_glb(dino, p);
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model m;
+  std::string err, warn;
+  ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, p.string())) << err;
+  EXPECT_EQ(err, "");
+  ASSERT_EQ(m.meshes.size(), 1u);
+  ASSERT_EQ(m.meshes[0].primitives.size(), 1u);
+  const auto& prim = m.meshes[0].primitives[0];
+  EXPECT_EQ(prim.mode, TINYGLTF_MODE_TRIANGLES);
+  const auto& pos = m.accessors[prim.attributes.at("POSITION")];
+  EXPECT_EQ(pos.count, dino.positions.size());
+  ASSERT_EQ(pos.minValues.size(), 3u);
+  const auto& col = m.accessors[prim.attributes.at("COLOR_0")];
+  EXPECT_EQ(col.count, dino.positions.size());
+  const auto& idx = m.accessors[prim.indices];
+  EXPECT_EQ(idx.count, 3 * dino.triangles.size());
+  // The data itself: the 10th vertex and the last triangle.
+  const auto& pv = m.bufferViews[pos.bufferView];
+  const float* xyz = reinterpret_cast<const float*>(m.buffers[0].data.data() + pv.byteOffset + pos.byteOffset);
+  for (int k = 0; k < 3; ++k) EXPECT_FLOAT_EQ(xyz[3 * 9 + k], static_cast<float>(dino.positions[9][k]));
+  const auto& iv = m.bufferViews[idx.bufferView];
+  const std::uint32_t* tri = reinterpret_cast<const std::uint32_t*>(m.buffers[0].data.data() + iv.byteOffset + idx.byteOffset);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(tri[3 * (dino.triangles.size() - 1) + k], dino.triangles.back()[k]);
+}
+
+}  // namespace
+}  // namespace meshmorph

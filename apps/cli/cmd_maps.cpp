@@ -11,6 +11,7 @@
 
 #include "commands.h"
 #include "meshmorph/io/file.h"
+#include "meshmorph/io/gltf.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/maps/feature_file.h"
 #include "meshmorph/maps/inverse.h"
@@ -73,14 +74,18 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--side", o->side, "Which side of the features file applies to MESH")->check(CLI::IsMember({"source", "target"}));
   sub->add_option("--base-size", o->base_size, "Stop when the base domain has at most N vertices (default: 1/64 of the vertices, 100 to 2000; 1: as coarse as possible)");
   sub->add_option("-o,--output", o->output, "Base domain mesh to write (.obj, .off, .ply, .stl)")->required();
-  sub->add_option("--viz", o->viz, "Write the mesh coloured by base face, base vertices black (.ply, .obj or .off with vertex colours)");
+  sub->add_option("--viz", o->viz, "Write the mesh coloured by base face, base vertices black (.glb, or .ply, .obj, .off with vertex colours)");
   sub->add_option("--report", o->report, "Write a JSON report: levels, sizes, validity, distortion, time per stage");
   return {sub, [o, &global] {
             namespace fs = std::filesystem;
             const std::vector<fs::path> inputs = o->features.empty() ? std::vector<fs::path>{o->mesh} : std::vector<fs::path>{o->mesh, o->features};
             format_from_path(o->output);
             check_output_path(o->output, inputs);
-            if (!o->viz.empty()) format_from_path(o->viz), check_output_path(o->viz, inputs);
+            const bool viz_glb = o->viz.size() > 4 && (o->viz.substr(o->viz.size() - 4) == ".glb" || o->viz.substr(o->viz.size() - 4) == ".GLB");
+            if (!o->viz.empty()) {
+              if (!viz_glb) format_from_path(o->viz);
+              check_output_path(o->viz, inputs);
+            }
             if (!o->report.empty()) check_output_path(o->report, inputs);
 
             auto t0 = std::chrono::steady_clock::now();
@@ -117,7 +122,11 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
             base.triangles = p.base.faces;
             base.face_line.assign(base.triangles.size(), 0);
             write_soup(base, o->output);
-            if (!o->viz.empty()) write_soup(parameterization_picture(lm.mesh, p), o->viz);
+            if (!o->viz.empty()) {
+              const PolygonSoup picture = parameterization_picture(lm.mesh, p);
+              if (viz_glb) write_glb(picture, o->viz);
+              else write_soup(picture, o->viz);
+            }
 
             std::cout << "base domain: " << p.base.vertex.size() << " vertices, " << p.base.faces.size() << " faces, "
                       << p.stats.level_vertices.size() - 1 << " levels; " << inverted << " fine triangles inverted or overlapping\n"

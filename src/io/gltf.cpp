@@ -1,0 +1,99 @@
+#include "meshmorph/io/gltf.h"
+
+#include <tiny_gltf.h>
+
+#include <cstring>
+#include <sstream>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/io/file.h"
+
+namespace meshmorph {
+namespace {
+
+// Appends `bytes` to the single buffer as a new buffer view (4-byte aligned) and returns its index.
+int add_view(tinygltf::Model& m, const void* bytes, std::size_t size, int target) {
+  auto& data = m.buffers[0].data;
+  while (data.size() % 4) data.push_back(0);
+  tinygltf::BufferView v;
+  v.buffer = 0;
+  v.byteOffset = data.size();
+  v.byteLength = size;
+  v.target = target;
+  data.insert(data.end(), static_cast<const unsigned char*>(bytes), static_cast<const unsigned char*>(bytes) + size);
+  m.bufferViews.push_back(v);
+  return static_cast<int>(m.bufferViews.size() - 1);
+}
+
+}  // namespace
+
+void write_glb(const PolygonSoup& soup, const std::filesystem::path& path) {
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.asset.generator = "meshmorph";
+  m.buffers.emplace_back();
+  std::vector<float> pos;
+  pos.reserve(3 * soup.positions.size());
+  std::vector<double> lo(3, HUGE_VAL), hi(3, -HUGE_VAL);
+  for (const Vec3& p : soup.positions)
+    for (int k = 0; k < 3; ++k) {
+      const float x = static_cast<float>(p[k]);
+      pos.push_back(x);
+      lo[k] = std::min(lo[k], static_cast<double>(x));
+      hi[k] = std::max(hi[k], static_cast<double>(x));
+    }
+  tinygltf::Primitive prim;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;  // tinygltf defaults to -1, which the validator rejects
+  {
+    tinygltf::Accessor a;
+    a.bufferView = add_view(m, pos.data(), pos.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.count = soup.positions.size();
+    a.type = TINYGLTF_TYPE_VEC3;
+    a.minValues = lo;
+    a.maxValues = hi;
+    m.accessors.push_back(a);
+    prim.attributes["POSITION"] = static_cast<int>(m.accessors.size() - 1);
+  }
+  if (soup.has_colors()) {
+    std::vector<float> col;
+    col.reserve(4 * soup.colors.size());
+    for (const Color& c : soup.colors) col.insert(col.end(), {c.r, c.g, c.b, c.a});
+    tinygltf::Accessor a;
+    a.bufferView = add_view(m, col.data(), col.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.count = soup.colors.size();
+    a.type = TINYGLTF_TYPE_VEC4;
+    m.accessors.push_back(a);
+    prim.attributes["COLOR_0"] = static_cast<int>(m.accessors.size() - 1);
+  }
+  {
+    std::vector<std::uint32_t> idx;
+    idx.reserve(3 * soup.triangles.size());
+    for (const auto& t : soup.triangles) idx.insert(idx.end(), t.begin(), t.end());
+    tinygltf::Accessor a;
+    a.bufferView = add_view(m, idx.data(), idx.size() * sizeof(std::uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    a.count = idx.size();
+    a.type = TINYGLTF_TYPE_SCALAR;
+    m.accessors.push_back(a);
+    prim.indices = static_cast<int>(m.accessors.size() - 1);
+  }
+  tinygltf::Mesh mesh;
+  mesh.name = soup.path.empty() ? "mesh" : soup.path;
+  mesh.primitives.push_back(prim);
+  m.meshes.push_back(mesh);
+  tinygltf::Node node;
+  node.mesh = 0;
+  m.nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.nodes = {0};
+  m.scenes.push_back(scene);
+  m.defaultScene = 0;
+  write_atomically(path, [&](std::ostream& out) {
+    tinygltf::TinyGLTF gltf;
+    if (!gltf.WriteGltfSceneToStream(&m, out, false, true)) throw IoError("cannot write " + path.string());
+  });
+}
+
+}  // namespace meshmorph
