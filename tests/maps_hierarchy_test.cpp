@@ -309,5 +309,25 @@ TEST(Maps, InverseRoundTrips) {
   expect_round_trips(cow.mesh, build_maps(cow.mesh, f));
 }
 
+
+TEST(Maps, SmoothingLowersDistortionAndKeepsTheProof) {
+  for (const char* file : {"armadillo.off", "mannequin-devil.off", "knot1.off"}) {
+    SCOPED_TRACE(file);
+    const LoadedMesh lm = load_mesh(data_mesh(file));
+    MapsOptions raw = sized(1);
+    raw.smoothing_iterations = 0;
+    const Parameterization plain = build_maps(lm.mesh, {}, raw);
+    const Parameterization smooth = build_maps(lm.mesh, {}, sized(1));
+    EXPECT_EQ(plain.base.faces, smooth.base.faces) << "smoothing moves parameter points only";
+    const Distortion a = measure_distortion(lm.mesh, plain), b = measure_distortion(lm.mesh, smooth);
+    EXPECT_LE(b.angle_mean + b.area_mean, a.angle_mean + a.area_mean);
+    if (smooth.stats.smoothing_moves > 0) {
+      EXPECT_LT(b.angle_mean + b.area_mean, a.angle_mean + a.area_mean);
+    }
+    expect_valid_maps(lm.mesh, lm.diagnosis, {}, smooth);
+    expect_round_trips(lm.mesh, smooth);
+  }
+}
+
 }  // namespace
 }  // namespace meshmorph

@@ -143,6 +143,7 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
                   {"levels", p.stats.level_vertices},
                   {"features", {{"points", features.points.size()}, {"lines", features.lines.size()}}},
                   {"inverted_triangles", inverted},
+                  {"smoothing_moves", p.stats.smoothing_moves},
                   {"refused", {{"valence", p.stats.refused_valence}, {"flatten", p.stats.refused_flatten},
                                {"retriangulation", p.stats.refused_retriangulation}, {"link", p.stats.refused_link},
                                {"fold", p.stats.refused_fold}}},

@@ -8,6 +8,7 @@
 #include "level_mesh.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/polygon.h"
+#include "meshmorph/geometry/predicates.h"
 #include "meshmorph/maps/one_ring.h"
 #include "meshmorph/maps/priority.h"
 
@@ -111,6 +112,77 @@ class Hierarchy {
       stats_.level_vertices.push_back(level_.alive_count());
       if (options_.on_level) options_.on_level(level, level_.alive_count());
     }
+  }
+
+  // MAPS' smoothing of the parameterization, where it is safe and lowers distortion: a fine vertex
+  // whose whole 1-ring lies in its own base face moves to the mean-value combination of its
+  // neighbours' parameter points (weights from the 3D ring, so that an affinely flattened ring
+  // would reproduce it). A move is kept only when every triangle at the vertex stays positive in
+  // the face's barycentric frame: orientation is linear along the move, so nothing folds on the
+  // way and every winding is kept. Returns the number of moves made.
+  std::size_t smooth(int iterations) {
+    const HalfedgeMesh& t = mesh_.topology;
+    std::size_t moves = 0;
+    std::vector<Vertex> ring;
+    std::vector<Vec3> coords;
+    std::vector<double> weight;
+    auto unit = [](int sl) { return Vec3{sl == 0 ? 1.0 : 0.0, sl == 1 ? 1.0 : 0.0, sl == 2 ? 1.0 : 0.0}; };
+    for (int it = 0; it < iterations; ++it)
+      for (std::uint32_t p = 0; p < mesh_.positions.size(); ++p) {
+        if (level_.alive(p) || role_[p] != Role::free) continue;
+        const std::uint32_t face = level_.point_face(p);
+        const auto& tri = level_.face(face);
+        t.ring(Vertex(p), ring);
+        coords.clear();
+        bool inside = true;
+        for (Vertex q : ring) {
+          if (level_.alive(q.idx)) {
+            const int sl = tri[0] == q.idx ? 0 : tri[1] == q.idx ? 1 : tri[2] == q.idx ? 2 : -1;
+            if (sl < 0) inside = false;
+            else coords.push_back(unit(sl));
+          } else if (level_.point_face(q.idx) == face) {
+            coords.push_back(level_.point_bary(q.idx));
+          } else {
+            inside = false;
+          }
+          if (!inside) break;
+        }
+        if (!inside) continue;
+        // Mean value weights of p in its 3D ring: (tan(α_{j-1}/2) + tan(α_j/2)) / |q_j - p|.
+        const std::size_t k = ring.size();
+        const Vec3 x = mesh_.positions[p];
+        weight.assign(k, 0.0);
+        double total = 0;
+        for (std::size_t j = 0; j < k; ++j) {
+          const Vec3 a = mesh_.positions[ring[j].idx] - x, b = mesh_.positions[ring[(j + 1) % k].idx] - x;
+          const double half_tan = std::tan(0.5 * std::atan2(norm(cross(a, b)), dot(a, b)));
+          weight[j] += half_tan / norm(a);
+          weight[(j + 1) % k] += half_tan / norm(b);
+        }
+        Vec3 target;
+        for (std::size_t j = 0; j < k; ++j) target += weight[j] * coords[j], total += weight[j];
+        if (!(total > 0)) continue;
+        target = target / total;
+        if (!(std::min({target.x, target.y, target.z}) > 0)) continue;
+        bool positive = true;
+        for (std::size_t j = 0; j < k && positive; ++j) positive = orient_barycentric(target, coords[j], coords[(j + 1) % k]) > 0;
+        if (!positive) continue;
+        level_.restore_point(p, face, target);
+        ++moves;
+      }
+    return moves;
+  }
+
+  // The parameter points of the removed vertices, to undo a smoothing that did not help.
+  std::vector<Vec3> parameter_points() const {
+    std::vector<Vec3> b(mesh_.positions.size());
+    for (std::uint32_t p = 0; p < b.size(); ++p)
+      if (!level_.alive(p)) b[p] = level_.point_bary(p);
+    return b;
+  }
+  void restore_parameter_points(const std::vector<Vec3>& b) {
+    for (std::uint32_t p = 0; p < b.size(); ++p)
+      if (!level_.alive(p)) level_.restore_point(p, level_.point_face(p), b[p]);
   }
 
   Parameterization result() const {
@@ -605,7 +677,20 @@ Parameterization build_maps(const Mesh& mesh, const Features& features, const Ma
   if (o.base_size == 0) o.base_size = default_base_size(mesh.positions.size());
   Hierarchy h(mesh, features, o);
   h.run();
-  return h.result();
+  Parameterization p = h.result();
+  if (o.smoothing_iterations > 0) {
+    const Distortion before = measure_distortion(mesh, p);
+    const std::vector<Vec3> saved = h.parameter_points();
+    const std::size_t moves = h.smooth(o.smoothing_iterations);
+    Parameterization smoothed = h.result();
+    const Distortion after = measure_distortion(mesh, smoothed);
+    if (moves > 0 && after.angle_mean + after.area_mean < before.angle_mean + before.area_mean) {
+      smoothed.stats.smoothing_moves = moves;
+      return smoothed;
+    }
+    h.restore_parameter_points(saved);
+  }
+  return p;
 }
 
 Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {

@@ -44,6 +44,7 @@ struct MapsOptions {
   std::size_t base_size = 0;     // stop when a level has at most this many vertices; 0: default_base_size(); 1: as coarse as allowed
   double lambda = 0.5;           // priority weight of area against curvature (MAPS' λ)
   std::size_t max_valence = 16;  // vertices of higher valence are not removed at that level
+  int smoothing_iterations = 3;  // MAPS' smoothing passes, kept only if they lower the distortion; 0: none
   std::function<void(std::size_t level, std::size_t vertices)> on_level;  // progress, after each level
 };
 
@@ -56,6 +57,7 @@ struct MapsStats {
   std::size_t refused_retriangulation = 0;  // no valid constrained triangulation of the hole
   std::size_t refused_link = 0;      // a new edge exists already (the link condition)
   std::size_t refused_fold = 0;      // a fine triangle would fold in its base chart
+  std::size_t smoothing_moves = 0;   // parameter points moved by the smoothing (0 if it was not kept)
 };
 
 /// Π: every fine vertex as a point of the base domain, the base domain itself, and the hierarchy's
