@@ -400,13 +400,31 @@ class Hierarchy {
       move_stamp_[moved_[i].point] = stamp_value_;
       move_index_[moved_[i].point] = i;
     }
+    // One affine map carries a whole old face into the flattening and a new face back: a triangle
+    // all of whose corners follow the same (old face, new face) map keeps its orientation. Corners
+    // that do: points moved from that old face into that new face; v, which is a corner of every
+    // old face, when it landed in that new face; a level vertex of both faces (mapped to itself).
     auto affine_move = [&](Face f) {
       std::uint32_t old_face = kNone, new_face = kNone;
-      for (std::uint32_t x : fine_faces_[f.idx]) {
-        if (move_stamp_[x] != stamp_value_) return false;
+      const auto& c = fine_faces_[f.idx];
+      for (std::uint32_t x : c) {
+        if (move_stamp_[x] != stamp_value_ || x == removed_) continue;
         const Move& m = moved_[move_index_[x]];
-        if (m.point == removed_ || (old_face != kNone && (m.old_face != old_face || m.local_face != new_face))) return false;
+        if (old_face != kNone && (m.old_face != old_face || m.local_face != new_face)) return false;
         old_face = m.old_face, new_face = m.local_face;
+      }
+      if (old_face == kNone) return false;
+      const auto& of = level_.face(old_face);
+      const auto& nt = tris_[new_face];
+      for (std::uint32_t x : c) {
+        if (x == removed_) {
+          if (moved_[move_index_[x]].local_face != new_face) return false;
+        } else if (move_stamp_[x] != stamp_value_) {
+          if (!level_.alive(x)) return false;
+          const bool in_old = of[0] == x || of[1] == x || of[2] == x;
+          const bool in_new = ring_[nt[0]] == x || ring_[nt[1]] == x || ring_[nt[2]] == x;
+          if (!in_old || !in_new) return false;
+        }
       }
       return true;
     };
@@ -506,8 +524,13 @@ class Hierarchy {
     // Winding: at every corner of a re-charted triangle, the angles of the fine triangles around it
     // add up to the base domain's angle there. With every triangle positive this makes Π a local
     // homeomorphism: no two fine triangles overlap.
-    for (std::size_t ci = 0; ci < changed_.size(); ++ci) {
-      for (std::uint32_t v : fine_faces_[changed_[ci]]) {
+    // v and the ring vertices always: their stars are carried by several affine maps, and the
+    // ring vertices' cone angles changed.
+    winding_vertices_.assign(ring_.begin(), ring_.end());
+    winding_vertices_.push_back(removed_);
+    for (auto f : changed_) winding_vertices_.insert(winding_vertices_.end(), fine_faces_[f].begin(), fine_faces_[f].end());
+    {
+      for (std::uint32_t v : winding_vertices_) {
         if (vertex_stamp_[v] == stamp_value_) continue;
         vertex_stamp_[v] = stamp_value_;
         double sum = 0;
@@ -592,7 +615,7 @@ class Hierarchy {
     std::uint32_t face[kMax];
   };
   std::vector<std::pair<std::uint32_t, Arc>> pending_arcs_;
-  std::vector<std::uint32_t> changed_;
+  std::vector<std::uint32_t> changed_, winding_vertices_;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> diagonal_;
   std::vector<std::uint32_t> pending_invalid_;
   // What the checks keep per fine face, together (one cache line): the stamp of the last check,
