@@ -29,6 +29,7 @@ add_library(meshmorph
   src/maps/priority.cpp
   src/maps/level_mesh.cpp
   src/maps/maps.cpp
+  src/maps/maps_checks.cpp
   src/maps/inverse.cpp
   src/maps/feature_file.cpp
   src/mesh/halfedge_mesh.cpp

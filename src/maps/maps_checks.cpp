@@ -1,0 +1,151 @@
+// Checks of MAPS' input and output: feature validation, the fold/overlap count, distortion.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "level_mesh.h"
+#include "meshmorph/errors.h"
+#include "meshmorph/maps/maps.h"
+
+namespace meshmorph {
+namespace {
+
+using detail::LevelMesh;
+
+std::string feature_name(const std::string& name, const char* kind, std::size_t index) {
+  return name.empty() ? std::string(kind) + " " + std::to_string(index) : std::string(kind) + " '" + name + "'";
+}
+
+}  // namespace
+
+void validate_features(const Mesh& mesh, const Features& features) {
+  const std::size_t nv = mesh.positions.size();
+  const HalfedgeMesh& t = mesh.topology;
+  auto point_name = [&](std::size_t i) { return feature_name(i < features.point_names.size() ? features.point_names[i] : "", "feature point", i); };
+  std::vector<std::int64_t> point_of(nv, -1);
+  for (std::size_t i = 0; i < features.points.size(); ++i) {
+    const std::uint32_t p = features.points[i];
+    if (p >= nv) throw InputError(point_name(i) + ": vertex " + std::to_string(p) + " out of range (the mesh has " + std::to_string(nv) + " vertices)");
+    if (point_of[p] >= 0) throw InputError(point_name(i) + ": vertex " + std::to_string(p) + " is already " + point_name(static_cast<std::size_t>(point_of[p])));
+    point_of[p] = static_cast<std::int64_t>(i);
+  }
+  // Interior vertices of lines, to find lines that cross.
+  std::vector<std::int64_t> interior_of(nv, -1);
+  std::vector<char> is_end(nv, 0);
+  for (std::size_t li = 0; li < features.lines.size(); ++li) {
+    const auto& l = features.lines[li].vertices;
+    const std::string name = feature_name(features.lines[li].name, "feature line", li);
+    if (l.size() < 2) throw InputError(name + ": a line needs at least two vertices");
+    const bool closed = l.size() > 2 && l.front() == l.back();
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      if (l[i] >= nv) throw InputError(name + ": vertex " + std::to_string(l[i]) + " out of range (the mesh has " + std::to_string(nv) + " vertices)");
+      if (i > 0) {
+        bool edge = false;
+        t.for_each_outgoing(Vertex(l[i - 1]), [&](Halfedge h) { edge = edge || t.to_vertex(h).idx == l[i]; });
+        if (!edge) throw InputError(name + ": vertices " + std::to_string(l[i - 1]) + " and " + std::to_string(l[i]) + " are not joined by a mesh edge");
+      }
+      for (std::size_t j = 0; j < i; ++j)
+        if (l[j] == l[i] && !(closed && j == 0 && i + 1 == l.size()))
+          throw InputError(name + ": vertex " + std::to_string(l[i]) + " appears twice");
+    }
+    for (std::size_t i = 0; i < l.size(); ++i) {
+      const bool end = closed ? i == 0 || i + 1 == l.size() : i == 0 || i + 1 == l.size();
+      if (end) {
+        if (interior_of[l[i]] >= 0)
+          throw InputError(name + " ends inside " + feature_name(features.lines[interior_of[l[i]]].name, "feature line", static_cast<std::size_t>(interior_of[l[i]])) +
+                           " (at vertex " + std::to_string(l[i]) + "): lines may only meet at their ends");
+        is_end[l[i]] = 1;
+        continue;
+      }
+      if (interior_of[l[i]] >= 0 || is_end[l[i]])
+        throw InputError(name + " crosses " +
+                         (interior_of[l[i]] >= 0 ? feature_name(features.lines[interior_of[l[i]]].name, "feature line", static_cast<std::size_t>(interior_of[l[i]]))
+                                                 : std::string("another line's end")) +
+                         " at vertex " + std::to_string(l[i]) + ": lines may only meet at their ends");
+      interior_of[l[i]] = static_cast<std::int64_t>(li);
+    }
+  }
+}
+
+Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {
+  LevelMesh level = LevelMesh::from_parameterization(mesh, param);
+  const HalfedgeMesh& t = mesh.topology;
+  struct Sample {
+    double weight, angle, area_ratio;
+  };
+  std::vector<Sample> samples;
+  samples.reserve(t.n_faces());
+  LevelMesh::Chart chart;
+  double fine_area = 0, base_area = 0;
+  for (Face f : t.faces()) {
+    if (level.chart(f, chart, false) <= 0) continue;
+    const auto v = t.face_vertices(f);
+    const Vec3 a = mesh.positions[v[0].idx], b = mesh.positions[v[1].idx], c = mesh.positions[v[2].idx];
+    // The fine triangle embedded isometrically: p0 = 0, p1 on the x-axis.
+    const double l1 = norm(b - a);
+    const double px = dot(b - a, c - a) / l1, py = norm(cross(b - a, c - a)) / l1;
+    const Vec2 e1 = chart.position[1] - chart.position[0], e2 = chart.position[2] - chart.position[0];
+    // J = [e1 e2] · [[l1 px] [0 py]]^-1
+    const double j00 = e1.x / l1, j10 = e1.y / l1;
+    const double j01 = (e2.x - px * j00) / py, j11 = (e2.y - px * j10) / py;
+    const double det = j00 * j11 - j01 * j10;
+    const double fro = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11;
+    const double disc = std::sqrt(std::max(0.0, fro * fro - 4 * det * det));
+    const double s1 = std::sqrt((fro + disc) / 2), s2 = std::sqrt(std::max(0.0, (fro - disc) / 2));
+    const double area = 0.5 * l1 * py;
+    fine_area += area;
+    base_area += area * det;
+    samples.push_back({area, s2 > 0 ? s1 / s2 : 1e300, det});
+  }
+  Distortion d;
+  if (samples.empty() || !(fine_area > 0)) return d;
+  const double scale = base_area / fine_area;
+  auto summarize = [&](auto value, double& mean, double& p95, double& max) {
+    std::vector<std::pair<double, double>> vw;
+    for (const auto& s : samples) vw.push_back({value(s), s.weight});
+    std::sort(vw.begin(), vw.end());
+    double acc = 0;
+    mean = 0;
+    for (const auto& [x, w] : vw) mean += x * w;
+    mean /= fine_area;
+    p95 = vw.back().first;
+    for (const auto& [x, w] : vw) {
+      acc += w;
+      if (acc >= 0.95 * fine_area) {
+        p95 = x;
+        break;
+      }
+    }
+    max = vw.back().first;
+  };
+  summarize([](const Sample& s) { return s.angle; }, d.angle_mean, d.angle_p95, d.angle_max);
+  summarize([&](const Sample& s) { return std::abs(std::log(s.area_ratio / scale)); }, d.area_mean, d.area_p95, d.area_max);
+  return d;
+}
+
+std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param) {
+  LevelMesh level = LevelMesh::from_parameterization(mesh, param);
+  const HalfedgeMesh& t = mesh.topology;
+  std::vector<char> bad(t.n_faces(), 0);
+  std::vector<double> angle_sum(mesh.positions.size(), 0.0);
+  LevelMesh::Chart chart;
+  for (Face f : t.faces()) {
+    if (level.chart(f, chart, false) <= 0) {
+      bad[f.idx] = 1;
+      continue;
+    }
+    const auto v = t.face_vertices(f);
+    for (int k = 0; k < 3; ++k) angle_sum[v[k].idx] += chart.angle[k];
+  }
+  // A vertex whose triangles do not wind once around it in the base domain (overlap) makes its
+  // triangles count too.
+  for (Vertex v : t.vertices()) {
+    if (std::abs(angle_sum[v.idx] - level.expected_angle(v.idx)) <= 1e-6) continue;
+    t.for_each_outgoing(v, [&](Halfedge h) {
+      if (!t.is_boundary(h)) bad[t.face(h).idx] = 1;
+    });
+  }
+  return static_cast<std::size_t>(std::count(bad.begin(), bad.end(), 1));
+}
+
+}  // namespace meshmorph
