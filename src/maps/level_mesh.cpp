@@ -9,6 +9,31 @@
 
 namespace meshmorph::detail {
 
+namespace {
+
+// atan2(y, x) for y >= 0, in [0, π], to within 1e-12: reduced to |t| <= tan(π/12) (an octant, then
+// a shift by π/6), then the Taylor series to t^17. Cheaper than libm's correctly rounded atan2;
+// the angle sums of the winding check are compared at 1e-6.
+double angle_of(double y, double x) {
+  constexpr double pi = std::numbers::pi;
+  const double ax = std::abs(x);
+  if (y == 0 && ax == 0) return 0;
+  const bool swap = y > ax;
+  double t = swap ? ax / y : y / ax;  // in [0, 1]
+  double base = 0;
+  if (t > 0.2679491924311227) {  // tan(π/12): shift by π/6 (|t| <= tan(π/12) after)
+    t = (1.7320508075688772 * t - 1) / (t + 1.7320508075688772);
+    base = pi / 6;
+  }
+  const double t2 = t * t;
+  const double poly = t * (1 + t2 * (-1.0 / 3 + t2 * (1.0 / 5 + t2 * (-1.0 / 7 + t2 * (1.0 / 9 + t2 * (-1.0 / 11 + t2 * (1.0 / 13 + t2 * (-1.0 / 15 + t2 * (1.0 / 17)))))))));
+  double a = base + poly;          // atan(t) in [0, π/4]
+  if (swap) a = pi / 2 - a;        // atan(y / |x|) in [0, π/2]
+  return x < 0 ? pi - a : a;
+}
+
+}  // namespace
+
 LevelMesh::LevelMesh(const Mesh& mesh)
     : mesh_(mesh),
       vertex_faces_(mesh.positions.size()),
@@ -92,11 +117,15 @@ std::uint32_t LevelMesh::add_face(std::array<std::uint32_t, 3> f) {
     face_points_.emplace_back();
     frames_.emplace_back();
     face_angles_.emplace_back();
+    face_rotations_.emplace_back();
   }
   frames_[id] = compute_frame(id);
   for (int k = 0; k < 3; ++k) {
     const Vec3 a = mesh_.positions[f[k]], b = mesh_.positions[f[(k + 1) % 3]], c = mesh_.positions[f[(k + 2) % 3]];
-    face_angles_[id][k] = std::atan2(norm(cross(b - a, c - a)), dot(b - a, c - a));
+    const double sn = norm(cross(b - a, c - a)), cs = dot(b - a, c - a);
+    face_angles_[id][k] = angle_of(sn, cs);
+    const double len = std::sqrt(sn * sn + cs * cs);
+    face_rotations_[id][k] = len > 0 ? Vec2{cs / len, sn / len} : Vec2{1, 0};
   }
   link(id);
   return id;
@@ -245,13 +274,20 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
 const LevelMesh::Fan& LevelMesh::fan_with_directions(std::uint32_t w) {
   Fan& f = const_cast<Fan&>(fan(w));
   if (f.dirs_ready || f.ring.empty()) return f;
-  const double total = f.angle.back();
+  // Unit directions by complex multiplication with each face's corner rotation (cos and sin from
+  // the 3D corner, no trigonometry), then the same turned once more by the total.
   f.dir.clear();
   f.dir_wrapped.clear();
-  for (double a : f.angle) {
-    f.dir.push_back({std::cos(a), std::sin(a)});
-    f.dir_wrapped.push_back({std::cos(a + total), std::sin(a + total)});
+  Vec2 d{1, 0};
+  f.dir.push_back(d);
+  for (auto g : f.faces) {
+    const auto& t = faces_[g];
+    const Vec2 r = face_rotations_[g][t[0] == w ? 0 : t[1] == w ? 1 : 2];
+    d = {d.x * r.x - d.y * r.y, d.x * r.y + d.y * r.x};
+    f.dir.push_back(d);
   }
+  const Vec2 total = f.dir.back();
+  for (const Vec2& a : f.dir) f.dir_wrapped.push_back({a.x * total.x - a.y * total.y, a.x * total.y + a.y * total.x});
   f.dirs_ready = true;
   return f;
 }
@@ -268,7 +304,7 @@ namespace {
 // The angle at a in the planar triangle (a, b, c).
 double corner_angle(Vec2 a, Vec2 b, Vec2 c) {
   const Vec2 u = b - a, v = c - a;
-  return std::atan2(std::abs(cross(u, v)), dot(u, v));
+  return angle_of(std::abs(cross(u, v)), dot(u, v));
 }
 
 // The third angle of a planar triangle is π minus the others (one atan2 less).
@@ -448,7 +484,12 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     if (o <= 0) return o;
     // A valid chart holds no level vertex strictly inside the triangle: the centre (unless it is
     // a corner) and the arc's rays are fine vertices with triangles of their own.
-    auto inside = [&](Vec2 x) { return orient2d(q[0], q[1], x) > 0 && orient2d(q[1], q[2], x) > 0 && orient2d(q[2], q[0], x) > 0; };
+    const double lo_x = std::min({q[0].x, q[1].x, q[2].x}), hi_x = std::max({q[0].x, q[1].x, q[2].x});
+    const double lo_y = std::min({q[0].y, q[1].y, q[2].y}), hi_y = std::max({q[0].y, q[1].y, q[2].y});
+    auto inside = [&](Vec2 x) {
+      if (x.x <= lo_x || x.x >= hi_x || x.y <= lo_y || x.y >= hi_y) return false;  // not strictly inside the box
+      return orient2d(q[0], q[1], x) > 0 && orient2d(q[1], q[2], x) > 0 && orient2d(q[2], q[0], x) > 0;
+    };
     if (inside({0, 0})) return 0;
     for (std::size_t d = 0; d <= span; ++d) {
       const std::size_t i = (start + d) % n;

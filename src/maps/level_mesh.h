@@ -111,6 +111,7 @@ class LevelMesh {
   std::vector<std::array<std::uint32_t, 3>> faces_;
   std::vector<std::array<Vec2, 3>> frames_;  // each face embedded isometrically in the plane
   std::vector<std::array<double, 3>> face_angles_;  // each face's corner angles
+  std::vector<std::array<Vec2, 3>> face_rotations_;  // (cos, sin) of each face's corner angles
   std::vector<char> face_alive_;
   std::vector<std::vector<std::uint32_t>> face_points_;
   std::vector<std::uint32_t> free_faces_;
