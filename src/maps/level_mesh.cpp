@@ -5,34 +5,11 @@
 #include <numbers>
 
 #include "meshmorph/errors.h"
+#include "meshmorph/geometry/angle.h"
 #include "meshmorph/geometry/predicates.h"
 
 namespace meshmorph::detail {
 
-namespace {
-
-// atan2(y, x) for y >= 0, in [0, π], to within 1e-12: reduced to |t| <= tan(π/12) (an octant, then
-// a shift by π/6), then the Taylor series to t^17. Cheaper than libm's correctly rounded atan2;
-// the angle sums of the winding check are compared at 1e-6.
-double angle_of(double y, double x) {
-  constexpr double pi = std::numbers::pi;
-  const double ax = std::abs(x);
-  if (y == 0 && ax == 0) return 0;
-  const bool swap = y > ax;
-  double t = swap ? ax / y : y / ax;  // in [0, 1]
-  double base = 0;
-  if (t > 0.2679491924311227) {  // tan(π/12): shift by π/6 (|t| <= tan(π/12) after)
-    t = (1.7320508075688772 * t - 1) / (t + 1.7320508075688772);
-    base = pi / 6;
-  }
-  const double t2 = t * t;
-  const double poly = t * (1 + t2 * (-1.0 / 3 + t2 * (1.0 / 5 + t2 * (-1.0 / 7 + t2 * (1.0 / 9 + t2 * (-1.0 / 11 + t2 * (1.0 / 13 + t2 * (-1.0 / 15 + t2 * (1.0 / 17)))))))));
-  double a = base + poly;          // atan(t) in [0, π/4]
-  if (swap) a = pi / 2 - a;        // atan(y / |x|) in [0, π/2]
-  return x < 0 ? pi - a : a;
-}
-
-}  // namespace
 
 LevelMesh::LevelMesh(const Mesh& mesh)
     : mesh_(mesh),

@@ -28,7 +28,8 @@ class Hierarchy {
         centered_(mesh.positions.size()),
         fine_faces_(mesh.topology.n_faces()),
         face_(mesh.topology.n_faces()), vertex_stamp_(mesh.positions.size(), 0),
-        move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0) {
+        move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0),
+        measure_(mesh.positions.size()), measure_version_(mesh.positions.size(), kNone) {
     const HalfedgeMesh& t = mesh.topology;
     for (Vertex v : t.vertices())
       if (t.is_boundary(v)) role_[v.idx] = Role::boundary;
@@ -83,11 +84,16 @@ class Hierarchy {
       double max_area = 0, max_curvature = 0;
       for (std::uint32_t v = 0; v < mesh_.positions.size(); ++v) {
         if (!level_.alive(v) || role_[v] == Role::fixed) continue;
-        bool boundary = false;
-        if (!level_.ring(v, ring_, ring_faces_, boundary)) continue;
-        positions_.clear();
-        for (auto r : ring_) positions_.push_back(mesh_.positions[r]);
-        const RingMeasures m = ring_measures(mesh_.positions[v], positions_, boundary);
+        // A vertex's measures depend on its faces only: reuse them while those did not change.
+        if (measure_version_[v] != level_.version(v)) {
+          bool boundary = false;
+          if (!level_.ring(v, ring_, ring_faces_, boundary)) continue;
+          positions_.clear();
+          for (auto r : ring_) positions_.push_back(mesh_.positions[r]);
+          measure_[v] = ring_measures(mesh_.positions[v], positions_, boundary);
+          measure_version_[v] = level_.version(v);
+        }
+        const RingMeasures m = measure_[v];
         max_area = std::max(max_area, m.area);
         max_curvature = std::max(max_curvature, m.curvature);
         candidates.push_back(v);
@@ -151,7 +157,7 @@ class Hierarchy {
         double total = 0;
         for (std::size_t j = 0; j < k; ++j) {
           const Vec3 a = mesh_.positions[ring[j].idx] - x, b = mesh_.positions[ring[(j + 1) % k].idx] - x;
-          const double half_tan = std::tan(0.5 * std::atan2(norm(cross(a, b)), dot(a, b)));
+          const double half_tan = norm(cross(a, b)) / (norm(a) * norm(b) + dot(a, b));  // tan(θ/2)
           weight[j] += half_tan / norm(a);
           weight[(j + 1) % k] += half_tan / norm(b);
         }
@@ -628,6 +634,8 @@ class Hierarchy {
   std::vector<std::uint32_t> vertex_stamp_, move_stamp_, move_index_;
   std::uint32_t removed_ = kNone;  // the vertex being removed
   std::vector<std::uint64_t> refused_;  // #V: fingerprint at the last refusal
+  std::vector<RingMeasures> measure_;     // #V: removal priority inputs, valid at measure_version_
+  std::vector<std::uint32_t> measure_version_;
   detail::LevelMesh::Chart chart_;
   MapsStats stats_;
   // Scratch reused across removals.

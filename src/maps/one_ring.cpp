@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "meshmorph/geometry/angle.h"
 #include "meshmorph/geometry/predicates.h"
 
 namespace meshmorph {
@@ -26,7 +27,7 @@ FlattenedRing flatten(Vec3 center, std::span<const Vec3> ring, bool closed, std:
   for (std::size_t i = 0; i < n_angles; ++i) {
     const Vec3 a = ring[i] - center, b = ring[(i + 1) % k] - center;
     // atan2 of |a x b| and a.b is accurate for small and large angles alike.
-    angle[i] = std::atan2(norm(cross(a, b)), dot(a, b));
+    angle[i] = angle_between(a, b);
     f.total_angle += angle[i];
     side_angle[split && i >= split ? 1 : 0] += angle[i];
   }
