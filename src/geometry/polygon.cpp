@@ -14,35 +14,30 @@ bool triangulate_simple_polygon(std::span<const Vec2> q, std::vector<LocalTriang
   const std::size_t first = out.size();
   // Closed triangle test: on an edge counts as inside, so that no ear swallows a ring vertex.
   auto inside = [&](Vec2 x, Vec2 a, Vec2 b, Vec2 c) { return orient2d(a, b, x) >= 0 && orient2d(b, c, x) >= 0 && orient2d(c, a, x) >= 0; };
-  // Clip the best-shaped ear each time (quality: area over the sum of squared edges), so that
-  // nearly collinear runs of vertices do not end up in slivers; large polygons take the first ear.
-  auto quality = [&](Vec2 a, Vec2 b, Vec2 c) {
-    return cross(b - a, c - a) / (dot(b - a, b - a) + dot(c - b, c - b) + dot(a - c, a - c));
-  };
+  // Clip the first ear each time; the Delaunay flips that follow (make_constrained_delaunay) fix
+  // the shape of the triangles.
+  std::size_t i = 0;
+  std::size_t tried = 0;
   while (ring.size() > 3) {
     const std::size_t m = ring.size();
-    std::size_t best = m;
-    double best_quality = -1;
-    for (std::size_t i = 0; i < m; ++i) {
-      const std::uint32_t ia = ring[(i + m - 1) % m], ib = ring[i], ic = ring[(i + 1) % m];
-      if (orient2d(q[ia], q[ib], q[ic]) <= 0) continue;  // reflex or flat corner
-      bool empty = true;
-      for (std::uint32_t j : ring)
-        if (j != ia && j != ib && j != ic && inside(q[j], q[ia], q[ib], q[ic])) {
-          empty = false;
-          break;
-        }
-      if (!empty) continue;
-      const double qual = quality(q[ia], q[ib], q[ic]);
-      if (qual > best_quality) best_quality = qual, best = i;
-      if (m > 64) break;
+    i %= m;
+    const std::uint32_t ia = ring[(i + m - 1) % m], ib = ring[i], ic = ring[(i + 1) % m];
+    bool ear = orient2d(q[ia], q[ib], q[ic]) > 0;  // a convex corner
+    for (std::size_t j = 0; j < m && ear; ++j) {
+      const std::uint32_t x = ring[j];
+      if (x != ia && x != ib && x != ic && inside(q[x], q[ia], q[ib], q[ic])) ear = false;
     }
-    if (best == m) {
-      out.resize(first);
-      return false;
+    if (!ear) {
+      if (++tried > m) {  // no ear in a whole turn: not simple or not counter-clockwise
+        out.resize(first);
+        return false;
+      }
+      ++i;
+      continue;
     }
-    out.push_back({ring[(best + m - 1) % m], ring[best], ring[(best + 1) % m]});
-    ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(best));
+    out.push_back({ia, ib, ic});
+    ring.erase(ring.begin() + static_cast<std::ptrdiff_t>(i));
+    tried = 0;
   }
   if (orient2d(q[ring[0]], q[ring[1]], q[ring[2]]) <= 0) {
     out.resize(first);
