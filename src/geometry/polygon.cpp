@@ -9,7 +9,8 @@ namespace meshmorph {
 bool triangulate_simple_polygon(std::span<const Vec2> q, std::vector<LocalTriangle>& out) {
   const auto n = static_cast<std::uint32_t>(q.size());
   if (n < 3) return false;
-  std::vector<std::uint32_t> ring(n);
+  thread_local std::vector<std::uint32_t> ring;  // scratch reused across calls
+  ring.resize(n);
   std::iota(ring.begin(), ring.end(), 0u);
   const std::size_t first = out.size();
   // Closed triangle test: on an edge counts as inside, so that no ear swallows a ring vertex.
@@ -79,7 +80,9 @@ std::size_t make_constrained_delaunay(std::span<const Vec2> p, std::vector<Local
 }
 
 bool constrained_delaunay_polygon(std::span<const Vec2> polygon, std::vector<LocalTriangle>& out) {
-  std::vector<LocalTriangle> t;
+  // Triangulate into a scratch list reused across calls (one per removal in MAPS), then flip.
+  thread_local std::vector<LocalTriangle> t;
+  t.clear();
   if (!triangulate_simple_polygon(polygon, t)) return false;
   make_constrained_delaunay(polygon, t);
   out.insert(out.end(), t.begin(), t.end());

@@ -17,7 +17,8 @@ FlattenedRing flatten(Vec3 center, std::span<const Vec3> ring, bool closed, std:
   const std::size_t k = ring.size();
   const std::size_t n_angles = closed ? k : k - 1;
   if (k < (closed ? 3u : 2u)) return f;
-  std::vector<double> radius(k), angle(n_angles);
+  if (k > 256) return f;
+  double radius[256], angle[256];  // no allocation per removal
   bool degenerate = false;
   for (std::size_t i = 0; i < k; ++i) {
     radius[i] = norm(ring[i] - center);
