@@ -269,13 +269,6 @@ const LevelMesh::Fan& LevelMesh::fan_with_directions(std::uint32_t w) {
   return f;
 }
 
-int LevelMesh::chart_orientation(Face t, std::uint32_t* center) {
-  Chart c;
-  const int o = chart(t, c, false);
-  if (center) *center = c.center;
-  return o;
-}
-
 namespace {
 
 // The angle at a in the planar triangle (a, b, c).

@@ -57,7 +57,6 @@ class LevelMesh {
   /// Parameterizes a removed vertex in a face (appending it to the face's list; the caller keeps
   /// the lists of killed faces consistent).
   void set_point(std::uint32_t p, std::uint32_t face, Vec3 bary);
-  void clear_face_points(std::uint32_t f) { face_points_[f].clear(); }
   void restore_point(std::uint32_t p, std::uint32_t face, Vec3 bary) { point_face_[p] = face, point_bary_[p] = bary; }
 
   /// The base domain's total angle at a fine vertex: the cone angle at a level vertex (the sum of
@@ -66,15 +65,10 @@ class LevelMesh {
   double expected_angle(std::uint32_t p);
   bool is_boundary_edge(std::uint32_t a, std::uint32_t b) const;
 
-  /// Orientation of fine face t in its base chart: +1 positive, 0 degenerate or no chart, -1
-  /// inverted. `center`, if given, receives the level vertex whose fan the chart unfolds (kNone
-  /// when the chart is a single face): the chart changes when that fan does.
-  int chart_orientation(Face t, std::uint32_t* center = nullptr);
-
   /// The chart of fine face t: its corners' positions and, with `with_faces`, the level faces the
   /// chart covers with their corners' positions in it (for one face: its barycentric frame).
   struct Chart {
-    std::uint32_t center = kNone;
+    std::uint32_t center = kNone;  // the level vertex whose fan the chart unfolds; kNone for one face
     Vec2 corner[3];
     double angle[3];    // the angles at the corners in the isometric chart
     static constexpr std::size_t kArc = 4;
@@ -84,7 +78,8 @@ class LevelMesh {
     std::vector<std::uint32_t> faces;
     std::vector<std::array<Vec2, 3>> face_corners;
   };
-  /// Returns the orientation as chart_orientation does; `out` is filled when it is not 0.
+  /// Returns the orientation of t in its chart: +1 positive, 0 degenerate or no valid chart (a
+  /// base vertex inside it, no common centre), -1 inverted. `out` is filled when it is not 0.
   int chart(Face t, Chart& out, bool with_faces);
 
  private:
