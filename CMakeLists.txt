@@ -16,6 +16,7 @@ include(cmake/warnings.cmake)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(CGAL REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TinyGLTF REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
@@ -32,6 +33,10 @@ add_library(meshmorph
   src/maps/maps_checks.cpp
   src/maps/inverse.cpp
   src/maps/feature_file.cpp
+  src/correspond/refined_mesh.cpp
+  src/correspond/closest_point.cpp
+  src/correspond/align.cpp
+  src/correspond/correspond.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp
@@ -50,7 +55,7 @@ add_library(meshmorph
 add_library(meshmorph::meshmorph ALIAS meshmorph)
 target_include_directories(meshmorph PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_features(meshmorph PUBLIC cxx_std_20)
-target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL PkgConfig::STB TinyGLTF::TinyGLTF)
+target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL Eigen3::Eigen PkgConfig::STB TinyGLTF::TinyGLTF)
 meshmorph_warnings(meshmorph)
 
 add_executable(meshmorph_cli

@@ -22,3 +22,7 @@ add_dependencies(cli_test meshmorph_cli)
 meshmorph_test(geometry_test)
 meshmorph_test(maps_test)
 meshmorph_test(maps_hierarchy_test)
+
+# Test-support tool: remeshed copies with a known truth (CGAL isotropic remeshing).
+add_executable(remesh tools/remesh.cpp)
+target_link_libraries(remesh PRIVATE CGAL::CGAL)

@@ -1,0 +1,91 @@
+#pragma once
+
+// The correspondence stage (paper §3.2, §4): the base-domain map M0 and the dense map M between two
+// meshes of the same topology. See docs/correspond.md for the algorithm and the proof it carries.
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "meshmorph/maps/feature_file.h"
+#include "meshmorph/maps/inverse.h"
+#include "meshmorph/maps/maps.h"
+
+namespace meshmorph {
+
+/// x -> scale * R x + translation (R row-major).
+struct Similarity {
+  std::array<double, 9> rotation{1, 0, 0, 0, 1, 0, 0, 0, 1};
+  double scale = 1;
+  Vec3 translation;
+};
+
+/// Feature pairs: points[i] of the source pairs with points[i] of the target; likewise lines.
+struct FeaturePairs {
+  Features source, target;
+};
+
+/// A user pin: the source base vertex `base_vertex` maps to the target surface point `target`.
+struct Pin {
+  std::uint32_t base_vertex = 0;
+  SurfacePoint target;
+};
+
+struct CorrespondOptions {
+  MapsOptions maps;        // for the source's MAPS
+  bool align = true;       // global alignment (Procrustes / PCA, then ICP); false: the meshes are aligned as given
+  int icp_iterations = 30;
+  bool align_interior = true;  // blend each region's Tutte embedding toward the aligned closest-point map where it stays bijective
+  std::function<void(std::string_view stage)> on_stage;  // progress: called when a stage starts
+};
+
+struct CorrespondStats {
+  double seconds_maps = 0, seconds_align = 0, seconds_trace = 0, seconds_embed = 0, seconds_dense = 0;
+  std::string alignment;      // "procrustes+icp", "icp" (from the meshes as given), "pca+icp" or "none"
+  double icp_rms = 0;         // point-to-plane residual after ICP
+  int icp_iterations = 0;
+  std::size_t paths = 0;             // traced base edges (= source base edges)
+  std::size_t forced_paths = 0;      // of them, along feature lines and boundary loops
+  std::size_t path_retries = 0;      // paths that needed local refinement before they could be traced
+  std::size_t refined_vertices = 0;  // target vertices after refinement (originals + inserted)
+  std::size_t refined_faces = 0;
+  std::size_t guided_regions = 0;    // regions whose embedding follows the closest-point guide (the rest: Tutte)
+  std::size_t flipped = 0;           // refined target triangles with non-positive area in their base face (0 required)
+  std::size_t unmapped = 0;          // source vertices whose image could not be located (0 required)
+  bool target_reversed = false;      // the target's orientation was opposite the source's and was flipped
+};
+
+/// The target surface cut into one region per source base face, each embedded in that face.
+struct TargetEmbedding {
+  std::vector<Vec3> position;                          // #R refined vertices; the first #V_t are the target's
+  std::vector<std::array<std::uint32_t, 3>> faces;     // #RF refined faces (target orientation)
+  std::vector<std::uint32_t> parent;                   // #RF: the target face containing it
+  std::vector<std::array<Vec3, 3>> parent_bary;        // #RF: its corners' weights in that target face
+  std::vector<std::uint32_t> region;                   // #RF: the source base face it lies in
+  std::vector<std::array<Vec3, 3>> layout;             // #RF: its corners' weights in that base face
+  std::vector<std::uint32_t> base_image;               // #B: the refined vertex M0(b) is
+  std::vector<std::vector<std::uint32_t>> paths;       // per source base edge (in BaseEdges order): refined vertices
+  std::vector<std::array<std::uint32_t, 2>> base_edges;  // the source base edges, (from, to) as the paths run
+};
+
+struct Correspondence {
+  Parameterization source_param;  // MAPS of the source over its base domain K_s
+  TargetEmbedding target;         // the target over K_s: M0 composed with the target side
+  std::vector<SurfacePoint> map;      // #V_s: M(s) on the target
+  std::vector<SurfacePoint> inverse;  // #V_t: M^-1(t) on the source
+  Similarity alignment;               // source -> target frame
+  CorrespondStats stats;
+};
+
+/// Computes M. Throws InputError for contradictory features, TopologyError for meshes that cannot
+/// correspond, SolverError when a path cannot be traced.
+Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features = {},
+                          const std::vector<Pin>& pins = {}, const CorrespondOptions& options = {});
+
+/// The position of a target surface point.
+Vec3 surface_position(const Mesh& mesh, SurfacePoint p);
+
+}  // namespace meshmorph

@@ -1,0 +1,182 @@
+#include "align.h"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+
+namespace meshmorph::detail {
+namespace {
+
+Eigen::Vector3d ev(Vec3 v) { return {v.x, v.y, v.z}; }
+Vec3 vv(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+Eigen::Matrix3d to_eigen(const std::array<double, 9>& r) {
+  Eigen::Matrix3d m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = r[3 * i + j];
+  return m;
+}
+std::array<double, 9> from_eigen(const Eigen::Matrix3d& m) {
+  std::array<double, 9> r{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r[3 * i + j] = m(i, j);
+  return r;
+}
+
+// Every k-th vertex, about n of them.
+std::vector<Vec3> sample(const Mesh& mesh, std::size_t n) {
+  const std::size_t nv = mesh.positions.size(), step = std::max<std::size_t>(1, nv / n);
+  std::vector<Vec3> out;
+  for (std::size_t i = 0; i < nv; i += step) out.push_back(mesh.positions[i]);
+  return out;
+}
+
+// Unit vertex normals (area weighted).
+Vec3 face_normal(const Mesh& mesh, std::uint32_t f) { return normalized(mesh.face_vector_area(Face(f))); }
+
+}  // namespace
+
+Vec3 apply(const Similarity& s, Vec3 x) {
+  const auto& r = s.rotation;
+  return s.scale * Vec3{r[0] * x.x + r[1] * x.y + r[2] * x.z, r[3] * x.x + r[4] * x.y + r[5] * x.z,
+                        r[6] * x.x + r[7] * x.y + r[8] * x.z} +
+         s.translation;
+}
+
+Vec3 apply_inverse(const Similarity& s, Vec3 x) {
+  const auto& r = s.rotation;
+  const Vec3 d = (x - s.translation) / s.scale;
+  return {r[0] * d.x + r[3] * d.y + r[6] * d.z, r[1] * d.x + r[4] * d.y + r[7] * d.z, r[2] * d.x + r[5] * d.y + r[8] * d.z};
+}
+
+Similarity procrustes(std::span<const Vec3> from, std::span<const Vec3> to) {
+  const std::size_t n = from.size();
+  Eigen::Vector3d mf = Eigen::Vector3d::Zero(), mt = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) mf += ev(from[i]), mt += ev(to[i]);
+  mf /= double(n), mt /= double(n);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  double var = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d a = ev(from[i]) - mf, b = ev(to[i]) - mt;
+    cov += b * a.transpose();
+    var += a.squaredNorm();
+  }
+  cov /= double(n), var /= double(n);
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) d(2, 2) = -1;
+  const Eigen::Matrix3d r = svd.matrixU() * d * svd.matrixV().transpose();
+  const double scale = var > 0 ? (svd.singularValues().asDiagonal() * d).trace() / var : 1.0;
+  Similarity s;
+  s.rotation = from_eigen(r);
+  s.scale = scale;
+  s.translation = vv(mt - scale * r * mf);
+  return s;
+}
+
+Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPoint& closest) {
+  auto frame = [](const Mesh& m, Eigen::Vector3d& mean, Eigen::Matrix3d& axes, double& spread) {
+    mean.setZero();
+    for (const Vec3& p : m.positions) mean += ev(p);
+    mean /= double(m.positions.size());
+    Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+    for (const Vec3& p : m.positions) c += (ev(p) - mean) * (ev(p) - mean).transpose();
+    c /= double(m.positions.size());
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c);
+    axes = es.eigenvectors();
+    if (axes.determinant() < 0) axes.col(0) *= -1;
+    spread = std::sqrt(std::max(c.trace(), 1e-300));
+  };
+  Eigen::Vector3d ms, mt;
+  Eigen::Matrix3d as, at;
+  double ss, st;
+  frame(source, ms, as, ss);
+  frame(target, mt, at, st);
+  const std::vector<Vec3> pts = sample(source, 500);
+  Similarity best;
+  double best_cost = 1e300;
+  for (int flip = 0; flip < 4; ++flip) {
+    Eigen::Matrix3d f = Eigen::Matrix3d::Identity();
+    if (flip & 1) f(0, 0) = -1, f(2, 2) = -1;
+    if (flip & 2) f(1, 1) = -1, f(2, 2) *= -1;
+    const Eigen::Matrix3d r = at * f * as.transpose();
+    Similarity s;
+    s.rotation = from_eigen(r);
+    s.scale = st / ss;
+    s.translation = vv(mt - s.scale * r * ms);
+    double cost = 0;
+    for (const Vec3& p : pts) {
+      Vec3 q;
+      const Vec3 x = apply(s, p);
+      closest.closest(x, &q);
+      cost += squared_norm(q - x);
+    }
+    if (cost < best_cost) best_cost = cost, best = s;
+  }
+  return best;
+}
+
+IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closest, Similarity start,
+              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations) {
+  const std::vector<Vec3> pts = sample(source, 3000);
+  IcpResult out{start, 0, 0};
+  Eigen::Matrix3d r = to_eigen(start.rotation);
+  Eigen::Vector3d t = ev(start.translation);
+  const double s = start.scale;
+  std::vector<double> dist(pts.size());
+  std::vector<Vec3> q(pts.size()), n(pts.size()), x(pts.size());
+  for (int it = 0; it < max_iterations; ++it) {
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      x[i] = vv(s * r * ev(pts[i]) + t);
+      const SurfacePoint sp = closest.closest(x[i], &q[i]);
+      n[i] = face_normal(target, sp.face);
+      dist[i] = norm(q[i] - x[i]);
+    }
+    std::vector<double> sorted = dist;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double cut = 3 * sorted[sorted.size() / 2] + 1e-300;
+    // Linearised rotation: minimise sum ((R x + t - q) . n)^2 over small (omega, dt).
+    Eigen::Matrix<double, 6, 6> a = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    double residual = 0;
+    std::size_t kept = 0;
+    auto add = [&](Vec3 xi, Vec3 qi, Vec3 ni, double w) {
+      const Eigen::Vector3d xe = ev(xi), ne = ev(ni);
+      Eigen::Matrix<double, 6, 1> row;
+      row << xe.cross(ne), ne;
+      const double d = (ev(qi) - xe).dot(ne);
+      a += w * row * row.transpose();
+      b += w * row * d;
+    };
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (dist[i] > cut) continue;
+      add(x[i], q[i], n[i], 1.0);
+      residual += std::pow(dot(q[i] - x[i], n[i]), 2);
+      ++kept;
+    }
+    for (std::size_t i = 0; i < feature_from.size(); ++i) {
+      const Vec3 xi = vv(s * r * ev(feature_from[i]) + t);
+      for (int k = 0; k < 3; ++k) {  // point-to-point: three planes
+        Vec3 e{};
+        e[k] = 1;
+        add(xi, feature_to[i], e, 10.0);
+      }
+    }
+    out.rms = kept ? std::sqrt(residual / double(kept)) : 0;
+    out.iterations = it + 1;
+    const Eigen::Matrix<double, 6, 1> step = a.ldlt().solve(b);
+    const Eigen::Vector3d omega = step.head<3>(), dt = step.tail<3>();
+    const double angle = omega.norm();
+    const Eigen::Matrix3d dr = angle > 0 ? Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    r = dr * r;
+    t = dr * t + dt;
+    if (angle < 1e-7 && dt.norm() < 1e-9 * (1 + t.norm())) break;
+  }
+  out.transform.rotation = from_eigen(r);
+  out.transform.translation = vv(t);
+  out.transform.scale = s;
+  return out;
+}
+
+}  // namespace meshmorph::detail

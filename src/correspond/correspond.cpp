@@ -1,0 +1,980 @@
+#include "meshmorph/correspond/correspond.h"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseLU>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <queue>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "align.h"
+#include "closest_point.h"
+#include "meshmorph/errors.h"
+#include "meshmorph/geometry/predicates.h"
+#include "refined_mesh.h"
+
+namespace meshmorph {
+namespace {
+
+using detail::RefinedMesh;
+constexpr std::uint32_t none = RefinedMesh::none;
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
+  if (a > b) std::swap(a, b);
+  return (std::uint64_t(a) << 32) | b;
+}
+
+// Boundary loops as vertex sequences, the surface on the left of each step.
+std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh) {
+  const auto& t = mesh.topology;
+  std::vector<char> seen(t.n_halfedges(), 0);
+  std::vector<std::vector<std::uint32_t>> loops;
+  for (Halfedge h : t.halfedges()) {
+    if (!t.is_boundary(h) || seen[h.idx]) continue;
+    std::vector<std::uint32_t> loop;
+    Halfedge g = h;
+    do {  // faceless halfedges run with the surface on their right: walk them backwards
+      seen[g.idx] = 1;
+      loop.push_back(t.from_vertex(g).idx);
+      g = t.next(g);
+    } while (g != h);
+    std::reverse(loop.begin(), loop.end());
+    loops.push_back(std::move(loop));
+  }
+  return loops;
+}
+
+int euler_characteristic(const Mesh& m) {
+  return static_cast<int>(m.topology.n_vertices()) - static_cast<int>(m.topology.n_edges()) + static_cast<int>(m.topology.n_faces());
+}
+
+// Arc length positions along a polyline of mesh vertices (closed: one more step back to the start).
+std::vector<double> arc_lengths(const Mesh& m, const std::vector<std::uint32_t>& poly, bool closed) {
+  std::vector<double> s(poly.size() + (closed ? 1 : 0), 0.0);
+  for (std::size_t i = 1; i < s.size(); ++i) s[i] = s[i - 1] + norm(m.positions[poly[i % poly.size()]] - m.positions[poly[i - 1]]);
+  return s;
+}
+
+// The source base domain's graph: edges and the counter-clockwise rotation at every base vertex.
+struct BaseGraph {
+  std::vector<std::array<std::uint32_t, 2>> edges;
+  std::unordered_map<std::uint64_t, std::uint32_t> edge_of;
+  std::vector<std::vector<std::uint32_t>> rotation;
+  std::uint32_t edge(std::uint32_t a, std::uint32_t b) const {
+    const auto it = edge_of.find(edge_key(a, b));
+    return it == edge_of.end() ? none : it->second;
+  }
+  std::size_t rotation_index(std::uint32_t a, std::uint32_t b) const {
+    const auto& r = rotation[a];
+    return static_cast<std::size_t>(std::find(r.begin(), r.end(), b) - r.begin());
+  }
+};
+
+BaseGraph base_graph(const BaseDomain& base) {
+  BaseGraph g;
+  const HalfedgeMesh hm = HalfedgeMesh::from_triangles(base.vertex.size(), base.faces);
+  g.rotation.resize(base.vertex.size());
+  std::vector<Vertex> ring;
+  for (Vertex v : hm.vertices()) {
+    hm.ring(v, ring);
+    for (Vertex w : ring) g.rotation[v.idx].push_back(w.idx);
+  }
+  for (const auto& f : base.faces)
+    for (int i = 0; i < 3; ++i) {
+      const std::uint32_t a = f[i], b = f[(i + 1) % 3];
+      if (g.edge_of.emplace(edge_key(a, b), static_cast<std::uint32_t>(g.edges.size())).second) g.edges.push_back({a, b});
+    }
+  return g;
+}
+
+// A chain: a run of source base vertices along a feature line or boundary loop, and the target
+// polyline it maps onto, matched by arc length between anchors.
+struct Chain {
+  std::vector<std::uint32_t> source, target;  // fine vertex polylines
+  bool closed = false;
+  std::vector<std::pair<double, double>> anchors;  // (source arc, target arc), increasing source arc
+  std::string name;
+};
+
+// Where arc position s of the source maps on the target, piecewise linearly between anchors.
+double map_arc(const Chain& c, double s, double ls, double lt) {
+  const auto& a = c.anchors;
+  if (!c.closed) {
+    for (std::size_t i = 0; i + 1 < a.size(); ++i)
+      if (s <= a[i + 1].first || i + 2 == a.size()) {
+        const double d = a[i + 1].first - a[i].first;
+        const double u = d > 0 ? (s - a[i].first) / d : 0;
+        return a[i].second + u * (a[i + 1].second - a[i].second);
+      }
+    return a.front().second;
+  }
+  // Closed: anchors sorted by source arc; the last wraps to the first.
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const auto& p = a[i];
+    auto q = a[(i + 1) % a.size()];
+    double qs = q.first, qt = q.second;
+    if (i + 1 == a.size()) qs += ls;
+    while (qt <= p.second) qt += lt;
+    double ss = s;
+    if (ss < p.first) ss += ls;
+    if (ss >= p.first && ss <= qs) {
+      const double u = qs > p.first ? (ss - p.first) / (qs - p.first) : 0;
+      return std::fmod(p.second + u * (qt - p.second), lt);
+    }
+  }
+  return std::fmod(s - a[0].first + a[0].second + 10 * lt, lt);
+}
+
+class Builder {
+ public:
+  Builder(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,
+          const CorrespondOptions& options, Correspondence& out)
+      : s_(source), t_(target), features_(features), pins_(pins), options_(options), out_(out) {}
+
+  void run();
+
+ private:
+  void stage(std::string_view name) { if (options_.on_stage) options_.on_stage(name); }
+  void check_topology() const;
+  void align();
+  void build_chains();
+  void place_chain(const Chain& c);
+  std::uint32_t insert_point(SurfacePoint p);
+  void place_images();
+  void ensure_room();
+  void split_chords(const std::vector<std::uint32_t>& around);
+  std::vector<std::uint32_t> sector(std::uint32_t b, std::uint32_t toward);
+  void build_guide(std::uint32_t e);
+  bool trace(std::uint32_t e);
+  void record_path(std::uint32_t e, std::vector<std::uint32_t> path);
+  void trace_all();
+  void embed();
+  void dense_map();
+
+  const Mesh& s_;
+  const Mesh& t_;
+  const FeaturePairs& features_;
+  const std::vector<Pin>& pins_;
+  const CorrespondOptions& options_;
+  Correspondence& out_;
+
+  std::unique_ptr<detail::ClosestPoint> closest_;
+  std::unique_ptr<ParameterizationIndex> source_index_;
+  std::unique_ptr<detail::ClosestPoint> source_closest_;
+  std::vector<std::vector<Vec3>> guide_;  // per base edge: the source base edge projected onto the target
+  std::unique_ptr<RefinedMesh> r_;
+  BaseGraph g_;
+  std::vector<Chain> chains_;
+  std::vector<std::uint32_t> image_;        // per base vertex: refined vertex, or none
+  std::vector<char> blocked_;               // per refined vertex: 1 image, 2 path interior
+  std::vector<char> near_;                  // per refined vertex: next to a path (paths keep apart)
+  std::unordered_set<std::uint64_t> path_edges_;
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> first_steps_;  // per base vertex: (refined neighbour, base neighbour)
+  std::vector<std::vector<std::uint32_t>> paths_;  // per base edge
+  std::vector<char> traced_;
+  // Dijkstra scratch
+  std::vector<double> dist_;
+  std::vector<std::uint32_t> prev_, stamp_;
+  std::uint32_t round_ = 0;
+};
+
+void Builder::check_topology() const {
+  const int xs = euler_characteristic(s_), xt = euler_characteristic(t_);
+  const auto ls = boundary_loops(s_).size(), lt = boundary_loops(t_).size();
+  if (ls != lt)
+    throw TopologyError("source has " + std::to_string(ls) + " boundary loops, target has " + std::to_string(lt) + ": a correspondence needs the same number");
+  if (xs != xt)
+    throw TopologyError("source has Euler characteristic " + std::to_string(xs) + ", target has " + std::to_string(xt) +
+                        ": a correspondence needs the same genus");
+  if (features_.source.points.size() != features_.target.points.size() || features_.source.lines.size() != features_.target.lines.size())
+    throw InputError("", 0, "feature pairs: source and target have different numbers of points or lines");
+}
+
+void Builder::align() {
+  auto t0 = std::chrono::steady_clock::now();
+  stage("align");
+  closest_ = std::make_unique<detail::ClosestPoint>(t_);
+  std::vector<Vec3> from, to;
+  for (std::size_t i = 0; i < features_.source.points.size(); ++i) {
+    from.push_back(s_.positions[features_.source.points[i]]);
+    to.push_back(t_.positions[features_.target.points[i]]);
+  }
+  Similarity start;
+  if (!options_.align) {
+    out_.stats.alignment = "none";
+  } else {
+    if (from.size() >= 3) {
+      start = detail::procrustes(from, to);
+      out_.stats.alignment = "procrustes+icp";
+    } else {
+      // The meshes as given, or their principal axes: whichever ICP takes closer.
+      const Similarity pca = detail::pca_alignment(s_, t_, *closest_);
+      const auto from_pca = detail::icp(s_, t_, *closest_, pca, from, to, 10);
+      const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
+      const bool given = as_given.rms <= from_pca.rms;
+      start = given ? as_given.transform : from_pca.transform;
+      out_.stats.alignment = given ? "icp" : "pca+icp";
+    }
+    const auto r = detail::icp(s_, t_, *closest_, start, from, to, options_.icp_iterations);
+    start = r.transform;
+    out_.stats.icp_rms = r.rms;
+    out_.stats.icp_iterations = r.iterations;
+  }
+  out_.alignment = start;
+  // Orientation: the target's normals should agree with the aligned source's.
+  double agree = 0;
+  const std::size_t step = std::max<std::size_t>(1, s_.topology.n_faces() / 2000);
+  for (std::size_t f = 0; f < s_.topology.n_faces(); f += step) {
+    const auto c = s_.topology.face_vertices(Face(static_cast<std::uint32_t>(f)));
+    const Vec3 a = detail::apply(start, s_.positions[c[0].idx]), b = detail::apply(start, s_.positions[c[1].idx]),
+               d = detail::apply(start, s_.positions[c[2].idx]);
+    const SurfacePoint p = closest_->closest((a + b + d) / 3.0);
+    agree += dot(normalized(cross(b - a, d - a)), normalized(t_.face_vector_area(Face(p.face))));
+  }
+  out_.stats.target_reversed = agree < 0;
+  r_ = std::make_unique<RefinedMesh>(t_, out_.stats.target_reversed);
+  out_.stats.seconds_align = seconds_since(t0);
+}
+
+void Builder::build_chains() {
+  const auto& fs = features_.source;
+  const auto& ft = features_.target;
+  for (std::size_t i = 0; i < fs.lines.size(); ++i) {
+    Chain c;
+    c.source = fs.lines[i].vertices;
+    c.target = ft.lines[i].vertices;
+    c.name = fs.lines[i].name;
+    const auto as = arc_lengths(s_, c.source, false), at = arc_lengths(t_, c.target, false);
+    c.anchors = {{0.0, 0.0}, {as.back(), at.back()}};
+    chains_.push_back(std::move(c));
+  }
+  auto ls = boundary_loops(s_), lt = boundary_loops(t_);
+  if (out_.stats.target_reversed)
+    for (auto& l : lt) std::reverse(l.begin(), l.end());
+  // Pair loops: one each, or by the nearest aligned centroid.
+  auto centroid = [](const Mesh& m, const std::vector<std::uint32_t>& l) {
+    Vec3 c;
+    for (auto v : l) c += m.positions[v];
+    return c / double(l.size());
+  };
+  std::vector<char> used(lt.size(), 0);
+  for (auto& l : ls) {
+    const Vec3 c = detail::apply(out_.alignment, centroid(s_, l));
+    std::size_t best = 0;
+    double bd = 1e300;
+    for (std::size_t j = 0; j < lt.size(); ++j)
+      if (!used[j] && norm(centroid(t_, lt[j]) - c) < bd) bd = norm(centroid(t_, lt[j]) - c), best = j;
+    if (used[best]) throw InputError("", 0, "boundary loops: cannot pair the loops automatically");
+    used[best] = 1;
+    Chain ch;
+    ch.closed = true;
+    ch.name = "boundary loop";
+    // Start the source loop at a base vertex.
+    const auto first = std::find_if(l.begin(), l.end(), [&](std::uint32_t v) { return out_.source_param.base_vertex_of[v] >= 0; });
+    MM_ASSERT(first != l.end(), "a boundary loop without base vertices");
+    std::rotate(l.begin(), first, l.end());
+    ch.source = l;
+    ch.target = lt[best];
+    const auto as = arc_lengths(s_, ch.source, true), at = arc_lengths(t_, ch.target, true);
+    // Anchors: paired feature points on the loop; else the target point nearest the start.
+    for (std::size_t i = 0; i < fs.points.size(); ++i) {
+      const auto si = std::find(ch.source.begin(), ch.source.end(), fs.points[i]);
+      const auto ti = std::find(ch.target.begin(), ch.target.end(), ft.points[i]);
+      if ((si == ch.source.end()) != (ti == ch.target.end()))
+        throw InputError("", 0, "feature point " + std::to_string(i) + ": on a boundary on one side only");
+      if (si != ch.source.end()) ch.anchors.push_back({as[si - ch.source.begin()], at[ti - ch.target.begin()]});
+    }
+    if (ch.anchors.empty()) {
+      const Vec3 q = detail::apply(out_.alignment, s_.positions[ch.source[0]]);
+      double bd2 = 1e300, arc = 0;
+      for (std::size_t k = 0; k < ch.target.size(); ++k) {
+        const Vec3 a = t_.positions[ch.target[k]], b = t_.positions[ch.target[(k + 1) % ch.target.size()]];
+        const double len = norm(b - a);
+        const double u = len > 0 ? std::clamp(dot(q - a, b - a) / (len * len), 0.0, 1.0) : 0;
+        const double d = norm(a + u * (b - a) - q);
+        if (d < bd2) bd2 = d, arc = at[k] + u * len;
+      }
+      ch.anchors.push_back({0.0, arc});
+    }
+    std::sort(ch.anchors.begin(), ch.anchors.end());
+    chains_.push_back(std::move(ch));
+  }
+}
+
+// Places the chain's base vertices on its target polyline and records the forced paths.
+void Builder::place_chain(const Chain& c) {
+  const auto as = arc_lengths(s_, c.source, c.closed), at = arc_lengths(t_, c.target, c.closed);
+  const double ls = as.back(), lt = at.back();
+  const std::size_t nseg = c.target.size() - (c.closed ? 0 : 1);
+  // Inserted refined vertices per target segment, by segment parameter.
+  std::vector<std::vector<std::pair<double, std::uint32_t>>> on(nseg);
+  std::vector<std::pair<std::uint32_t, std::pair<std::size_t, double>>> placed;  // base vertex, (segment, u)
+  for (std::size_t i = 0; i < c.source.size(); ++i) {
+    const std::int32_t b = out_.source_param.base_vertex_of[c.source[i]];
+    if (b < 0) continue;
+    double tarc = map_arc(c, as[i], ls, lt);
+    if (!c.closed && i == 0) tarc = 0;
+    if (!c.closed && i + 1 == c.source.size()) tarc = lt;
+    std::size_t k = static_cast<std::size_t>(std::upper_bound(at.begin(), at.end(), tarc) - at.begin());
+    k = std::clamp<std::size_t>(k, 1, nseg) - 1;
+    const double len = at[k + 1] - at[k];
+    const double u = len > 0 ? std::clamp((tarc - at[k]) / len, 0.0, 1.0) : 0;
+    placed.push_back({static_cast<std::uint32_t>(b), {k, u}});
+  }
+  // Snap to polyline vertices when within 5% of the segment, else split the refined edge.
+  for (auto& [b, su] : placed) {
+    auto& [k, u] = su;
+    std::uint32_t v = none;
+    const std::uint32_t a0 = c.target[k], a1 = c.target[(k + 1) % c.target.size()];
+    if (u < 0.05 && (!blocked_[a0] || image_[b] == a0)) v = a0, u = 0;
+    else if (u > 0.95 && (!blocked_[a1] || image_[b] == a1)) v = a1, u = 1;
+    if (v == none) {
+      auto& list = on[k];
+      double ulo = 0, uhi = 1;
+      std::uint32_t vlo = a0, vhi = a1;
+      for (const auto& [uu, vv] : list) {
+        if (uu <= u && uu >= ulo) ulo = uu, vlo = vv;
+        if (uu >= u && uu <= uhi) uhi = uu, vhi = vv;
+      }
+      const double t = uhi > ulo ? (u - ulo) / (uhi - ulo) : 0.5;
+      std::uint32_t h = r_->find_halfedge(vlo, vhi);
+      if (h != none) v = r_->split_edge(h, t);
+      else {
+        h = r_->find_halfedge(vhi, vlo);
+        MM_ASSERT(h != none, "a chain edge is not a mesh edge");
+        v = r_->split_edge(h, 1 - t);
+      }
+      blocked_.resize(r_->n_vertices(), 0);
+      list.push_back({u, v});
+    }
+    if (image_[b] != none && image_[b] != v) throw InputError("", 0, "feature line \"" + c.name + "\": its base vertices cannot be placed consistently");
+    image_[b] = v;
+    blocked_[v] = 1;
+  }
+  // The refined polyline, then the forced path between consecutive placed base vertices.
+  std::vector<std::uint32_t> seq;
+  std::vector<double> pos;  // (segment + u) of each seq entry
+  for (std::size_t k = 0; k < nseg; ++k) {
+    seq.push_back(c.target[k]);
+    pos.push_back(double(k));
+    auto list = on[k];
+    std::sort(list.begin(), list.end());
+    for (const auto& [u, v] : list) seq.push_back(v), pos.push_back(k + u);
+  }
+  if (!c.closed) seq.push_back(c.target.back()), pos.push_back(double(nseg));
+  auto index_of = [&](std::uint32_t v) { return static_cast<std::size_t>(std::find(seq.begin(), seq.end(), v) - seq.begin()); };
+  const std::size_t np = placed.size();
+  for (std::size_t j = 0; j + (c.closed ? 0 : 1) < np; ++j) {
+    const std::uint32_t b0 = placed[j].first, b1 = placed[(j + 1) % np].first;
+    const std::uint32_t e = g_.edge(b0, b1);
+    if (e == none) throw InvariantError("chain \"" + c.name + "\": consecutive base vertices without a base edge");
+    std::size_t i0 = index_of(image_[b0]), i1 = index_of(image_[b1]);
+    std::vector<std::uint32_t> path;
+    for (std::size_t i = i0;; i = (i + 1) % seq.size()) {
+      path.push_back(seq[i]);
+      if (i == i1 && path.size() > 1) break;
+      if (path.size() > seq.size() + 1) throw InvariantError("chain \"" + c.name + "\": path does not close");
+    }
+    if (g_.edges[e][0] != b0) std::reverse(path.begin(), path.end());
+    record_path(e, std::move(path));
+    ++out_.stats.forced_paths;
+  }
+}
+
+void Builder::record_path(std::uint32_t e, std::vector<std::uint32_t> path) {
+  const std::uint32_t a = g_.edges[e][0], b = g_.edges[e][1];
+  MM_ASSERT(path.front() == image_[a] && path.back() == image_[b], "path ends");
+  for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 2;
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.insert(edge_key(path[i], path[i + 1]));
+  first_steps_[a].push_back({path[1], b});
+  first_steps_[b].push_back({path[path.size() - 2], a});
+  traced_[e] = 1;
+  paths_[e] = std::move(path);
+}
+
+// Inserts a target surface point as a refined vertex (snapping to a free vertex very close to it).
+std::uint32_t Builder::insert_point(SurfacePoint p) {
+  std::uint32_t best = none;
+  Vec3 bw;
+  double score = -1e300;
+  for (std::uint32_t f : r_->children(p.face)) {
+    const auto& c = r_->parent_bary(f);
+    // weights of p.bary in the triangle c0 c1 c2 (all in the parent's barycentric plane)
+    const Vec2 x{p.bary.y, p.bary.z}, a{c[0].y, c[0].z}, b{c[1].y, c[1].z}, d{c[2].y, c[2].z};
+    const double den = cross(b - a, d - a);
+    if (den == 0) continue;
+    const Vec3 w{cross(b - x, d - x) / den, cross(d - x, a - x) / den, cross(a - x, b - x) / den};
+    const double m = std::min({w.x, w.y, w.z});
+    if (m > score) score = m, best = f, bw = w;
+  }
+  MM_ASSERT(best != none, "point location in the refined target");
+  bw = {std::max(bw.x, 0.0), std::max(bw.y, 0.0), std::max(bw.z, 0.0)};
+  bw = bw / (bw.x + bw.y + bw.z);
+  const auto fv = r_->face(best);
+  for (int i = 0; i < 3; ++i)
+    if (bw[i] > 0.97 && !blocked_[fv[i]]) return fv[i];
+  for (int i = 0; i < 3; ++i) {
+    if (bw[i] > 0.03) continue;
+    const std::uint32_t a = fv[(i + 1) % 3], b = fv[(i + 2) % 3];
+    if (path_edges_.count(edge_key(a, b))) break;
+    const double wa = bw[(i + 1) % 3], wb = bw[(i + 2) % 3];
+    const double t = std::clamp(wb / (wa + wb), 0.1, 0.9);
+    return r_->split_edge(3 * best + (i + 1) % 3, t);
+  }
+  // Away from corners used already, so that no two images coincide.
+  const Vec3 third{1.0 / 3, 1.0 / 3, 1.0 / 3};
+  if (std::min({bw.x, bw.y, bw.z}) < 0.02) bw = 0.9 * bw + 0.1 * third;
+  return r_->split_face(best, bw);
+}
+
+void Builder::place_images() {
+  const auto& base = out_.source_param.base;
+  // Feature points not on a chain: their target vertex.
+  for (std::size_t i = 0; i < features_.source.points.size(); ++i) {
+    const std::int32_t b = out_.source_param.base_vertex_of[features_.source.points[i]];
+    MM_ASSERT(b >= 0, "a feature point is not a base vertex");
+    const std::uint32_t v = features_.target.points[i];
+    if (image_[b] != none) {
+      if (image_[b] != v) throw InputError("", 0, "feature point " + std::to_string(i) + ": its pair contradicts a feature line or boundary");
+      continue;
+    }
+    if (blocked_[v]) throw InputError("", 0, "feature point " + std::to_string(i) + ": its target lies on a feature line or boundary the source point is not on");
+    image_[b] = v;
+    blocked_[v] = 1;
+  }
+  for (const Pin& p : pins_) {
+    if (p.base_vertex >= base.vertex.size()) throw InputError("", 0, "pin: base vertex " + std::to_string(p.base_vertex) + " out of range");
+    if (image_[p.base_vertex] != none) throw InputError("", 0, "pin: base vertex " + std::to_string(p.base_vertex) + " is fixed by a feature");
+    const std::uint32_t v = insert_point(p.target);
+    blocked_.resize(r_->n_vertices(), 0);
+    image_[p.base_vertex] = v;
+    blocked_[v] = 1;
+  }
+  for (std::uint32_t b = 0; b < base.vertex.size(); ++b) {
+    if (image_[b] != none) continue;
+    const Vec3 q = detail::apply(out_.alignment, s_.positions[base.vertex[b]]);
+    const SurfacePoint p = closest_->closest(q);
+    const std::uint32_t v = insert_point(p);
+    blocked_.resize(r_->n_vertices(), 0);
+    image_[b] = v;
+    blocked_[v] = 1;
+  }
+}
+
+// Every image needs more free neighbours than base edges: split the edges of its link (each split
+// adds a neighbour) until it has.
+void Builder::ensure_room() {
+  std::vector<std::uint32_t> ring;
+  for (std::uint32_t b = 0; b < image_.size(); ++b) {
+    const std::uint32_t v = image_[b];
+    for (int guard = 0; guard < 64; ++guard) {
+      const bool closed = r_->ring(v, ring);
+      if (ring.size() >= g_.rotation[b].size() + 3) break;
+      std::uint32_t best = none;
+      double bl = -1;
+      for (std::size_t i = 0; i + (closed ? 0 : 1) < ring.size(); ++i) {
+        const std::uint32_t x = ring[i], y = ring[(i + 1) % ring.size()];
+        const double l = norm(r_->position(x) - r_->position(y));
+        if (!path_edges_.count(edge_key(x, y)) && l > bl) bl = l, best = r_->find_halfedge(x, y);
+      }
+      if (best == none) break;
+      r_->split_edge(best, 0.5);
+      blocked_.resize(r_->n_vertices(), 0);
+    }
+  }
+}
+
+// Splits every edge that joins two blocked vertices without being a path edge (a chord), so that
+// every region keeps a free corridor and no region has a chord (Floater's condition).
+void Builder::split_chords(const std::vector<std::uint32_t>& around) {
+  std::vector<std::uint32_t> ring;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> chords;
+  std::unordered_set<std::uint64_t> seen;
+  for (std::uint32_t p : around) {
+    if (!blocked_[p]) continue;
+    r_->ring(p, ring);
+    for (std::uint32_t n : ring)
+      if (blocked_[n] && !path_edges_.count(edge_key(p, n)) && seen.insert(edge_key(p, n)).second) chords.push_back({p, n});
+  }
+  for (const auto& [a, b] : chords) {
+    std::uint32_t h = r_->find_halfedge(a, b);
+    if (h == none) h = r_->find_halfedge(b, a);
+    if (h == none) continue;
+    r_->split_edge(h, 0.5);
+    blocked_.resize(r_->n_vertices(), 0);
+  }
+}
+
+// The refined neighbours of image(b) through which a path toward base neighbour `toward` may leave
+// so that the paths around b keep the base domain's cyclic order.
+std::vector<std::uint32_t> Builder::sector(std::uint32_t b, std::uint32_t toward) {
+  std::vector<std::uint32_t> ring;
+  r_->ring(image_[b], ring);
+  const std::size_t m = ring.size();
+  const auto& steps = first_steps_[b];
+  std::vector<std::uint32_t> out;
+  if (steps.empty()) return ring;
+  const std::size_t k = g_.rotation_index(b, toward), nr = g_.rotation[b].size();
+  // Cyclic predecessor and successor of k among the traced paths at b.
+  std::size_t pred = 0, succ = 0, dp = nr + 1, ds = nr + 1;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const std::size_t j = g_.rotation_index(b, steps[i].second);
+    const std::size_t back = (k + nr - j) % nr, fwd = (j + nr - k) % nr;
+    if (back < dp) dp = back, pred = i;
+    if (fwd < ds) ds = fwd, succ = i;
+  }
+  auto pos = [&](std::uint32_t v) {
+    const std::size_t p = static_cast<std::size_t>(std::find(ring.begin(), ring.end(), v) - ring.begin());
+    MM_ASSERT(p < m, "a traced path left its base vertex through a vertex that is no longer a neighbour");
+    return p;
+  };
+  const std::size_t pp = pos(steps[pred].first), ps = pos(steps[succ].first);
+  for (std::size_t i = (pp + 1) % m; i != ps; i = (i + 1) % m) out.push_back(ring[i]);
+  return out;
+}
+
+// The source's base edge e (a curve on the source surface, Π_s⁻¹ of the straight base edge), moved
+// by the alignment and projected onto the target: the route a path should follow.
+void Builder::build_guide(std::uint32_t e) {
+  const std::uint32_t a = g_.edges[e][0], b = g_.edges[e][1];
+  const auto& faces = out_.source_param.base.faces;
+  std::uint32_t f = none;
+  int ia = 0, ib = 0;
+  for (std::uint32_t k = 0; k < faces.size() && f == none; ++k)
+    for (int i = 0; i < 3; ++i)
+      if (faces[k][i] == a && faces[k][(i + 1) % 3] == b) f = k, ia = i, ib = (i + 1) % 3;
+      else if (faces[k][i] == b && faces[k][(i + 1) % 3] == a) f = k, ib = i, ia = (i + 1) % 3;
+  MM_ASSERT(f != none, "a base edge without a face");
+  constexpr int steps = 16;
+  auto& g = guide_[e];
+  g.clear();
+  g.push_back(r_->position(image_[a]));
+  for (int k = 1; k < steps; ++k) {
+    const double u = double(k) / steps;
+    Vec3 w;
+    w[ia] = 1 - u, w[ib] = u;
+    const SurfacePoint sp = source_index_->to_surface({f, w});
+    Vec3 q;
+    closest_->closest(detail::apply(out_.alignment, surface_position(s_, sp)), &q);
+    g.push_back(q);
+  }
+  g.push_back(r_->position(image_[b]));
+}
+
+bool Builder::trace(std::uint32_t e) {
+  const std::uint32_t a = g_.edges[e][0], b = g_.edges[e][1];
+  const std::uint32_t va = image_[a], vb = image_[b];
+  const std::vector<std::uint32_t> start = sector(a, b), end = sector(b, a);
+  const std::size_t n = r_->n_vertices();
+  if (dist_.size() < n) dist_.resize(n), prev_.resize(n), stamp_.resize(n, 0);
+  ++round_;
+  std::unordered_set<std::uint32_t> end_set(end.begin(), end.end());
+  const Vec3 goal = r_->position(vb);
+  using Item = std::pair<double, std::uint32_t>;  // (dist + heuristic, vertex)
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  // A direct edge a-b, if both sectors allow it.
+  const bool direct = std::find(start.begin(), start.end(), vb) != start.end() && end_set.count(va);
+  for (std::uint32_t s : start) {
+    if (blocked_[s]) continue;
+    stamp_[s] = round_;
+    dist_[s] = norm(r_->position(s) - r_->position(va));
+    prev_[s] = va;
+    queue.push({dist_[s] + norm(r_->position(s) - goal), s});
+  }
+  // Cost: length, more away from the guide (a soft corridor of width about a tenth of the edge).
+  const auto& guide = guide_[e];
+  double glen = 0;
+  for (std::size_t i = 1; i < guide.size(); ++i) glen += norm(guide[i] - guide[i - 1]);
+  const double rho2 = std::pow(0.03 * std::max(glen, 1e-300), 2);
+  auto penalty = [&](Vec3 x) {
+    double d2 = 1e300;
+    for (std::size_t i = 1; i < guide.size(); ++i) {
+      const Vec3 p = guide[i - 1], q = guide[i], pq = q - p;
+      const double l2 = squared_norm(pq);
+      const double u = l2 > 0 ? std::clamp(dot(x - p, pq) / l2, 0.0, 1.0) : 0;
+      d2 = std::min(d2, squared_norm(p + u * pq - x));
+    }
+    return 1 + d2 / rho2;
+  };
+  std::vector<std::uint32_t> ring;
+  double best = direct ? norm(goal - r_->position(va)) : 1e300;
+  std::uint32_t best_last = direct ? va : none;
+  while (!queue.empty()) {
+    const auto [key, v] = queue.top();
+    queue.pop();
+    if (key >= best) break;
+    const double dv = dist_[v];
+    if (key > dv + norm(r_->position(v) - goal) + 1e-12 * (1 + key)) continue;  // stale
+    if (end_set.count(v)) {
+      const double total = dv + norm(r_->position(v) - goal) * penalty(goal);
+      if (total < best) best = total, best_last = v;
+    }
+    r_->ring(v, ring);
+    for (std::uint32_t w : ring) {
+      if (blocked_[w]) continue;
+      const double d = dv + norm(r_->position(w) - r_->position(v)) * (penalty(r_->position(w)) + (w < near_.size() && near_[w] ? 2.0 : 0.0));
+      if (stamp_[w] == round_ && d >= dist_[w]) continue;
+      stamp_[w] = round_;
+      dist_[w] = d;
+      prev_[w] = v;
+      queue.push({d + norm(r_->position(w) - goal), w});
+    }
+  }
+  if (best_last == none) return false;
+  std::vector<std::uint32_t> path{vb};
+  for (std::uint32_t v = best_last; v != va; v = prev_[v]) path.push_back(v);
+  path.push_back(va);
+  std::reverse(path.begin(), path.end());
+  record_path(e, path);
+  split_chords(paths_[e]);
+  near_.resize(r_->n_vertices(), 0);
+  for (std::uint32_t p : paths_[e]) {
+    r_->ring(p, ring);
+    for (std::uint32_t w : ring) near_[w] = 1;
+  }
+  return true;
+}
+
+void Builder::trace_all() {
+  const auto t0 = std::chrono::steady_clock::now();
+  stage("trace");
+  const std::size_t ne = g_.edges.size(), nb = image_.size();
+  guide_.assign(ne, {});
+  for (std::uint32_t e = 0; e < ne; ++e)
+    if (!traced_[e]) build_guide(e);
+  // Spanning tree first (Praun et al.: no cycle, so no region yet to get wrong), then the rest, short first.
+  std::vector<std::uint32_t> order(ne), parent(nb);
+  std::iota(parent.begin(), parent.end(), 0u);
+  std::function<std::uint32_t(std::uint32_t)> find = [&](std::uint32_t x) { return parent[x] == x ? x : parent[x] = find(parent[x]); };
+  std::iota(order.begin(), order.end(), 0u);
+  auto length = [&](std::uint32_t e) { return norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])); };
+  std::vector<double> len(ne);
+  for (std::uint32_t e = 0; e < ne; ++e) len[e] = length(e);
+  std::sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) { return len[x] < len[y]; });
+  for (std::uint32_t e = 0; e < ne; ++e)
+    if (traced_[e]) parent[find(g_.edges[e][0])] = find(g_.edges[e][1]);
+  std::vector<std::uint32_t> tree, rest;
+  for (std::uint32_t e : order) {
+    if (traced_[e]) continue;
+    const std::uint32_t x = find(g_.edges[e][0]), y = find(g_.edges[e][1]);
+    if (x != y) parent[x] = y, tree.push_back(e);
+    else rest.push_back(e);
+  }
+  tree.insert(tree.end(), rest.begin(), rest.end());
+  for (std::uint32_t e : tree) {
+    if (trace(e)) continue;
+    // Blocked: refine around both ends and try again.
+    ++out_.stats.path_retries;
+    std::vector<std::uint32_t> ring, around;
+    for (std::uint32_t b : g_.edges[e]) {
+      r_->ring(image_[b], ring);
+      around.insert(around.end(), ring.begin(), ring.end());
+    }
+    for (std::uint32_t v : around) {
+      r_->ring(v, ring);
+      for (std::uint32_t w : ring)
+        if (!path_edges_.count(edge_key(v, w)) && v < w) {
+          std::uint32_t h = r_->find_halfedge(v, w);
+          if (h == none) h = r_->find_halfedge(w, v);
+          if (h != none) r_->split_edge(h, 0.5), blocked_.resize(r_->n_vertices(), 0);
+        }
+    }
+    if (!trace(e))
+      throw SolverError("correspondence: the base edge " + std::to_string(g_.edges[e][0]) + "-" + std::to_string(g_.edges[e][1]) +
+                        " cannot be traced on the target without crossing another (add feature points near it)");
+  }
+  out_.stats.paths = ne;
+  out_.stats.seconds_trace = seconds_since(t0);
+}
+
+// Cuts the refined target into regions and embeds each in its base face (mean value weights).
+void Builder::embed() {
+  const auto t0 = std::chrono::steady_clock::now();
+  stage("embed");
+  const auto& base = out_.source_param.base;
+  const std::size_t nf = r_->n_faces(), nv = r_->n_vertices();
+  std::vector<std::uint32_t> region(nf, none);
+  auto path_dir = [&](std::uint32_t i, std::uint32_t j) {
+    const std::uint32_t e = g_.edge(i, j);
+    std::vector<std::uint32_t> p = paths_[e];
+    if (g_.edges[e][0] != i) std::reverse(p.begin(), p.end());
+    return p;
+  };
+  std::vector<std::uint32_t> stack;
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
+    const auto& bf = base.faces[f];
+    const auto p = path_dir(bf[0], bf[1]);
+    const std::uint32_t h = r_->find_halfedge(p[0], p[1]);
+    if (h == none) throw InvariantError("embedding: a path edge is not an edge");
+    if (region[h / 3] != none) throw SolverError("correspondence: the traced regions do not match the base faces (a path went around the wrong side)");
+    region[h / 3] = f;
+    stack.push_back(h / 3);
+    while (!stack.empty()) {
+      const std::uint32_t g = stack.back();
+      stack.pop_back();
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t hh = 3 * g + k, o = r_->opposite(hh);
+        if (o == none || path_edges_.count(edge_key(r_->from(hh), r_->to(hh)))) continue;
+        if (region[o / 3] == f) continue;
+        if (region[o / 3] != none) throw SolverError("correspondence: two traced regions touch across a non-path edge");
+        region[o / 3] = f;
+        stack.push_back(o / 3);
+      }
+    }
+  }
+  for (std::uint32_t f = 0; f < nf; ++f)
+    if (region[f] == none) throw SolverError("correspondence: part of the target lies in no traced region");
+
+  // Faces per region.
+  std::vector<std::vector<std::uint32_t>> faces_of(base.faces.size());
+  for (std::uint32_t f = 0; f < nf; ++f) faces_of[region[f]].push_back(f);
+  auto& te = out_.target;
+  te.layout.assign(nf, {});
+  std::vector<std::int32_t> local(nv, -1);
+  std::vector<Vec2> xy(nv);
+  std::vector<char> on_boundary(nv, 0);
+  std::vector<std::uint32_t> ring;
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
+    const auto& bf = base.faces[f];
+    const Vec3 P0 = s_.positions[base.vertex[bf[0]]], P1 = s_.positions[base.vertex[bf[1]]], P2 = s_.positions[base.vertex[bf[2]]];
+    const double l01 = norm(P1 - P0), l02 = norm(P2 - P0);
+    const double ang = std::atan2(norm(cross(P1 - P0, P2 - P0)), dot(P1 - P0, P2 - P0));
+    const Vec2 C[3] = {{0, 0}, {l01, 0}, {l02 * std::cos(ang), l02 * std::sin(ang)}};
+    std::vector<std::uint32_t> bverts;
+    for (int k = 0; k < 3; ++k) {
+      const auto p = path_dir(bf[k], bf[(k + 1) % 3]);
+      double total = 0;
+      for (std::size_t i = 1; i < p.size(); ++i) total += norm(r_->position(p[i]) - r_->position(p[i - 1]));
+      double s = 0;
+      for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+        if (i > 0) s += norm(r_->position(p[i]) - r_->position(p[i - 1]));
+        const double u = total > 0 ? s / total : 0;
+        xy[p[i]] = (1 - u) * C[k] + u * C[(k + 1) % 3];
+        on_boundary[p[i]] = 1;
+        bverts.push_back(p[i]);
+      }
+    }
+    // Interior vertices: those of the region's faces not on its boundary.
+    std::vector<std::uint32_t> inner;
+    for (std::uint32_t g : faces_of[f])
+      for (std::uint32_t v : r_->face(g))
+        if (!on_boundary[v] && local[v] < 0) local[v] = static_cast<std::int32_t>(inner.size()), inner.push_back(v);
+    if (!inner.empty()) {
+      std::vector<Eigen::Triplet<double>> trip;
+      Eigen::VectorXd bx = Eigen::VectorXd::Zero(inner.size()), by = Eigen::VectorXd::Zero(inner.size());
+      for (std::size_t i = 0; i < inner.size(); ++i) {
+        const std::uint32_t v = inner[i];
+        const bool closed = r_->ring(v, ring);
+        MM_ASSERT(closed, "an interior region vertex on the mesh boundary");
+        const std::size_t m = ring.size();
+        const Vec3 pv = r_->position(v);
+        std::vector<double> tan_half(m);
+        for (std::size_t j = 0; j < m; ++j) {
+          const Vec3 a = r_->position(ring[j]) - pv, c = r_->position(ring[(j + 1) % m]) - pv;
+          const double angle = std::atan2(norm(cross(a, c)), dot(a, c));
+          tan_half[j] = std::tan(angle / 2);
+        }
+        double sum = 0;
+        for (std::size_t j = 0; j < m; ++j) {
+          const double len = std::max(norm(r_->position(ring[j]) - pv), 1e-300);
+          const double w = (tan_half[(j + m - 1) % m] + tan_half[j]) / len;
+          sum += w;
+          const std::uint32_t u = ring[j];
+          if (local[u] >= 0 && !on_boundary[u]) trip.emplace_back(static_cast<int>(i), local[u], -w);
+          else bx[static_cast<int>(i)] += w * xy[u].x, by[static_cast<int>(i)] += w * xy[u].y;
+        }
+        trip.emplace_back(static_cast<int>(i), static_cast<int>(i), sum);
+      }
+      Eigen::SparseMatrix<double> a(static_cast<int>(inner.size()), static_cast<int>(inner.size()));
+      a.setFromTriplets(trip.begin(), trip.end());
+      Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
+      lu.compute(a);
+      if (lu.info() != Eigen::Success) throw SolverError("correspondence: the region embedding system is singular");
+      const Eigen::VectorXd x = lu.solve(bx), y = lu.solve(by);
+      for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = {x[static_cast<int>(i)], y[static_cast<int>(i)]};
+    }
+    const double area2 = cross(C[1] - C[0], C[2] - C[0]);
+    // Projection guide: where the aligned closest source point of each interior vertex says it
+    // belongs in this base face. Blend the Tutte layout toward it as far as every face stays
+    // positive (λ = 1, 1/2, 1/4, 1/8, else 0): the Tutte embedding is the certified fallback.
+    if (!inner.empty() && options_.align_interior) {
+      std::vector<Vec2> goal(inner.size());
+      std::vector<char> has(inner.size(), 0);
+      for (std::size_t i = 0; i < inner.size(); ++i) {
+        const SurfacePoint sp = source_closest_->closest(detail::apply_inverse(out_.alignment, r_->position(inner[i])));
+        const BasePoint bp = source_index_->to_base(sp);
+        if (bp.face != f) continue;
+        goal[i] = bp.bary.x * C[0] + bp.bary.y * C[1] + bp.bary.z * C[2];
+        has[i] = 1;
+      }
+      std::vector<Vec2> tutte(inner.size());
+      for (std::size_t i = 0; i < inner.size(); ++i) tutte[i] = xy[inner[i]];
+      for (double lambda : {1.0, 0.5, 0.25, 0.125}) {
+        for (std::size_t i = 0; i < inner.size(); ++i)
+          xy[inner[i]] = has[i] ? (1 - lambda) * tutte[i] + lambda * goal[i] : tutte[i];
+        bool ok = true;
+        for (std::uint32_t g : faces_of[f]) {
+          const auto& c = r_->face(g);
+          if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) <= 0) { ok = false; break; }
+        }
+        if (ok) { ++out_.stats.guided_regions; break; }
+        for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = tutte[i];
+      }
+    }
+    // Corner weights in the base face, and the orientation check.
+    for (std::uint32_t g : faces_of[f]) {
+      const auto& c = r_->face(g);
+      for (int k = 0; k < 3; ++k) {
+        const Vec2 x = xy[c[k]];
+        const double w1 = cross(C[2] - C[1], x - C[1]) / area2, w2 = cross(C[0] - C[2], x - C[2]) / area2;
+        te.layout[g][k] = {w1, w2, 1 - w1 - w2};
+      }
+      if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) <= 0) ++out_.stats.flipped;
+    }
+    for (std::uint32_t v : inner) local[v] = -1;
+    for (std::uint32_t v : bverts) on_boundary[v] = 0;
+  }
+  te.region = std::move(region);
+  out_.stats.seconds_embed = seconds_since(t0);
+}
+
+void Builder::dense_map() {
+  const auto t0 = std::chrono::steady_clock::now();
+  stage("dense map");
+  const auto& te = out_.target;
+  const auto& param = out_.source_param;
+  const std::size_t nb = param.base.faces.size();
+  // Per base face a bucket grid over (w1, w2) of its refined faces.
+  std::vector<std::vector<std::uint32_t>> faces_of(nb);
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g) faces_of[te.region[g]].push_back(g);
+  std::vector<std::uint32_t> k(nb);
+  std::vector<std::vector<std::vector<std::uint32_t>>> grid(nb);
+  auto uv = [&](std::uint32_t g, int c) { return Vec2{te.layout[g][c].y, te.layout[g][c].z}; };
+  for (std::uint32_t f = 0; f < nb; ++f) {
+    k[f] = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::sqrt(faces_of[f].size() / 2.0)));
+    grid[f].assign(std::size_t(k[f]) * k[f], {});
+    for (std::uint32_t g : faces_of[f]) {
+      double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
+      for (int c = 0; c < 3; ++c) {
+        const Vec2 p = uv(g, c);
+        lo[0] = std::min(lo[0], p.x), hi[0] = std::max(hi[0], p.x), lo[1] = std::min(lo[1], p.y), hi[1] = std::max(hi[1], p.y);
+      }
+      auto cell = [&](double x) { return std::min<std::uint32_t>(k[f] - 1, static_cast<std::uint32_t>(std::clamp(x, 0.0, 1.0) * k[f])); };
+      for (std::uint32_t j = cell(lo[1]); j <= cell(hi[1]); ++j)
+        for (std::uint32_t i = cell(lo[0]); i <= cell(hi[0]); ++i) grid[f][j * k[f] + i].push_back(g);
+    }
+  }
+  out_.map.resize(s_.positions.size());
+  for (std::size_t v = 0; v < s_.positions.size(); ++v) {
+    const BasePoint& bp = param.point[v];
+    const std::uint32_t f = bp.face;
+    const Vec2 x{bp.bary.y, bp.bary.z};
+    const auto cell = [&](double c) { return std::min<std::uint32_t>(k[f] - 1, static_cast<std::uint32_t>(std::clamp(c, 0.0, 1.0) * k[f])); };
+    std::uint32_t best = none;
+    Vec3 bw;
+    double score = -1e300;
+    auto consider = [&](std::uint32_t g) {
+      const Vec2 a = uv(g, 0), b = uv(g, 1), c = uv(g, 2);
+      const double den = cross(b - a, c - a);
+      if (den == 0) return;
+      const Vec3 w{cross(b - x, c - x) / den, cross(c - x, a - x) / den, cross(a - x, b - x) / den};
+      const double m = std::min({w.x, w.y, w.z});
+      if (m > score) score = m, best = g, bw = w;
+    };
+    for (std::uint32_t g : grid[f][cell(x.y) * k[f] + cell(x.x)]) consider(g);
+    if (score < -1e-9)
+      for (std::uint32_t g : faces_of[f]) consider(g);
+    if (best == none || score < -1e-6) {
+      ++out_.stats.unmapped;
+      continue;
+    }
+    bw = {std::max(bw.x, 0.0), std::max(bw.y, 0.0), std::max(bw.z, 0.0)};
+    bw = bw / (bw.x + bw.y + bw.z);
+    const auto& pb = te.parent_bary[best];
+    Vec3 w = bw.x * pb[0] + bw.y * pb[1] + bw.z * pb[2];
+    w = {std::max(w.x, 0.0), std::max(w.y, 0.0), std::max(w.z, 0.0)};
+    out_.map[v] = {te.parent[best], w / (w.x + w.y + w.z)};
+  }
+  // Inverse: every target vertex is a refined vertex with a layout in a region.
+  const ParameterizationIndex& index = *source_index_;
+  out_.inverse.resize(t_.positions.size());
+  std::vector<char> done(t_.positions.size(), 0);
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g)
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t v = te.faces[g][c];
+      if (v >= done.size() || done[v]) continue;
+      done[v] = 1;
+      Vec3 w = te.layout[g][c];
+      w = {std::max(w.x, 0.0), std::max(w.y, 0.0), std::max(w.z, 0.0)};
+      out_.inverse[v] = index.to_surface({te.region[g], w / (w.x + w.y + w.z)});
+    }
+  out_.stats.seconds_dense = seconds_since(t0);
+}
+
+void Builder::run() {
+  check_topology();
+  auto t0 = std::chrono::steady_clock::now();
+  stage("maps");
+  out_.source_param = build_maps(s_, features_.source, options_.maps);
+  out_.stats.seconds_maps = seconds_since(t0);
+  source_index_ = std::make_unique<ParameterizationIndex>(s_, out_.source_param);
+  if (options_.align_interior) source_closest_ = std::make_unique<detail::ClosestPoint>(s_);
+  validate_features(t_, features_.target);
+  align();
+  g_ = base_graph(out_.source_param.base);
+  const std::size_t nb = out_.source_param.base.vertex.size();
+  image_.assign(nb, none);
+  first_steps_.assign(nb, {});
+  paths_.assign(g_.edges.size(), {});
+  traced_.assign(g_.edges.size(), 0);
+  blocked_.assign(r_->n_vertices(), 0);
+  // Chain vertices (feature lines, boundary loops) first: their paths are forced.
+  build_chains();
+  for (const Chain& c : chains_) place_chain(c);
+  place_images();
+  ensure_room();
+  {
+    std::vector<std::uint32_t> all(r_->n_vertices());
+    std::iota(all.begin(), all.end(), 0u);
+    split_chords(all);
+  }
+  trace_all();
+  // The refined mesh is final: copy it out.
+  auto& te = out_.target;
+  te.position.resize(r_->n_vertices());
+  for (std::uint32_t v = 0; v < r_->n_vertices(); ++v) te.position[v] = r_->position(v);
+  te.faces.resize(r_->n_faces());
+  te.parent.resize(r_->n_faces());
+  te.parent_bary.resize(r_->n_faces());
+  for (std::uint32_t f = 0; f < r_->n_faces(); ++f) te.faces[f] = r_->face(f), te.parent[f] = r_->parent(f), te.parent_bary[f] = r_->parent_bary(f);
+  te.base_image = image_;
+  te.base_edges = g_.edges;
+  te.paths = paths_;
+  out_.stats.refined_vertices = r_->n_vertices();
+  out_.stats.refined_faces = r_->n_faces();
+  embed();
+  dense_map();
+}
+
+}  // namespace
+
+Vec3 surface_position(const Mesh& mesh, SurfacePoint p) {
+  const auto c = mesh.topology.face_vertices(Face(p.face));
+  return p.bary.x * mesh.positions[c[0].idx] + p.bary.y * mesh.positions[c[1].idx] + p.bary.z * mesh.positions[c[2].idx];
+}
+
+Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,
+                          const CorrespondOptions& options) {
+  Correspondence out;
+  Builder(source, target, features, pins, options, out).run();
+  return out;
+}
+
+}  // namespace meshmorph
