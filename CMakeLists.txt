@@ -63,6 +63,7 @@ add_executable(meshmorph_cli
   apps/cli/cmd_info.cpp
   apps/cli/cmd_check.cpp
   apps/cli/cmd_maps.cpp
+  apps/cli/cmd_correspond.cpp
   apps/cli/cmd_render.cpp
 )
 set_target_properties(meshmorph_cli PROPERTIES OUTPUT_NAME meshmorph)

@@ -26,3 +26,6 @@ meshmorph_test(maps_hierarchy_test)
 # Test-support tool: remeshed copies with a known truth (CGAL isotropic remeshing).
 add_executable(remesh tools/remesh.cpp)
 target_link_libraries(remesh PRIVATE CGAL::CGAL)
+meshmorph_test(correspond_test)
+add_dependencies(correspond_test remesh meshmorph_cli)
+target_compile_definitions(correspond_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")

@@ -44,6 +44,8 @@ Color face_color(std::uint32_t f) {
 
 }  // namespace
 
+Color base_face_color(std::uint32_t f) { return face_color(f); }
+
 /// The fine mesh coloured by base face: each vertex takes the colour of the base face it maps to,
 /// darkened next to base edges (a small barycentric weight), so that the base domain shows.
 PolygonSoup parameterization_picture(const Mesh& mesh, const Parameterization& p) {

@@ -21,6 +21,7 @@ struct Command {
 Command add_info(CLI::App& app, const GlobalOptions& global);
 Command add_check(CLI::App& app, const GlobalOptions& global);
 Command add_maps(CLI::App& app, const GlobalOptions& global);
+Command add_correspond(CLI::App& app, const GlobalOptions& global);
 Command add_render(CLI::App& app, const GlobalOptions& global);
 
 /// A warning on stderr unless --quiet.
