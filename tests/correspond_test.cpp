@@ -101,21 +101,23 @@ void expect_valid(const Mesh& source, const Mesh& target, const Correspondence& 
   }
 }
 
-TEST(Correspond, Genus1KnotAgainstItsRemeshMeetsTheAccuracyTargets) {
-  const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off"));
+// A mesh against its remesh, no features: checks validity and returns the error against the identity.
+Accuracy against_remesh(const std::string& name) {
+  const Mesh s = load(test::data_mesh(name)), t = load(remeshed(name));
   const Correspondence c = correspond(s, t);
   expect_valid(s, t, c);
-  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
+  return accuracy(s, t, c, [](Vec3 x) { return x; });
+}
+
+TEST(Correspond, Genus1KnotAgainstItsRemeshMeetsTheAccuracyTargets) {
+  const Accuracy a = against_remesh("knot1.off");
   EXPECT_LE(a.mean, 0.005);
   EXPECT_LE(a.p95, 0.015);
 }
 
 TEST(Correspond, Genus3ElephantAgainstItsRemesh) {
-  const Mesh s = load(test::data_mesh("elephant.off")), t = load(remeshed("elephant.off"));
-  const Correspondence c = correspond(s, t);
-  expect_valid(s, t, c);
   // Measured 0.50% / 1.51%: at the targets (0.5% / 1.5%) but not yet safely under them.
-  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
+  const Accuracy a = against_remesh("elephant.off");
   EXPECT_LE(a.mean, 0.006);
   EXPECT_LE(a.p95, 0.02);
 }

@@ -23,10 +23,6 @@ Color base_face_color(std::uint32_t f);
 
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
-
 // MAP.ply: the source mesh with M(s) per vertex (docs/formats.md).
 PlyData map_ply(const Mesh& source, const Mesh& target, const Correspondence& c) {
   PlyData ply;
@@ -105,7 +101,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             if (!o->features.empty()) inputs.push_back(o->features);
             check_output_path(o->map, inputs);
             if (!o->report.empty()) check_output_path(o->report, inputs);
-            const bool viz_glb = o->viz.size() > 4 && (o->viz.substr(o->viz.size() - 4) == ".glb" || o->viz.substr(o->viz.size() - 4) == ".GLB");
+            const bool viz_glb = is_glb_path(o->viz);
             if (!o->viz.empty()) {
               if (!viz_glb) format_from_path(o->viz);
               check_output_path(o->viz, inputs);

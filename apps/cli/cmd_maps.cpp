@@ -20,10 +20,6 @@
 namespace meshmorph::cli {
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
-
 // A well-spread colour per base face (golden-ratio hues).
 Color face_color(std::uint32_t f) {
   const double h = std::fmod(f * 0.6180339887498949, 1.0) * 6;
@@ -83,7 +79,7 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
             const std::vector<fs::path> inputs = o->features.empty() ? std::vector<fs::path>{o->mesh} : std::vector<fs::path>{o->mesh, o->features};
             format_from_path(o->output);
             check_output_path(o->output, inputs);
-            const bool viz_glb = o->viz.size() > 4 && (o->viz.substr(o->viz.size() - 4) == ".glb" || o->viz.substr(o->viz.size() - 4) == ".GLB");
+            const bool viz_glb = is_glb_path(o->viz);
             if (!o->viz.empty()) {
               if (!viz_glb) format_from_path(o->viz);
               check_output_path(o->viz, inputs);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <functional>
 #include <string>
 
@@ -26,5 +27,15 @@ Command add_render(CLI::App& app, const GlobalOptions& global);
 
 /// A warning on stderr unless --quiet.
 void warn(const GlobalOptions& global, const std::string& message);
+
+/// Seconds since t.
+inline double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+/// Whether a picture output names a glTF binary (.glb, any case of the extension).
+inline bool is_glb_path(const std::string& path) {
+  return path.size() > 4 && (path.substr(path.size() - 4) == ".glb" || path.substr(path.size() - 4) == ".GLB");
+}
 
 }  // namespace meshmorph::cli

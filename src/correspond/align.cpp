@@ -32,7 +32,7 @@ std::vector<Vec3> sample(const Mesh& mesh, std::size_t n) {
   return out;
 }
 
-// Unit vertex normals (area weighted).
+// The unit normal of face f.
 Vec3 face_normal(const Mesh& mesh, std::uint32_t f) { return normalized(mesh.face_vector_area(Face(f))); }
 
 }  // namespace

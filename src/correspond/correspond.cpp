@@ -14,6 +14,7 @@
 #include "align.h"
 #include "closest_point.h"
 #include "meshmorph/errors.h"
+#include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/geometry/predicates.h"
 #include "refined_mesh.h"
 
@@ -343,14 +344,8 @@ void Builder::place_chain(const Chain& c) {
         if (uu <= u && uu >= ulo) ulo = uu, vlo = vv;
         if (uu >= u && uu <= uhi) uhi = uu, vhi = vv;
       }
-      const double t = uhi > ulo ? (u - ulo) / (uhi - ulo) : 0.5;
-      std::uint32_t h = r_->find_halfedge(vlo, vhi);
-      if (h != none) v = r_->split_edge(h, t);
-      else {
-        h = r_->find_halfedge(vhi, vlo);
-        MM_ASSERT(h != none, "a chain edge is not a mesh edge");
-        v = r_->split_edge(h, 1 - t);
-      }
+      v = r_->split_edge_between(vlo, vhi, uhi > ulo ? (u - ulo) / (uhi - ulo) : 0.5);
+      MM_ASSERT(v != none, "a chain edge is not a mesh edge");
       blocked_.resize(r_->n_vertices(), 0);
       list.push_back({u, v});
     }
@@ -408,15 +403,13 @@ std::uint32_t Builder::insert_point(SurfacePoint p) {
     const auto& c = r_->parent_bary(f);
     // weights of p.bary in the triangle c0 c1 c2 (all in the parent's barycentric plane)
     const Vec2 x{p.bary.y, p.bary.z}, a{c[0].y, c[0].z}, b{c[1].y, c[1].z}, d{c[2].y, c[2].z};
-    const double den = cross(b - a, d - a);
-    if (den == 0) continue;
-    const Vec3 w{cross(b - x, d - x) / den, cross(d - x, a - x) / den, cross(a - x, b - x) / den};
-    const double m = std::min({w.x, w.y, w.z});
+    if (cross(b - a, d - a) == 0) continue;
+    const Vec3 w = barycentric_weights(x, a, b, d);
+    const double m = min_weight(w);
     if (m > score) score = m, best = f, bw = w;
   }
   MM_ASSERT(best != none, "point location in the refined target");
-  bw = {std::max(bw.x, 0.0), std::max(bw.y, 0.0), std::max(bw.z, 0.0)};
-  bw = bw / (bw.x + bw.y + bw.z);
+  bw = clamp_normalize(bw);
   const auto fv = r_->face(best);
   for (int i = 0; i < 3; ++i)
     if (bw[i] > 0.97 && !blocked_[fv[i]]) return fv[i];
@@ -430,7 +423,7 @@ std::uint32_t Builder::insert_point(SurfacePoint p) {
   }
   // Away from corners used already, so that no two images coincide.
   const Vec3 third{1.0 / 3, 1.0 / 3, 1.0 / 3};
-  if (std::min({bw.x, bw.y, bw.z}) < 0.02) bw = 0.9 * bw + 0.1 * third;
+  if (min_weight(bw) < 0.02) bw = 0.9 * bw + 0.1 * third;
   return r_->split_face(best, bw);
 }
 
@@ -503,13 +496,8 @@ void Builder::split_chords(const std::vector<std::uint32_t>& around) {
     for (std::uint32_t n : ring)
       if (blocked_[n] && !path_edges_.count(edge_key(p, n)) && seen.insert(edge_key(p, n)).second) chords.push_back({p, n});
   }
-  for (const auto& [a, b] : chords) {
-    std::uint32_t h = r_->find_halfedge(a, b);
-    if (h == none) h = r_->find_halfedge(b, a);
-    if (h == none) continue;
-    r_->split_edge(h, 0.5);
-    blocked_.resize(r_->n_vertices(), 0);
-  }
+  for (const auto& [a, b] : chords) r_->split_edge_between(a, b, 0.5);
+  blocked_.resize(r_->n_vertices(), 0);
 }
 
 // The refined neighbours of image(b) through which a path toward base neighbour `toward` may leave
@@ -680,12 +668,9 @@ void Builder::trace_all() {
     for (std::uint32_t v : around) {
       r_->ring(v, ring);
       for (std::uint32_t w : ring)
-        if (!path_edges_.count(edge_key(v, w)) && v < w) {
-          std::uint32_t h = r_->find_halfedge(v, w);
-          if (h == none) h = r_->find_halfedge(w, v);
-          if (h != none) r_->split_edge(h, 0.5), blocked_.resize(r_->n_vertices(), 0);
-        }
+        if (!path_edges_.count(edge_key(v, w)) && v < w) r_->split_edge_between(v, w, 0.5);
     }
+    blocked_.resize(r_->n_vertices(), 0);
     if (!trace(e))
       throw SolverError("correspondence: the base edge " + std::to_string(g_.edges[e][0]) + "-" + std::to_string(g_.edges[e][1]) +
                         " cannot be traced on the target without crossing another (add feature points near it)");
@@ -882,10 +867,9 @@ void Builder::dense_map() {
     double score = -1e300;
     auto consider = [&](std::uint32_t g) {
       const Vec2 a = uv(g, 0), b = uv(g, 1), c = uv(g, 2);
-      const double den = cross(b - a, c - a);
-      if (den == 0) return;
-      const Vec3 w{cross(b - x, c - x) / den, cross(c - x, a - x) / den, cross(a - x, b - x) / den};
-      const double m = std::min({w.x, w.y, w.z});
+      if (cross(b - a, c - a) == 0) return;
+      const Vec3 w = barycentric_weights(x, a, b, c);
+      const double m = min_weight(w);
       if (m > score) score = m, best = g, bw = w;
     };
     for (std::uint32_t g : grid[f][cell(x.y) * k[f] + cell(x.x)]) consider(g);
@@ -895,12 +879,9 @@ void Builder::dense_map() {
       ++out_.stats.unmapped;
       continue;
     }
-    bw = {std::max(bw.x, 0.0), std::max(bw.y, 0.0), std::max(bw.z, 0.0)};
-    bw = bw / (bw.x + bw.y + bw.z);
+    bw = clamp_normalize(bw);
     const auto& pb = te.parent_bary[best];
-    Vec3 w = bw.x * pb[0] + bw.y * pb[1] + bw.z * pb[2];
-    w = {std::max(w.x, 0.0), std::max(w.y, 0.0), std::max(w.z, 0.0)};
-    out_.map[v] = {te.parent[best], w / (w.x + w.y + w.z)};
+    out_.map[v] = {te.parent[best], clamp_normalize(bw.x * pb[0] + bw.y * pb[1] + bw.z * pb[2])};
   }
   // Inverse: every target vertex is a refined vertex with a layout in a region.
   const ParameterizationIndex& index = *source_index_;
@@ -911,9 +892,7 @@ void Builder::dense_map() {
       const std::uint32_t v = te.faces[g][c];
       if (v >= done.size() || done[v]) continue;
       done[v] = 1;
-      Vec3 w = te.layout[g][c];
-      w = {std::max(w.x, 0.0), std::max(w.y, 0.0), std::max(w.z, 0.0)};
-      out_.inverse[v] = index.to_surface({te.region[g], w / (w.x + w.y + w.z)});
+      out_.inverse[v] = index.to_surface({te.region[g], clamp_normalize(te.layout[g][c])});
     }
   out_.stats.seconds_dense = seconds_since(t0);
 }

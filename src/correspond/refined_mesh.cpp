@@ -42,17 +42,6 @@ std::uint32_t RefinedMesh::add_vertex(Vec3 p) {
   return static_cast<std::uint32_t>(position_.size() - 1);
 }
 
-bool RefinedMesh::is_boundary_vertex(std::uint32_t v) const {
-  const std::uint32_t h0 = vertex_halfedge_[v];
-  std::uint32_t h = h0;
-  do {
-    const std::uint32_t o = opposite_[h];
-    if (o == none) return true;
-    h = next(o);
-  } while (h != h0);
-  return false;
-}
-
 bool RefinedMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& out) const {
   out.clear();
   const std::uint32_t h0 = vertex_halfedge_[v];
@@ -74,12 +63,6 @@ bool RefinedMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& out) const {
     h = o;
     if (h == start) return closed;
   }
-}
-
-std::size_t RefinedMesh::valence(std::uint32_t v) const {
-  std::vector<std::uint32_t> r;
-  ring(v, r);
-  return r.size();
 }
 
 std::uint32_t RefinedMesh::find_halfedge(std::uint32_t a, std::uint32_t b) const {
@@ -191,6 +174,12 @@ std::uint32_t RefinedMesh::split_edge(std::uint32_t h, double t) {
   if (o == none) replace(old, fresh, {key(a, m), key(m, b)});
   else replace(old, fresh);
   return m;
+}
+
+std::uint32_t RefinedMesh::split_edge_between(std::uint32_t a, std::uint32_t b, double t) {
+  if (const std::uint32_t h = find_halfedge(a, b); h != none) return split_edge(h, t);
+  if (const std::uint32_t h = find_halfedge(b, a); h != none) return split_edge(h, 1 - t);
+  return none;
 }
 
 }  // namespace meshmorph::detail

@@ -30,13 +30,11 @@ class RefinedMesh {
   std::uint32_t to(std::uint32_t h) const { return face_[h / 3][(h % 3 + 1) % 3]; }
   static std::uint32_t next(std::uint32_t h) { return h - h % 3 + (h % 3 + 1) % 3; }
   static std::uint32_t prev(std::uint32_t h) { return h - h % 3 + (h % 3 + 2) % 3; }
-  bool is_boundary_vertex(std::uint32_t v) const;
 
   /// The neighbours of v in counter-clockwise order; for a boundary vertex the fan starts at the
   /// neighbour across the outgoing boundary edge and ends at the one across the incoming one.
   /// Returns whether the ring is closed.
   bool ring(std::uint32_t v, std::vector<std::uint32_t>& out) const;
-  std::size_t valence(std::uint32_t v) const;
 
   /// A halfedge from a to b, or none.
   std::uint32_t find_halfedge(std::uint32_t a, std::uint32_t b) const;
@@ -48,6 +46,9 @@ class RefinedMesh {
   std::uint32_t split_face(std::uint32_t f, Vec3 w);
   /// Inserts a vertex on the edge of halfedge h at from + t (to - from); returns it.
   std::uint32_t split_edge(std::uint32_t h, double t);
+  /// Inserts a vertex on the edge a-b at a + t (b - a), whichever way its halfedge runs; returns
+  /// it, or none when a and b are not joined.
+  std::uint32_t split_edge_between(std::uint32_t a, std::uint32_t b, double t);
 
  private:
   struct NewFace {

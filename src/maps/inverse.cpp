@@ -4,25 +4,10 @@
 #include <cmath>
 
 #include "level_mesh.h"
+#include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/errors.h"
 
 namespace meshmorph {
-namespace {
-
-// Barycentric weights of x in the triangle (a, b, c), in doubles.
-Vec3 weights(Vec2 x, Vec2 a, Vec2 b, Vec2 c) {
-  const double d = cross(b - a, c - a);
-  return {cross(b - x, c - x) / d, cross(c - x, a - x) / d, cross(a - x, b - x) / d};
-}
-
-Vec3 clamp_normalize(Vec3 w) {
-  w = {std::max(w.x, 0.0), std::max(w.y, 0.0), std::max(w.z, 0.0)};
-  return w / (w.x + w.y + w.z);
-}
-
-double min3(Vec3 w) { return std::min({w.x, w.y, w.z}); }
-
-}  // namespace
 
 ParameterizationIndex::ParameterizationIndex(const Mesh& mesh, const Parameterization& param) : mesh_(mesh), param_(param) {
   const std::size_t nf = mesh.topology.n_faces(), nb = param.base.faces.size();
@@ -39,7 +24,7 @@ ParameterizationIndex::ParameterizationIndex(const Mesh& mesh, const Parameteriz
       Entry e{t.idx, chart.faces[i], {}};
       // The chart point x is c0 + w1 (c1 - c0) + w2 (c2 - c0) in the base face's frame.
       for (int k = 0; k < 3; ++k) {
-        const Vec3 w = weights(chart.corner[k], c[0], c[1], c[2]);
+        const Vec3 w = barycentric_weights(chart.corner[k], c[0], c[1], c[2]);
         e.corner[k] = {w.y, w.z};
       }
       entries_.push_back(e);
@@ -84,7 +69,7 @@ BasePoint ParameterizationIndex::to_base(SurfacePoint p) const {
     const Entry& e = entries_[i];
     const Vec2 x = p.bary.x * e.corner[0] + p.bary.y * e.corner[1] + p.bary.z * e.corner[2];
     const Vec3 w{1 - x.x - x.y, x.x, x.y};
-    if (min3(w) > best) best = min3(w), out = {e.base_face, w};
+    if (min_weight(w) > best) best = min_weight(w), out = {e.base_face, w};
   }
   out.bary = clamp_normalize(out.bary);
   return out;
@@ -100,8 +85,8 @@ SurfacePoint ParameterizationIndex::to_surface(BasePoint b) const {
   SurfacePoint out;
   for (std::uint32_t i = cell_begin_[cell]; i < cell_begin_[cell + 1]; ++i) {
     const Entry& e = entries_[cell_entries_[i]];
-    const Vec3 w = weights(x, e.corner[0], e.corner[1], e.corner[2]);
-    if (min3(w) > best) best = min3(w), out = {e.fine_face, w};
+    const Vec3 w = barycentric_weights(x, e.corner[0], e.corner[1], e.corner[2]);
+    if (min_weight(w) > best) best = min_weight(w), out = {e.fine_face, w};
     if (best >= 0) break;
   }
   MM_ASSERT(best > -1e-6, "Π⁻¹: no fine triangle over base point");
