@@ -37,6 +37,8 @@ add_library(meshmorph
   src/correspond/closest_point.cpp
   src/correspond/align.cpp
   src/correspond/correspond.cpp
+  src/metamesh/metamesh.cpp
+  src/metamesh/certificate.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp

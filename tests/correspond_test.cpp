@@ -15,6 +15,7 @@
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/predicates.h"
 #include "meshmorph/io/mesh_io.h"
+#include "remeshed.h"
 #include "run_cli.h"
 #include "test_meshes.h"
 
@@ -23,26 +24,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path temp_dir() {
-  static const fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("meshmorph_correspond_test_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
-}
-
-// A remeshed copy of a libcgal-demo mesh (cached per test process).
-fs::path remeshed(const std::string& name, int faces = 0) {
-  const fs::path out = temp_dir() / ("remeshed_" + std::to_string(faces) + "_" + name);
-  if (!fs::exists(out)) {
-    std::string cmd = std::string(MESHMORPH_REMESH) + " " + test::data_mesh(name).string() + " " + out.string();
-    if (faces) cmd += " " + std::to_string(faces);
-    cmd += " 2>/dev/null";
-    if (std::system(cmd.c_str()) != 0) throw std::runtime_error("remesh failed: " + cmd);
-  }
-  return out;
-}
+using test::remeshed;
+using test::temp_dir;
 
 Mesh load(const fs::path& p) { return load_mesh(p).mesh; }
 

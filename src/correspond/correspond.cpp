@@ -156,6 +156,7 @@ class Builder {
   bool trace(std::uint32_t e);
   void record_path(std::uint32_t e, std::vector<std::uint32_t> path);
   void trace_all();
+  std::vector<std::vector<double>> edge_parameters() const;
   void embed();
   void dense_map();
 
@@ -680,6 +681,20 @@ void Builder::trace_all() {
 }
 
 // Cuts the refined target into regions and embeds each in its base face (mean value weights).
+// Per base edge, the canonical parameter of each path vertex (arc length from edges[e][0], as a
+// multiple of 2^-53 so that 1 - t is exact): 0 at the first, 1 at the last.
+std::vector<std::vector<double>> Builder::edge_parameters() const {
+  std::vector<std::vector<double>> t(paths_.size());
+  for (std::size_t e = 0; e < paths_.size(); ++e) {
+    const auto& p = paths_[e];
+    std::vector<double> s(p.size(), 0);
+    for (std::size_t i = 1; i < p.size(); ++i) s[i] = s[i - 1] + norm(r_->position(p[i]) - r_->position(p[i - 1]));
+    t[e].resize(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) t[e][i] = i + 1 == p.size() ? 1.0 : quantize_edge_parameter(s.back() > 0 ? s[i] / s.back() : 0);
+  }
+  return t;
+}
+
 void Builder::embed() {
   const auto t0 = std::chrono::steady_clock::now();
   stage("embed");
@@ -726,24 +741,23 @@ void Builder::embed() {
   std::vector<Vec2> xy(nv);
   std::vector<char> on_boundary(nv, 0);
   std::vector<std::uint32_t> ring;
+  const auto edge_t = edge_parameters();
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
     const auto& bf = base.faces[f];
-    const Vec3 P0 = s_.positions[base.vertex[bf[0]]], P1 = s_.positions[base.vertex[bf[1]]], P2 = s_.positions[base.vertex[bf[2]]];
-    const double l01 = norm(P1 - P0), l02 = norm(P2 - P0);
-    const double ang = std::atan2(norm(cross(P1 - P0, P2 - P0)), dot(P1 - P0, P2 - P0));
-    const Vec2 C[3] = {{0, 0}, {l01, 0}, {l02 * std::cos(ang), l02 * std::sin(ang)}};
+    // The region is laid out in the base face's barycentric frame (w1, w2): corners (0,0), (1,0),
+    // (0,1). Convex combinations and orientations are affine-invariant, so this is the isometric
+    // layout up to an affine map, and a point on a base edge at canonical parameter t (a multiple
+    // of 2^-53, see edge_parameters) gets exact coordinates, the same in both faces of the edge.
     std::vector<std::uint32_t> bverts;
     for (int k = 0; k < 3; ++k) {
-      const auto p = path_dir(bf[k], bf[(k + 1) % 3]);
-      double total = 0;
-      for (std::size_t i = 1; i < p.size(); ++i) total += norm(r_->position(p[i]) - r_->position(p[i - 1]));
-      double s = 0;
-      for (std::size_t i = 0; i + 1 < p.size(); ++i) {
-        if (i > 0) s += norm(r_->position(p[i]) - r_->position(p[i - 1]));
-        const double u = total > 0 ? s / total : 0;
-        xy[p[i]] = (1 - u) * C[k] + u * C[(k + 1) % 3];
+      const std::uint32_t e = g_.edge(bf[k], bf[(k + 1) % 3]);
+      const bool forward = g_.edges[e][0] == bf[k];
+      const auto& p = paths_[e];
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const double u = forward ? edge_t[e][i] : 1 - edge_t[e][i];
+        xy[p[i]] = k == 0 ? Vec2{u, 0} : k == 1 ? Vec2{1 - u, u} : Vec2{0, 1 - u};
+        if (!on_boundary[p[i]]) bverts.push_back(p[i]);
         on_boundary[p[i]] = 1;
-        bverts.push_back(p[i]);
       }
     }
     // Interior vertices: those of the region's faces not on its boundary.
@@ -785,7 +799,6 @@ void Builder::embed() {
       const Eigen::VectorXd x = lu.solve(bx), y = lu.solve(by);
       for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = {x[static_cast<int>(i)], y[static_cast<int>(i)]};
     }
-    const double area2 = cross(C[1] - C[0], C[2] - C[0]);
     // Projection guide: where the aligned closest source point of each interior vertex says it
     // belongs in this base face. Blend the Tutte layout toward it as far as every face stays
     // positive (λ = 1, 1/2, 1/4, 1/8, else 0): the Tutte embedding is the certified fallback.
@@ -796,7 +809,7 @@ void Builder::embed() {
         const SurfacePoint sp = source_closest_->closest(detail::apply_inverse(out_.alignment, r_->position(inner[i])));
         const BasePoint bp = source_index_->to_base(sp);
         if (bp.face != f) continue;
-        goal[i] = bp.bary.x * C[0] + bp.bary.y * C[1] + bp.bary.z * C[2];
+        goal[i] = {bp.bary.y, bp.bary.z};
         has[i] = 1;
       }
       std::vector<Vec2> tutte(inner.size());
@@ -816,11 +829,7 @@ void Builder::embed() {
     // Corner weights in the base face, and the orientation check.
     for (std::uint32_t g : faces_of[f]) {
       const auto& c = r_->face(g);
-      for (int k = 0; k < 3; ++k) {
-        const Vec2 x = xy[c[k]];
-        const double w1 = cross(C[2] - C[1], x - C[1]) / area2, w2 = cross(C[0] - C[2], x - C[2]) / area2;
-        te.layout[g][k] = {w1, w2, 1 - w1 - w2};
-      }
+      for (int k = 0; k < 3; ++k) te.layout[g][k] = {1 - xy[c[k]].x - xy[c[k]].y, xy[c[k]].x, xy[c[k]].y};
       if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) <= 0) ++out_.stats.flipped;
     }
     for (std::uint32_t v : inner) local[v] = -1;

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 
 #include "meshmorph/geometry/vec.h"
 
@@ -20,5 +21,12 @@ inline Vec3 clamp_normalize(Vec3 w) {
 }
 
 inline double min_weight(Vec3 w) { return std::min({w.x, w.y, w.z}); }
+
+/// A parameter in [0, 1] rounded to a multiple of 2^-53, so that 1 - t is exact: a point at t on
+/// the edge between the barycentric corners (1,0) and (0,1) gets the exact coordinates (1 - t, t),
+/// and the same point seen from the face across the edge (parameter 1 - t) is the same point.
+inline double quantize_edge_parameter(double t) {
+  return std::ldexp(std::nearbyint(std::ldexp(std::clamp(t, 0.0, 1.0), 53)), -53);
+}
 
 }  // namespace meshmorph

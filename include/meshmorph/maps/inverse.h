@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "meshmorph/maps/maps.h"
@@ -36,11 +37,17 @@ class ParameterizationIndex {
   /// Fine triangles registered over base faces (at least #F; straddling triangles count per face).
   std::size_t entries() const { return entries_.size(); }
 
- private:
+  /// A fine triangle in the barycentric frame (w1, w2) of one base face its chart covers.
   struct Entry {
     std::uint32_t fine_face, base_face;
-    Vec2 corner[3];  // the fine triangle's corners in the base face's barycentric frame (w1, w2)
+    Vec2 corner[3];  // the corners (in face_vertices order) in the base face's frame
   };
+  /// The base faces a fine triangle's chart covers, with its corners in each face's frame.
+  std::span<const Entry> charts(std::uint32_t fine_face) const {
+    return {entries_.data() + fine_begin_[fine_face], entries_.data() + fine_begin_[fine_face + 1]};
+  }
+
+ private:
   const Mesh& mesh_;
   const Parameterization& param_;
   std::vector<Entry> entries_;            // grouped by fine face

@@ -1,0 +1,44 @@
+// The metamesh (paper §4.3): the common refinement of the source and the target mesh, whose
+// vertices are the source vertices, the target vertices and the crossings of their edges, each
+// with its position on both surfaces. See docs/morph.md.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "meshmorph/correspond/correspond.h"
+
+namespace meshmorph {
+
+/// A triangle mesh every face of which lies inside one source face at the source positions and
+/// inside one target face at the target positions. Faces are oriented as the source's.
+struct Metamesh {
+  std::vector<Vec3> source_position, target_position;      // #M: P_s, P_t
+  std::vector<SurfacePoint> source_point, target_point;    // #M: where it is on each input (face + weights)
+  std::vector<std::int32_t> source_vertex, target_vertex;  // #M: the input vertex it is, or -1
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  std::vector<std::uint32_t> source_face, target_face;     // #MF: the input faces containing it
+};
+
+struct MetameshStats {
+  std::size_t intersections = 0;  // vertices where a source edge crosses a target edge
+  std::size_t coincident = 0;     // vertices that are a source and a target vertex at once
+  std::size_t welded = 0;         // vertices joined to a neighbour closer than 1e-13 of the diagonal (see docs/morph.md)
+  std::size_t estimate_faces = 0;  // the size the crossing estimate predicts (../shared/DESIGN.md)
+  double seconds = 0;
+};
+
+struct MetameshOptions {
+  std::function<void(double fraction)> on_progress;  // called now and then with the share done
+};
+
+/// Overlays the source (by Π_s) and the target (by its embedding in the source base faces) face by
+/// face of the source base domain, with exact predicates and constructions (CGAL), and gives every
+/// vertex its point on both inputs. `c` must come from correspond(source, target, ...). Throws
+/// SolverError when the two tilings of a base face are not valid (they overlap or leave gaps).
+Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspondence& c, MetameshStats* stats = nullptr,
+                        const MetameshOptions& options = {});
+
+}  // namespace meshmorph

@@ -1,0 +1,174 @@
+#include "meshmorph/metamesh/certificate.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/geometry/barycentric.h"
+#include "meshmorph/geometry/predicates.h"
+#include "meshmorph/mesh/diagnosis.h"
+
+namespace meshmorph {
+namespace {
+
+std::string str(double x) {
+  std::ostringstream s;
+  s.precision(3);
+  s << x;
+  return s.str();
+}
+
+// One side: every metamesh face at `pos` inside its input face `face_of`, positive, and the input
+// faces tiled (areas add up).
+void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<std::array<std::uint32_t, 3>>& faces,
+                const std::vector<std::uint32_t>& face_of, const std::vector<std::int32_t>& vertex_of, CertificateSide& out) {
+  const std::size_t nf = in.topology.n_faces();
+  struct Frame {
+    Vec3 o, e1, e2, n;
+    Vec2 c[3];
+    double area = 0, scale = 0;
+  };
+  std::vector<Frame> frame(nf);
+  for (Face f : in.topology.faces()) {
+    const auto v = in.topology.face_vertices(f);
+    const Vec3 a = in.positions[v[0].idx], b = in.positions[v[1].idx], c = in.positions[v[2].idx];
+    Frame& fr = frame[f.idx];
+    fr.o = a;
+    const double lab = norm(b - a);
+    const Vec3 n = cross(b - a, c - a);
+    const double nn = norm(n);
+    fr.area = nn / 2;
+    fr.scale = std::max({lab, norm(c - a), norm(c - b)});
+    if (lab == 0 || nn == 0) continue;
+    fr.e1 = (b - a) / lab, fr.n = n / nn, fr.e2 = cross(fr.n, fr.e1);
+    fr.c[0] = {0, 0}, fr.c[1] = {lab, 0}, fr.c[2] = {dot(c - a, fr.e1), dot(c - a, fr.e2)};
+  }
+  std::vector<long double> sum(nf, 0);
+  std::vector<int> sign(faces.size(), 0);
+  long double total = 0;
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    const Frame& fr = frame[face_of[i]];
+    Vec2 p[3];
+    bool outside = fr.area == 0;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 d = pos[faces[i][k]] - fr.o;
+      p[k] = {dot(d, fr.e1), dot(d, fr.e2)};
+      const double off = std::abs(dot(d, fr.n)) / std::max(fr.scale, 1e-300);
+      double w = fr.area > 0 ? min_weight(barycentric_weights(p[k], fr.c[0], fr.c[1], fr.c[2])) : -1;
+      out.max_outside = std::max({out.max_outside, off, -w});
+      if (off > kCertificateTolerance || w < -kCertificateTolerance) outside = true;
+    }
+    if (outside) ++out.faces_outside;
+    sign[i] = orient2d(p[0], p[1], p[2]);
+    const long double a = 0.5L * ((long double)(p[1].x - p[0].x) * (p[2].y - p[0].y) - (long double)(p[1].y - p[0].y) * (p[2].x - p[0].x));
+    sum[face_of[i]] += a;
+    total += a;
+  }
+  out.reversed = total < 0;
+  const int want = out.reversed ? -1 : 1;
+  for (std::size_t i = 0; i < faces.size(); ++i)
+    if (sign[i] != want) ++out.faces_not_positive;
+  for (std::size_t f = 0; f < nf; ++f) {
+    const double err = frame[f].area > 0 ? std::abs(double(std::abs(sum[f])) - frame[f].area) / frame[f].area : (sum[f] == 0 ? 0 : 1);
+    out.max_area_error = std::max(out.max_area_error, err);
+    if (err > kCertificateTolerance || (sum[f] != 0 && (sum[f] < 0) != out.reversed)) ++out.faces_bad_area;
+  }
+  // Input vertices: exactly one metamesh vertex each, at their own position.
+  std::vector<std::uint32_t> count(in.positions.size(), 0);
+  for (std::size_t v = 0; v < vertex_of.size(); ++v) {
+    if (vertex_of[v] < 0) continue;
+    const auto i = static_cast<std::size_t>(vertex_of[v]);
+    ++count[i];
+    const Vec3 d = pos[v] - in.positions[i];
+    if (d.x != 0 || d.y != 0 || d.z != 0) ++out.vertices_moved;
+  }
+  for (std::uint32_t c : count)
+    if (c != 1) ++out.vertices_missing;
+}
+
+void report_side(const char* name, const CertificateSide& s, std::vector<std::string>& failures) {
+  const std::string n = name;
+  if (s.faces_outside)
+    failures.push_back(std::to_string(s.faces_outside) + " metamesh faces leave their " + n + " face at P_" + n[0] + " (by up to " +
+                       str(s.max_outside) + ")");
+  if (s.faces_not_positive)
+    failures.push_back(std::to_string(s.faces_not_positive) + " metamesh faces are not positively oriented in their " + n + " face");
+  if (s.faces_bad_area)
+    failures.push_back(std::to_string(s.faces_bad_area) + " " + n + " faces are not tiled by their metamesh faces (area error up to " +
+                       str(s.max_area_error) + ")");
+  if (s.vertices_missing) failures.push_back(std::to_string(s.vertices_missing) + " " + n + " vertices are not exactly one metamesh vertex");
+  if (s.vertices_moved) failures.push_back(std::to_string(s.vertices_moved) + " " + n + " vertices are not at their own position");
+}
+
+}  // namespace
+
+Certificate certify(const Mesh& source, const Mesh& target, const Metamesh& m, const FeaturePairs* features) {
+  const std::size_t nv = m.source_position.size(), nf = m.faces.size();
+  if (m.target_position.size() != nv || m.source_vertex.size() != nv || m.target_vertex.size() != nv ||
+      m.source_face.size() != nf || m.target_face.size() != nf)
+    throw InputError("metamesh: its vertex or face properties have different lengths");
+  for (std::size_t i = 0; i < nf; ++i) {
+    for (std::uint32_t v : m.faces[i])
+      if (v >= nv) throw InputError("metamesh: face " + std::to_string(i) + " uses vertex " + std::to_string(v) + " of " + std::to_string(nv));
+    if (m.source_face[i] >= source.topology.n_faces())
+      throw InputError("metamesh: face " + std::to_string(i) + " names source face " + std::to_string(m.source_face[i]) + " of " +
+                       std::to_string(source.topology.n_faces()));
+    if (m.target_face[i] >= target.topology.n_faces())
+      throw InputError("metamesh: face " + std::to_string(i) + " names target face " + std::to_string(m.target_face[i]) + " of " +
+                       std::to_string(target.topology.n_faces()));
+  }
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (m.source_vertex[v] >= static_cast<std::int64_t>(source.positions.size()))
+      throw InputError("metamesh: vertex " + std::to_string(v) + " names source vertex " + std::to_string(m.source_vertex[v]) + " of " +
+                       std::to_string(source.positions.size()));
+    if (m.target_vertex[v] >= static_cast<std::int64_t>(target.positions.size()))
+      throw InputError("metamesh: vertex " + std::to_string(v) + " names target vertex " + std::to_string(m.target_vertex[v]) + " of " +
+                       std::to_string(target.positions.size()));
+  }
+  Certificate c;
+  check_side(source, m.source_position, m.faces, m.source_face, m.source_vertex, c.source);
+  check_side(target, m.target_position, m.faces, m.target_face, m.target_vertex, c.target);
+
+  // Topology of the metamesh against the source's.
+  PolygonSoup soup;
+  soup.positions = m.source_position;
+  soup.triangles = m.faces;
+  soup.face_line.assign(nf, 0);
+  const Diagnosis d = diagnose(soup);
+  PolygonSoup ssoup = to_soup(source);
+  const Diagnosis ds = diagnose(ssoup);
+  c.manifold = d.manifold() && d.orientable && d.faces_reoriented == 0;
+  c.euler_characteristic = d.euler_characteristic;
+  c.expected_euler_characteristic = ds.euler_characteristic;
+  c.boundary_loops = d.boundary_loop_lengths.size();
+  c.expected_boundary_loops = ds.boundary_loop_lengths.size();
+  c.components = d.components.size();
+  c.unreferenced_vertices = d.unreferenced_vertices;
+
+  if (features) {
+    std::vector<std::int32_t> target_of_source(source.positions.size(), -1);
+    for (std::size_t v = 0; v < nv; ++v)
+      if (m.source_vertex[v] >= 0) target_of_source[static_cast<std::size_t>(m.source_vertex[v])] = m.target_vertex[v];
+    const auto& sp = features->source.points;
+    const auto& tp = features->target.points;
+    for (std::size_t i = 0; i < sp.size() && i < tp.size(); ++i)
+      if (target_of_source[sp[i]] != static_cast<std::int32_t>(tp[i])) ++c.feature_mismatches;
+  }
+
+  report_side("source", c.source, c.failures);
+  report_side("target", c.target, c.failures);
+  if (c.source.reversed) c.failures.push_back("the metamesh is oriented opposite to the source");
+  if (!c.manifold) c.failures.push_back("the metamesh is not a manifold, consistently oriented surface");
+  if (c.euler_characteristic != c.expected_euler_characteristic)
+    c.failures.push_back("the metamesh has Euler characteristic " + std::to_string(c.euler_characteristic) + ", the source " +
+                         std::to_string(c.expected_euler_characteristic));
+  if (c.boundary_loops != c.expected_boundary_loops)
+    c.failures.push_back("the metamesh has " + std::to_string(c.boundary_loops) + " boundary loops, the source " +
+                         std::to_string(c.expected_boundary_loops));
+  if (c.components != 1) c.failures.push_back("the metamesh has " + std::to_string(c.components) + " components");
+  if (c.unreferenced_vertices) c.failures.push_back(std::to_string(c.unreferenced_vertices) + " metamesh vertices are in no face");
+  if (c.feature_mismatches) c.failures.push_back(std::to_string(c.feature_mismatches) + " feature point pairs are not one metamesh vertex");
+  return c;
+}
+
+}  // namespace meshmorph

@@ -1,0 +1,551 @@
+// The overlay of the source and target tilings of every source base face.
+//
+// Common domain: the source base domain K_s, each base face in its barycentric frame (w1, w2)
+// with corners (0,0), (1,0), (0,1). The source is there by Π_s: a fine edge is straight in the
+// chart of a fine triangle next to it (ParameterizationIndex::charts) and is cut where it crosses a
+// base edge; the crossing is computed once and stored as a canonical edge parameter (a multiple of
+// 2^-53), so both faces of the base edge see the same exact point. The target is there by its
+// embedding (TargetEmbedding::layout), whose region boundaries lie on the base edges at canonical
+// parameters too. Per base face both sets of segments go into one CGAL constrained triangulation
+// with exact constructions; its faces are labelled by flood fill from the oriented segments with
+// the source and the target triangle they lie in, and every vertex gets its point on both inputs.
+
+#include "meshmorph/metamesh/metamesh.h"
+
+#include <CGAL/Constrained_triangulation_2.h>
+#include <CGAL/Constrained_triangulation_plus_2.h>
+#include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/Triangulation_face_base_with_info_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <unordered_map>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/geometry/barycentric.h"
+
+namespace meshmorph {
+namespace {
+
+using K = CGAL::Exact_predicates_exact_constructions_kernel;
+struct VertexInfo {
+  std::int32_t id = -1;  // metamesh vertex
+};
+struct FaceInfo {
+  std::int32_t label[2] = {-1, -1};  // [0]: source fine face, [1]: target refined face
+  std::uint8_t wall[2] = {0, 0};     // bit i: edge i is a segment of that side
+};
+using Vb = CGAL::Triangulation_vertex_base_with_info_2<VertexInfo, K>;
+using Fbb = CGAL::Triangulation_face_base_with_info_2<FaceInfo, K>;
+using Fb = CGAL::Constrained_triangulation_face_base_2<K, Fbb>;
+using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+using CT = CGAL::Constrained_triangulation_2<K, Tds, CGAL::Exact_intersections_tag>;
+using CTP = CGAL::Constrained_triangulation_plus_2<CT>;
+using VH = CTP::Vertex_handle;
+using FH = CTP::Face_handle;
+
+constexpr std::uint32_t none = 0xffffffffu;
+constexpr double kOnEdge = 1e-14;  // a Π weight this small is a point on the base edge
+
+std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
+  if (a > b) std::swap(a, b);
+  return (std::uint64_t(a) << 32) | b;
+}
+
+// The point at parameter u from corner k to corner k+1 of a base face, in its frame; exact when u
+// is a quantized parameter.
+Vec2 edge_point(int k, double u) { return k == 0 ? Vec2{u, 0} : k == 1 ? Vec2{1 - u, u} : Vec2{0, 1 - u}; }
+
+// Where a source vertex is on the base domain: inside a face, on a base edge (a -> b at t, a < b),
+// or a base vertex.
+struct Location {
+  enum Kind : std::uint8_t { face, edge, vertex } kind = face;
+  std::uint32_t f = 0;        // face: the base face
+  std::uint32_t a = 0, b = 0;  // edge: base vertices a < b; vertex: a
+  double t = 0;
+  Vec2 x;  // face: the frame coordinates
+};
+
+class Overlay {
+ public:
+  Overlay(const Mesh& s, const Mesh& t, const Correspondence& c, const MetameshOptions& o)
+      : s_(s), t_(t), c_(c), param_(c.source_param), index_(s, c.source_param), options_(o) {}
+  Metamesh run(MetameshStats* stats);
+
+ private:
+  struct Piece {  // one oriented segment of a source fine edge or a target refined edge in a base face
+    std::uint8_t side;
+    std::int32_t left, right;  // the triangles on either side (-1 for none)
+    std::uint64_t key[2];      // endpoint keys
+    Vec2 x[2];
+  };
+  // Endpoint keys: kind in the top 2 bits.
+  static std::uint64_t key_source(std::uint32_t u) { return (std::uint64_t(0) << 62) | u; }
+  static std::uint64_t key_refined(std::uint32_t r) { return (std::uint64_t(1) << 62) | r; }
+  static std::uint64_t key_crossing(std::uint32_t fine_edge, std::uint32_t base_edge) {
+    return (std::uint64_t(2) << 62) | (std::uint64_t(fine_edge) << 24) | base_edge;
+  }
+
+  void locate_sources();
+  bool belongs(const Location& l, std::uint32_t f) const;
+  Vec2 coords(const Location& l, std::uint32_t f) const;
+  int local_edge(std::uint32_t f, std::uint32_t a, std::uint32_t b) const;
+  void source_pieces();
+  void target_pieces();
+  void overlay_face(std::uint32_t f, Metamesh& m);
+  std::int32_t id_of(std::uint64_t key) const;
+  void set_id(std::uint64_t key, std::int32_t id);
+
+  const Mesh& s_;
+  const Mesh& t_;
+  const Correspondence& c_;
+  const Parameterization& param_;
+  ParameterizationIndex index_;
+  const MetameshOptions& options_;
+  std::unordered_map<std::uint64_t, std::uint32_t> base_edge_;  // base vertex pair -> base edge id
+  std::vector<Location> loc_;                                    // #V_s
+  std::unordered_map<std::uint64_t, double> crossing_t_;         // key_crossing -> canonical t
+  std::vector<std::vector<Piece>> pieces_;                       // per base face
+  std::vector<std::vector<std::pair<std::uint64_t, Vec2>>> points_;  // per base face: input points
+  std::vector<std::int32_t> source_id_, refined_id_;
+  std::unordered_map<std::uint64_t, std::int32_t> crossing_id_;
+  std::vector<char> done_;  // per metamesh vertex: points computed
+  std::size_t intersections_ = 0, coincident_ = 0;
+};
+
+std::int32_t Overlay::id_of(std::uint64_t key) const {
+  const std::uint64_t kind = key >> 62, v = key & ((std::uint64_t(1) << 62) - 1);
+  if (kind == 0) return source_id_[v];
+  if (kind == 1) return refined_id_[v];
+  const auto it = crossing_id_.find(key);
+  return it == crossing_id_.end() ? -1 : it->second;
+}
+
+void Overlay::set_id(std::uint64_t key, std::int32_t id) {
+  const std::uint64_t kind = key >> 62, v = key & ((std::uint64_t(1) << 62) - 1);
+  if (kind == 0) source_id_[v] = id;
+  else if (kind == 1) refined_id_[v] = id;
+  else crossing_id_[key] = id;
+}
+
+int Overlay::local_edge(std::uint32_t f, std::uint32_t a, std::uint32_t b) const {
+  const auto& bf = param_.base.faces[f];
+  for (int k = 0; k < 3; ++k)
+    if ((bf[k] == a && bf[(k + 1) % 3] == b) || (bf[k] == b && bf[(k + 1) % 3] == a)) return k;
+  return -1;
+}
+
+bool Overlay::belongs(const Location& l, std::uint32_t f) const {
+  const auto& bf = param_.base.faces[f];
+  switch (l.kind) {
+    case Location::face: return l.f == f;
+    case Location::edge: return local_edge(f, l.a, l.b) >= 0;
+    case Location::vertex: return bf[0] == l.a || bf[1] == l.a || bf[2] == l.a;
+  }
+  return false;
+}
+
+Vec2 Overlay::coords(const Location& l, std::uint32_t f) const {
+  const auto& bf = param_.base.faces[f];
+  if (l.kind == Location::face) return l.x;
+  if (l.kind == Location::vertex) {
+    const int k = bf[0] == l.a ? 0 : bf[1] == l.a ? 1 : 2;
+    return k == 0 ? Vec2{0, 0} : k == 1 ? Vec2{1, 0} : Vec2{0, 1};
+  }
+  const int k = local_edge(f, l.a, l.b);
+  return edge_point(k, bf[k] == l.a ? l.t : 1 - l.t);
+}
+
+void Overlay::locate_sources() {
+  loc_.resize(s_.positions.size());
+  for (std::uint32_t u = 0; u < loc_.size(); ++u) {
+    Location& l = loc_[u];
+    const BasePoint& p = param_.point[u];
+    const auto& bf = param_.base.faces[p.face];
+    if (param_.base_vertex_of[u] >= 0) {
+      l.kind = Location::vertex, l.a = static_cast<std::uint32_t>(param_.base_vertex_of[u]);
+      continue;
+    }
+    const double w[3] = {p.bary.x, p.bary.y, p.bary.z};
+    int zero = -1, zeros = 0;
+    for (int k = 0; k < 3; ++k)
+      if (w[k] <= kOnEdge) zero = k, ++zeros;
+    if (zeros >= 2) {  // at a corner up to rounding: only base vertices are there
+      int k = 0;
+      for (int j = 1; j < 3; ++j)
+        if (w[j] > w[k]) k = j;
+      throw SolverError("metamesh: source vertex " + std::to_string(u) + " sits on base vertex " + std::to_string(bf[k]) +
+                        " of the parameterization");
+    }
+    if (zeros == 1) {
+      // On the edge opposite corner `zero`: from corner zero+1 to zero+2.
+      const int i = (zero + 1) % 3, j = (zero + 2) % 3;
+      double t = w[j] / (w[i] + w[j]);
+      std::uint32_t a = bf[i], b = bf[j];
+      if (a > b) std::swap(a, b), t = 1 - t;
+      l.kind = Location::edge, l.a = a, l.b = b;
+      l.t = std::clamp(quantize_edge_parameter(t), std::ldexp(1.0, -53), 1 - std::ldexp(1.0, -53));
+      continue;
+    }
+    l.kind = Location::face, l.f = p.face, l.x = {p.bary.y, p.bary.z};
+  }
+}
+
+// Every source fine edge, cut into pieces by the base edges it crosses.
+void Overlay::source_pieces() {
+  const auto& topo = s_.topology;
+  const auto& base = param_.base;
+  for (Face tf : topo.faces()) {
+    const auto charts = index_.charts(tf.idx);
+    Halfedge h = topo.halfedge(tf);
+    for (int k = 0; k < 3; ++k, h = topo.next(h)) {
+      const Halfedge o = HalfedgeMesh::opposite(h);
+      if ((h.idx & 1u) && !topo.is_boundary(o)) continue;  // the edge's other face handles it
+      const std::uint32_t u = topo.from_vertex(h).idx, v = topo.to_vertex(h).idx, fe = HalfedgeMesh::edge(h).idx;
+      const std::int32_t left = static_cast<std::int32_t>(tf.idx);
+      const std::int32_t right = topo.is_boundary(o) ? -1 : static_cast<std::int32_t>(topo.face(o).idx);
+      const Location& lu = loc_[u];
+      const Location& lv = loc_[v];
+      for (const auto& e : charts) {
+        const std::uint32_t f = e.base_face;
+        const bool in_u = belongs(lu, f), in_v = belongs(lv, f);
+        const Vec2 A = in_u ? coords(lu, f) : e.corner[k], B = in_v ? coords(lv, f) : e.corner[(k + 1) % 3];
+        // Clip A + s (B - A) to the face: w2 = y >= 0 (edge 0), w0 = 1 - x - y >= 0 (edge 1), w1 = x >= 0 (edge 2).
+        auto fk = [](int j, Vec2 p) { return j == 0 ? p.y : j == 1 ? 1 - p.x - p.y : p.x; };
+        double s_in = 0, s_out = 1;
+        int e_in = -1, e_out = -1;
+        bool empty = false;
+        for (int j = 0; j < 3; ++j) {
+          const double fa = fk(j, A), fb = fk(j, B);
+          if (fa < 0 && fb < 0) { empty = true; break; }
+          if (fa < 0) {  // enters here (only when u is not in the face: its own coordinates are in it)
+            const double s = fa / (fa - fb);
+            if (e_in < 0 || s > s_in) s_in = s, e_in = j;
+          } else if (fb < 0) {  // leaves here; at once when it starts on this edge and runs outward
+            const double s = fa / (fa - fb);
+            if (e_out < 0 || s < s_out) s_out = s, e_out = j;
+          }
+        }
+        if (empty || !(s_out > s_in)) continue;
+        if (!in_u && e_in < 0) {
+          // Π puts u outside this face but the chart just inside (rounding): enter at the nearest edge.
+          e_in = 0;
+          for (int j = 1; j < 3; ++j)
+            if (fk(j, A) < fk(e_in, A)) e_in = j;
+        }
+        if (!in_v && e_out < 0) {
+          e_out = 0;
+          for (int j = 1; j < 3; ++j)
+            if (fk(j, B) < fk(e_out, B)) e_out = j;
+        }
+        Piece piece{0, left, right, {}, {}};
+        auto crossing = [&](int j, double s, int end) {
+          const auto& bf = base.faces[f];
+          const std::uint32_t a = bf[j], b = bf[(j + 1) % 3];
+          const std::uint32_t be = base_edge_.at(pair_key(a, b));
+          const std::uint64_t key = key_crossing(fe, be);
+          auto it = crossing_t_.find(key);
+          if (it == crossing_t_.end()) {
+            const Vec2 p = A + s * (B - A);
+            double loc = j == 0 ? p.x : j == 1 ? p.y : 1 - p.y;  // from corner j to corner j+1
+            if (a > b) loc = 1 - loc;                              // canonical: from the lower id
+            loc = std::clamp(quantize_edge_parameter(loc), std::ldexp(1.0, -53), 1 - std::ldexp(1.0, -53));
+            it = crossing_t_.emplace(key, loc).first;
+          }
+          piece.key[end] = key;
+          piece.x[end] = edge_point(j, a < b ? it->second : 1 - it->second);
+        };
+        if (in_u) piece.key[0] = key_source(u), piece.x[0] = A;
+        else crossing(e_in, s_in, 0);
+        if (in_v) piece.key[1] = key_source(v), piece.x[1] = B;
+        else crossing(e_out, s_out, 1);
+        if (piece.key[0] == piece.key[1]) continue;
+        pieces_[f].push_back(piece);
+        for (int end = 0; end < 2; ++end) points_[f].push_back({piece.key[end], piece.x[end]});
+      }
+    }
+  }
+}
+
+void Overlay::target_pieces() {
+  const auto& te = c_.target;
+  std::unordered_map<std::uint64_t, std::uint32_t> half;  // directed refined edge -> face
+  half.reserve(te.faces.size() * 3);
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g)
+    for (int k = 0; k < 3; ++k) half.emplace((std::uint64_t(te.faces[g][k]) << 32) | te.faces[g][(k + 1) % 3], g);
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g) {
+    const std::uint32_t f = te.region[g];
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = te.faces[g][k], b = te.faces[g][(k + 1) % 3];
+      const auto it = half.find((std::uint64_t(b) << 32) | a);
+      std::int32_t right = -1;
+      if (it != half.end() && te.region[it->second] == f) {
+        if (a > b) continue;  // inserted from the other face
+        right = static_cast<std::int32_t>(it->second);
+      }
+      const Vec2 xa{te.layout[g][k].y, te.layout[g][k].z}, xb{te.layout[g][(k + 1) % 3].y, te.layout[g][(k + 1) % 3].z};
+      pieces_[f].push_back({1, static_cast<std::int32_t>(g), right, {key_refined(a), key_refined(b)}, {xa, xb}});
+    }
+    for (int k = 0; k < 3; ++k) points_[f].push_back({key_refined(te.faces[g][k]), {te.layout[g][k].y, te.layout[g][k].z}});
+  }
+}
+
+void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
+  CTP ct;
+  std::unordered_map<std::uint64_t, VH> vh;
+  vh.reserve(points_[f].size());
+  VH hint;
+  for (const auto& [key, x] : points_[f]) {
+    if (vh.count(key)) continue;
+    const VH v = ct.insert(K::Point_2(x.x, x.y), hint == VH() ? FH() : hint->face());
+    hint = v;
+    vh.emplace(key, v);
+  }
+  // Metamesh ids of the input points; a point that is both a source and a target point is one vertex.
+  for (const auto& [key, v] : vh) {
+    const std::int32_t known = id_of(key);
+    if (v->info().id < 0) {
+      v->info().id = known >= 0 ? known : static_cast<std::int32_t>(m.source_position.size());
+      if (known < 0) {
+        m.source_position.emplace_back(), m.target_position.emplace_back(), m.source_point.emplace_back(),
+            m.target_point.emplace_back(), m.source_vertex.push_back(-1), m.target_vertex.push_back(-1);
+      }
+    } else if (known >= 0 && known != v->info().id) {
+      throw InvariantError("metamesh: one point has two identities in base face " + std::to_string(f));
+    }
+    set_id(key, v->info().id);
+    const std::uint64_t kind = key >> 62, idx = key & ((std::uint64_t(1) << 62) - 1);
+    if (kind == 0) m.source_vertex[v->info().id] = static_cast<std::int32_t>(idx);
+    if (kind == 1 && idx < t_.positions.size()) m.target_vertex[v->info().id] = static_cast<std::int32_t>(idx);
+  }
+  struct Wall {
+    CTP::Constraint_id cid;
+    std::uint8_t side;
+    std::int32_t left, right;
+  };
+  std::vector<Wall> walls;
+  walls.reserve(pieces_[f].size());
+  for (const Piece& p : pieces_[f]) {
+    const VH a = vh.at(p.key[0]), b = vh.at(p.key[1]);
+    if (a == b) continue;
+    walls.push_back({ct.insert_constraint(a, b), p.side, p.left, p.right});
+  }
+  // Intersection vertices.
+  for (auto v = ct.finite_vertices_begin(); v != ct.finite_vertices_end(); ++v)
+    if (v->info().id < 0) {
+      v->info().id = static_cast<std::int32_t>(m.source_position.size());
+      m.source_position.emplace_back(), m.target_position.emplace_back(), m.source_point.emplace_back(),
+          m.target_point.emplace_back(), m.source_vertex.push_back(-1), m.target_vertex.push_back(-1);
+      ++intersections_;
+    }
+  // Labels from the oriented walls, then flood fill across edges that are not walls of that side.
+  auto conflict = [&](int side) {
+    return SolverError(std::string("metamesh: the ") + (side == 0 ? "source" : "target") + " triangles overlap in source base face " +
+                       std::to_string(f) + " (its tiling is not valid there)");
+  };
+  std::vector<FH> queue[2];
+  auto label = [&](FH fh, int side, std::int32_t l) {
+    if (ct.is_infinite(fh) || l < 0) return;
+    auto& cur = fh->info().label[side];
+    if (cur < 0) cur = l, queue[side].push_back(fh);
+    else if (cur != l) throw conflict(side);
+  };
+  for (const Wall& w : walls) {
+    auto it = ct.vertices_in_constraint_begin(w.cid), end = ct.vertices_in_constraint_end(w.cid);
+    for (auto next = std::next(it); next != end; ++it, ++next) {
+      FH fh;
+      int i;
+      if (!ct.is_edge(*it, *next, fh, i)) throw InvariantError("metamesh: a constraint is not an edge");
+      const FH nh = fh->neighbor(i);
+      const int j = nh->index(fh);
+      fh->info().wall[w.side] |= std::uint8_t(1u << i);
+      nh->info().wall[w.side] |= std::uint8_t(1u << j);
+      const bool fh_left = fh->vertex(CT::ccw(i)) == *it;
+      label(fh_left ? fh : nh, w.side, w.left);
+      label(fh_left ? nh : fh, w.side, w.right);
+    }
+  }
+  for (int side = 0; side < 2; ++side) {
+    auto& q = queue[side];
+    while (!q.empty()) {
+      const FH fh = q.back();
+      q.pop_back();
+      for (int i = 0; i < 3; ++i) {
+        if (fh->info().wall[side] & (1u << i)) continue;
+        label(fh->neighbor(i), side, fh->info().label[side]);
+      }
+    }
+  }
+  // Faces and vertex points.
+  const auto& te = c_.target;
+  for (auto fh = ct.finite_faces_begin(); fh != ct.finite_faces_end(); ++fh) {
+    const std::int32_t sl = fh->info().label[0], tl = fh->info().label[1];
+    if (sl < 0 || tl < 0)
+      throw SolverError(std::string("metamesh: part of source base face ") + std::to_string(f) + " is covered by no " +
+                        (sl < 0 ? "source" : "target") + " triangle");
+    std::array<std::uint32_t, 3> tri;
+    for (int k = 0; k < 3; ++k) tri[k] = static_cast<std::uint32_t>(fh->vertex(k)->info().id);
+    m.faces.push_back(tri);
+    m.source_face.push_back(static_cast<std::uint32_t>(sl));
+    m.target_face.push_back(te.parent[static_cast<std::uint32_t>(tl)]);
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t id = tri[k];
+      if (id >= done_.size()) done_.resize(m.source_position.size(), 0);
+      if (done_[id]) continue;
+      done_[id] = 1;
+      const K::Point_2& p = fh->vertex(k)->point();
+      const Vec2 x{CGAL::to_double(p.x()), CGAL::to_double(p.y())};
+      // Source side.
+      const Face sf(static_cast<std::uint32_t>(sl));
+      const auto sv = s_.topology.face_vertices(sf);
+      if (m.source_vertex[id] >= 0) {
+        const std::uint32_t u = static_cast<std::uint32_t>(m.source_vertex[id]);
+        Vec3 w{0, 0, 0};
+        (sv[0].idx == u ? w.x : sv[1].idx == u ? w.y : w.z) = 1;
+        m.source_point[id] = {sf.idx, w};
+        m.source_position[id] = s_.positions[u];
+      } else {
+        Vec2 corner[3];
+        bool found = false;
+        for (const auto& e : index_.charts(sf.idx))
+          if (e.base_face == f) {
+            for (int j = 0; j < 3; ++j) corner[j] = belongs(loc_[sv[j].idx], f) ? coords(loc_[sv[j].idx], f) : e.corner[j];
+            found = true;
+          }
+        if (!found) throw InvariantError("metamesh: a source triangle has no chart in its base face");
+        const Vec3 w = clamp_normalize(barycentric_weights(x, corner[0], corner[1], corner[2]));
+        m.source_point[id] = {sf.idx, w};
+        m.source_position[id] = w.x * s_.positions[sv[0].idx] + w.y * s_.positions[sv[1].idx] + w.z * s_.positions[sv[2].idx];
+      }
+      // Target side.
+      const std::uint32_t g = static_cast<std::uint32_t>(tl);
+      const Face pf(te.parent[g]);
+      const auto tv = t_.topology.face_vertices(pf);
+      Vec3 w;
+      if (m.target_vertex[id] >= 0) {
+        const std::uint32_t r = static_cast<std::uint32_t>(m.target_vertex[id]);
+        w = {tv[0].idx == r ? 1.0 : 0.0, tv[1].idx == r ? 1.0 : 0.0, tv[2].idx == r ? 1.0 : 0.0};
+        m.target_position[id] = t_.positions[r];
+      } else {
+        const auto& L = te.layout[g];
+        const Vec3 b = clamp_normalize(barycentric_weights(x, {L[0].y, L[0].z}, {L[1].y, L[1].z}, {L[2].y, L[2].z}));
+        const auto& pb = te.parent_bary[g];
+        w = clamp_normalize(b.x * pb[0] + b.y * pb[1] + b.z * pb[2]);
+        m.target_position[id] = w.x * t_.positions[tv[0].idx] + w.y * t_.positions[tv[1].idx] + w.z * t_.positions[tv[2].idx];
+      }
+      m.target_point[id] = {pf.idx, w};
+      if (m.source_vertex[id] >= 0 && m.target_vertex[id] >= 0) ++coincident_;
+    }
+  }
+}
+
+Metamesh Overlay::run(MetameshStats* stats) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto& base = param_.base;
+  const std::size_t nb = base.faces.size();
+  for (const auto& bf : base.faces)
+    for (int k = 0; k < 3; ++k) base_edge_.emplace(pair_key(bf[k], bf[(k + 1) % 3]), static_cast<std::uint32_t>(base_edge_.size()));
+  if (base_edge_.size() >= (1u << 24) || s_.topology.n_edges() >= (std::size_t(1) << 38))
+    throw InputError("metamesh: the base domain is too large");
+  source_id_.assign(s_.positions.size(), -1);
+  refined_id_.assign(c_.target.position.size(), -1);
+  pieces_.assign(nb, {});
+  points_.assign(nb, {});
+  locate_sources();
+  source_pieces();
+  target_pieces();
+  Metamesh m;
+  const std::size_t expect = 2 * (s_.topology.n_faces() + c_.target.faces.size());
+  m.faces.reserve(expect), m.source_face.reserve(expect), m.target_face.reserve(expect);
+  for (std::uint32_t f = 0; f < nb; ++f) {
+    overlay_face(f, m);
+    pieces_[f] = {}, points_[f] = {};
+    if (options_.on_progress && (f % 64 == 0 || f + 1 == nb)) options_.on_progress(double(f + 1) / double(nb));
+  }
+  for (std::size_t v = 0; v < s_.positions.size(); ++v)
+    if (source_id_[v] < 0) throw SolverError("metamesh: source vertex " + std::to_string(v) + " was lost in the overlay");
+  for (std::size_t v = 0; v < t_.positions.size(); ++v)
+    if (refined_id_[v] < 0) throw SolverError("metamesh: target vertex " + std::to_string(v) + " was lost in the overlay");
+  if (stats) {
+    stats->intersections = intersections_;
+    stats->coincident = coincident_;
+    const double ns = double(s_.topology.n_faces()), nt = double(t_.topology.n_faces());
+    stats->estimate_faces = static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));
+    stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return m;
+}
+
+// Vertices of the exact overlay can be closer than double precision can tell apart (a target
+// vertex the map puts within 1e-16 of a source vertex or edge: common when the two meshes share
+// vertices). Their faces are exact but round to zero or negative area. Weld every edge shorter than
+// `rel` times the bounding box diagonal on both sides: a class keeps its source vertex's P_s and its
+// target vertex's P_t (at most one of each), faces that collapse are dropped.
+std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double rel) {
+  const auto bs = s.bounding_box(), bt = t.bounding_box();
+  const double ds = rel * norm(bs.max - bs.min), dt = rel * norm(bt.max - bt.min);
+  const std::size_t n = m.source_position.size();
+  std::vector<std::uint32_t> parent(n);
+  for (std::uint32_t v = 0; v < n; ++v) parent[v] = v;
+  auto find = [&](std::uint32_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  std::size_t welded = 0;
+  for (const auto& f : m.faces)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = find(f[k]), b = find(f[(k + 1) % 3]);
+      if (a == b) continue;
+      if (norm(m.source_position[f[k]] - m.source_position[f[(k + 1) % 3]]) > ds ||
+          norm(m.target_position[f[k]] - m.target_position[f[(k + 1) % 3]]) > dt)
+        continue;
+      if ((m.source_vertex[a] >= 0 && m.source_vertex[b] >= 0) || (m.target_vertex[a] >= 0 && m.target_vertex[b] >= 0)) continue;
+      // b joins a; a takes b's input identities and their exact positions.
+      if (m.source_vertex[b] >= 0)
+        m.source_vertex[a] = m.source_vertex[b], m.source_position[a] = m.source_position[b], m.source_point[a] = m.source_point[b];
+      if (m.target_vertex[b] >= 0)
+        m.target_vertex[a] = m.target_vertex[b], m.target_position[a] = m.target_position[b], m.target_point[a] = m.target_point[b];
+      parent[b] = a;
+      ++welded;
+    }
+  if (!welded) return 0;
+  // Compact: faces on the representatives, collapsed faces dropped, vertices renumbered.
+  std::vector<std::int32_t> id(n, -1);
+  std::uint32_t next = 0;
+  for (std::uint32_t v = 0; v < n; ++v)
+    if (find(v) == v) id[v] = static_cast<std::int32_t>(next++);
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    std::array<std::uint32_t, 3> f;
+    for (int k = 0; k < 3; ++k) f[k] = static_cast<std::uint32_t>(id[find(m.faces[i][k])]);
+    if (f[0] == f[1] || f[1] == f[2] || f[2] == f[0]) continue;
+    m.faces[out] = f, m.source_face[out] = m.source_face[i], m.target_face[out] = m.target_face[i];
+    ++out;
+  }
+  m.faces.resize(out), m.source_face.resize(out), m.target_face.resize(out);
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (id[v] < 0) continue;
+    const auto j = static_cast<std::size_t>(id[v]);
+    m.source_position[j] = m.source_position[v], m.target_position[j] = m.target_position[v];
+    m.source_point[j] = m.source_point[v], m.target_point[j] = m.target_point[v];
+    m.source_vertex[j] = m.source_vertex[v], m.target_vertex[j] = m.target_vertex[v];
+  }
+  m.source_position.resize(next), m.target_position.resize(next), m.source_point.resize(next), m.target_point.resize(next);
+  m.source_vertex.resize(next), m.target_vertex.resize(next);
+  return welded;
+}
+
+}  // namespace
+
+Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspondence& c, MetameshStats* stats,
+                        const MetameshOptions& options) {
+  Overlay overlay(source, target, c, options);
+  Metamesh m = overlay.run(stats);
+  const std::size_t welded = weld_short_edges(source, target, m, 1e-13);
+  if (stats) stats->welded = welded;
+  return m;
+}
+
+}  // namespace meshmorph
