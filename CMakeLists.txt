@@ -39,6 +39,8 @@ add_library(meshmorph
   src/correspond/correspond.cpp
   src/metamesh/metamesh.cpp
   src/metamesh/certificate.cpp
+  src/metamesh/metamesh_io.cpp
+  src/morph/morph.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp
@@ -66,6 +68,7 @@ add_executable(meshmorph_cli
   apps/cli/cmd_check.cpp
   apps/cli/cmd_maps.cpp
   apps/cli/cmd_correspond.cpp
+  apps/cli/cmd_morph.cpp
   apps/cli/cmd_render.cpp
 )
 set_target_properties(meshmorph_cli PROPERTIES OUTPUT_NAME meshmorph)

@@ -24,6 +24,8 @@ Command add_check(CLI::App& app, const GlobalOptions& global);
 Command add_maps(CLI::App& app, const GlobalOptions& global);
 Command add_correspond(CLI::App& app, const GlobalOptions& global);
 Command add_render(CLI::App& app, const GlobalOptions& global);
+Command add_morph(CLI::App& app, const GlobalOptions& global);
+Command add_verify(CLI::App& app, const GlobalOptions& global);
 
 /// A warning on stderr unless --quiet.
 void warn(const GlobalOptions& global, const std::string& message);

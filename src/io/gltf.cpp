@@ -2,7 +2,9 @@
 
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cstring>
+#include <map>
 #include <sstream>
 
 #include "meshmorph/errors.h"
@@ -25,7 +27,116 @@ int add_view(tinygltf::Model& m, const void* bytes, std::size_t size, int target
   return static_cast<int>(m.bufferViews.size() - 1);
 }
 
+// A float VEC3 accessor of `v` (with min and max when `bounds`).
+int add_vec3(tinygltf::Model& m, const std::vector<Vec3>& v, bool bounds) {
+  std::vector<float> f;
+  f.reserve(3 * v.size());
+  std::vector<double> lo(3, HUGE_VAL), hi(3, -HUGE_VAL);
+  for (const Vec3& p : v)
+    for (int k = 0; k < 3; ++k) {
+      const float x = static_cast<float>(p[k]);
+      f.push_back(x);
+      lo[k] = std::min(lo[k], static_cast<double>(x));
+      hi[k] = std::max(hi[k], static_cast<double>(x));
+    }
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, f.data(), f.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = v.size();
+  a.type = TINYGLTF_TYPE_VEC3;
+  if (bounds && !v.empty()) a.minValues = lo, a.maxValues = hi;
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
+int add_scalars(tinygltf::Model& m, const std::vector<double>& v, bool bounds) {
+  std::vector<float> f(v.begin(), v.end());
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, f.data(), f.size() * sizeof(float), -1);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = v.size();
+  a.type = TINYGLTF_TYPE_SCALAR;
+  if (bounds && !f.empty()) {
+    a.minValues = {*std::min_element(f.begin(), f.end())};
+    a.maxValues = {*std::max_element(f.begin(), f.end())};
+  }
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
+void write_model(tinygltf::Model& m, const std::filesystem::path& path) {
+  write_atomically(path, [&](std::ostream& out) {
+    tinygltf::TinyGLTF gltf;
+    if (!gltf.WriteGltfSceneToStream(&m, out, false, true)) throw IoError("cannot write " + path.string());
+  });
+}
+
 }  // namespace
+
+void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
+  if (g.target_positions.size() != g.positions.size() || g.normals.size() != g.positions.size())
+    throw InvariantError("write_morph_glb: the target and the normals must have one entry per vertex");
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.asset.generator = "meshmorph";
+  m.buffers.emplace_back();
+  tinygltf::Primitive prim;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  prim.attributes["POSITION"] = add_vec3(m, g.positions, true);
+  prim.attributes["NORMAL"] = add_vec3(m, g.normals, false);
+  std::vector<Vec3> d(g.positions.size());
+  for (std::size_t i = 0; i < d.size(); ++i) d[i] = g.target_positions[i] - g.positions[i];
+  std::map<std::string, int> target{{"POSITION", add_vec3(m, d, true)}};
+  if (!g.target_normals.empty()) {
+    for (std::size_t i = 0; i < d.size(); ++i) d[i] = g.target_normals[i] - g.normals[i];
+    target["NORMAL"] = add_vec3(m, d, false);
+  }
+  prim.targets.push_back(target);
+  {
+    std::vector<std::uint32_t> idx;
+    idx.reserve(3 * g.triangles.size());
+    for (const auto& t : g.triangles) idx.insert(idx.end(), t.begin(), t.end());
+    tinygltf::Accessor a;
+    a.bufferView = add_view(m, idx.data(), idx.size() * sizeof(std::uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    a.count = idx.size();
+    a.type = TINYGLTF_TYPE_SCALAR;
+    m.accessors.push_back(a);
+    prim.indices = static_cast<int>(m.accessors.size() - 1);
+  }
+  tinygltf::Mesh mesh;
+  mesh.name = g.name;
+  mesh.primitives.push_back(prim);
+  mesh.weights = {0.0};
+  tinygltf::Value::Array names{tinygltf::Value(g.target_name)};
+  tinygltf::Value::Object extras{{"targetNames", tinygltf::Value(names)}};
+  mesh.extras = tinygltf::Value(extras);
+  m.meshes.push_back(mesh);
+  tinygltf::Node node;
+  node.mesh = 0;
+  node.name = g.name;
+  m.nodes.push_back(node);
+  if (!g.times.empty()) {
+    tinygltf::Animation anim;
+    anim.name = g.name;
+    tinygltf::AnimationSampler sampler;
+    sampler.input = add_scalars(m, g.times, true);  // times need min and max
+    sampler.output = add_scalars(m, g.weights, false);
+    sampler.interpolation = "LINEAR";
+    anim.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = 0;
+    channel.target_node = 0;
+    channel.target_path = "weights";
+    anim.channels.push_back(channel);
+    m.animations.push_back(anim);
+  }
+  tinygltf::Scene scene;
+  scene.nodes = {0};
+  m.scenes.push_back(scene);
+  m.defaultScene = 0;
+  write_model(m, path);
+}
 
 void write_glb(const PolygonSoup& soup, const std::filesystem::path& path) {
   tinygltf::Model m;
@@ -90,10 +201,7 @@ void write_glb(const PolygonSoup& soup, const std::filesystem::path& path) {
   scene.nodes = {0};
   m.scenes.push_back(scene);
   m.defaultScene = 0;
-  write_atomically(path, [&](std::ostream& out) {
-    tinygltf::TinyGLTF gltf;
-    if (!gltf.WriteGltfSceneToStream(&m, out, false, true)) throw IoError("cannot write " + path.string());
-  });
+  write_model(m, path);
 }
 
 }  // namespace meshmorph

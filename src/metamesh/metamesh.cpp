@@ -13,38 +13,66 @@
 #include "meshmorph/metamesh/metamesh.h"
 
 #include <CGAL/Constrained_triangulation_2.h>
-#include <CGAL/Constrained_triangulation_plus_2.h>
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 #include <CGAL/Triangulation_face_base_with_info_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <CGAL/intersections.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <string>
 #include <unordered_map>
 
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/barycentric.h"
+#include "meshmorph/geometry/predicates.h"
 
 namespace meshmorph {
 namespace {
 
-using K = CGAL::Exact_predicates_exact_constructions_kernel;
 struct VertexInfo {
-  std::int32_t id = -1;  // metamesh vertex
+  std::int32_t local = -1;  // index into the face's local vertices
+  Vec2 x;                   // its coordinates, rounded (to follow constraints; never for decisions of topology)
 };
 struct FaceInfo {
   std::int32_t label[2] = {-1, -1};  // [0]: source fine face, [1]: target refined face
   std::uint8_t wall[2] = {0, 0};     // bit i: edge i is a segment of that side
 };
-using Vb = CGAL::Triangulation_vertex_base_with_info_2<VertexInfo, K>;
-using Fbb = CGAL::Triangulation_face_base_with_info_2<FaceInfo, K>;
-using Fb = CGAL::Constrained_triangulation_face_base_2<K, Fbb>;
-using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
-using CT = CGAL::Constrained_triangulation_2<K, Tds, CGAL::Exact_intersections_tag>;
-using CTP = CGAL::Constrained_triangulation_plus_2<CT>;
-using VH = CTP::Vertex_handle;
-using FH = CTP::Face_handle;
+// A constrained triangulation of one base face. Constraints never cross where there is no vertex:
+// crossings are inserted as vertices first.
+template <class K>
+struct Overlay2 {
+  using Kernel = K;
+  using Vb = CGAL::Triangulation_vertex_base_with_info_2<VertexInfo, K>;
+  using Fbb = CGAL::Triangulation_face_base_with_info_2<FaceInfo, K>;
+  using Fb = CGAL::Constrained_triangulation_face_base_2<K, Fbb>;
+  using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+  using CT = CGAL::Constrained_triangulation_2<K, Tds, CGAL::No_constraint_intersection_requiring_constructions_tag>;
+};
+// Fast: each crossing rounded to the nearest double point, the two segments it lies on bent
+// through it; exact predicates (CGAL refuses any crossing the rounding would create, and then the
+// face is redone exactly). Exact: each crossing constructed exactly from its two input segments.
+using Fast = Overlay2<CGAL::Exact_predicates_inexact_constructions_kernel>;
+using Exact = Overlay2<CGAL::Exact_predicates_exact_constructions_kernel>;
+
+// The overlay of one base face before its vertices get metamesh ids.
+struct LocalOverlay {
+  struct Vertex {
+    std::uint64_t key[2];  // the input points it is (source and/or target side), or none
+    int keys = 0;
+    Vec2 x;
+  };
+  std::vector<Vertex> vertices;
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  std::vector<std::array<std::int32_t, 2>> labels;  // per face: source fine face, target refined face
+  std::size_t crossings = 0;
+};
+
+struct FastPathFailed {
+  const char* why;
+};
 
 constexpr std::uint32_t none = 0xffffffffu;
 constexpr double kOnEdge = 1e-14;  // a Π weight this small is a point on the base edge
@@ -95,6 +123,9 @@ class Overlay {
   void source_pieces();
   void target_pieces();
   void overlay_face(std::uint32_t f, Metamesh& m);
+  template <class O>
+  LocalOverlay overlay_local(std::uint32_t f, bool exact) const;
+  void commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m);
   std::int32_t id_of(std::uint64_t key) const;
   void set_id(std::uint64_t key, std::int32_t id);
 
@@ -112,7 +143,7 @@ class Overlay {
   std::vector<std::int32_t> source_id_, refined_id_;
   std::unordered_map<std::uint64_t, std::int32_t> crossing_id_;
   std::vector<char> done_;  // per metamesh vertex: points computed
-  std::size_t intersections_ = 0, coincident_ = 0;
+  std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0;
 };
 
 std::int32_t Overlay::id_of(std::uint64_t key) const {
@@ -292,79 +323,210 @@ void Overlay::target_pieces() {
   }
 }
 
-void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
-  CTP ct;
+// The overlay of base face f: input points, crossings (every proper crossing of a source piece
+// with a target piece, found through a bucket grid and decided by exact orientations of the input
+// points; touching and overlapping segments need no new point, the constraint is split at the
+// vertex already there), the pieces as constraints, and labels by flood fill from the oriented
+// walls. Throws FastPathFailed when the rounded crossings do not give a valid overlay.
+template <class O>
+LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
+  using K = typename O::Kernel;
+  using CT = typename O::CT;
+  using VH = typename CT::Vertex_handle;
+  using FH = typename CT::Face_handle;
+  const auto& pieces = pieces_[f];
+  LocalOverlay out;
+  CT ct;
   std::unordered_map<std::uint64_t, VH> vh;
   vh.reserve(points_[f].size());
-  VH hint;
+  FH hint;
+  auto add_vertex = [&](VH v, Vec2 x) {
+    if (v->info().local < 0) {
+      v->info().local = static_cast<std::int32_t>(out.vertices.size());
+      out.vertices.push_back({{0, 0}, 0, x});
+    }
+  };
   for (const auto& [key, x] : points_[f]) {
     if (vh.count(key)) continue;
-    const VH v = ct.insert(K::Point_2(x.x, x.y), hint == VH() ? FH() : hint->face());
-    hint = v;
+    const VH v = ct.insert(typename K::Point_2(x.x, x.y), hint);
+    hint = v->face();
     vh.emplace(key, v);
+    add_vertex(v, x);
+    auto& lv = out.vertices[static_cast<std::size_t>(v->info().local)];
+    if (lv.keys == 2) throw InvariantError("metamesh: three input points coincide in base face " + std::to_string(f));
+    lv.key[lv.keys++] = key;
   }
-  // Metamesh ids of the input points; a point that is both a source and a target point is one vertex.
-  for (const auto& [key, v] : vh) {
-    const std::int32_t known = id_of(key);
-    if (v->info().id < 0) {
-      v->info().id = known >= 0 ? known : static_cast<std::int32_t>(m.source_position.size());
-      if (known < 0) {
-        m.source_position.emplace_back(), m.target_position.emplace_back(), m.source_point.emplace_back(),
-            m.target_point.emplace_back(), m.source_vertex.push_back(-1), m.target_vertex.push_back(-1);
+
+  // Crossings: per piece, the crossing vertices on it with their parameter along it.
+  std::vector<std::vector<std::pair<double, VH>>> on(pieces.size());
+  std::vector<std::uint32_t> target;
+  for (std::uint32_t i = 0; i < pieces.size(); ++i)
+    if (pieces[i].side == 1) target.push_back(i);
+  const auto k = static_cast<std::uint32_t>(std::clamp(std::sqrt(double(target.size()) / 2.0), 1.0, 512.0));
+  auto cell = [&](double x) { return std::min<std::uint32_t>(k - 1, static_cast<std::uint32_t>(std::clamp(x, 0.0, 1.0) * k)); };
+  auto cells = [&](const Piece& p, auto&& fn) {
+    const std::uint32_t i0 = cell(std::min(p.x[0].x, p.x[1].x)), i1 = cell(std::max(p.x[0].x, p.x[1].x));
+    const std::uint32_t j0 = cell(std::min(p.x[0].y, p.x[1].y)), j1 = cell(std::max(p.x[0].y, p.x[1].y));
+    for (std::uint32_t j = j0; j <= j1; ++j)
+      for (std::uint32_t i = i0; i <= i1; ++i) fn(j * k + i);
+  };
+  std::vector<std::uint32_t> begin(std::size_t(k) * k + 1, 0);
+  for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { ++begin[c + 1]; });
+  for (std::size_t c = 1; c < begin.size(); ++c) begin[c] += begin[c - 1];
+  std::vector<std::uint32_t> entries(begin.back()), fill(begin.begin(), begin.end() - 1);
+  for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { entries[fill[c]++] = t; });
+  std::vector<std::uint32_t> seen(pieces.size(), none);
+  for (std::uint32_t i = 0; i < pieces.size(); ++i) {
+    const Piece& s = pieces[i];
+    if (s.side != 0) continue;
+    // The crossings of s, found through the grid, then inserted in their order along s (each
+    // next to the one before: short point-location walks).
+    struct Hit {
+      double us, up;
+      std::uint32_t t;
+    };
+    std::vector<Hit> hits;
+    cells(s, [&](std::uint32_t c) {
+      for (std::uint32_t e = begin[c]; e < begin[c + 1]; ++e) {
+        const std::uint32_t t = entries[e];
+        if (seen[t] == i) continue;
+        seen[t] = i;
+        const Piece& p = pieces[t];
+        const int a = orient2d(s.x[0], s.x[1], p.x[0]), b = orient2d(s.x[0], s.x[1], p.x[1]);
+        if (a * b >= 0) continue;
+        const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
+        if (d * e2 >= 0) continue;
+        // Parameters along both segments, in doubles (for the order along them and the rounded point).
+        const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
+        const double den = cross(ds, dp);
+        hits.push_back({std::clamp(cross(p.x[0] - s.x[0], dp) / den, 0.0, 1.0), std::clamp(cross(p.x[0] - s.x[0], ds) / den, 0.0, 1.0), t});
       }
-    } else if (known >= 0 && known != v->info().id) {
-      throw InvariantError("metamesh: one point has two identities in base face " + std::to_string(f));
+    });
+    std::sort(hits.begin(), hits.end(), [](const Hit& x, const Hit& y) { return x.us < y.us; });
+    FH near = vh.at(s.key[0])->face();
+    for (const Hit& h : hits) {
+      const Piece& p = pieces[h.t];
+      VH v;
+      const Vec2 x = s.x[0] + h.us * (s.x[1] - s.x[0]);
+      if (exact) {
+        const typename K::Segment_2 ss(typename K::Point_2(s.x[0].x, s.x[0].y), typename K::Point_2(s.x[1].x, s.x[1].y));
+        const typename K::Segment_2 ps(typename K::Point_2(p.x[0].x, p.x[0].y), typename K::Point_2(p.x[1].x, p.x[1].y));
+        const auto r = CGAL::intersection(ss, ps);
+        const typename K::Point_2* q = r ? boost::get<typename K::Point_2>(&*r) : nullptr;
+        if (!q) throw InvariantError("metamesh: a proper crossing is not a point");
+        v = ct.insert(*q, near);
+      } else {
+        v = ct.insert(typename K::Point_2(x.x, x.y), near);
+        if (v->info().local >= 0) throw FastPathFailed{"rounded onto a vertex"};
+      }
+      near = v->face();
+      add_vertex(v, x);
+      ++out.crossings;
+      on[i].push_back({h.us, v});
+      on[h.t].push_back({h.up, v});
     }
-    set_id(key, v->info().id);
-    const std::uint64_t kind = key >> 62, idx = key & ((std::uint64_t(1) << 62) - 1);
-    if (kind == 0) m.source_vertex[v->info().id] = static_cast<std::int32_t>(idx);
-    if (kind == 1 && idx < t_.positions.size()) m.target_vertex[v->info().id] = static_cast<std::int32_t>(idx);
   }
+
+  // Constraints: each piece, through its crossings in order.
   struct Wall {
-    CTP::Constraint_id cid;
+    VH a, b;
     std::uint8_t side;
     std::int32_t left, right;
   };
   std::vector<Wall> walls;
-  walls.reserve(pieces_[f].size());
-  for (const Piece& p : pieces_[f]) {
-    const VH a = vh.at(p.key[0]), b = vh.at(p.key[1]);
-    if (a == b) continue;
-    walls.push_back({ct.insert_constraint(a, b), p.side, p.left, p.right});
-  }
-  // Intersection vertices.
-  for (auto v = ct.finite_vertices_begin(); v != ct.finite_vertices_end(); ++v)
-    if (v->info().id < 0) {
-      v->info().id = static_cast<std::int32_t>(m.source_position.size());
-      m.source_position.emplace_back(), m.target_position.emplace_back(), m.source_point.emplace_back(),
-          m.target_point.emplace_back(), m.source_vertex.push_back(-1), m.target_vertex.push_back(-1);
-      ++intersections_;
+  walls.reserve(pieces.size() + 2 * out.crossings);
+  try {
+    for (std::uint32_t i = 0; i < pieces.size(); ++i) {
+      const Piece& p = pieces[i];
+      VH a = vh.at(p.key[0]);
+      const VH b = vh.at(p.key[1]);
+      if (a == b) continue;
+      auto& list = on[i];
+      std::sort(list.begin(), list.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+      if (exact) {  // the crossings are exactly on the segment: one constraint
+        ct.insert_constraint(a, b);
+        walls.push_back({a, b, p.side, p.left, p.right});
+        continue;
+      }
+      for (const auto& [u, v] : list) {
+        if (v == a) throw FastPathFailed{"two crossings at one point"};
+        ct.insert_constraint(a, v);
+        walls.push_back({a, v, p.side, p.left, p.right});
+        a = v;
+      }
+      if (a == b) throw FastPathFailed{"crossing at an end"};
+      ct.insert_constraint(a, b);
+      walls.push_back({a, b, p.side, p.left, p.right});
     }
+  } catch (const FastPathFailed&) {
+    throw;
+  } catch (const std::exception&) {  // CGAL: constraints would cross without a vertex
+    if (!exact) throw FastPathFailed{"constraints cross"};
+    throw InvariantError("metamesh: two segments cross without a vertex in base face " + std::to_string(f));
+  }
+  for (auto v = ct.finite_vertices_begin(); v != ct.finite_vertices_end(); ++v) {
+    v->info().x = {CGAL::to_double(v->point().x()), CGAL::to_double(v->point().y())};
+    if (v->info().local < 0) throw InvariantError("metamesh: a vertex appeared in the overlay of base face " + std::to_string(f));
+    out.vertices[static_cast<std::size_t>(v->info().local)].x = v->info().x;
+  }
+
   // Labels from the oriented walls, then flood fill across edges that are not walls of that side.
-  auto conflict = [&](int side) {
-    return SolverError(std::string("metamesh: the ") + (side == 0 ? "source" : "target") + " triangles overlap in source base face " +
-                       std::to_string(f) + " (its tiling is not valid there)");
+  auto fail = [&](const std::string& why) {
+    if (!exact) throw FastPathFailed{"labels"};
+    return SolverError("metamesh: " + why + " in source base face " + std::to_string(f) + " (its tiling is not valid there)");
   };
   std::vector<FH> queue[2];
   auto label = [&](FH fh, int side, std::int32_t l) {
     if (ct.is_infinite(fh) || l < 0) return;
     auto& cur = fh->info().label[side];
     if (cur < 0) cur = l, queue[side].push_back(fh);
-    else if (cur != l) throw conflict(side);
+    else if (cur != l) throw fail(side == 0 ? "the source triangles overlap" : "the target triangles overlap");
   };
+  // A wall a -> b runs along constrained edges through the vertices on it: from each vertex, the
+  // constrained edge that points at b (the others leave at real angles; a segment overlapping this
+  // one is this edge); when doubles cannot tell, exactly.
   for (const Wall& w : walls) {
-    auto it = ct.vertices_in_constraint_begin(w.cid), end = ct.vertices_in_constraint_end(w.cid);
-    for (auto next = std::next(it); next != end; ++it, ++next) {
+    VH at = w.a;
+    for (std::size_t steps = 0; at != w.b; ++steps) {
+      const Vec2 dir = w.b->info().x - at->info().x;
+      VH next;
+      double best = -2, second = -2;
+      auto e = ct.incident_edges(at), done = e;
+      do {
+        if (ct.is_infinite(*e) || !ct.is_constrained(*e)) continue;
+        const VH u = e->first->vertex(CT::ccw(e->second)), v = e->first->vertex(CT::cw(e->second));
+        const VH o = u == at ? v : u;
+        const Vec2 d = o->info().x - at->info().x;
+        const double c = dot(d, dir) / std::max(std::sqrt(dot(d, d) * dot(dir, dir)), 1e-300);
+        if (c > best) second = best, best = c, next = o;
+        else second = std::max(second, c);
+      } while (++e != done);
+      if (!(best > 1 - 1e-9 && second < 1 - 1e-6)) {
+        next = VH();
+        e = done;
+        do {
+          if (ct.is_infinite(*e) || !ct.is_constrained(*e)) continue;
+          const VH u = e->first->vertex(CT::ccw(e->second)), v = e->first->vertex(CT::cw(e->second));
+          const VH o = u == at ? v : u;
+          if (CGAL::collinear(at->point(), o->point(), w.b->point()) &&
+              CGAL::collinear_are_ordered_along_line(at->point(), o->point(), w.b->point())) {
+            next = o;
+            break;
+          }
+        } while (++e != done);
+      }
+      if (next == VH() || steps > ct.number_of_vertices()) throw InvariantError("metamesh: lost a segment in the overlay of base face " + std::to_string(f));
       FH fh;
       int i;
-      if (!ct.is_edge(*it, *next, fh, i)) throw InvariantError("metamesh: a constraint is not an edge");
+      if (!ct.is_edge(at, next, fh, i)) throw InvariantError("metamesh: a constraint is not an edge");
       const FH nh = fh->neighbor(i);
       const int j = nh->index(fh);
       fh->info().wall[w.side] |= std::uint8_t(1u << i);
       nh->info().wall[w.side] |= std::uint8_t(1u << j);
-      const bool fh_left = fh->vertex(CT::ccw(i)) == *it;
+      const bool fh_left = fh->vertex(CT::ccw(i)) == at;
       label(fh_left ? fh : nh, w.side, w.left);
       label(fh_left ? nh : fh, w.side, w.right);
+      at = next;
     }
   }
   for (int side = 0; side < 2; ++side) {
@@ -372,40 +534,79 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
     while (!q.empty()) {
       const FH fh = q.back();
       q.pop_back();
-      for (int i = 0; i < 3; ++i) {
-        if (fh->info().wall[side] & (1u << i)) continue;
-        label(fh->neighbor(i), side, fh->info().label[side]);
-      }
+      for (int i = 0; i < 3; ++i)
+        if (!(fh->info().wall[side] & (1u << i))) label(fh->neighbor(i), side, fh->info().label[side]);
     }
   }
-  // Faces and vertex points.
-  const auto& te = c_.target;
   for (auto fh = ct.finite_faces_begin(); fh != ct.finite_faces_end(); ++fh) {
     const std::int32_t sl = fh->info().label[0], tl = fh->info().label[1];
-    if (sl < 0 || tl < 0)
-      throw SolverError(std::string("metamesh: part of source base face ") + std::to_string(f) + " is covered by no " +
-                        (sl < 0 ? "source" : "target") + " triangle");
+    if (sl < 0 || tl < 0) throw fail(std::string("part of the face is covered by no ") + (sl < 0 ? "source" : "target") + " triangle");
+    out.faces.push_back({static_cast<std::uint32_t>(fh->vertex(0)->info().local), static_cast<std::uint32_t>(fh->vertex(1)->info().local),
+                         static_cast<std::uint32_t>(fh->vertex(2)->info().local)});
+    out.labels.push_back({sl, tl});
+  }
+  return out;
+}
+
+void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
+  LocalOverlay local;
+  try {
+    local = overlay_local<Fast>(f, false);
+  } catch (const FastPathFailed& e) {
+    if (std::getenv("MM_DEBUG")) std::fprintf(stderr, "face %u: exact (%s)\n", f, e.why);
+    local = overlay_local<Exact>(f, true);
+    ++exact_faces_;
+  }
+  commit(f, local, m);
+}
+
+// Metamesh ids for the vertices of one face's overlay (input points keep the id they got in a
+// neighbouring face), their points on both inputs, and the faces.
+void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
+  std::vector<std::uint32_t> id(local.vertices.size());
+  for (std::size_t i = 0; i < local.vertices.size(); ++i) {
+    const auto& v = local.vertices[i];
+    std::int32_t known = -1;
+    for (int k = 0; k < v.keys; ++k) {
+      const std::int32_t x = id_of(v.key[k]);
+      if (x >= 0 && known >= 0 && x != known) throw InvariantError("metamesh: one point has two identities in base face " + std::to_string(f));
+      if (x >= 0) known = x;
+    }
+    if (known < 0) {
+      known = static_cast<std::int32_t>(m.source_position.size());
+      m.source_position.emplace_back(), m.target_position.emplace_back(), m.source_point.emplace_back(), m.target_point.emplace_back();
+      m.source_vertex.push_back(-1), m.target_vertex.push_back(-1);
+      done_.push_back(0);
+      if (v.keys == 0) ++intersections_;
+    }
+    id[i] = static_cast<std::uint32_t>(known);
+    for (int k = 0; k < v.keys; ++k) {
+      set_id(v.key[k], known);
+      const std::uint64_t kind = v.key[k] >> 62, idx = v.key[k] & ((std::uint64_t(1) << 62) - 1);
+      if (kind == 0) m.source_vertex[id[i]] = static_cast<std::int32_t>(idx);
+      if (kind == 1 && idx < t_.positions.size()) m.target_vertex[id[i]] = static_cast<std::int32_t>(idx);
+    }
+  }
+  const auto& te = c_.target;
+  for (std::size_t fi = 0; fi < local.faces.size(); ++fi) {
+    const std::int32_t sl = local.labels[fi][0], tl = local.labels[fi][1];
     std::array<std::uint32_t, 3> tri;
-    for (int k = 0; k < 3; ++k) tri[k] = static_cast<std::uint32_t>(fh->vertex(k)->info().id);
+    for (int k = 0; k < 3; ++k) tri[k] = id[local.faces[fi][k]];
     m.faces.push_back(tri);
     m.source_face.push_back(static_cast<std::uint32_t>(sl));
     m.target_face.push_back(te.parent[static_cast<std::uint32_t>(tl)]);
     for (int k = 0; k < 3; ++k) {
-      const std::uint32_t id = tri[k];
-      if (id >= done_.size()) done_.resize(m.source_position.size(), 0);
-      if (done_[id]) continue;
-      done_[id] = 1;
-      const K::Point_2& p = fh->vertex(k)->point();
-      const Vec2 x{CGAL::to_double(p.x()), CGAL::to_double(p.y())};
+      const std::uint32_t v = tri[k];
+      if (done_[v]) continue;
+      done_[v] = 1;
+      const Vec2 x = local.vertices[local.faces[fi][k]].x;
       // Source side.
       const Face sf(static_cast<std::uint32_t>(sl));
       const auto sv = s_.topology.face_vertices(sf);
-      if (m.source_vertex[id] >= 0) {
-        const std::uint32_t u = static_cast<std::uint32_t>(m.source_vertex[id]);
-        Vec3 w{0, 0, 0};
-        (sv[0].idx == u ? w.x : sv[1].idx == u ? w.y : w.z) = 1;
-        m.source_point[id] = {sf.idx, w};
-        m.source_position[id] = s_.positions[u];
+      if (m.source_vertex[v] >= 0) {
+        const auto u = static_cast<std::uint32_t>(m.source_vertex[v]);
+        m.source_point[v] = {sf.idx, {sv[0].idx == u ? 1.0 : 0.0, sv[1].idx == u ? 1.0 : 0.0, sv[2].idx == u ? 1.0 : 0.0}};
+        m.source_position[v] = s_.positions[u];
       } else {
         Vec2 corner[3];
         bool found = false;
@@ -416,27 +617,27 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
           }
         if (!found) throw InvariantError("metamesh: a source triangle has no chart in its base face");
         const Vec3 w = clamp_normalize(barycentric_weights(x, corner[0], corner[1], corner[2]));
-        m.source_point[id] = {sf.idx, w};
-        m.source_position[id] = w.x * s_.positions[sv[0].idx] + w.y * s_.positions[sv[1].idx] + w.z * s_.positions[sv[2].idx];
+        m.source_point[v] = {sf.idx, w};
+        m.source_position[v] = w.x * s_.positions[sv[0].idx] + w.y * s_.positions[sv[1].idx] + w.z * s_.positions[sv[2].idx];
       }
       // Target side.
-      const std::uint32_t g = static_cast<std::uint32_t>(tl);
+      const auto g = static_cast<std::uint32_t>(tl);
       const Face pf(te.parent[g]);
       const auto tv = t_.topology.face_vertices(pf);
       Vec3 w;
-      if (m.target_vertex[id] >= 0) {
-        const std::uint32_t r = static_cast<std::uint32_t>(m.target_vertex[id]);
+      if (m.target_vertex[v] >= 0) {
+        const auto r = static_cast<std::uint32_t>(m.target_vertex[v]);
         w = {tv[0].idx == r ? 1.0 : 0.0, tv[1].idx == r ? 1.0 : 0.0, tv[2].idx == r ? 1.0 : 0.0};
-        m.target_position[id] = t_.positions[r];
+        m.target_position[v] = t_.positions[r];
       } else {
         const auto& L = te.layout[g];
         const Vec3 b = clamp_normalize(barycentric_weights(x, {L[0].y, L[0].z}, {L[1].y, L[1].z}, {L[2].y, L[2].z}));
         const auto& pb = te.parent_bary[g];
         w = clamp_normalize(b.x * pb[0] + b.y * pb[1] + b.z * pb[2]);
-        m.target_position[id] = w.x * t_.positions[tv[0].idx] + w.y * t_.positions[tv[1].idx] + w.z * t_.positions[tv[2].idx];
+        m.target_position[v] = w.x * t_.positions[tv[0].idx] + w.y * t_.positions[tv[1].idx] + w.z * t_.positions[tv[2].idx];
       }
-      m.target_point[id] = {pf.idx, w};
-      if (m.source_vertex[id] >= 0 && m.target_vertex[id] >= 0) ++coincident_;
+      m.target_point[v] = {pf.idx, w};
+      if (m.source_vertex[v] >= 0 && m.target_vertex[v] >= 0) ++coincident_;
     }
   }
 }
@@ -460,7 +661,11 @@ Metamesh Overlay::run(MetameshStats* stats) {
   const std::size_t expect = 2 * (s_.topology.n_faces() + c_.target.faces.size());
   m.faces.reserve(expect), m.source_face.reserve(expect), m.target_face.reserve(expect);
   for (std::uint32_t f = 0; f < nb; ++f) {
+    const auto tf0 = std::chrono::steady_clock::now();
+    const std::size_t np = points_[f].size(), npc = pieces_[f].size(), i0 = intersections_;
+    if (std::getenv("MM_DEBUG")) std::fprintf(stderr, "start face %u points %zu pieces %zu\n", f, np, npc);
     overlay_face(f, m);
+    if (std::getenv("MM_DEBUG")) std::fprintf(stderr, "face %u points %zu pieces %zu crossings %zu: %.3f s\n", f, np, npc, intersections_ - i0, std::chrono::duration<double>(std::chrono::steady_clock::now() - tf0).count());
     pieces_[f] = {}, points_[f] = {};
     if (options_.on_progress && (f % 64 == 0 || f + 1 == nb)) options_.on_progress(double(f + 1) / double(nb));
   }
@@ -471,6 +676,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
   if (stats) {
     stats->intersections = intersections_;
     stats->coincident = coincident_;
+    stats->exact_faces = exact_faces_;
     const double ns = double(s_.topology.n_faces()), nt = double(t_.topology.n_faces());
     stats->estimate_faces = static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

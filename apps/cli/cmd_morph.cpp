@@ -1,0 +1,232 @@
+// meshmorph morph SOURCE TARGET [--features F] [-o OUT.glb] [--metamesh M.ply]
+//                 [--frames N --frames-dir DIR --format obj|ply] [--schedule S] [--report R.json]
+// meshmorph verify SOURCE TARGET METAMESH.ply [--features F]
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "meshmorph/correspond/correspond.h"
+#include "meshmorph/errors.h"
+#include "meshmorph/io/file.h"
+#include "meshmorph/io/gltf.h"
+#include "meshmorph/io/mesh_io.h"
+#include "meshmorph/metamesh/certificate.h"
+#include "meshmorph/metamesh/metamesh.h"
+#include "meshmorph/metamesh/metamesh_io.h"
+#include "meshmorph/morph/morph.h"
+
+namespace meshmorph::cli {
+namespace {
+
+double peak_megabytes() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_maxrss) / 1024.0;
+}
+
+FeaturePairs read_features(const std::string& path, const Mesh& source, const Mesh& target) {
+  FeaturePairs f;
+  if (path.empty()) return f;
+  const FeatureFile file = read_feature_file(path);
+  f.source = features_for_side(file, Side::source, source);
+  f.target = features_for_side(file, Side::target, target);
+  return f;
+}
+
+nlohmann::json certificate_json(const Certificate& c) {
+  auto side = [](const CertificateSide& s) {
+    return nlohmann::json{{"faces_outside", s.faces_outside},   {"faces_not_positive", s.faces_not_positive},
+                          {"faces_bad_area", s.faces_bad_area}, {"max_area_error", s.max_area_error},
+                          {"max_outside", s.max_outside},       {"vertices_missing", s.vertices_missing},
+                          {"vertices_moved", s.vertices_moved}, {"reversed", s.reversed}};
+  };
+  return {{"holds", c.holds()},
+          {"failures", c.failures},
+          {"source", side(c.source)},
+          {"target", side(c.target)},
+          {"manifold", c.manifold},
+          {"euler_characteristic", c.euler_characteristic},
+          {"expected_euler_characteristic", c.expected_euler_characteristic},
+          {"boundary_loops", c.boundary_loops},
+          {"components", c.components},
+          {"feature_mismatches", c.feature_mismatches},
+          {"tolerance", kCertificateTolerance}};
+}
+
+void print_verdict(const Certificate& c, std::ostream& out) {
+  if (c.holds()) {
+    out << "certificate: holds (every metamesh face inside one source and one target face, positive, tiling both within "
+        << "relative area error " << std::max(c.source.max_area_error, c.target.max_area_error) << "; manifold, Euler characteristic "
+        << c.euler_characteristic << ", " << c.boundary_loops << " boundary loops; every input vertex at its position)\n";
+    return;
+  }
+  out << "certificate: does NOT hold\n";
+  for (const auto& f : c.failures) out << "  " << f << '\n';
+}
+
+}  // namespace
+
+Command add_morph(CLI::App& app, const GlobalOptions& global) {
+  struct Opts {
+    std::string source, target, features, out, metamesh, frames_dir, format = "obj", schedule = "linear", report;
+    std::size_t frames = 0, base_size = 0;
+    double duration = 2;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand("morph", "Morph SOURCE into TARGET: correspondence, metamesh, certificate, and the animation");
+  sub->add_option("SOURCE", o->source, "Source mesh (.obj, .off, .ply, .stl): the morph starts here")->required();
+  sub->add_option("TARGET", o->target, "Target mesh, same topology: the morph ends here")->required();
+  sub->add_option("--features", o->features, "Features file with point and line pairs (JSON; see docs/formats.md)");
+  sub->add_option("-o,--output", o->out, "Write OUT.glb: the metamesh with one morph target and its animation");
+  sub->add_option("--metamesh", o->metamesh, "Write the metamesh exchange PLY (docs/formats.md)");
+  sub->add_option("--frames", o->frames, "Write this many frames (meshes) replaying the schedule (with --frames-dir)")->check(CLI::Range(2, 100000));
+  sub->add_option("--frames-dir", o->frames_dir, "Directory for the frames (must exist)");
+  sub->add_option("--format", o->format, "Frame format")->check(CLI::IsMember({"obj", "ply"}));
+  sub->add_option("--schedule", o->schedule, "Temporal schedule: linear, cosine, or keyframes:t:θ,t:θ,...");
+  sub->add_option("--duration", o->duration, "Animation length in the .glb, seconds")->check(CLI::PositiveNumber);
+  sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
+  sub->add_option("--report", o->report, "Write a JSON report: sizes, time and memory per stage, certificate, feature errors");
+  return {sub, [o, &global] {
+            namespace fs = std::filesystem;
+            const Schedule schedule = parse_schedule(o->schedule);
+            if (o->out.empty() && o->metamesh.empty() && o->frames == 0)
+              throw InputError("morph: nothing to write: give -o OUT.glb, --metamesh M.ply or --frames N --frames-dir DIR");
+            if ((o->frames > 0) != !o->frames_dir.empty()) throw InputError("morph: --frames and --frames-dir go together");
+            std::vector<fs::path> inputs{o->source, o->target};
+            if (!o->features.empty()) inputs.push_back(o->features);
+            if (!o->out.empty()) {
+              if (!is_glb_path(o->out)) throw InputError(o->out + ": the morph output must be a .glb file");
+              check_output_path(o->out, inputs);
+            }
+            if (!o->metamesh.empty()) check_output_path(o->metamesh, inputs);
+            if (!o->report.empty()) check_output_path(o->report, inputs);
+            if (!o->frames_dir.empty() && !fs::is_directory(o->frames_dir))
+              throw InputError(o->frames_dir + ": the frames directory does not exist");
+            auto progress = [&](const std::string& s) {
+              if (!global.quiet) std::cerr << "morph: " << s << '\n';
+            };
+
+            auto t0 = std::chrono::steady_clock::now();
+            LoadedMesh ls = load_mesh(o->source), lt = load_mesh(o->target);
+            for (const auto& w : ls.warnings) warn(global, w);
+            for (const auto& w : lt.warnings) warn(global, w);
+            if (const std::string why = morph_incompatibility(ls.diagnosis, lt.diagnosis); !why.empty()) throw TopologyError(why);
+            const FeaturePairs features = read_features(o->features, ls.mesh, lt.mesh);
+            const double t_read = seconds_since(t0);
+
+            CorrespondOptions copts;
+            copts.maps.base_size = o->base_size;
+            copts.on_stage = [&](std::string_view s) { progress("correspond: " + std::string(s)); };
+            t0 = std::chrono::steady_clock::now();
+            const Correspondence c = correspond(ls.mesh, lt.mesh, features, {}, copts);
+            const double t_correspond = seconds_since(t0);
+
+            progress("metamesh");
+            MetameshStats mstats;
+            t0 = std::chrono::steady_clock::now();
+            const Metamesh m = build_metamesh(ls.mesh, lt.mesh, c, &mstats);
+            const double t_metamesh = seconds_since(t0);
+
+            progress("certificate");
+            t0 = std::chrono::steady_clock::now();
+            const Certificate cert = certify(ls.mesh, lt.mesh, m, &features);
+            const double t_certify = seconds_since(t0);
+
+            progress("write");
+            t0 = std::chrono::steady_clock::now();
+            if (!o->out.empty()) {
+              MorphGlb g;
+              g.name = fs::path(o->source).stem().string() + "-" + fs::path(o->target).stem().string();
+              g.target_name = fs::path(o->target).stem().string();
+              g.positions = m.source_position;
+              g.target_positions = m.target_position;
+              g.triangles = m.faces;
+              g.normals = vertex_normals(g.positions, g.triangles);
+              g.target_normals = vertex_normals(g.target_positions, g.triangles);
+              const int samples = schedule.kind == Schedule::Kind::linear ? 2 : 61;
+              for (int k = 0; k < samples; ++k) {
+                const double t = double(k) / (samples - 1);
+                g.times.push_back(t * o->duration);
+                g.weights.push_back(schedule.theta(t));
+              }
+              write_morph_glb(g, o->out);
+            }
+            if (!o->metamesh.empty()) write_metamesh_ply(m, o->metamesh);
+            for (std::size_t k = 0; k < o->frames; ++k) {
+              const double theta = schedule.theta(double(k) / double(o->frames - 1));
+              PolygonSoup soup;
+              soup.format = o->format;
+              soup.positions = morph_positions(m, theta);
+              soup.triangles = m.faces;
+              soup.face_line.assign(m.faces.size(), 0);
+              char name[32];
+              std::snprintf(name, sizeof name, "frame_%04zu.%s", k, o->format.c_str());
+              write_soup(soup, fs::path(o->frames_dir) / name);
+            }
+            const double t_write = seconds_since(t0);
+
+            std::cout << "morph: " << ls.mesh.topology.n_faces() << " -> " << lt.mesh.topology.n_faces() << " faces; metamesh "
+                      << m.source_position.size() << " vertices, " << m.faces.size() << " faces (" << mstats.intersections
+                      << " edge crossings; the crossing estimate predicts " << mstats.estimate_faces << " faces)\n";
+            print_verdict(cert, std::cout);
+            std::cout << "time: read " << t_read << " s, correspond " << t_correspond << " s, metamesh " << t_metamesh << " s, certificate "
+                      << t_certify << " s, write " << t_write << " s; peak memory " << peak_megabytes() << " MB\n";
+            if (!o->out.empty()) std::cout << "wrote " << o->out << " (open it in Blender, three.js or any glTF viewer; schedule " << schedule.describe() << ")\n";
+            if (!o->report.empty()) {
+              const auto& st = c.stats;
+              nlohmann::json r = {
+                  {"source", {{"path", o->source}, {"vertices", ls.mesh.positions.size()}, {"faces", ls.mesh.topology.n_faces()}}},
+                  {"target", {{"path", o->target}, {"vertices", lt.mesh.positions.size()}, {"faces", lt.mesh.topology.n_faces()}}},
+                  {"metamesh", {{"vertices", m.source_position.size()}, {"faces", m.faces.size()}, {"intersections", mstats.intersections},
+                                {"coincident", mstats.coincident}, {"welded", mstats.welded}, {"estimate_faces", mstats.estimate_faces}}},
+                  {"correspondence", {{"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment},
+                                      {"paths", st.paths}, {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}}},
+                  {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()},
+                                {"mismatches", cert.feature_mismatches}}},
+                  {"schedule", schedule.describe()},
+                  {"certificate", certificate_json(cert)},
+                  {"seconds", {{"read", t_read}, {"correspond", t_correspond}, {"maps", st.seconds_maps}, {"align", st.seconds_align},
+                               {"trace", st.seconds_trace}, {"embed", st.seconds_embed}, {"metamesh", t_metamesh},
+                               {"certificate", t_certify}, {"write", t_write}}},
+                  {"peak_memory_mb", peak_megabytes()},
+              };
+              write_atomically(o->report, [&](std::ostream& out) { out << r.dump(2) << '\n'; });
+            }
+            if (!cert.holds()) {
+              std::cerr << "meshmorph: internal error: the metamesh certificate does not hold (outputs written for inspection)\n";
+              return 1;
+            }
+            return 0;
+          }};
+}
+
+Command add_verify(CLI::App& app, const GlobalOptions& /*global*/) {
+  struct Opts {
+    std::string source, target, metamesh, features, report;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand("verify", "Check the certificate of a metamesh PLY against SOURCE and TARGET (exit 0 only when it holds)");
+  sub->add_option("SOURCE", o->source, "Source mesh")->required();
+  sub->add_option("TARGET", o->target, "Target mesh")->required();
+  sub->add_option("METAMESH", o->metamesh, "Metamesh PLY (docs/formats.md)")->required();
+  sub->add_option("--features", o->features, "Features file: feature point pairs must be one metamesh vertex");
+  sub->add_option("--report", o->report, "Write the certificate as JSON");
+  return {sub, [o] {
+            std::vector<std::filesystem::path> inputs{o->source, o->target, o->metamesh};
+            if (!o->report.empty()) check_output_path(o->report, inputs);
+            const LoadedMesh ls = load_mesh(o->source), lt = load_mesh(o->target);
+            const Metamesh m = read_metamesh_ply(o->metamesh);
+            const FeaturePairs features = read_features(o->features, ls.mesh, lt.mesh);
+            const Certificate c = certify(ls.mesh, lt.mesh, m, o->features.empty() ? nullptr : &features);
+            std::cout << "metamesh: " << m.source_position.size() << " vertices, " << m.faces.size() << " faces\n";
+            print_verdict(c, std::cout);
+            if (!o->report.empty()) write_atomically(o->report, [&](std::ostream& out) { out << certificate_json(c).dump(2) << '\n'; });
+            return c.holds() ? 0 : 1;
+          }};
+}
+
+}  // namespace meshmorph::cli

@@ -1,0 +1,19 @@
+// The metamesh PLY exchange format (docs/formats.md, "The metamesh PLY"): binary PLY with vertex
+// properties double x y z (P_s), double tx ty tz (P_t), int source_vertex, int target_vertex (-1
+// where none), and face properties list uchar int vertex_indices, int source_face, int target_face.
+#pragma once
+
+#include <filesystem>
+
+#include "meshmorph/metamesh/metamesh.h"
+
+namespace meshmorph {
+
+/// Writes M.ply atomically. Throws IoError.
+void write_metamesh_ply(const Metamesh& m, const std::filesystem::path& path);
+
+/// Reads M.ply (any PLY encoding). source_point and target_point stay empty. Throws InputError
+/// naming the file and what is missing or wrong (a property, a non-triangle face, an id below -1).
+Metamesh read_metamesh_ply(const std::filesystem::path& path);
+
+}  // namespace meshmorph

@@ -1,0 +1,97 @@
+#include "meshmorph/metamesh/metamesh_io.h"
+
+#include <cmath>
+#include <ostream>
+#include <string>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/io/file.h"
+#include "meshmorph/io/ply.h"
+
+namespace meshmorph {
+
+void write_metamesh_ply(const Metamesh& m, const std::filesystem::path& path) {
+  PlyData ply;
+  ply.comments.push_back("meshmorph metamesh: x y z = P_s (source), tx ty tz = P_t (target); ids of the input vertices and faces, -1 for none");
+  PlyElement v;
+  v.name = "vertex";
+  v.count = m.source_position.size();
+  std::vector<double> col[8];
+  for (auto& c : col) c.reserve(v.count);
+  for (std::size_t i = 0; i < v.count; ++i) {
+    const Vec3 p = m.source_position[i], q = m.target_position[i];
+    const double vals[8] = {p.x, p.y, p.z, q.x, q.y, q.z, double(m.source_vertex[i]), double(m.target_vertex[i])};
+    for (int k = 0; k < 8; ++k) col[k].push_back(vals[k]);
+  }
+  const char* names[8] = {"x", "y", "z", "tx", "ty", "tz", "source_vertex", "target_vertex"};
+  for (int k = 0; k < 8; ++k) v.add(names[k], k >= 6 ? PlyType::int32 : PlyType::float64, std::move(col[k]));
+  PlyElement f;
+  f.name = "face";
+  f.count = m.faces.size();
+  std::vector<std::uint32_t> begin(f.count + 1);
+  std::vector<double> idx;
+  idx.reserve(3 * f.count);
+  for (std::size_t i = 0; i < f.count; ++i) {
+    begin[i] = static_cast<std::uint32_t>(3 * i);
+    for (std::uint32_t x : m.faces[i]) idx.push_back(x);
+  }
+  begin[f.count] = static_cast<std::uint32_t>(3 * f.count);
+  f.add_list("vertex_indices", PlyType::uint8, PlyType::int32, std::move(begin), std::move(idx));
+  f.add("source_face", PlyType::int32, std::vector<double>(m.source_face.begin(), m.source_face.end()));
+  f.add("target_face", PlyType::int32, std::vector<double>(m.target_face.begin(), m.target_face.end()));
+  ply.elements = {std::move(v), std::move(f)};
+  write_atomically(path, [&](std::ostream& out) { write_ply(ply, out); });
+}
+
+Metamesh read_metamesh_ply(const std::filesystem::path& path) {
+  const MappedFile file(path);
+  const PlyData ply = read_ply(file.data(), file.path());
+  const std::string name = path.string();
+  auto element = [&](const char* e) -> const PlyElement& {
+    const PlyElement* x = ply.find(e);
+    if (!x) throw InputError(name + ": not a metamesh PLY: no '" + e + "' element");
+    return *x;
+  };
+  auto property = [&](const PlyElement& e, const char* p) -> const PlyProperty& {
+    const PlyProperty* x = e.find(p);
+    if (!x) throw InputError(name + ": not a metamesh PLY: " + e.name + " has no property '" + p + "'");
+    return *x;
+  };
+  const PlyElement& v = element("vertex");
+  const PlyElement& f = element("face");
+  Metamesh m;
+  const char* vp[6] = {"x", "y", "z", "tx", "ty", "tz"};
+  const PlyProperty* P[6];
+  for (int k = 0; k < 6; ++k) P[k] = &property(v, vp[k]);
+  const PlyProperty& sv = property(v, "source_vertex");
+  const PlyProperty& tv = property(v, "target_vertex");
+  m.source_position.resize(v.count), m.target_position.resize(v.count), m.source_vertex.resize(v.count), m.target_vertex.resize(v.count);
+  for (std::size_t i = 0; i < v.count; ++i) {
+    m.source_position[i] = {P[0]->values[i], P[1]->values[i], P[2]->values[i]};
+    m.target_position[i] = {P[3]->values[i], P[4]->values[i], P[5]->values[i]};
+    for (int k = 0; k < 6; ++k)
+      if (!std::isfinite(P[k]->values[i])) throw InputError(name + ": vertex " + std::to_string(i) + " has a non-finite " + vp[k]);
+    const double a = sv.values[i], b = tv.values[i];
+    if (a < -1 || b < -1 || a != std::floor(a) || b != std::floor(b))
+      throw InputError(name + ": vertex " + std::to_string(i) + " has an invalid source_vertex or target_vertex");
+    m.source_vertex[i] = static_cast<std::int32_t>(a), m.target_vertex[i] = static_cast<std::int32_t>(b);
+  }
+  const PlyProperty& vi = property(f, "vertex_indices");
+  const PlyProperty& sf = property(f, "source_face");
+  const PlyProperty& tf = property(f, "target_face");
+  if (!vi.is_list) throw InputError(name + ": face vertex_indices is not a list");
+  m.faces.resize(f.count), m.source_face.resize(f.count), m.target_face.resize(f.count);
+  for (std::size_t i = 0; i < f.count; ++i) {
+    if (vi.list_size(i) != 3) throw InputError(name + ": face " + std::to_string(i) + " is not a triangle");
+    for (int k = 0; k < 3; ++k) {
+      const double x = vi.values[vi.list_begin[i] + k];
+      if (x < 0 || x >= double(v.count)) throw InputError(name + ": face " + std::to_string(i) + " uses vertex " + std::to_string(x) + " of " + std::to_string(v.count));
+      m.faces[i][k] = static_cast<std::uint32_t>(x);
+    }
+    if (sf.values[i] < 0 || tf.values[i] < 0) throw InputError(name + ": face " + std::to_string(i) + " has a negative source_face or target_face");
+    m.source_face[i] = static_cast<std::uint32_t>(sf.values[i]), m.target_face[i] = static_cast<std::uint32_t>(tf.values[i]);
+  }
+  return m;
+}
+
+}  // namespace meshmorph
