@@ -32,3 +32,6 @@ target_compile_definitions(correspond_test PRIVATE MESHMORPH_REMESH="$<TARGET_FI
 meshmorph_test(metamesh_test)
 add_dependencies(metamesh_test remesh)
 target_compile_definitions(metamesh_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")
+meshmorph_test(morph_test)
+add_dependencies(morph_test remesh meshmorph_cli)
+target_compile_definitions(morph_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")

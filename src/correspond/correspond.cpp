@@ -15,6 +15,7 @@
 #include "closest_point.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/barycentric.h"
+#include "meshmorph/geometry/grid_cover.h"
 #include "meshmorph/geometry/predicates.h"
 #include "refined_mesh.h"
 
@@ -855,14 +856,8 @@ void Builder::dense_map() {
     k[f] = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::sqrt(faces_of[f].size() / 2.0)));
     grid[f].assign(std::size_t(k[f]) * k[f], {});
     for (std::uint32_t g : faces_of[f]) {
-      double lo[2] = {1e300, 1e300}, hi[2] = {-1e300, -1e300};
-      for (int c = 0; c < 3; ++c) {
-        const Vec2 p = uv(g, c);
-        lo[0] = std::min(lo[0], p.x), hi[0] = std::max(hi[0], p.x), lo[1] = std::min(lo[1], p.y), hi[1] = std::max(hi[1], p.y);
-      }
-      auto cell = [&](double x) { return std::min<std::uint32_t>(k[f] - 1, static_cast<std::uint32_t>(std::clamp(x, 0.0, 1.0) * k[f])); };
-      for (std::uint32_t j = cell(lo[1]); j <= cell(hi[1]); ++j)
-        for (std::uint32_t i = cell(lo[0]); i <= cell(hi[0]); ++i) grid[f][j * k[f] + i].push_back(g);
+      const Vec2 c[3] = {uv(g, 0), uv(g, 1), uv(g, 2)};
+      for_each_covered_cell(std::span<const Vec2>(c, 3), k[f], 1e-9, [&](std::uint32_t i, std::uint32_t j) { grid[f][j * k[f] + i].push_back(g); });
     }
   }
   out_.map.resize(s_.positions.size());

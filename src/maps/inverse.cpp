@@ -5,6 +5,7 @@
 
 #include "level_mesh.h"
 #include "meshmorph/geometry/barycentric.h"
+#include "meshmorph/geometry/grid_cover.h"
 #include "meshmorph/errors.h"
 
 namespace meshmorph {
@@ -50,9 +51,8 @@ ParameterizationIndex::ParameterizationIndex(const Mesh& mesh, const Parameteriz
     }
     constexpr double eps = 1e-9;  // a triangle touching the face at a corner or edge, up to rounding
     if (hi[0] < -eps || hi[1] < -eps || lo[0] > 1 + eps || lo[1] > 1 + eps) return;
-    auto cell = [&](double x) { return std::min<std::uint32_t>(k - 1, static_cast<std::uint32_t>(std::clamp(x, 0.0, 1.0) * k)); };
-    for (std::uint32_t j = cell(lo[1]); j <= cell(hi[1]); ++j)
-      for (std::uint32_t i = cell(lo[0]); i <= cell(hi[0]); ++i) fn(grid_first_cell_[e.base_face] + j * k + i);
+    for_each_covered_cell(std::span<const Vec2>(e.corner, 3), k, eps,
+                          [&](std::uint32_t i, std::uint32_t j) { fn(grid_first_cell_[e.base_face] + j * k + i); });
   };
   cell_begin_.assign(grid_first_cell_[nb] + 1, 0);
   for (const auto& e : entries_) cells_of(e, [&](std::uint32_t c) { ++cell_begin_[c + 1]; });

@@ -19,14 +19,14 @@
 #include <CGAL/intersections.h>
 
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/barycentric.h"
+#include "meshmorph/geometry/grid_cover.h"
 #include "meshmorph/geometry/predicates.h"
 
 namespace meshmorph {
@@ -228,21 +228,28 @@ void Overlay::locate_sources() {
 void Overlay::source_pieces() {
   const auto& topo = s_.topology;
   const auto& base = param_.base;
+  std::unordered_set<std::uint64_t> made;  // (fine edge, base face) pairs done
+  made.reserve(topo.n_edges() * 2);
   for (Face tf : topo.faces()) {
     const auto charts = index_.charts(tf.idx);
     Halfedge h = topo.halfedge(tf);
     for (int k = 0; k < 3; ++k, h = topo.next(h)) {
-      const Halfedge o = HalfedgeMesh::opposite(h);
-      if ((h.idx & 1u) && !topo.is_boundary(o)) continue;  // the edge's other face handles it
-      const std::uint32_t u = topo.from_vertex(h).idx, v = topo.to_vertex(h).idx, fe = HalfedgeMesh::edge(h).idx;
-      const std::int32_t left = static_cast<std::int32_t>(tf.idx);
-      const std::int32_t right = topo.is_boundary(o) ? -1 : static_cast<std::int32_t>(topo.face(o).idx);
+      // The edge runs as its even halfedge does; its pieces are made in every base face that the
+      // chart of either of its triangles covers (once per face: an edge can cross a face that
+      // holds no corner of one of its triangles).
+      const bool even = (h.idx & 1u) == 0;
+      const Halfedge he = even ? h : HalfedgeMesh::opposite(h), ho = HalfedgeMesh::opposite(he);
+      const std::uint32_t u = topo.from_vertex(he).idx, v = topo.to_vertex(he).idx, fe = HalfedgeMesh::edge(h).idx;
+      const std::int32_t left = topo.is_boundary(he) ? -1 : static_cast<std::int32_t>(topo.face(he).idx);
+      const std::int32_t right = topo.is_boundary(ho) ? -1 : static_cast<std::int32_t>(topo.face(ho).idx);
+      const int cu = even ? k : (k + 1) % 3, cv = even ? (k + 1) % 3 : k;  // their corners in tf
       const Location& lu = loc_[u];
       const Location& lv = loc_[v];
       for (const auto& e : charts) {
         const std::uint32_t f = e.base_face;
+        if (!made.insert(std::uint64_t(fe) * base.faces.size() + f).second) continue;
         const bool in_u = belongs(lu, f), in_v = belongs(lv, f);
-        const Vec2 A = in_u ? coords(lu, f) : e.corner[k], B = in_v ? coords(lv, f) : e.corner[(k + 1) % 3];
+        const Vec2 A = in_u ? coords(lu, f) : e.corner[cu], B = in_v ? coords(lv, f) : e.corner[cv];
         // Clip A + s (B - A) to the face: w2 = y >= 0 (edge 0), w0 = 1 - x - y >= 0 (edge 1), w1 = x >= 0 (edge 2).
         auto fk = [](int j, Vec2 p) { return j == 0 ? p.y : j == 1 ? 1 - p.x - p.y : p.x; };
         double s_in = 0, s_out = 1;
@@ -363,12 +370,8 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
   for (std::uint32_t i = 0; i < pieces.size(); ++i)
     if (pieces[i].side == 1) target.push_back(i);
   const auto k = static_cast<std::uint32_t>(std::clamp(std::sqrt(double(target.size()) / 2.0), 1.0, 512.0));
-  auto cell = [&](double x) { return std::min<std::uint32_t>(k - 1, static_cast<std::uint32_t>(std::clamp(x, 0.0, 1.0) * k)); };
   auto cells = [&](const Piece& p, auto&& fn) {
-    const std::uint32_t i0 = cell(std::min(p.x[0].x, p.x[1].x)), i1 = cell(std::max(p.x[0].x, p.x[1].x));
-    const std::uint32_t j0 = cell(std::min(p.x[0].y, p.x[1].y)), j1 = cell(std::max(p.x[0].y, p.x[1].y));
-    for (std::uint32_t j = j0; j <= j1; ++j)
-      for (std::uint32_t i = i0; i <= i1; ++i) fn(j * k + i);
+    for_each_covered_cell(std::span<const Vec2>(p.x, 2), k, 1e-9, [&](std::uint32_t i, std::uint32_t j) { fn(j * k + i); });
   };
   std::vector<std::uint32_t> begin(std::size_t(k) * k + 1, 0);
   for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { ++begin[c + 1]; });
@@ -552,8 +555,7 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
   LocalOverlay local;
   try {
     local = overlay_local<Fast>(f, false);
-  } catch (const FastPathFailed& e) {
-    if (std::getenv("MM_DEBUG")) std::fprintf(stderr, "face %u: exact (%s)\n", f, e.why);
+  } catch (const FastPathFailed&) {
     local = overlay_local<Exact>(f, true);
     ++exact_faces_;
   }
@@ -661,11 +663,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
   const std::size_t expect = 2 * (s_.topology.n_faces() + c_.target.faces.size());
   m.faces.reserve(expect), m.source_face.reserve(expect), m.target_face.reserve(expect);
   for (std::uint32_t f = 0; f < nb; ++f) {
-    const auto tf0 = std::chrono::steady_clock::now();
-    const std::size_t np = points_[f].size(), npc = pieces_[f].size(), i0 = intersections_;
-    if (std::getenv("MM_DEBUG")) std::fprintf(stderr, "start face %u points %zu pieces %zu\n", f, np, npc);
     overlay_face(f, m);
-    if (std::getenv("MM_DEBUG")) std::fprintf(stderr, "face %u points %zu pieces %zu crossings %zu: %.3f s\n", f, np, npc, intersections_ - i0, std::chrono::duration<double>(std::chrono::steady_clock::now() - tf0).count());
     pieces_[f] = {}, points_[f] = {};
     if (options_.on_progress && (f % 64 == 0 || f + 1 == nb)) options_.on_progress(double(f + 1) / double(nb));
   }
