@@ -35,3 +35,4 @@ target_compile_definitions(metamesh_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE
 meshmorph_test(morph_test)
 add_dependencies(morph_test remesh meshmorph_cli)
 target_compile_definitions(morph_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")
+target_compile_definitions(morph_test PRIVATE MESHMORPH_GLTF_VALIDATE="${CMAKE_SOURCE_DIR}/tools/gltf-validate/validate.js")

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -69,6 +70,22 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("certificate: holds"), std::string::npos) << r.out;
   EXPECT_GT(fs::file_size(glb), 1000u);
+  // The Khronos validator: no errors, no warnings, a morph target and an animation.
+  {
+    const std::string cmd = std::string("node ") + MESHMORPH_GLTF_VALIDATE + " " + glb.string() + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string text;
+    char buf[4096];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) text.append(buf, n);
+    const int rc = pclose(p);
+    EXPECT_EQ(rc, 0) << text;
+    const auto v = nlohmann::json::parse(text);
+    EXPECT_EQ(v["errors"].get<int>(), 0) << text;
+    EXPECT_EQ(v["warnings"].get<int>(), 0) << text;
+    EXPECT_TRUE(v["morphTargets"].get<bool>());
+    EXPECT_EQ(v["animations"].get<int>(), 1);
+  }
   std::ifstream in(report);
   const auto j = nlohmann::json::parse(in);
   EXPECT_TRUE(j["certificate"]["holds"].get<bool>());
