@@ -493,7 +493,7 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
     for (std::size_t steps = 0; at != w.b; ++steps) {
       const Vec2 dir = w.b->info().x - at->info().x;
       VH next;
-      double best = -2, second = -2;
+      double best = -2, second = -2, best_len = 0;
       auto e = ct.incident_edges(at), done = e;
       do {
         if (ct.is_infinite(*e) || !ct.is_constrained(*e)) continue;
@@ -501,10 +501,11 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
         const VH o = u == at ? v : u;
         const Vec2 d = o->info().x - at->info().x;
         const double c = dot(d, dir) / std::max(std::sqrt(dot(d, d) * dot(dir, dir)), 1e-300);
-        if (c > best) second = best, best = c, next = o;
+        if (c > best) second = best, best = c, next = o, best_len = dot(d, d);
         else second = std::max(second, c);
       } while (++e != done);
-      if (!(best > 1 - 1e-9 && second < 1 - 1e-6)) {
+      // Directions between points closer than 1e-9 are rounding noise: decide those exactly too.
+      if (!(best > 1 - 1e-9 && second < 1 - 1e-6 && dot(dir, dir) > 1e-18 && best_len > 1e-18)) {
         next = VH();
         e = done;
         do {
@@ -518,7 +519,10 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
           }
         } while (++e != done);
       }
-      if (next == VH() || steps > ct.number_of_vertices()) throw InvariantError("metamesh: lost a segment in the overlay of base face " + std::to_string(f));
+      if (next == VH() || steps > ct.number_of_vertices()) {
+        if (!exact) throw FastPathFailed{"walk"};
+        throw InvariantError("metamesh: lost a segment in the overlay of base face " + std::to_string(f));
+      }
       FH fh;
       int i;
       if (!ct.is_edge(at, next, fh, i)) throw InvariantError("metamesh: a constraint is not an edge");
