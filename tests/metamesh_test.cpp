@@ -67,6 +67,13 @@ TEST(Metamesh, Genus1KnotAgainstItsRemeshIsCertified) {
   EXPECT_EQ(b.cert.euler_characteristic, 0);
 }
 
+// A mesh morphed into itself: every target vertex lands within rounding of its source twin.
+TEST(Metamesh, MeshToItselfIsCertified) {
+  const Mesh s = load(test::data_mesh("knot1.off"));
+  const Built b = build(s, s);
+  expect_certified(b, s, s);
+}
+
 TEST(Metamesh, DiskWithBoundaryIsCertified) {
   const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
   const Built b = build(s, t);

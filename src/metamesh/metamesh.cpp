@@ -121,6 +121,11 @@ class Overlay {
   Vec2 coords(const Location& l, std::uint32_t f) const;
   int local_edge(std::uint32_t f, std::uint32_t a, std::uint32_t b) const;
   void source_pieces();
+  std::unordered_map<std::uint32_t, Vec2> snap_targets() const;
+  Vec2 target_xy(std::uint32_t g, int c) const {  // a refined triangle's corner in its base face
+    const auto it = snap_.find(c_.target.faces[g][c]);
+    return it != snap_.end() ? it->second : Vec2{c_.target.layout[g][c].y, c_.target.layout[g][c].z};
+  }
   void target_pieces();
   void overlay_face(std::uint32_t f, Metamesh& m);
   template <class O>
@@ -143,6 +148,7 @@ class Overlay {
   std::vector<std::int32_t> source_id_, refined_id_;
   std::unordered_map<std::uint64_t, std::int32_t> crossing_id_;
   std::vector<char> done_;  // per metamesh vertex: points computed
+  std::unordered_map<std::uint32_t, Vec2> snap_;  // refined target vertices moved onto a source vertex
   std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0;
 };
 
@@ -307,8 +313,66 @@ void Overlay::source_pieces() {
   }
 }
 
+// Target vertices inside a region that the map puts within 1e-12 of a source vertex (meshes that
+// share vertices, a mesh morphed to itself) are moved onto it exactly, when every refined triangle
+// at them stays positive: the two become one metamesh vertex instead of a cloud of crossings closer
+// than doubles can separate.
+std::unordered_map<std::uint32_t, Vec2> Overlay::snap_targets() const {
+  const auto& te = c_.target;
+  constexpr double tol = 1e-12, cell = 1e-9;
+  std::unordered_map<std::uint32_t, Vec2> snap;
+  std::vector<std::unordered_multimap<std::uint64_t, Vec2>> grid(pieces_.size());
+  auto key = [&](Vec2 x, int dx, int dy) {
+    return (std::uint64_t(std::int64_t(std::floor(x.x / cell)) + dx) << 32) ^ std::uint64_t(std::int64_t(std::floor(x.y / cell)) + dy);
+  };
+  for (std::size_t f = 0; f < points_.size(); ++f)
+    for (const auto& [k, x] : points_[f])
+      if ((k >> 62) == 0) grid[f].emplace(key(x, 0, 0), x);
+  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> faces_at;
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g)
+    for (int c = 0; c < 3; ++c) {
+      const Vec3 w = te.layout[g][c];
+      if (!(w.x > 0 && w.y > 0 && w.z > 0)) continue;  // on the region boundary: stays
+      const Vec2 x{w.y, w.z};
+      const std::uint32_t r = te.faces[g][c];
+      faces_at[r].push_back(g);
+      if (snap.count(r)) continue;
+      double best = tol * tol;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy) {
+          const auto range = grid[te.region[g]].equal_range(key(x, dx, dy));
+          for (auto it = range.first; it != range.second; ++it) {
+            const Vec2 d = it->second - x;
+            if (dot(d, d) <= best && (d.x != 0 || d.y != 0)) best = dot(d, d), snap[r] = it->second;
+          }
+        }
+    }
+  auto at = [&](std::uint32_t g, int c) {
+    const auto it = snap.find(te.faces[g][c]);
+    return it != snap.end() ? it->second : Vec2{te.layout[g][c].y, te.layout[g][c].z};
+  };
+  for (auto it = snap.begin(); it != snap.end();) {
+    bool ok = true;
+    for (std::uint32_t g : faces_at[it->first]) ok = ok && orient2d(at(g, 0), at(g, 1), at(g, 2)) > 0;
+    it = ok ? std::next(it) : snap.erase(it);
+  }
+  // Erasing one may have made another's check stale: recheck until stable.
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (auto it = snap.begin(); it != snap.end();) {
+      bool ok = true;
+      for (std::uint32_t g : faces_at[it->first]) ok = ok && orient2d(at(g, 0), at(g, 1), at(g, 2)) > 0;
+      if (ok) ++it;
+      else it = snap.erase(it), changed = true;
+    }
+  }
+  return snap;
+}
+
 void Overlay::target_pieces() {
   const auto& te = c_.target;
+  snap_ = snap_targets();
+  auto xy = [&](std::uint32_t g, int c) { return target_xy(g, c); };
   std::unordered_map<std::uint64_t, std::uint32_t> half;  // directed refined edge -> face
   half.reserve(te.faces.size() * 3);
   for (std::uint32_t g = 0; g < te.faces.size(); ++g)
@@ -323,10 +387,10 @@ void Overlay::target_pieces() {
         if (a > b) continue;  // inserted from the other face
         right = static_cast<std::int32_t>(it->second);
       }
-      const Vec2 xa{te.layout[g][k].y, te.layout[g][k].z}, xb{te.layout[g][(k + 1) % 3].y, te.layout[g][(k + 1) % 3].z};
+      const Vec2 xa = xy(g, k), xb = xy(g, (k + 1) % 3);
       pieces_[f].push_back({1, static_cast<std::int32_t>(g), right, {key_refined(a), key_refined(b)}, {xa, xb}});
     }
-    for (int k = 0; k < 3; ++k) points_[f].push_back({key_refined(te.faces[g][k]), {te.layout[g][k].y, te.layout[g][k].z}});
+    for (int k = 0; k < 3; ++k) points_[f].push_back({key_refined(te.faces[g][k]), xy(g, k)});
   }
 }
 
@@ -636,8 +700,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         w = {tv[0].idx == r ? 1.0 : 0.0, tv[1].idx == r ? 1.0 : 0.0, tv[2].idx == r ? 1.0 : 0.0};
         m.target_position[v] = t_.positions[r];
       } else {
-        const auto& L = te.layout[g];
-        const Vec3 b = clamp_normalize(barycentric_weights(x, {L[0].y, L[0].z}, {L[1].y, L[1].z}, {L[2].y, L[2].z}));
+        const Vec3 b = clamp_normalize(barycentric_weights(x, target_xy(g, 0), target_xy(g, 1), target_xy(g, 2)));
         const auto& pb = te.parent_bary[g];
         w = clamp_normalize(b.x * pb[0] + b.y * pb[1] + b.z * pb[2]);
         m.target_position[v] = w.x * t_.positions[tv[0].idx] + w.y * t_.positions[tv[1].idx] + w.z * t_.positions[tv[2].idx];
