@@ -20,6 +20,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
@@ -355,6 +356,17 @@ std::unordered_map<std::uint32_t, Vec2> Overlay::snap_targets() const {
     bool ok = true;
     for (std::uint32_t g : faces_at[it->first]) ok = ok && orient2d(at(g, 0), at(g, 1), at(g, 2)) > 0;
     it = ok ? std::next(it) : snap.erase(it);
+  }
+  // One target vertex per source vertex (two snapped onto one point would be one vertex with three
+  // identities): keep the first.
+  {
+    std::unordered_map<std::uint64_t, std::uint32_t> owner;
+    for (auto it = snap.begin(); it != snap.end();) {
+      std::uint64_t bx, by;
+      std::memcpy(&bx, &it->second.x, 8), std::memcpy(&by, &it->second.y, 8);
+      const bool first = owner.emplace(bx * 0x9E3779B97F4A7C15ull ^ by, it->first).second;
+      it = first ? std::next(it) : snap.erase(it);
+    }
   }
   // Erasing one may have made another's check stale: recheck until stable.
   for (bool changed = true; changed;) {
