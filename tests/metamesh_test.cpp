@@ -94,8 +94,6 @@ TEST(Certificate, CatchesEveryKindOfDamage) {
   ASSERT_TRUE(b.cert.holds());
   {  // a vertex pushed across its neighbours on the target side
     Metamesh m = b.m;
-    std::size_t v = 0;
-    while (m.target_vertex[v] >= 0 || m.source_vertex[v] >= 0) ++v;
     const auto& f = m.faces[0];
     m.target_position[f[0]] = m.target_position[f[0]] + 2.0 * (m.target_position[f[1]] - m.target_position[f[0]]);
     const Certificate c = certify(s, t, m);

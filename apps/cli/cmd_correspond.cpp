@@ -42,13 +42,13 @@ PlyData map_ply(const Mesh& source, const Mesh& target, const Correspondence& c)
   PlyElement f;
   f.name = "face";
   f.count = source.topology.n_faces();
-  std::vector<std::uint32_t> begin{0};
-  std::vector<double> idx;
+  std::vector<std::array<std::uint32_t, 3>> tris;
+  tris.reserve(f.count);
   for (Face face : source.topology.faces()) {
-    for (Vertex x : source.topology.face_vertices(face)) idx.push_back(x.idx);
-    begin.push_back(static_cast<std::uint32_t>(idx.size()));
+    const auto v = source.topology.face_vertices(face);
+    tris.push_back({v[0].idx, v[1].idx, v[2].idx});
   }
-  f.add_list("vertex_indices", PlyType::uint8, PlyType::int32, std::move(begin), std::move(idx));
+  f.add_triangles(tris);
   ply.elements = {std::move(v), std::move(f)};
   return ply;
 }
@@ -81,6 +81,14 @@ PolygonSoup regions_picture(const Correspondence& c) {
 
 }  // namespace
 
+std::pair<LoadedMesh, LoadedMesh> load_morphable_pair(const std::string& source, const std::string& target, const GlobalOptions& global) {
+  std::pair<LoadedMesh, LoadedMesh> p{load_mesh(source), load_mesh(target)};
+  for (const auto& w : p.first.warnings) warn(global, w);
+  for (const auto& w : p.second.warnings) warn(global, w);
+  if (const std::string why = morph_incompatibility(p.first.diagnosis, p.second.diagnosis); !why.empty()) throw TopologyError(why);
+  return p;
+}
+
 Command add_correspond(CLI::App& app, const GlobalOptions& global) {
   struct Opts {
     std::string source, target, features, map, report, viz;
@@ -107,17 +115,9 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
               check_output_path(o->viz, inputs);
             }
             auto t0 = std::chrono::steady_clock::now();
-            LoadedMesh ls = load_mesh(o->source), lt = load_mesh(o->target);
-            for (const auto& w : ls.warnings) warn(global, w);
-            for (const auto& w : lt.warnings) warn(global, w);
-            if (const std::string why = morph_incompatibility(ls.diagnosis, lt.diagnosis); !why.empty()) throw TopologyError(why);
+            auto [ls, lt] = load_morphable_pair(o->source, o->target, global);
             const double t_read = seconds_since(t0);
-            FeaturePairs features;
-            if (!o->features.empty()) {
-              const FeatureFile file = read_feature_file(o->features);
-              features.source = features_for_side(file, Side::source, ls.mesh);
-              features.target = features_for_side(file, Side::target, lt.mesh);
-            }
+            const FeaturePairs features = o->features.empty() ? FeaturePairs{} : feature_pairs(read_feature_file(o->features), ls.mesh, lt.mesh);
             CorrespondOptions opts;
             opts.maps.base_size = o->base_size;
             if (!global.quiet) opts.on_stage = [](std::string_view s) { std::cerr << "correspond: " << s << '\n'; };

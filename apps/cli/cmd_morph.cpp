@@ -29,12 +29,7 @@ double peak_megabytes() {
 }
 
 FeaturePairs read_features(const std::string& path, const Mesh& source, const Mesh& target) {
-  FeaturePairs f;
-  if (path.empty()) return f;
-  const FeatureFile file = read_feature_file(path);
-  f.source = features_for_side(file, Side::source, source);
-  f.target = features_for_side(file, Side::target, target);
-  return f;
+  return path.empty() ? FeaturePairs{} : feature_pairs(read_feature_file(path), source, target);
 }
 
 nlohmann::json certificate_json(const Certificate& c) {
@@ -111,10 +106,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             };
 
             auto t0 = std::chrono::steady_clock::now();
-            LoadedMesh ls = load_mesh(o->source), lt = load_mesh(o->target);
-            for (const auto& w : ls.warnings) warn(global, w);
-            for (const auto& w : lt.warnings) warn(global, w);
-            if (const std::string why = morph_incompatibility(ls.diagnosis, lt.diagnosis); !why.empty()) throw TopologyError(why);
+            const auto [ls, lt] = load_morphable_pair(o->source, o->target, global);
             const FeaturePairs features = read_features(o->features, ls.mesh, lt.mesh);
             const double t_read = seconds_since(t0);
 

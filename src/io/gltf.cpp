@@ -64,6 +64,19 @@ int add_scalars(tinygltf::Model& m, const std::vector<double>& v, bool bounds) {
   return static_cast<int>(m.accessors.size() - 1);
 }
 
+int add_indices(tinygltf::Model& m, const std::vector<std::array<std::uint32_t, 3>>& triangles) {
+  std::vector<std::uint32_t> idx;
+  idx.reserve(3 * triangles.size());
+  for (const auto& t : triangles) idx.insert(idx.end(), t.begin(), t.end());
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, idx.data(), idx.size() * sizeof(std::uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  a.count = idx.size();
+  a.type = TINYGLTF_TYPE_SCALAR;
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
 void write_model(tinygltf::Model& m, const std::filesystem::path& path) {
   write_atomically(path, [&](std::ostream& out) {
     tinygltf::TinyGLTF gltf;
@@ -81,7 +94,7 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   m.asset.generator = "meshmorph";
   m.buffers.emplace_back();
   tinygltf::Primitive prim;
-  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;  // tinygltf defaults to -1, which the validator rejects
   prim.attributes["POSITION"] = add_vec3(m, g.positions, true);
   prim.attributes["NORMAL"] = add_vec3(m, g.normals, false);
   std::vector<Vec3> d(g.positions.size());
@@ -92,18 +105,7 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
     target["NORMAL"] = add_vec3(m, d, false);
   }
   prim.targets.push_back(target);
-  {
-    std::vector<std::uint32_t> idx;
-    idx.reserve(3 * g.triangles.size());
-    for (const auto& t : g.triangles) idx.insert(idx.end(), t.begin(), t.end());
-    tinygltf::Accessor a;
-    a.bufferView = add_view(m, idx.data(), idx.size() * sizeof(std::uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-    a.count = idx.size();
-    a.type = TINYGLTF_TYPE_SCALAR;
-    m.accessors.push_back(a);
-    prim.indices = static_cast<int>(m.accessors.size() - 1);
-  }
+  prim.indices = add_indices(m, g.triangles);
   tinygltf::Mesh mesh;
   mesh.name = g.name;
   mesh.primitives.push_back(prim);
@@ -143,29 +145,9 @@ void write_glb(const PolygonSoup& soup, const std::filesystem::path& path) {
   m.asset.version = "2.0";
   m.asset.generator = "meshmorph";
   m.buffers.emplace_back();
-  std::vector<float> pos;
-  pos.reserve(3 * soup.positions.size());
-  std::vector<double> lo(3, HUGE_VAL), hi(3, -HUGE_VAL);
-  for (const Vec3& p : soup.positions)
-    for (int k = 0; k < 3; ++k) {
-      const float x = static_cast<float>(p[k]);
-      pos.push_back(x);
-      lo[k] = std::min(lo[k], static_cast<double>(x));
-      hi[k] = std::max(hi[k], static_cast<double>(x));
-    }
   tinygltf::Primitive prim;
   prim.mode = TINYGLTF_MODE_TRIANGLES;  // tinygltf defaults to -1, which the validator rejects
-  {
-    tinygltf::Accessor a;
-    a.bufferView = add_view(m, pos.data(), pos.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    a.count = soup.positions.size();
-    a.type = TINYGLTF_TYPE_VEC3;
-    a.minValues = lo;
-    a.maxValues = hi;
-    m.accessors.push_back(a);
-    prim.attributes["POSITION"] = static_cast<int>(m.accessors.size() - 1);
-  }
+  prim.attributes["POSITION"] = add_vec3(m, soup.positions, true);
   if (soup.has_colors()) {
     std::vector<float> col;
     col.reserve(4 * soup.colors.size());
@@ -178,18 +160,7 @@ void write_glb(const PolygonSoup& soup, const std::filesystem::path& path) {
     m.accessors.push_back(a);
     prim.attributes["COLOR_0"] = static_cast<int>(m.accessors.size() - 1);
   }
-  {
-    std::vector<std::uint32_t> idx;
-    idx.reserve(3 * soup.triangles.size());
-    for (const auto& t : soup.triangles) idx.insert(idx.end(), t.begin(), t.end());
-    tinygltf::Accessor a;
-    a.bufferView = add_view(m, idx.data(), idx.size() * sizeof(std::uint32_t), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-    a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-    a.count = idx.size();
-    a.type = TINYGLTF_TYPE_SCALAR;
-    m.accessors.push_back(a);
-    prim.indices = static_cast<int>(m.accessors.size() - 1);
-  }
+  prim.indices = add_indices(m, soup.triangles);
   tinygltf::Mesh mesh;
   mesh.name = soup.path.empty() ? "mesh" : soup.path;
   mesh.primitives.push_back(prim);

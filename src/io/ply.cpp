@@ -129,6 +129,18 @@ PlyProperty& PlyElement::add(std::string name, PlyType type, std::vector<double>
   return properties.emplace_back(std::move(p));
 }
 
+PlyProperty& PlyElement::add_triangles(std::span<const std::array<std::uint32_t, 3>> triangles) {
+  std::vector<std::uint32_t> begin(triangles.size() + 1);
+  std::vector<double> idx;
+  idx.reserve(3 * triangles.size());
+  for (std::size_t f = 0; f < triangles.size(); ++f) {
+    begin[f] = static_cast<std::uint32_t>(3 * f);
+    for (std::uint32_t v : triangles[f]) idx.push_back(v);
+  }
+  begin[triangles.size()] = static_cast<std::uint32_t>(3 * triangles.size());
+  return add_list("vertex_indices", PlyType::uint8, PlyType::int32, std::move(begin), std::move(idx));
+}
+
 PlyProperty& PlyElement::add_list(std::string name, PlyType count_type, PlyType type, std::vector<std::uint32_t> list_begin,
                                   std::vector<double> values) {
   MM_ASSERT(list_begin.size() == count + 1 && list_begin.back() == values.size(), "PLY list offsets do not match");

@@ -117,15 +117,7 @@ void write_ply_mesh(const PolygonSoup& soup, std::ostream& out) {
   PlyElement& fe = ply.elements.emplace_back();
   fe.name = "face";
   fe.count = soup.triangles.size();
-  std::vector<std::uint32_t> begin(fe.count + 1);
-  std::vector<double> idx;
-  idx.reserve(3 * fe.count);
-  for (std::size_t f = 0; f < fe.count; ++f) {
-    begin[f] = static_cast<std::uint32_t>(3 * f);
-    for (auto v : soup.triangles[f]) idx.push_back(v);
-  }
-  begin[fe.count] = static_cast<std::uint32_t>(3 * fe.count);
-  fe.add_list("vertex_indices", PlyType::uint8, PlyType::int32, begin, std::move(idx));
+  fe.add_triangles(soup.triangles);
   if (soup.has_uvs()) {
     std::vector<std::uint32_t> tb(fe.count + 1);
     std::vector<double> tv;

@@ -142,4 +142,8 @@ Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh)
   return f;
 }
 
+FeaturePairs feature_pairs(const FeatureFile& file, const Mesh& source, const Mesh& target) {
+  return {features_for_side(file, Side::source, source), features_for_side(file, Side::target, target)};
+}
+
 }  // namespace meshmorph

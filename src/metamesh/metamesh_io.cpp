@@ -28,15 +28,7 @@ void write_metamesh_ply(const Metamesh& m, const std::filesystem::path& path) {
   PlyElement f;
   f.name = "face";
   f.count = m.faces.size();
-  std::vector<std::uint32_t> begin(f.count + 1);
-  std::vector<double> idx;
-  idx.reserve(3 * f.count);
-  for (std::size_t i = 0; i < f.count; ++i) {
-    begin[i] = static_cast<std::uint32_t>(3 * i);
-    for (std::uint32_t x : m.faces[i]) idx.push_back(x);
-  }
-  begin[f.count] = static_cast<std::uint32_t>(3 * f.count);
-  f.add_list("vertex_indices", PlyType::uint8, PlyType::int32, std::move(begin), std::move(idx));
+  f.add_triangles(m.faces);
   f.add("source_face", PlyType::int32, std::vector<double>(m.source_face.begin(), m.source_face.end()));
   f.add("target_face", PlyType::int32, std::vector<double>(m.target_face.begin(), m.target_face.end()));
   ply.elements = {std::move(v), std::move(f)};

@@ -23,11 +23,6 @@ struct Similarity {
   Vec3 translation;
 };
 
-/// Feature pairs: points[i] of the source pairs with points[i] of the target; likewise lines.
-struct FeaturePairs {
-  Features source, target;
-};
-
 /// A user pin: the source base vertex `base_vertex` maps to the target surface point `target`.
 struct Pin {
   std::uint32_t base_vertex = 0;

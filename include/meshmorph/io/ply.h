@@ -2,7 +2,9 @@
 // the metamesh exchange format and anything else that needs extra vertex or face properties.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <span>
 #include <iosfwd>
 #include <string>
 #include <string_view>
@@ -39,6 +41,8 @@ struct PlyElement {
   /// Appends a list property (list_begin: count + 1 offsets into values).
   PlyProperty& add_list(std::string name, PlyType count_type, PlyType type, std::vector<std::uint32_t> list_begin,
                         std::vector<double> values);
+  /// Appends `list uchar int vertex_indices` of triangles (count: triangles.size()).
+  PlyProperty& add_triangles(std::span<const std::array<std::uint32_t, 3>> triangles);
 };
 
 struct PlyData {

@@ -44,6 +44,14 @@ struct FeatureFile {
 /// line of a JSON syntax error, and the feature (by name or index) of a structural error.
 FeatureFile read_feature_file(const std::filesystem::path& path);
 
+/// Feature pairs: points[i] of the source pairs with points[i] of the target; likewise lines.
+struct FeaturePairs {
+  Features source, target;
+};
+
+/// Both sides of a features file (features_for_side for each).
+FeaturePairs feature_pairs(const FeatureFile& file, const Mesh& source, const Mesh& target);
+
 /// The features of one side, as Mesh vertex ids of `mesh` (file ids mapped through
 /// Mesh::input_vertex, positions snapped to the nearest vertex), validated (validate_features).
 /// Throws InputError naming the feature when an id is out of range or names an unused vertex.
