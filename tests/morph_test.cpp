@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "meshmorph/errors.h"
@@ -19,6 +20,31 @@ namespace meshmorph {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The Khronos validator: no errors, no warnings, morph targets and an animation; and the targets
+// counted in the file itself.
+void expect_valid_glb(const fs::path& glb, std::size_t targets) {
+  const std::string cmd = std::string("node ") + MESHMORPH_GLTF_VALIDATE + " " + glb.string() + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string text;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) text.append(buf, n);
+  const int rc = pclose(p);
+  EXPECT_EQ(rc, 0) << text;
+  const auto v = nlohmann::json::parse(text);
+  EXPECT_EQ(v["errors"].get<int>(), 0) << text;
+  EXPECT_EQ(v["warnings"].get<int>(), 0) << text;
+  EXPECT_TRUE(v["morphTargets"].get<bool>());
+  EXPECT_EQ(v["animations"].get<int>(), 1);
+  // The JSON chunk of the .glb names every target.
+  std::ifstream in(glb, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t at = bytes.find("\"targetNames\"");
+  ASSERT_NE(at, std::string::npos);
+  const std::string names = bytes.substr(at, bytes.find(']', at) - at);
+  EXPECT_EQ(static_cast<std::size_t>(std::count(names.begin(), names.end(), ',')) + 1, targets) << names;
+}
 
 TEST(Schedule, LinearCosineAndKeyframes) {
   const Schedule lin = parse_schedule("linear"), cos = parse_schedule("cosine");
@@ -60,6 +86,67 @@ TEST(Morph, EndsAreExactlyTheInputs) {
   }
 }
 
+TEST(Spatial, RegionWeightsAndDelays) {
+  const Mesh mesh = load_mesh(test::data_mesh("sphere.off")).mesh;
+  const auto bb = mesh.bounding_box();
+  const double diag = norm(bb.max - bb.min);
+  const std::vector<double> w = region_weights(mesh, {0}, 0.1 * diag, 0.2 * diag);
+  EXPECT_EQ(w[0], 1.0);
+  std::size_t inside = 0, band = 0, outside = 0;
+  for (std::size_t v = 0; v < w.size(); ++v) {
+    const double d = norm(mesh.positions[v] - mesh.positions[0]);  // a lower bound of the path length
+    EXPECT_GE(w[v], 0.0);
+    EXPECT_LE(w[v], 1.0);
+    if (d > 0.3 * diag) {
+      EXPECT_EQ(w[v], 0.0) << v;
+    }
+    inside += w[v] == 1, outside += w[v] == 0, band += w[v] > 0 && w[v] < 1;
+  }
+  EXPECT_GT(inside, 1u);
+  EXPECT_GT(band, 0u);
+  EXPECT_GT(outside, 0u);
+
+  // θ(t, i) on a two-vertex "metamesh" whose vertices are source vertices 0 (w = 1) and far (w = 0).
+  std::size_t far = 0;
+  while (w[far] != 0) ++far;
+  Metamesh m;
+  m.source_position = {mesh.positions[0], mesh.positions[far]};
+  m.target_position = {Vec3{1, 2, 3}, Vec3{-1, 0.5, 2}};
+  auto corner = [&](std::uint32_t v) {
+    for (Face f : mesh.topology.faces()) {
+      const auto c = mesh.topology.face_vertices(f);
+      for (int k = 0; k < 3; ++k)
+        if (c[k].idx == v) return SurfacePoint{f.idx, {k == 0 ? 1.0 : 0.0, k == 1 ? 1.0 : 0.0, k == 2 ? 1.0 : 0.0}};
+    }
+    return SurfacePoint{};
+  };
+  m.source_point = {corner(0), corner(static_cast<std::uint32_t>(far))};
+  SpatialControl early{w, 0.5}, late{w, -0.5};
+  const Schedule lin;
+  for (const SpatialControl* c : {&early, &late}) {  // every vertex starts at the source and ends at the target
+    for (double th : vertex_theta(m, mesh, lin, c, 0.0)) EXPECT_EQ(th, 0.0);
+    for (double th : vertex_theta(m, mesh, lin, c, 1.0)) EXPECT_EQ(th, 1.0);
+  }
+  const auto e = vertex_theta(m, mesh, lin, &early, 0.3), l = vertex_theta(m, mesh, lin, &late, 0.3);
+  EXPECT_DOUBLE_EQ(e[0], 0.6);  // the region runs ahead ...
+  EXPECT_EQ(e[1], 0.0);         // ... the rest waits for lead = 0.5
+  EXPECT_EQ(l[0], 0.0);
+  EXPECT_DOUBLE_EQ(l[1], 0.6);
+  const auto p = morph_positions(m, vertex_theta(m, mesh, lin, &early, 1.0));
+  EXPECT_EQ(p[0].x, 1.0);
+  EXPECT_EQ(p[1].y, 0.5);
+
+  Features f;
+  f.points = {0};
+  f.point_names = {"nose"};
+  const SpatialControl parsed = parse_spatial("feature=nose,radius=0.1,band=0.2,lead=-0.25", mesh, f);
+  EXPECT_EQ(parsed.lead, -0.25);
+  EXPECT_EQ(parsed.weight, w);
+  for (const char* bad : {"", "feature=nose,lead=1", "feature=ear", "feature=nose,vertices=x", "radius=0.1", "feature=nose,colour=red",
+                          "feature=nose,radius=abc", "feature=nose,radius=-1", "feature=nose,lead=0.2,lead=0.3", "weights=/nonexistent"})
+    EXPECT_THROW(parse_spatial(bad, mesh, f), InputError) << bad;
+}
+
 TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   const fs::path dir = test::temp_dir() / "morph_cli";
   fs::create_directories(dir / "frames");
@@ -70,22 +157,7 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("certificate: holds"), std::string::npos) << r.out;
   EXPECT_GT(fs::file_size(glb), 1000u);
-  // The Khronos validator: no errors, no warnings, a morph target and an animation.
-  {
-    const std::string cmd = std::string("node ") + MESHMORPH_GLTF_VALIDATE + " " + glb.string() + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    ASSERT_NE(p, nullptr);
-    std::string text;
-    char buf[4096];
-    while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) text.append(buf, n);
-    const int rc = pclose(p);
-    EXPECT_EQ(rc, 0) << text;
-    const auto v = nlohmann::json::parse(text);
-    EXPECT_EQ(v["errors"].get<int>(), 0) << text;
-    EXPECT_EQ(v["warnings"].get<int>(), 0) << text;
-    EXPECT_TRUE(v["morphTargets"].get<bool>());
-    EXPECT_EQ(v["animations"].get<int>(), 1);
-  }
+  expect_valid_glb(glb, 1);
   std::ifstream in(report);
   const auto j = nlohmann::json::parse(in);
   EXPECT_TRUE(j["certificate"]["holds"].get<bool>());
@@ -101,6 +173,17 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   EXPECT_LT(e0, 1e-5);  // OBJ text precision
   EXPECT_LT(e2, 1e-5);
   EXPECT_TRUE(fs::exists(dir / "frames" / "frame_0001.obj"));
+
+  // A spatial schedule: the region around a named feature first, exported as keyframe targets.
+  const fs::path features = dir / "f.json", sglb = dir / "s.glb";
+  {
+    std::ofstream f(features);
+    f << R"({"points": [{"source": 0, "target": 0, "name": "start"}]})";
+  }
+  const auto sp = test::run_cli({"morph", s, s, "--features", features.string(), "--spatial", "feature=start,radius=0.2,lead=0.5", "-o",
+                                 sglb.string(), "--frames", "3", "--frames-dir", (dir / "frames").string()});
+  ASSERT_EQ(sp.exit_code, 0) << sp.err;
+  expect_valid_glb(sglb, 16);
 
   // verify: holds for the written metamesh (independently of how it was built) ...
   const auto v = test::run_cli({"verify", s, t, mm.string()});
@@ -131,6 +214,8 @@ TEST(MorphCli, BadInputIsOneLineAndExitCode2) {
       {{"morph", s, s}, "nothing to write"},
       {{"morph", s, s, "-o", out, "--schedule", "fast"}, "schedule"},
       {{"morph", s, s, "-o", (dir / "o.obj").string()}, ".glb"},
+      {{"morph", s, s, "-o", out, "--spatial", "feature=nose"}, "no source feature point is named 'nose'"},
+      {{"morph", s, s, "-o", out, "--spatial", "vertices=" + (dir / "none.txt").string()}, "none.txt"},
       {{"morph", s, s, "--metamesh", s}, "input"},
       {{"morph", s, s, "--frames", "3", "--frames-dir", (dir / "nodir").string()}, "does not exist"},
       {{"morph", s, s, "--frames", "3"}, "go together"},

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
@@ -67,7 +68,7 @@ void print_verdict(const Certificate& c, std::ostream& out) {
 
 Command add_morph(CLI::App& app, const GlobalOptions& global) {
   struct Opts {
-    std::string source, target, features, out, metamesh, frames_dir, format = "obj", schedule = "linear", report;
+    std::string source, target, features, out, metamesh, frames_dir, format = "obj", schedule = "linear", spatial, report;
     std::size_t frames = 0, base_size = 0;
     double duration = 2;
   };
@@ -82,6 +83,9 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--frames-dir", o->frames_dir, "Directory for the frames (must exist)");
   sub->add_option("--format", o->format, "Frame format")->check(CLI::IsMember({"obj", "ply"}));
   sub->add_option("--schedule", o->schedule, "Temporal schedule: linear, cosine, or keyframes:t:θ,t:θ,...");
+  sub->add_option("--spatial", o->spatial,
+                  "Spatial control: a region that morphs earlier or later, e.g. feature=nose,radius=0.1,band=0.1,lead=0.5 "
+                  "(or vertices=FILE / weights=FILE; see docs/morph.md)");
   sub->add_option("--duration", o->duration, "Animation length in the .glb, seconds")->check(CLI::PositiveNumber);
   sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
   sub->add_option("--report", o->report, "Write a JSON report: sizes, time and memory per stage, certificate, feature errors");
@@ -108,6 +112,9 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             auto t0 = std::chrono::steady_clock::now();
             const auto [ls, lt] = load_morphable_pair(o->source, o->target, global);
             const FeaturePairs features = read_features(o->features, ls.mesh, lt.mesh);
+            std::optional<SpatialControl> spatial;
+            if (!o->spatial.empty()) spatial = parse_spatial(o->spatial, ls.mesh, features.source);
+            const SpatialControl* sp = spatial ? &*spatial : nullptr;
             const double t_read = seconds_since(t0);
 
             CorrespondOptions copts;
@@ -131,28 +138,14 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             progress("write");
             t0 = std::chrono::steady_clock::now();
             if (!o->out.empty()) {
-              MorphGlb g;
-              g.name = fs::path(o->source).stem().string() + "-" + fs::path(o->target).stem().string();
-              g.target_name = fs::path(o->target).stem().string();
-              g.positions = m.source_position;
-              g.target_positions = m.target_position;
-              g.triangles = m.faces;
-              g.normals = vertex_normals(g.positions, g.triangles);
-              g.target_normals = vertex_normals(g.target_positions, g.triangles);
-              const int samples = schedule.kind == Schedule::Kind::linear ? 2 : 61;
-              for (int k = 0; k < samples; ++k) {
-                const double t = double(k) / (samples - 1);
-                g.times.push_back(t * o->duration);
-                g.weights.push_back(schedule.theta(t));
-              }
-              write_morph_glb(g, o->out);
+              const std::string s = fs::path(o->source).stem().string(), t = fs::path(o->target).stem().string();
+              write_morph_glb(morph_glb(m, ls.mesh, schedule, sp, o->duration, s + "-" + t, t), o->out);
             }
             if (!o->metamesh.empty()) write_metamesh_ply(m, o->metamesh);
             for (std::size_t k = 0; k < o->frames; ++k) {
-              const double theta = schedule.theta(double(k) / double(o->frames - 1));
               PolygonSoup soup;
               soup.format = o->format;
-              soup.positions = morph_positions(m, theta);
+              soup.positions = morph_positions(m, vertex_theta(m, ls.mesh, schedule, sp, double(k) / double(o->frames - 1)));
               soup.triangles = m.faces;
               soup.face_line.assign(m.faces.size(), 0);
               char name[32];
@@ -180,6 +173,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()},
                                 {"mismatches", cert.feature_mismatches}}},
                   {"schedule", schedule.describe()},
+                  {"spatial", o->spatial},
                   {"certificate", certificate_json(cert)},
                   {"seconds", {{"read", t_read}, {"correspond", t_correspond}, {"maps", st.seconds_maps}, {"align", st.seconds_align},
                                {"trace", st.seconds_trace}, {"embed", st.seconds_embed}, {"metamesh", t_metamesh},

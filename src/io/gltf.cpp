@@ -87,8 +87,9 @@ void write_model(tinygltf::Model& m, const std::filesystem::path& path) {
 }  // namespace
 
 void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
-  if (g.target_positions.size() != g.positions.size() || g.normals.size() != g.positions.size())
-    throw InvariantError("write_morph_glb: the target and the normals must have one entry per vertex");
+  bool sizes = g.normals.size() == g.positions.size() && g.weights.size() == g.times.size() * g.targets.size() && !g.targets.empty();
+  for (const auto& t : g.targets) sizes = sizes && t.positions.size() == g.positions.size() && (t.normals.empty() || t.normals.size() == g.positions.size());
+  if (!sizes) throw InvariantError("write_morph_glb: the targets, normals and weights must match the vertices and keyframes");
   tinygltf::Model m;
   m.asset.version = "2.0";
   m.asset.generator = "meshmorph";
@@ -98,19 +99,22 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   prim.attributes["POSITION"] = add_vec3(m, g.positions, true);
   prim.attributes["NORMAL"] = add_vec3(m, g.normals, false);
   std::vector<Vec3> d(g.positions.size());
-  for (std::size_t i = 0; i < d.size(); ++i) d[i] = g.target_positions[i] - g.positions[i];
-  std::map<std::string, int> target{{"POSITION", add_vec3(m, d, true)}};
-  if (!g.target_normals.empty()) {
-    for (std::size_t i = 0; i < d.size(); ++i) d[i] = g.target_normals[i] - g.normals[i];
-    target["NORMAL"] = add_vec3(m, d, false);
+  tinygltf::Value::Array names;
+  for (const auto& t : g.targets) {
+    for (std::size_t i = 0; i < d.size(); ++i) d[i] = t.positions[i] - g.positions[i];
+    std::map<std::string, int> target{{"POSITION", add_vec3(m, d, true)}};
+    if (!t.normals.empty()) {
+      for (std::size_t i = 0; i < d.size(); ++i) d[i] = t.normals[i] - g.normals[i];
+      target["NORMAL"] = add_vec3(m, d, false);
+    }
+    prim.targets.push_back(target);
+    names.emplace_back(t.name);
   }
-  prim.targets.push_back(target);
   prim.indices = add_indices(m, g.triangles);
   tinygltf::Mesh mesh;
   mesh.name = g.name;
   mesh.primitives.push_back(prim);
-  mesh.weights = {0.0};
-  tinygltf::Value::Array names{tinygltf::Value(g.target_name)};
+  mesh.weights.assign(g.targets.size(), 0.0);
   tinygltf::Value::Object extras{{"targetNames", tinygltf::Value(names)}};
   mesh.extras = tinygltf::Value(extras);
   m.meshes.push_back(mesh);

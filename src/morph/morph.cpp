@@ -1,11 +1,15 @@
 #include "meshmorph/morph/morph.h"
 
 #include <charconv>
+#include <cctype>
+#include <map>
+#include <queue>
 #include <cmath>
 #include <numbers>
 #include <sstream>
 
 #include "meshmorph/errors.h"
+#include "meshmorph/io/file.h"
 
 namespace meshmorph {
 
@@ -86,6 +90,186 @@ std::vector<Vec3> morph_positions(const Metamesh& m, double theta) {
   for (std::size_t v = 0; v < p.size(); ++v) p[v] = (1 - theta) * m.source_position[v] + theta * m.target_position[v];
   // Exact at the ends: (1 − 0)·P_s + 0·P_t is P_s, (1 − 1)·P_s + 1·P_t is P_t, in doubles too.
   return p;
+}
+
+std::vector<double> region_weights(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, double radius, double band) {
+  const auto& topo = mesh.topology;
+  std::vector<double> dist(mesh.positions.size(), HUGE_VAL);
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> q;
+  for (std::uint32_t s : seeds) dist[s] = 0, q.push({0, s});
+  const double reach = radius + band;
+  while (!q.empty()) {
+    const auto [d, v] = q.top();
+    q.pop();
+    if (d > dist[v] || d > reach) continue;
+    topo.for_each_outgoing(Vertex(v), [&](Halfedge h) {
+      const std::uint32_t w = topo.to_vertex(h).idx;
+      const double nd = d + norm(mesh.positions[w] - mesh.positions[v]);
+      if (nd < dist[w]) dist[w] = nd, q.push({nd, w});
+    });
+  }
+  std::vector<double> w(dist.size());
+  for (std::size_t v = 0; v < w.size(); ++v) {
+    if (dist[v] <= radius) w[v] = 1;
+    else if (band <= 0 || dist[v] >= reach) w[v] = 0;
+    else {
+      const double x = 1 - (dist[v] - radius) / band;
+      w[v] = x * x * (3 - 2 * x);
+    }
+  }
+  return w;
+}
+
+SpatialControl parse_spatial(std::string_view text, const Mesh& source, const Features& features) {
+  const std::string spec(text);
+  auto fail = [&](const std::string& why) { return InputError("spatial '" + spec + "': " + why); };
+  std::map<std::string, std::string> kv;
+  std::size_t at = 0;
+  while (at <= spec.size()) {
+    const std::size_t comma = std::min(spec.find(',', at), spec.size());
+    const std::string item = spec.substr(at, comma - at);
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0) throw fail("'" + item + "' is not key=value");
+    const std::string key = item.substr(0, eq);
+    if (key != "feature" && key != "vertices" && key != "weights" && key != "radius" && key != "band" && key != "lead")
+      throw fail("unknown key '" + key + "' (feature, vertices, weights, radius, band, lead)");
+    if (!kv.emplace(key, item.substr(eq + 1)).second) throw fail("'" + key + "' given twice");
+    at = comma + 1;
+  }
+  auto number = [&](const char* key, double fallback) {
+    const auto it = kv.find(key);
+    if (it == kv.end()) return fallback;
+    double x = 0;
+    const auto r = std::from_chars(it->second.data(), it->second.data() + it->second.size(), x);
+    if (r.ec != std::errc() || r.ptr != it->second.data() + it->second.size() || !std::isfinite(x))
+      throw fail(std::string(key) + " '" + it->second + "' is not a number");
+    return x;
+  };
+  const int regions = int(kv.count("feature")) + int(kv.count("vertices")) + int(kv.count("weights"));
+  if (regions != 1) throw fail("give exactly one of feature=NAME, vertices=FILE, weights=FILE");
+  SpatialControl c;
+  c.lead = number("lead", 0.5);
+  if (!(c.lead > -1 && c.lead < 1)) throw fail("lead must be in (-1, 1)");
+  const auto bb = source.bounding_box();
+  const double diag = norm(bb.max - bb.min);
+  const double band = number("band", 0.1) * diag;
+  if (band < 0) throw fail("band must not be negative");
+  const std::size_t nv = source.positions.size();
+  // File vertex ids -> Mesh vertex ids.
+  std::vector<std::int64_t> mesh_id;
+  auto by_file_id = [&](double id, const std::string& file) {
+    if (mesh_id.empty()) {
+      std::uint32_t top = 0;
+      for (std::uint32_t f : source.input_vertex) top = std::max(top, f);
+      mesh_id.assign(std::size_t(top) + 1, -1);
+      for (std::uint32_t v = 0; v < nv; ++v) mesh_id[source.input_vertex[v]] = v;
+    }
+    if (id < 0 || id != std::floor(id) || id >= double(mesh_id.size()) || mesh_id[std::size_t(id)] < 0)
+      throw InputError(file, 0, "vertex " + std::to_string(id) + " is not a vertex of the source");
+    return static_cast<std::uint32_t>(mesh_id[std::size_t(id)]);
+  };
+  auto numbers_of = [&](const std::string& file) {
+    const MappedFile f(file);
+    std::vector<double> v;
+    const std::string_view d = f.data();
+    std::size_t i = 0, line = 1;
+    while (i < d.size()) {
+      if (d[i] == '\n') ++line;
+      if (std::isspace(static_cast<unsigned char>(d[i]))) { ++i; continue; }
+      std::size_t j = i;
+      while (j < d.size() && !std::isspace(static_cast<unsigned char>(d[j]))) ++j;
+      double x = 0;
+      const auto r = std::from_chars(d.data() + i, d.data() + j, x);
+      if (r.ec != std::errc() || r.ptr != d.data() + j) throw InputError(file, long(line), "'" + std::string(d.substr(i, j - i)) + "' is not a number");
+      v.push_back(x);
+      i = j;
+    }
+    return v;
+  };
+  if (kv.count("weights")) {
+    const std::string file = kv["weights"];
+    const std::vector<double> w = numbers_of(file);
+    c.weight.assign(nv, 0);
+    std::uint32_t top = 0;
+    for (std::uint32_t f : source.input_vertex) top = std::max(top, f);
+    if (w.size() != std::size_t(top) + 1) throw InputError(file, 0, std::to_string(w.size()) + " weights for " + std::to_string(top + 1) + " source vertices");
+    for (std::uint32_t v = 0; v < nv; ++v) {
+      const double x = w[source.input_vertex[v]];
+      if (!(x >= 0 && x <= 1)) throw InputError(file, 0, "weight " + std::to_string(x) + " of vertex " + std::to_string(source.input_vertex[v]) + " is outside [0, 1]");
+      c.weight[v] = x;
+    }
+    return c;
+  }
+  std::vector<std::uint32_t> seeds;
+  double radius = 0;
+  if (kv.count("feature")) {
+    const std::string& name = kv["feature"];
+    for (std::size_t i = 0; i < features.points.size(); ++i)
+      if (i < features.point_names.size() && features.point_names[i] == name) seeds.push_back(features.points[i]);
+    if (seeds.empty()) throw fail("no source feature point is named '" + name + "'");
+    radius = number("radius", 0.1) * diag;
+  } else {
+    const std::string file = kv["vertices"];
+    for (double id : numbers_of(file)) seeds.push_back(by_file_id(id, file));
+    if (seeds.empty()) throw InputError(file, 0, "no vertex ids");
+    radius = number("radius", 0.0) * diag;
+  }
+  if (radius < 0) throw fail("radius must not be negative");
+  c.weight = region_weights(source, seeds, radius, band);
+  return c;
+}
+
+std::vector<double> vertex_theta(const Metamesh& m, const Mesh& source, const Schedule& schedule, const SpatialControl* spatial, double t) {
+  std::vector<double> theta(m.source_position.size(), schedule.theta(t));
+  if (!spatial) return theta;
+  if (m.source_point.size() != theta.size()) throw InvariantError("vertex_theta: the metamesh has no source points");
+  const double lead = std::abs(spatial->lead);
+  for (std::size_t v = 0; v < theta.size(); ++v) {
+    const SurfacePoint& p = m.source_point[v];
+    const auto c = source.topology.face_vertices(Face(p.face));
+    const double w = p.bary.x * spatial->weight[c[0].idx] + p.bary.y * spatial->weight[c[1].idx] + p.bary.z * spatial->weight[c[2].idx];
+    const double d = spatial->lead > 0 ? lead * (1 - w) : lead * w;
+    theta[v] = schedule.theta(std::clamp((t - d) / (1 - lead), 0.0, 1.0));
+  }
+  return theta;
+}
+
+std::vector<Vec3> morph_positions(const Metamesh& m, const std::vector<double>& theta) {
+  std::vector<Vec3> p(m.source_position.size());
+  for (std::size_t v = 0; v < p.size(); ++v) p[v] = (1 - theta[v]) * m.source_position[v] + theta[v] * m.target_position[v];
+  return p;
+}
+
+MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Schedule& schedule, const SpatialControl* spatial, double duration,
+                   std::string name, std::string target_name) {
+  MorphGlb g;
+  g.name = std::move(name);
+  g.positions = m.source_position;
+  g.triangles = m.faces;
+  g.normals = vertex_normals(g.positions, g.triangles);
+  if (!spatial) {
+    g.targets.push_back({std::move(target_name), m.target_position, vertex_normals(m.target_position, g.triangles)});
+    const int samples = schedule.kind == Schedule::Kind::linear ? 2 : 61;
+    for (int k = 0; k < samples; ++k) {
+      const double t = double(k) / (samples - 1);
+      g.times.push_back(t * duration);
+      g.weights.push_back(schedule.theta(t));
+    }
+    return g;
+  }
+  constexpr int keys = 16;
+  for (int k = 1; k <= keys; ++k) {
+    const double t = double(k) / keys;
+    std::vector<Vec3> p = morph_positions(m, vertex_theta(m, source, schedule, spatial, t));
+    std::vector<Vec3> n = vertex_normals(p, g.triangles);
+    g.targets.push_back({target_name + " t=" + std::to_string(k) + "/" + std::to_string(keys), std::move(p), std::move(n)});
+  }
+  for (int k = 0; k <= keys; ++k) {
+    g.times.push_back(duration * k / keys);
+    for (int j = 1; j <= keys; ++j) g.weights.push_back(j == k ? 1.0 : 0.0);
+  }
+  return g;
 }
 
 std::vector<Vec3> vertex_normals(const std::vector<Vec3>& positions, const std::vector<std::array<std::uint32_t, 3>>& faces) {

@@ -14,18 +14,23 @@ namespace meshmorph {
 /// max), COLOR_0 when the soup has vertex colours, and 32-bit indices. Atomic; throws IoError.
 void write_glb(const PolygonSoup& soup, const std::filesystem::path& path);
 
-/// A mesh with one morph target and an animation of its weight, for write_morph_glb.
+/// A mesh with morph targets and an animation of their weights, for write_morph_glb.
 struct MorphGlb {
-  std::string name = "morph", target_name = "target";
-  std::vector<Vec3> positions, normals;                // the base shape (weight 0)
-  std::vector<Vec3> target_positions, target_normals;  // the shape at weight 1 (normals may be empty)
+  struct Target {
+    std::string name;
+    std::vector<Vec3> positions, normals;  // the shape at weight 1 (normals may be empty)
+  };
+  std::string name = "morph";
+  std::vector<Vec3> positions, normals;  // the base shape (all weights 0)
   std::vector<std::array<std::uint32_t, 3>> triangles;
-  std::vector<double> times, weights;  // animation keyframes (seconds, weight), LINEAR; empty: none
+  std::vector<Target> targets;
+  std::vector<double> times;    // animation keyframes (seconds), LINEAR; empty: no animation
+  std::vector<double> weights;  // times.size() x targets.size(), key by key
 };
 
-/// Writes a glTF 2.0 binary: one mesh, one primitive with POSITION and NORMAL (float), one morph
-/// target of POSITION and NORMAL deltas named by mesh.extras.targetNames, mesh.weights [0], and an
-/// animation of the weight on the node (../shared/NOTES.md, "glTF morph targets"). Atomic; throws IoError.
+/// Writes a glTF 2.0 binary: one mesh, one primitive with POSITION and NORMAL (float), morph
+/// target per Target (POSITION and NORMAL deltas) named by mesh.extras.targetNames, mesh.weights all 0,
+/// and an animation of the weights on the node (../shared/NOTES.md, "glTF morph targets"). Atomic; throws IoError.
 void write_morph_glb(const MorphGlb& morph, const std::filesystem::path& path);
 
 }  // namespace meshmorph

@@ -3,10 +3,12 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "meshmorph/io/gltf.h"
 #include "meshmorph/metamesh/metamesh.h"
 
 namespace meshmorph {
@@ -25,8 +27,40 @@ struct Schedule {
 /// θ in [0, 1]). Throws InputError with the reason.
 Schedule parse_schedule(std::string_view text);
 
-/// The metamesh at θ.
+/// Spatial control (paper §5, θ(t, i)): a region of the source, weights w in [0, 1] per source
+/// vertex, runs ahead of the rest by `lead` of the animation's time (behind when lead < 0). Vertex i
+/// follows the schedule S delayed by d_i: θ_i(t) = S(clamp((t − d_i) / (1 − |lead|), 0, 1)) with
+/// d_i = |lead|·(1 − w_i) for lead > 0 and |lead|·w_i for lead < 0, so every vertex is at the
+/// source at t = 0 and at the target at t = 1, and a smooth w gives a smooth transition band.
+struct SpatialControl {
+  std::vector<double> weight;  // #V_s
+  double lead = 0.5;           // in (−1, 1)
+};
+
+/// Region weights: 1 within `radius` of the seed vertices (shortest paths along mesh edges),
+/// falling to 0 at radius + band by a smoothstep.
+std::vector<double> region_weights(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, double radius, double band);
+
+/// Parses a spatial control: comma-separated key=value, one of `feature=NAME` (a source feature
+/// point of `features`), `vertices=FILE` (source vertex ids, file order, whitespace separated) or
+/// `weights=FILE` (one weight in [0, 1] per source vertex, file order), with `radius=R`, `band=B`
+/// (both as fractions of the source's bounding box diagonal; defaults 0.1 and 0.1, radius 0 for
+/// vertices) and `lead=L` (default 0.5; negative: later). Throws InputError naming what is wrong.
+SpatialControl parse_spatial(std::string_view text, const Mesh& source, const Features& features);
+
+/// θ of every metamesh vertex at time t (the temporal schedule alone when spatial is null).
+std::vector<double> vertex_theta(const Metamesh& m, const Mesh& source, const Schedule& schedule, const SpatialControl* spatial, double t);
+
+/// The metamesh at θ, one value for all vertices or one per vertex.
 std::vector<Vec3> morph_positions(const Metamesh& m, double theta);
+std::vector<Vec3> morph_positions(const Metamesh& m, const std::vector<double>& theta);
+
+/// The .glb content of a morph: the metamesh at P_s with normals; without spatial control one
+/// target (P_t) and the schedule sampled over `duration` seconds (2 keys for linear, 61
+/// otherwise); with it, 16 keyframe targets (the shapes at t = k/16) and weights that pass from
+/// one to the next.
+MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Schedule& schedule, const SpatialControl* spatial, double duration,
+                   std::string name, std::string target_name);
 
 /// Area-weighted vertex normals (unit; zero for a vertex in no face of non-zero area).
 std::vector<Vec3> vertex_normals(const std::vector<Vec3>& positions, const std::vector<std::array<std::uint32_t, 3>>& faces);

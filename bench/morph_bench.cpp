@@ -1,0 +1,90 @@
+// The morph end to end, single-threaded, from reading the files to writing the .glb: read,
+// correspond, metamesh, certificate, write. Pairs of different connectivity made by the remesh
+// tool (tests/tools/remesh.cpp, cached in the temp directory): issue 5's sizes, 21k <-> 21k,
+// bunny00 (75k) <-> a ~70k remesh, ~100k <-> ~100k. Counters: seconds per stage, metamesh size
+// against the crossing estimate, peak memory.
+// Run: build/release/bin/morph_bench [--benchmark_filter=bunny]
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
+
+#include "bench_meshes.h"
+#include "meshmorph/correspond/correspond.h"
+#include "meshmorph/metamesh/certificate.h"
+#include "meshmorph/metamesh/metamesh.h"
+#include "meshmorph/morph/morph.h"
+
+namespace {
+
+using namespace meshmorph;
+namespace fs = std::filesystem;
+
+long peak_rss_mb() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024;
+}
+
+// A remesh of a libcgal-demo mesh with about `faces` faces, or the mesh itself for faces = 0.
+std::string input(const std::string& name, int faces) {
+  if (faces == 0) return bench::data_mesh(name);
+  const fs::path out = fs::temp_directory_path() / ("meshmorph_bench_" + std::to_string(faces) + "_" + name);
+  if (!fs::exists(out)) {
+    const std::string cmd = std::string(MESHMORPH_REMESH) + " " + bench::data_mesh(name) + " " + out.string() + " " + std::to_string(faces) + " 2>/dev/null";
+    if (std::system(cmd.c_str()) != 0) throw std::runtime_error("remesh failed: " + cmd);
+  }
+  return out.string();
+}
+
+double since(std::chrono::steady_clock::time_point& t) {
+  const auto now = std::chrono::steady_clock::now();
+  const double s = std::chrono::duration<double>(now - t).count();
+  t = now;
+  return s;
+}
+
+void BM_Morph(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+  const std::string sp = input(name, source_faces), tp = input(name, target_faces);
+  const fs::path glb = fs::temp_directory_path() / "meshmorph_bench.glb";
+  double read = 0, corr = 0, meta = 0, cert = 0, write = 0;
+  std::size_t sf = 0, tf = 0, mf = 0, est = 0;
+  bool holds = false;
+  for (auto _ : state) {
+    auto t = std::chrono::steady_clock::now();
+    const Mesh s = load_mesh(sp).mesh, tm = load_mesh(tp).mesh;
+    read = since(t);
+    const Correspondence c = correspond(s, tm);
+    corr = since(t);
+    MetameshStats st;
+    const Metamesh m = build_metamesh(s, tm, c, &st);
+    meta = since(t);
+    holds = certify(s, tm, m).holds();
+    cert = since(t);
+    write_morph_glb(morph_glb(m, s, Schedule{}, nullptr, 2.0, "bench", "target"), glb);
+    write = since(t);
+    sf = s.topology.n_faces(), tf = tm.topology.n_faces(), mf = m.faces.size(), est = st.estimate_faces;
+  }
+  if (!holds) state.SkipWithError("the certificate does not hold");
+  state.counters["source_faces"] = double(sf);
+  state.counters["target_faces"] = double(tf);
+  state.counters["metamesh_faces"] = double(mf);
+  state.counters["size_vs_estimate"] = double(mf) / double(est);
+  state.counters["read_s"] = read;
+  state.counters["correspond_s"] = corr;
+  state.counters["metamesh_s"] = meta;
+  state.counters["certificate_s"] = cert;
+  state.counters["write_s"] = write;
+  state.counters["peak_MB"] = double(peak_rss_mb());
+}
+
+BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_Morph, mannequin_100k_100k, "mannequin-devil.off", 100000, 105000)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
