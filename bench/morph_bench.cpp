@@ -64,7 +64,7 @@ void BM_Morph(benchmark::State& state, const char* name, int source_faces, int t
     meta = since(t);
     holds = certify(s, tm, m).holds();
     cert = since(t);
-    write_morph_glb(morph_glb(m, s, Schedule{}, nullptr, 2.0, "bench", "target"), glb);
+    write_morph_glb(morph_glb(m, s, tm, Schedule{}, nullptr, 2.0, "bench", "target"), glb);
     write = since(t);
     sf = s.topology.n_faces(), tf = tm.topology.n_faces(), mf = m.faces.size(), est = st.estimate_faces;
   }

@@ -7,7 +7,9 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 
+#include "meshmorph/correspond/correspond.h"
 #include "meshmorph/errors.h"
+#include "meshmorph/mesh/diagnosis.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh_io.h"
@@ -145,6 +147,40 @@ TEST(Spatial, RegionWeightsAndDelays) {
   for (const char* bad : {"", "feature=nose,lead=1", "feature=ear", "feature=nose,vertices=x", "radius=0.1", "feature=nose,colour=red",
                           "feature=nose,radius=abc", "feature=nose,radius=-1", "feature=nose,lead=0.2,lead=0.3", "weights=/nonexistent"})
     EXPECT_THROW(parse_spatial(bad, mesh, f), InputError) << bad;
+}
+
+// Vertex colours: each side's own at P_s and P_t (exact at the input vertices), the other side's
+// where one has none, and a valid .glb with COLOR_0 and its morph-target delta.
+TEST(Attributes, VertexColoursFollowBothSides) {
+  PolygonSoup a = read_soup(test::data_mesh("sphere.off"));
+  PolygonSoup c = read_soup(test::data_mesh("cow.off"));
+  for (const Vec3& p : a.positions) a.colors.push_back({float(p.x + 0.5), float(p.y + 0.5), 0.5f, 1});
+  for (const Vec3& p : c.positions) c.colors.push_back({0.2f, 0.8f, float(std::clamp(p.z + 0.5, 0.0, 1.0)), 1});
+  diagnose(a), diagnose(c);
+  const Mesh s = build_mesh(a), t = build_mesh(c);
+  const Correspondence corr = correspond(s, t);
+  const Metamesh m = build_metamesh(s, t, corr);
+  const auto [cs, ct] = morph_colors(m, s, t);
+  ASSERT_EQ(cs.size(), m.source_position.size());
+  for (std::size_t v = 0; v < cs.size(); ++v) {
+    if (m.source_vertex[v] >= 0) {
+      EXPECT_EQ(cs[v], s.colors[static_cast<std::size_t>(m.source_vertex[v])]);
+    }
+    if (m.target_vertex[v] >= 0) {
+      EXPECT_EQ(ct[v], t.colors[static_cast<std::size_t>(m.target_vertex[v])]);
+    }
+  }
+  const Mesh plain = build_mesh(read_soup(test::data_mesh("cow.off")));
+  const auto [ps, pt] = morph_colors(m, s, plain);  // the target has none: the source's on both sides
+  EXPECT_EQ(ps, cs);
+  EXPECT_EQ(pt, cs);
+  const fs::path dir = test::temp_dir() / "colours";
+  fs::create_directories(dir);
+  write_soup(a, dir / "a.ply");
+  write_soup(c, dir / "c.ply");
+  const auto r = test::run_cli({"morph", (dir / "a.ply").string(), (dir / "c.ply").string(), "-o", (dir / "ac.glb").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_valid_glb(dir / "ac.glb", 1);
 }
 
 TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {

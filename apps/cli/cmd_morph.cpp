@@ -139,13 +139,16 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             t0 = std::chrono::steady_clock::now();
             if (!o->out.empty()) {
               const std::string s = fs::path(o->source).stem().string(), t = fs::path(o->target).stem().string();
-              write_morph_glb(morph_glb(m, ls.mesh, schedule, sp, o->duration, s + "-" + t, t), o->out);
+              write_morph_glb(morph_glb(m, ls.mesh, lt.mesh, schedule, sp, o->duration, s + "-" + t, t), o->out);
             }
             if (!o->metamesh.empty()) write_metamesh_ply(m, o->metamesh);
+            const auto [colors_s, colors_t] = o->frames ? morph_colors(m, ls.mesh, lt.mesh) : std::pair<std::vector<Color>, std::vector<Color>>{};
             for (std::size_t k = 0; k < o->frames; ++k) {
               PolygonSoup soup;
               soup.format = o->format;
-              soup.positions = morph_positions(m, vertex_theta(m, ls.mesh, schedule, sp, double(k) / double(o->frames - 1)));
+              const std::vector<double> theta = vertex_theta(m, ls.mesh, schedule, sp, double(k) / double(o->frames - 1));
+              soup.positions = morph_positions(m, theta);
+              if (!colors_s.empty()) soup.colors = blend_colors(colors_s, colors_t, theta);
               soup.triangles = m.faces;
               soup.face_line.assign(m.faces.size(), 0);
               char name[32];

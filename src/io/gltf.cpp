@@ -64,6 +64,23 @@ int add_scalars(tinygltf::Model& m, const std::vector<double>& v, bool bounds) {
   return static_cast<int>(m.accessors.size() - 1);
 }
 
+// A float VEC4 colour accessor; with `base`, the deltas colors - base (a morph target's).
+int add_colors(tinygltf::Model& m, const std::vector<Color>& colors, const std::vector<Color>* base) {
+  std::vector<float> col;
+  col.reserve(4 * colors.size());
+  for (std::size_t i = 0; i < colors.size(); ++i) {
+    const Color c = colors[i], b = base ? (*base)[i] : Color{0, 0, 0, 0};
+    col.insert(col.end(), {c.r - b.r, c.g - b.g, c.b - b.b, c.a - b.a});
+  }
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, col.data(), col.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = colors.size();
+  a.type = TINYGLTF_TYPE_VEC4;
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
 int add_indices(tinygltf::Model& m, const std::vector<std::array<std::uint32_t, 3>>& triangles) {
   std::vector<std::uint32_t> idx;
   idx.reserve(3 * triangles.size());
@@ -88,7 +105,10 @@ void write_model(tinygltf::Model& m, const std::filesystem::path& path) {
 
 void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   bool sizes = g.normals.size() == g.positions.size() && g.weights.size() == g.times.size() * g.targets.size() && !g.targets.empty();
-  for (const auto& t : g.targets) sizes = sizes && t.positions.size() == g.positions.size() && (t.normals.empty() || t.normals.size() == g.positions.size());
+  sizes = sizes && (g.colors.empty() || g.colors.size() == g.positions.size());
+  for (const auto& t : g.targets)
+    sizes = sizes && t.positions.size() == g.positions.size() && (t.normals.empty() || t.normals.size() == g.positions.size()) &&
+            (t.colors.empty() || t.colors.size() == g.positions.size());
   if (!sizes) throw InvariantError("write_morph_glb: the targets, normals and weights must match the vertices and keyframes");
   tinygltf::Model m;
   m.asset.version = "2.0";
@@ -98,6 +118,7 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   prim.mode = TINYGLTF_MODE_TRIANGLES;  // tinygltf defaults to -1, which the validator rejects
   prim.attributes["POSITION"] = add_vec3(m, g.positions, true);
   prim.attributes["NORMAL"] = add_vec3(m, g.normals, false);
+  if (!g.colors.empty()) prim.attributes["COLOR_0"] = add_colors(m, g.colors, nullptr);
   std::vector<Vec3> d(g.positions.size());
   tinygltf::Value::Array names;
   for (const auto& t : g.targets) {
@@ -107,6 +128,7 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
       for (std::size_t i = 0; i < d.size(); ++i) d[i] = t.normals[i] - g.normals[i];
       target["NORMAL"] = add_vec3(m, d, false);
     }
+    if (!t.colors.empty() && !g.colors.empty()) target["COLOR_0"] = add_colors(m, t.colors, &g.colors);
     prim.targets.push_back(target);
     names.emplace_back(t.name);
   }
@@ -152,18 +174,7 @@ void write_glb(const PolygonSoup& soup, const std::filesystem::path& path) {
   tinygltf::Primitive prim;
   prim.mode = TINYGLTF_MODE_TRIANGLES;  // tinygltf defaults to -1, which the validator rejects
   prim.attributes["POSITION"] = add_vec3(m, soup.positions, true);
-  if (soup.has_colors()) {
-    std::vector<float> col;
-    col.reserve(4 * soup.colors.size());
-    for (const Color& c : soup.colors) col.insert(col.end(), {c.r, c.g, c.b, c.a});
-    tinygltf::Accessor a;
-    a.bufferView = add_view(m, col.data(), col.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    a.count = soup.colors.size();
-    a.type = TINYGLTF_TYPE_VEC4;
-    m.accessors.push_back(a);
-    prim.attributes["COLOR_0"] = static_cast<int>(m.accessors.size() - 1);
-  }
+  if (soup.has_colors()) prim.attributes["COLOR_0"] = add_colors(m, soup.colors, nullptr);
   prim.indices = add_indices(m, soup.triangles);
   tinygltf::Mesh mesh;
   mesh.name = soup.path.empty() ? "mesh" : soup.path;

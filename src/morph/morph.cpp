@@ -241,15 +241,48 @@ std::vector<Vec3> morph_positions(const Metamesh& m, const std::vector<double>& 
   return p;
 }
 
-MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Schedule& schedule, const SpatialControl* spatial, double duration,
-                   std::string name, std::string target_name) {
+std::vector<Color> side_colors(const Mesh& mesh, const std::vector<SurfacePoint>& points) {
+  std::vector<Color> out;
+  if (!mesh.has_colors()) return out;
+  out.reserve(points.size());
+  for (const SurfacePoint& p : points) {
+    const auto c = mesh.topology.face_vertices(Face(p.face));
+    const Color a = mesh.colors[c[0].idx], b = mesh.colors[c[1].idx], d = mesh.colors[c[2].idx];
+    const float u = float(p.bary.x), v = float(p.bary.y), w = float(p.bary.z);
+    auto mix = [&](float x, float y, float z) { return std::clamp(u * x + v * y + w * z, 0.0f, 1.0f); };  // rounding stays in [0, 1]
+    out.push_back({mix(a.r, b.r, d.r), mix(a.g, b.g, d.g), mix(a.b, b.b, d.b), mix(a.a, b.a, d.a)});
+  }
+  return out;
+}
+
+std::pair<std::vector<Color>, std::vector<Color>> morph_colors(const Metamesh& m, const Mesh& source, const Mesh& target) {
+  std::vector<Color> s = side_colors(source, m.source_point), t = side_colors(target, m.target_point);
+  if (s.empty()) s = t;
+  if (t.empty()) t = s;
+  return {std::move(s), std::move(t)};
+}
+
+std::vector<Color> blend_colors(const std::vector<Color>& a, const std::vector<Color>& b, const std::vector<double>& theta) {
+  std::vector<Color> out(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const float t = float(theta[i]), u = 1 - t;
+    auto mix = [&](float x, float y) { return std::clamp(u * x + t * y, 0.0f, 1.0f); };
+    out[i] = {mix(a[i].r, b[i].r), mix(a[i].g, b[i].g), mix(a[i].b, b[i].b), mix(a[i].a, b[i].a)};
+  }
+  return out;
+}
+
+MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, const Schedule& schedule, const SpatialControl* spatial,
+                   double duration, std::string name, std::string target_name) {
   MorphGlb g;
   g.name = std::move(name);
   g.positions = m.source_position;
   g.triangles = m.faces;
   g.normals = vertex_normals(g.positions, g.triangles);
+  auto [cs, ct] = morph_colors(m, source, target);
+  g.colors = cs;
   if (!spatial) {
-    g.targets.push_back({std::move(target_name), m.target_position, vertex_normals(m.target_position, g.triangles)});
+    g.targets.push_back({std::move(target_name), m.target_position, vertex_normals(m.target_position, g.triangles), std::move(ct)});
     const int samples = schedule.kind == Schedule::Kind::linear ? 2 : 61;
     for (int k = 0; k < samples; ++k) {
       const double t = double(k) / (samples - 1);
@@ -261,9 +294,11 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Schedule& schedu
   constexpr int keys = 16;
   for (int k = 1; k <= keys; ++k) {
     const double t = double(k) / keys;
-    std::vector<Vec3> p = morph_positions(m, vertex_theta(m, source, schedule, spatial, t));
+    const std::vector<double> theta = vertex_theta(m, source, schedule, spatial, t);
+    std::vector<Vec3> p = morph_positions(m, theta);
     std::vector<Vec3> n = vertex_normals(p, g.triangles);
-    g.targets.push_back({target_name + " t=" + std::to_string(k) + "/" + std::to_string(keys), std::move(p), std::move(n)});
+    g.targets.push_back({target_name + " t=" + std::to_string(k) + "/" + std::to_string(keys), std::move(p), std::move(n),
+                         cs.empty() ? std::vector<Color>{} : blend_colors(cs, ct, theta)});
   }
   for (int k = 0; k <= keys; ++k) {
     g.times.push_back(duration * k / keys);

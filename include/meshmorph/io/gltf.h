@@ -19,9 +19,11 @@ struct MorphGlb {
   struct Target {
     std::string name;
     std::vector<Vec3> positions, normals;  // the shape at weight 1 (normals may be empty)
+    std::vector<Color> colors;             // COLOR_0 at weight 1 (empty: none; only with base colours)
   };
   std::string name = "morph";
   std::vector<Vec3> positions, normals;  // the base shape (all weights 0)
+  std::vector<Color> colors;             // COLOR_0 of the base shape, or empty
   std::vector<std::array<std::uint32_t, 3>> triangles;
   std::vector<Target> targets;
   std::vector<double> times;    // animation keyframes (seconds), LINEAR; empty: no animation

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "meshmorph/io/gltf.h"
@@ -55,12 +56,23 @@ std::vector<double> vertex_theta(const Metamesh& m, const Mesh& source, const Sc
 std::vector<Vec3> morph_positions(const Metamesh& m, double theta);
 std::vector<Vec3> morph_positions(const Metamesh& m, const std::vector<double>& theta);
 
+/// Per-vertex colours of the metamesh on one side (interpolated in the input face of each point),
+/// or empty when that input has none.
+std::vector<Color> side_colors(const Mesh& mesh, const std::vector<SurfacePoint>& points);
+
+/// The colours of a morph at P_s and P_t: each side's own, or the other side's where one has none;
+/// both empty when neither input has colours.
+std::pair<std::vector<Color>, std::vector<Color>> morph_colors(const Metamesh& m, const Mesh& source, const Mesh& target);
+
+/// Colours blended per vertex by θ.
+std::vector<Color> blend_colors(const std::vector<Color>& a, const std::vector<Color>& b, const std::vector<double>& theta);
+
 /// The .glb content of a morph: the metamesh at P_s with normals; without spatial control one
 /// target (P_t) and the schedule sampled over `duration` seconds (2 keys for linear, 61
 /// otherwise); with it, 16 keyframe targets (the shapes at t = k/16) and weights that pass from
 /// one to the next.
-MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Schedule& schedule, const SpatialControl* spatial, double duration,
-                   std::string name, std::string target_name);
+MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, const Schedule& schedule, const SpatialControl* spatial,
+                   double duration, std::string name, std::string target_name);
 
 /// Area-weighted vertex normals (unit; zero for a vertex in no face of non-zero area).
 std::vector<Vec3> vertex_normals(const std::vector<Vec3>& positions, const std::vector<std::array<std::uint32_t, 3>>& faces);
