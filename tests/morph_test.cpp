@@ -10,7 +10,9 @@
 #include "meshmorph/correspond/correspond.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/mesh/diagnosis.h"
+#include "meshmorph/io/file.h"
 #include "meshmorph/io/mesh_io.h"
+#include "meshmorph/io/ply.h"
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh_io.h"
 #include "meshmorph/morph/morph.h"
@@ -200,7 +202,8 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   EXPECT_GT(j["metamesh"]["faces"].get<std::size_t>(), 4000u);
   EXPECT_GT(j["peak_memory_mb"].get<double>(), 0.0);
   // Frames replay the schedule: the first is the source, the last the target (same positions).
-  const Metamesh m = read_metamesh_ply(mm);
+  const Mesh sm = load_mesh(s).mesh, tmesh = load_mesh(t).mesh;
+  const Metamesh m = read_metamesh_ply(mm, sm, tmesh);
   const PolygonSoup f0 = read_soup(dir / "frames" / "frame_0000.obj"), f2 = read_soup(dir / "frames" / "frame_0002.obj");
   ASSERT_EQ(f0.positions.size(), m.source_position.size());
   double e0 = 0, e2 = 0;
@@ -229,10 +232,30 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   EXPECT_NE(other.exit_code, 0);
   Metamesh bad = m;
   std::swap(bad.faces[0][1], bad.faces[0][2]);
-  write_metamesh_ply(bad, dir / "bad.ply");
+  write_metamesh_ply(bad, sm, tmesh, dir / "bad.ply");
   const auto b = test::run_cli({"verify", s, t, (dir / "bad.ply").string()});
   EXPECT_EQ(b.exit_code, 1);
   EXPECT_NE(b.out.find("does NOT hold"), std::string::npos);
+}
+
+// The metamesh PLY names input vertices by their ids in the files, also when a file has vertices
+// no face uses (Mesh ids differ then), and verify reads them back.
+TEST(MorphCli, MetameshPlyUsesFileVertexIds) {
+  const fs::path dir = test::temp_dir() / "file_ids";
+  fs::create_directories(dir);
+  PolygonSoup soup = read_soup(test::data_mesh("sphere.off"));
+  soup.positions.insert(soup.positions.begin(), Vec3{9, 9, 9});  // file vertex 0: used by no face
+  for (auto& t : soup.triangles)
+    for (auto& v : t) ++v;
+  write_soup(soup, dir / "s.off");
+  const std::string s = (dir / "s.off").string(), t = test::data_mesh("cow.off").string(), mm = (dir / "m.ply").string();
+  ASSERT_EQ(test::run_cli({"morph", s, t, "--metamesh", mm}).exit_code, 0);
+  const PlyData ply = read_ply(MappedFile(mm).data(), mm);
+  const auto& ids = ply.find("vertex")->find("source_vertex")->values;
+  EXPECT_EQ(*std::max_element(ids.begin(), ids.end()), double(soup.positions.size() - 1));
+  EXPECT_EQ(std::count(ids.begin(), ids.end(), 0.0), 0);
+  const auto v = test::run_cli({"verify", s, t, mm});
+  EXPECT_EQ(v.exit_code, 0) << v.out << v.err;
 }
 
 TEST(MorphCli, BadInputIsOneLineAndExitCode2) {

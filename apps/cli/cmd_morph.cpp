@@ -141,7 +141,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
               const std::string s = fs::path(o->source).stem().string(), t = fs::path(o->target).stem().string();
               write_morph_glb(morph_glb(m, ls.mesh, lt.mesh, schedule, sp, o->duration, s + "-" + t, t), o->out);
             }
-            if (!o->metamesh.empty()) write_metamesh_ply(m, o->metamesh);
+            if (!o->metamesh.empty()) write_metamesh_ply(m, ls.mesh, lt.mesh, o->metamesh);
             const auto [colors_s, colors_t] = o->frames ? morph_colors(m, ls.mesh, lt.mesh) : std::pair<std::vector<Color>, std::vector<Color>>{};
             for (std::size_t k = 0; k < o->frames; ++k) {
               PolygonSoup soup;
@@ -208,7 +208,7 @@ Command add_verify(CLI::App& app, const GlobalOptions& /*global*/) {
             std::vector<std::filesystem::path> inputs{o->source, o->target, o->metamesh};
             if (!o->report.empty()) check_output_path(o->report, inputs);
             const LoadedMesh ls = load_mesh(o->source), lt = load_mesh(o->target);
-            const Metamesh m = read_metamesh_ply(o->metamesh);
+            const Metamesh m = read_metamesh_ply(o->metamesh, ls.mesh, lt.mesh);
             const FeaturePairs features = read_features(o->features, ls.mesh, lt.mesh);
             const Certificate c = certify(ls.mesh, lt.mesh, m, o->features.empty() ? nullptr : &features);
             std::cout << "metamesh: " << m.source_position.size() << " vertices, " << m.faces.size() << " faces\n";

@@ -764,11 +764,9 @@ Metamesh Overlay::run(MetameshStats* stats) {
 // Vertices of the exact overlay can be closer than double precision can tell apart (a target
 // vertex the map puts within 1e-16 of a source vertex or edge: common when the two meshes share
 // vertices). Their faces are exact but round to zero or negative area. Weld every edge shorter than
-// `rel` times the bounding box diagonal on both sides: a class keeps its source vertex's P_s and its
+// `rel` times the longest edge of a face it bounds, on both sides (a needle's short edge): a class keeps its source vertex's P_s and its
 // target vertex's P_t (at most one of each), faces that collapse are dropped.
-std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double rel) {
-  const auto bs = s.bounding_box(), bt = t.bounding_box();
-  const double ds = rel * norm(bs.max - bs.min), dt = rel * norm(bt.max - bt.min);
+std::size_t weld_short_edges(Metamesh& m, double rel) {
   const std::size_t n = m.source_position.size();
   std::vector<std::uint32_t> parent(n);
   for (std::uint32_t v = 0; v < n; ++v) parent[v] = v;
@@ -777,13 +775,17 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
     return v;
   };
   std::size_t welded = 0;
-  for (const auto& f : m.faces)
+  for (const auto& f : m.faces) {
+    double ls[3], lt[3];
+    for (int k = 0; k < 3; ++k) {
+      ls[k] = norm(m.source_position[f[k]] - m.source_position[f[(k + 1) % 3]]);
+      lt[k] = norm(m.target_position[f[k]] - m.target_position[f[(k + 1) % 3]]);
+    }
+    const double ms = std::max({ls[0], ls[1], ls[2]}), mt = std::max({lt[0], lt[1], lt[2]});
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = find(f[k]), b = find(f[(k + 1) % 3]);
       if (a == b) continue;
-      if (norm(m.source_position[f[k]] - m.source_position[f[(k + 1) % 3]]) > ds ||
-          norm(m.target_position[f[k]] - m.target_position[f[(k + 1) % 3]]) > dt)
-        continue;
+      if (ls[k] > rel * ms || lt[k] > rel * mt) continue;
       if ((m.source_vertex[a] >= 0 && m.source_vertex[b] >= 0) || (m.target_vertex[a] >= 0 && m.target_vertex[b] >= 0)) continue;
       // b joins a; a takes b's input identities and their exact positions.
       if (m.source_vertex[b] >= 0)
@@ -793,6 +795,7 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
       parent[b] = a;
       ++welded;
     }
+  }
   if (!welded) return 0;
   // Compact: faces on the representatives, collapsed faces dropped, vertices renumbered.
   std::vector<std::int32_t> id(n, -1);
@@ -826,7 +829,7 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
                         const MetameshOptions& options) {
   Overlay overlay(source, target, c, options);
   Metamesh m = overlay.run(stats);
-  const std::size_t welded = weld_short_edges(source, target, m, 1e-13);
+  const std::size_t welded = weld_short_edges(m, 1e-10);
   if (stats) stats->welded = welded;
   return m;
 }

@@ -1,5 +1,6 @@
 #include "meshmorph/metamesh/metamesh_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <ostream>
 #include <string>
@@ -10,7 +11,21 @@
 
 namespace meshmorph {
 
-void write_metamesh_ply(const Metamesh& m, const std::filesystem::path& path) {
+namespace {
+
+// Mesh vertex ids of file ids (-1 for a file vertex no face uses).
+std::vector<std::int64_t> mesh_ids(const Mesh& mesh) {
+  std::uint32_t top = 0;
+  for (std::uint32_t f : mesh.input_vertex) top = std::max(top, f);
+  std::vector<std::int64_t> id(mesh.input_vertex.empty() ? 0 : std::size_t(top) + 1, -1);
+  for (std::uint32_t v = 0; v < mesh.input_vertex.size(); ++v) id[mesh.input_vertex[v]] = v;
+  return id;
+}
+
+}  // namespace
+
+void write_metamesh_ply(const Metamesh& m, const Mesh& source, const Mesh& target, const std::filesystem::path& path) {
+  auto file_id = [](const Mesh& mesh, std::int32_t v) { return v < 0 ? -1.0 : double(mesh.input_vertex[static_cast<std::size_t>(v)]); };
   PlyData ply;
   ply.comments.push_back("meshmorph metamesh: x y z = P_s (source), tx ty tz = P_t (target); ids of the input vertices and faces, -1 for none");
   PlyElement v;
@@ -20,7 +35,7 @@ void write_metamesh_ply(const Metamesh& m, const std::filesystem::path& path) {
   for (auto& c : col) c.reserve(v.count);
   for (std::size_t i = 0; i < v.count; ++i) {
     const Vec3 p = m.source_position[i], q = m.target_position[i];
-    const double vals[8] = {p.x, p.y, p.z, q.x, q.y, q.z, double(m.source_vertex[i]), double(m.target_vertex[i])};
+    const double vals[8] = {p.x, p.y, p.z, q.x, q.y, q.z, file_id(source, m.source_vertex[i]), file_id(target, m.target_vertex[i])};
     for (int k = 0; k < 8; ++k) col[k].push_back(vals[k]);
   }
   const char* names[8] = {"x", "y", "z", "tx", "ty", "tz", "source_vertex", "target_vertex"};
@@ -35,7 +50,7 @@ void write_metamesh_ply(const Metamesh& m, const std::filesystem::path& path) {
   write_atomically(path, [&](std::ostream& out) { write_ply(ply, out); });
 }
 
-Metamesh read_metamesh_ply(const std::filesystem::path& path) {
+Metamesh read_metamesh_ply(const std::filesystem::path& path, const Mesh& source, const Mesh& target) {
   const MappedFile file(path);
   const PlyData ply = read_ply(file.data(), file.path());
   const std::string name = path.string();
@@ -55,6 +70,7 @@ Metamesh read_metamesh_ply(const std::filesystem::path& path) {
   const char* vp[6] = {"x", "y", "z", "tx", "ty", "tz"};
   const PlyProperty* P[6];
   for (int k = 0; k < 6; ++k) P[k] = &property(v, vp[k]);
+  const std::vector<std::int64_t> source_ids = mesh_ids(source), target_ids = mesh_ids(target);
   const PlyProperty& sv = property(v, "source_vertex");
   const PlyProperty& tv = property(v, "target_vertex");
   m.source_position.resize(v.count), m.target_position.resize(v.count), m.source_vertex.resize(v.count), m.target_vertex.resize(v.count);
@@ -66,7 +82,14 @@ Metamesh read_metamesh_ply(const std::filesystem::path& path) {
     const double a = sv.values[i], b = tv.values[i];
     if (a < -1 || b < -1 || a != std::floor(a) || b != std::floor(b))
       throw InputError(name + ": vertex " + std::to_string(i) + " has an invalid source_vertex or target_vertex");
-    m.source_vertex[i] = static_cast<std::int32_t>(a), m.target_vertex[i] = static_cast<std::int32_t>(b);
+    auto to_mesh = [&](double x, const std::vector<std::int64_t>& ids, const char* side) -> std::int32_t {
+      if (x < 0) return -1;
+      if (x >= double(ids.size()) || ids[std::size_t(x)] < 0)
+        throw InputError(name + ": vertex " + std::to_string(i) + " names " + side + " vertex " + std::to_string(std::int64_t(x)) + ", which the " +
+                         side + " does not have");
+      return static_cast<std::int32_t>(ids[std::size_t(x)]);
+    };
+    m.source_vertex[i] = to_mesh(a, source_ids, "source"), m.target_vertex[i] = to_mesh(b, target_ids, "target");
   }
   const PlyProperty& vi = property(f, "vertex_indices");
   const PlyProperty& sf = property(f, "source_face");
