@@ -170,7 +170,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
                   {"source", {{"path", o->source}, {"vertices", ls.mesh.positions.size()}, {"faces", ls.mesh.topology.n_faces()}}},
                   {"target", {{"path", o->target}, {"vertices", lt.mesh.positions.size()}, {"faces", lt.mesh.topology.n_faces()}}},
                   {"metamesh", {{"vertices", m.source_position.size()}, {"faces", m.faces.size()}, {"intersections", mstats.intersections},
-                                {"coincident", mstats.coincident}, {"welded", mstats.welded}, {"exact_base_faces", mstats.exact_faces}, {"estimate_faces", mstats.estimate_faces}}},
+                                {"coincident", mstats.coincident}, {"welded", mstats.welded}, {"needles_flipped", mstats.needles_flipped}, {"exact_base_faces", mstats.exact_faces}, {"estimate_faces", mstats.estimate_faces}}},
                   {"correspondence", {{"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment},
                                       {"paths", st.paths}, {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}}},
                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()},

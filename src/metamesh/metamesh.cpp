@@ -764,9 +764,12 @@ Metamesh Overlay::run(MetameshStats* stats) {
 // Vertices of the exact overlay can be closer than double precision can tell apart (a target
 // vertex the map puts within 1e-16 of a source vertex or edge: common when the two meshes share
 // vertices). Their faces are exact but round to zero or negative area. Weld every edge shorter than
-// `rel` times the longest edge of a face it bounds, on both sides (a needle's short edge): a class keeps its source vertex's P_s and its
+// `rel` times the longest edge of a face it bounds (a needle's short edge) or `abs` times the
+// bounding box diagonal (below the precision of the coordinates), on both sides: a class keeps its source vertex's P_s and its
 // target vertex's P_t (at most one of each), faces that collapse are dropped.
-std::size_t weld_short_edges(Metamesh& m, double rel) {
+std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double rel, double abs) {
+  const auto bs = s.bounding_box(), bt = t.bounding_box();
+  const double ds = abs * norm(bs.max - bs.min), dt = abs * norm(bt.max - bt.min);
   const std::size_t n = m.source_position.size();
   std::vector<std::uint32_t> parent(n);
   for (std::uint32_t v = 0; v < n; ++v) parent[v] = v;
@@ -785,7 +788,7 @@ std::size_t weld_short_edges(Metamesh& m, double rel) {
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = find(f[k]), b = find(f[(k + 1) % 3]);
       if (a == b) continue;
-      if (ls[k] > rel * ms || lt[k] > rel * mt) continue;
+      if (ls[k] > std::max(rel * ms, ds) || lt[k] > std::max(rel * mt, dt)) continue;
       if ((m.source_vertex[a] >= 0 && m.source_vertex[b] >= 0) || (m.target_vertex[a] >= 0 && m.target_vertex[b] >= 0)) continue;
       // b joins a; a takes b's input identities and their exact positions.
       if (m.source_vertex[b] >= 0)
@@ -823,14 +826,56 @@ std::size_t weld_short_edges(Metamesh& m, double rel) {
   return welded;
 }
 
+// A needle (a, b, x) whose apex x lies within rounding of its long edge ab on both sides (height
+// below 1e-12 of |ab|, x between a and b) is exact but its doubles can have either orientation.
+// Flip ab: (a, b, x) + (b, a, y) become (x, a, y) + (x, y, b), both inside the neighbour's source and
+// target faces (ab is an edge of them and x is within rounding of ab). Returns the flips made.
+std::size_t flip_needles(Metamesh& m) {
+  auto key = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
+  std::unordered_map<std::uint64_t, std::uint32_t> face_of;  // directed edge -> face
+  face_of.reserve(3 * m.faces.size());
+  for (std::uint32_t i = 0; i < m.faces.size(); ++i)
+    for (int k = 0; k < 3; ++k) face_of[key(m.faces[i][k], m.faces[i][(k + 1) % 3])] = i;
+  auto needle = [](Vec3 a, Vec3 b, Vec3 x) {
+    const Vec3 ab = b - a, ax = x - a;
+    const double l2 = dot(ab, ab), along = dot(ax, ab);
+    return l2 > 0 && along > 0 && along < l2 && norm(cross(ab, ax)) <= 1e-12 * l2;
+  };
+  std::size_t flips = 0;
+  for (std::uint32_t i = 0; i < m.faces.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      const auto f = m.faces[i];
+      const std::uint32_t a = f[k], b = f[(k + 1) % 3], x = f[(k + 2) % 3];
+      if (!needle(m.source_position[a], m.source_position[b], m.source_position[x]) ||
+          !needle(m.target_position[a], m.target_position[b], m.target_position[x]))
+        continue;
+      const auto it = face_of.find(key(b, a));
+      if (it == face_of.end()) continue;
+      const std::uint32_t j = it->second;
+      const std::uint32_t y = m.faces[j][0] + m.faces[j][1] + m.faces[j][2] - a - b;
+      if (y == x || face_of.count(key(x, y)) || face_of.count(key(y, x))) continue;
+      for (const auto& g : {m.faces[i], m.faces[j]})
+        for (int c = 0; c < 3; ++c) face_of.erase(key(g[c], g[(c + 1) % 3]));
+      m.faces[i] = {x, a, y};
+      m.faces[j] = {x, y, b};
+      m.source_face[i] = m.source_face[j], m.target_face[i] = m.target_face[j];
+      for (const std::uint32_t g : {i, j})
+        for (int c = 0; c < 3; ++c) face_of[key(m.faces[g][c], m.faces[g][(c + 1) % 3])] = g;
+      ++flips;
+      break;
+    }
+  return flips;
+}
+
 }  // namespace
 
 Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspondence& c, MetameshStats* stats,
                         const MetameshOptions& options) {
   Overlay overlay(source, target, c, options);
   Metamesh m = overlay.run(stats);
-  const std::size_t welded = weld_short_edges(m, 1e-10);
-  if (stats) stats->welded = welded;
+  const std::size_t welded = weld_short_edges(source, target, m, 1e-10, 1e-13);
+  const std::size_t flips = flip_needles(m);
+  if (stats) stats->welded = welded, stats->needles_flipped = flips;
   return m;
 }
 
