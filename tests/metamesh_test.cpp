@@ -68,10 +68,13 @@ TEST(Metamesh, Genus1KnotAgainstItsRemeshIsCertified) {
 }
 
 // A mesh morphed into itself: every target vertex lands within rounding of its source twin.
+// (sphere: needles thinner than rounding are flipped; knot1: target vertices snapped onto source ones)
 TEST(Metamesh, MeshToItselfIsCertified) {
-  const Mesh s = load(test::data_mesh("knot1.off"));
-  const Built b = build(s, s);
-  expect_certified(b, s, s);
+  for (const char* name : {"knot1.off", "sphere.off"}) {
+    const Mesh s = load(test::data_mesh(name));
+    const Built b = build(s, s);
+    expect_certified(b, s, s);
+  }
 }
 
 TEST(Metamesh, DiskWithBoundaryIsCertified) {
