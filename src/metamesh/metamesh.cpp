@@ -832,23 +832,37 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
 // target faces (ab is an edge of them and x is within rounding of ab). Returns the flips made.
 std::size_t flip_needles(Metamesh& m) {
   auto key = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
-  std::unordered_map<std::uint64_t, std::uint32_t> face_of;  // directed edge -> face
-  face_of.reserve(3 * m.faces.size());
-  for (std::uint32_t i = 0; i < m.faces.size(); ++i)
-    for (int k = 0; k < 3; ++k) face_of[key(m.faces[i][k], m.faces[i][(k + 1) % 3])] = i;
   auto needle = [](Vec3 a, Vec3 b, Vec3 x) {
     const Vec3 ab = b - a, ax = x - a;
     const double l2 = dot(ab, ab), along = dot(ax, ab);
     return l2 > 0 && along > 0 && along < l2 && norm(cross(ab, ax)) <= 1e-12 * l2;
   };
-  std::size_t flips = 0;
+  auto is_needle = [&](const std::array<std::uint32_t, 3>& f, int k) {
+    const std::uint32_t a = f[k], b = f[(k + 1) % 3], x = f[(k + 2) % 3];
+    return needle(m.source_position[a], m.source_position[b], m.source_position[x]) &&
+           needle(m.target_position[a], m.target_position[b], m.target_position[x]);
+  };
+  // Needles are rare: the edge map covers only the faces at their vertices.
+  std::vector<std::uint32_t> candidates;
+  std::vector<char> near(m.source_position.size(), 0);
   for (std::uint32_t i = 0; i < m.faces.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (is_needle(m.faces[i], k)) {
+        candidates.push_back(i);
+        for (std::uint32_t v : m.faces[i]) near[v] = 1;
+        break;
+      }
+  if (candidates.empty()) return 0;
+  std::unordered_map<std::uint64_t, std::uint32_t> face_of;  // directed edge -> face, near the needles
+  for (std::uint32_t i = 0; i < m.faces.size(); ++i)
+    if (near[m.faces[i][0]] || near[m.faces[i][1]] || near[m.faces[i][2]])
+      for (int k = 0; k < 3; ++k) face_of[key(m.faces[i][k], m.faces[i][(k + 1) % 3])] = i;
+  std::size_t flips = 0;
+  for (std::uint32_t i : candidates)
     for (int k = 0; k < 3; ++k) {
       const auto f = m.faces[i];
       const std::uint32_t a = f[k], b = f[(k + 1) % 3], x = f[(k + 2) % 3];
-      if (!needle(m.source_position[a], m.source_position[b], m.source_position[x]) ||
-          !needle(m.target_position[a], m.target_position[b], m.target_position[x]))
-        continue;
+      if (!is_needle(f, k)) continue;
       const auto it = face_of.find(key(b, a));
       if (it == face_of.end()) continue;
       const std::uint32_t j = it->second;
