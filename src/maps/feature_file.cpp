@@ -101,10 +101,7 @@ FeatureFile read_feature_file(const std::filesystem::path& path) {
 
 Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh) {
   // File vertex ids to Mesh vertex ids (-1: a vertex no face uses).
-  std::uint32_t max_input = 0;
-  for (auto v : mesh.input_vertex) max_input = std::max(max_input, v);
-  std::vector<std::int64_t> mesh_of(static_cast<std::size_t>(max_input) + 1, -1);
-  for (std::uint32_t v = 0; v < mesh.input_vertex.size(); ++v) mesh_of[mesh.input_vertex[v]] = v;
+  const std::vector<std::int64_t> mesh_of = mesh_vertex_ids(mesh);
   const int k = static_cast<int>(side);
   auto resolve = [&](const FeatureRef& r, const std::string& what) -> std::uint32_t {
     if (r.xyz) {
@@ -119,7 +116,7 @@ Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh)
     if (*r.id >= mesh_of.size() || mesh_of[*r.id] < 0)
       throw InputError(file.path, 0,
                        what + ": vertex " + std::to_string(*r.id) +
-                           (*r.id >= mesh_of.size() ? " out of range (the mesh has " + std::to_string(max_input + 1) + " vertices)" : " is used by no face"));
+                           (*r.id >= mesh_of.size() ? " out of range (the mesh has " + std::to_string(mesh_of.size()) + " vertices)" : " is used by no face"));
     return static_cast<std::uint32_t>(mesh_of[*r.id]);
   };
   Features f;

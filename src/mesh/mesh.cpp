@@ -1,5 +1,7 @@
 #include "meshmorph/mesh/mesh.h"
 
+#include <algorithm>
+
 #include "meshmorph/errors.h"
 
 namespace meshmorph {
@@ -83,6 +85,14 @@ PolygonSoup to_soup(const Mesh& m) {
     }
   }
   return s;
+}
+
+std::vector<std::int64_t> mesh_vertex_ids(const Mesh& mesh) {
+  std::uint32_t top = 0;
+  for (std::uint32_t f : mesh.input_vertex) top = std::max(top, f);
+  std::vector<std::int64_t> id(mesh.input_vertex.empty() ? 0 : std::size_t(top) + 1, -1);
+  for (std::uint32_t v = 0; v < mesh.input_vertex.size(); ++v) id[mesh.input_vertex[v]] = v;
+  return id;
 }
 
 }  // namespace meshmorph

@@ -11,18 +11,6 @@
 
 namespace meshmorph {
 
-namespace {
-
-// Mesh vertex ids of file ids (-1 for a file vertex no face uses).
-std::vector<std::int64_t> mesh_ids(const Mesh& mesh) {
-  std::uint32_t top = 0;
-  for (std::uint32_t f : mesh.input_vertex) top = std::max(top, f);
-  std::vector<std::int64_t> id(mesh.input_vertex.empty() ? 0 : std::size_t(top) + 1, -1);
-  for (std::uint32_t v = 0; v < mesh.input_vertex.size(); ++v) id[mesh.input_vertex[v]] = v;
-  return id;
-}
-
-}  // namespace
 
 void write_metamesh_ply(const Metamesh& m, const Mesh& source, const Mesh& target, const std::filesystem::path& path) {
   auto file_id = [](const Mesh& mesh, std::int32_t v) { return v < 0 ? -1.0 : double(mesh.input_vertex[static_cast<std::size_t>(v)]); };
@@ -70,7 +58,7 @@ Metamesh read_metamesh_ply(const std::filesystem::path& path, const Mesh& source
   const char* vp[6] = {"x", "y", "z", "tx", "ty", "tz"};
   const PlyProperty* P[6];
   for (int k = 0; k < 6; ++k) P[k] = &property(v, vp[k]);
-  const std::vector<std::int64_t> source_ids = mesh_ids(source), target_ids = mesh_ids(target);
+  const std::vector<std::int64_t> source_ids = mesh_vertex_ids(source), target_ids = mesh_vertex_ids(target);
   const PlyProperty& sv = property(v, "source_vertex");
   const PlyProperty& tv = property(v, "target_vertex");
   m.source_position.resize(v.count), m.target_position.resize(v.count), m.source_vertex.resize(v.count), m.target_vertex.resize(v.count);

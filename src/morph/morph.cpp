@@ -156,15 +156,8 @@ SpatialControl parse_spatial(std::string_view text, const Mesh& source, const Fe
   const double band = number("band", 0.1) * diag;
   if (band < 0) throw fail("band must not be negative");
   const std::size_t nv = source.positions.size();
-  // File vertex ids -> Mesh vertex ids.
-  std::vector<std::int64_t> mesh_id;
+  const std::vector<std::int64_t> mesh_id = mesh_vertex_ids(source);  // file ids -> Mesh ids
   auto by_file_id = [&](double id, const std::string& file) {
-    if (mesh_id.empty()) {
-      std::uint32_t top = 0;
-      for (std::uint32_t f : source.input_vertex) top = std::max(top, f);
-      mesh_id.assign(std::size_t(top) + 1, -1);
-      for (std::uint32_t v = 0; v < nv; ++v) mesh_id[source.input_vertex[v]] = v;
-    }
     if (id < 0 || id != std::floor(id) || id >= double(mesh_id.size()) || mesh_id[std::size_t(id)] < 0)
       throw InputError(file, 0, "vertex " + std::to_string(id) + " is not a vertex of the source");
     return static_cast<std::uint32_t>(mesh_id[std::size_t(id)]);
@@ -191,9 +184,7 @@ SpatialControl parse_spatial(std::string_view text, const Mesh& source, const Fe
     const std::string file = kv["weights"];
     const std::vector<double> w = numbers_of(file);
     c.weight.assign(nv, 0);
-    std::uint32_t top = 0;
-    for (std::uint32_t f : source.input_vertex) top = std::max(top, f);
-    if (w.size() != std::size_t(top) + 1) throw InputError(file, 0, std::to_string(w.size()) + " weights for " + std::to_string(top + 1) + " source vertices");
+    if (w.size() != mesh_id.size()) throw InputError(file, 0, std::to_string(w.size()) + " weights for " + std::to_string(mesh_id.size()) + " source vertices");
     for (std::uint32_t v = 0; v < nv; ++v) {
       const double x = w[source.input_vertex[v]];
       if (!(x >= 0 && x <= 1)) throw InputError(file, 0, "weight " + std::to_string(x) + " of vertex " + std::to_string(source.input_vertex[v]) + " is outside [0, 1]");

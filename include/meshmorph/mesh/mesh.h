@@ -40,6 +40,10 @@ struct Mesh {
 /// ids. Throws TopologyError when the soup is not manifold.
 Mesh build_mesh(const PolygonSoup& soup);
 
+/// The Mesh vertex of every file vertex id up to the largest one a face uses (Mesh::input_vertex
+/// inverted; -1 for a file vertex no face uses).
+std::vector<std::int64_t> mesh_vertex_ids(const Mesh& mesh);
+
 /// The soup of a mesh: positions, triangles in face order, corner attributes. Inverse of build_mesh
 /// up to unreferenced vertices.
 PolygonSoup to_soup(const Mesh& mesh);
