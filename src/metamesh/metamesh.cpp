@@ -71,9 +71,7 @@ struct LocalOverlay {
   std::size_t crossings = 0;
 };
 
-struct FastPathFailed {
-  const char* why;
-};
+struct FastPathFailed {};
 
 constexpr std::uint32_t none = 0xffffffffu;
 constexpr double kOnEdge = 1e-14;  // a Π weight this small is a point on the base edge
@@ -496,7 +494,7 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
         v = ct.insert(*q, near);
       } else {
         v = ct.insert(typename K::Point_2(x.x, x.y), near);
-        if (v->info().local >= 0) throw FastPathFailed{"rounded onto a vertex"};
+        if (v->info().local >= 0) throw FastPathFailed{};  // rounded onto a vertex
       }
       near = v->face();
       add_vertex(v, x);
@@ -528,19 +526,19 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
         continue;
       }
       for (const auto& [u, v] : list) {
-        if (v == a) throw FastPathFailed{"two crossings at one point"};
+        if (v == a) throw FastPathFailed{};  // two crossings at one point
         ct.insert_constraint(a, v);
         walls.push_back({a, v, p.side, p.left, p.right});
         a = v;
       }
-      if (a == b) throw FastPathFailed{"crossing at an end"};
+      if (a == b) throw FastPathFailed{};  // crossing at an end
       ct.insert_constraint(a, b);
       walls.push_back({a, b, p.side, p.left, p.right});
     }
   } catch (const FastPathFailed&) {
     throw;
   } catch (const std::exception&) {  // CGAL: constraints would cross without a vertex
-    if (!exact) throw FastPathFailed{"constraints cross"};
+    if (!exact) throw FastPathFailed{};  // constraints cross
     throw InvariantError("metamesh: two segments cross without a vertex in base face " + std::to_string(f));
   }
   for (auto v = ct.finite_vertices_begin(); v != ct.finite_vertices_end(); ++v) {
@@ -551,7 +549,7 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
 
   // Labels from the oriented walls, then flood fill across edges that are not walls of that side.
   auto fail = [&](const std::string& why) {
-    if (!exact) throw FastPathFailed{"labels"};
+    if (!exact) throw FastPathFailed{};  // labels
     return SolverError("metamesh: " + why + " in source base face " + std::to_string(f) + " (its tiling is not valid there)");
   };
   std::vector<FH> queue[2];
@@ -596,7 +594,7 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
         } while (++e != done);
       }
       if (next == VH() || steps > ct.number_of_vertices()) {
-        if (!exact) throw FastPathFailed{"walk"};
+        if (!exact) throw FastPathFailed{};  // walk
         throw InvariantError("metamesh: lost a segment in the overlay of base face " + std::to_string(f));
       }
       FH fh;
