@@ -19,6 +19,7 @@
 #include "meshmorph/metamesh/metamesh.h"
 #include "meshmorph/metamesh/metamesh_io.h"
 #include "meshmorph/morph/morph.h"
+#include "meshmorph/morph/pipeline.h"
 
 namespace meshmorph::cli {
 namespace {
@@ -31,26 +32,6 @@ double peak_megabytes() {
 
 FeaturePairs read_features(const std::string& path, const Mesh& source, const Mesh& target) {
   return path.empty() ? FeaturePairs{} : feature_pairs(read_feature_file(path), source, target);
-}
-
-nlohmann::json certificate_json(const Certificate& c) {
-  auto side = [](const CertificateSide& s) {
-    return nlohmann::json{{"faces_outside", s.faces_outside},   {"faces_not_positive", s.faces_not_positive},
-                          {"faces_bad_area", s.faces_bad_area}, {"max_area_error", s.max_area_error},
-                          {"max_outside", s.max_outside},       {"vertices_missing", s.vertices_missing},
-                          {"vertices_moved", s.vertices_moved}, {"reversed", s.reversed}};
-  };
-  return {{"holds", c.holds()},
-          {"failures", c.failures},
-          {"source", side(c.source)},
-          {"target", side(c.target)},
-          {"manifold", c.manifold},
-          {"euler_characteristic", c.euler_characteristic},
-          {"expected_euler_characteristic", c.expected_euler_characteristic},
-          {"boundary_loops", c.boundary_loops},
-          {"components", c.components},
-          {"feature_mismatches", c.feature_mismatches},
-          {"tolerance", kCertificateTolerance}};
 }
 
 void print_verdict(const Certificate& c, std::ostream& out) {
@@ -117,23 +98,15 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             const SpatialControl* sp = spatial ? &*spatial : nullptr;
             const double t_read = seconds_since(t0);
 
-            CorrespondOptions copts;
-            copts.maps.base_size = o->base_size;
-            copts.on_stage = [&](std::string_view s) { progress("correspond: " + std::string(s)); };
-            t0 = std::chrono::steady_clock::now();
-            const Correspondence c = correspond(ls.mesh, lt.mesh, features, {}, copts);
-            const double t_correspond = seconds_since(t0);
-
-            progress("metamesh");
-            MetameshStats mstats;
-            t0 = std::chrono::steady_clock::now();
-            const Metamesh m = build_metamesh(ls.mesh, lt.mesh, c, &mstats);
-            const double t_metamesh = seconds_since(t0);
-
-            progress("certificate");
-            t0 = std::chrono::steady_clock::now();
-            const Certificate cert = certify(ls.mesh, lt.mesh, m, &features);
-            const double t_certify = seconds_since(t0);
+            MorphRunOptions ropts;
+            ropts.base_size = o->base_size;
+            std::string last_stage;
+            ropts.on_progress = [&](std::string_view stage, double) {
+              if (stage != last_stage) progress(last_stage = stage);
+            };
+            MorphRun run = run_morph(ls.mesh, lt.mesh, features, ropts);
+            const Metamesh& m = run.metamesh;
+            const Certificate& cert = run.certificate;
 
             progress("write");
             t0 = std::chrono::steady_clock::now();
@@ -158,31 +131,25 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             const double t_write = seconds_since(t0);
 
             std::cout << "morph: " << ls.mesh.topology.n_faces() << " -> " << lt.mesh.topology.n_faces() << " faces; metamesh "
-                      << m.source_position.size() << " vertices, " << m.faces.size() << " faces (" << mstats.intersections
-                      << " edge crossings; the crossing estimate predicts " << mstats.estimate_faces << " faces)\n";
+                      << m.source_position.size() << " vertices, " << m.faces.size() << " faces (" << run.metamesh_stats.intersections
+                      << " edge crossings; the crossing estimate predicts " << run.metamesh_stats.estimate_faces << " faces)\n";
             print_verdict(cert, std::cout);
-            std::cout << "time: read " << t_read << " s, correspond " << t_correspond << " s, metamesh " << t_metamesh << " s, certificate "
-                      << t_certify << " s, write " << t_write << " s; peak memory " << peak_megabytes() << " MB\n";
+            std::cout << "time: read " << t_read << " s, correspond " << run.seconds_correspond << " s, metamesh " << run.seconds_metamesh
+                      << " s, certificate " << run.seconds_certificate << " s, write " << t_write << " s; peak memory " << peak_megabytes() << " MB\n";
             if (!o->out.empty()) std::cout << "wrote " << o->out << " (open it in Blender, three.js or any glTF viewer; schedule " << schedule.describe() << ")\n";
             if (!o->report.empty()) {
-              const auto& st = c.stats;
               nlohmann::json r = {
                   {"source", {{"path", o->source}, {"vertices", ls.mesh.positions.size()}, {"faces", ls.mesh.topology.n_faces()}}},
                   {"target", {{"path", o->target}, {"vertices", lt.mesh.positions.size()}, {"faces", lt.mesh.topology.n_faces()}}},
-                  {"metamesh", {{"vertices", m.source_position.size()}, {"faces", m.faces.size()}, {"intersections", mstats.intersections},
-                                {"coincident", mstats.coincident}, {"welded", mstats.welded}, {"needles_flipped", mstats.needles_flipped}, {"exact_base_faces", mstats.exact_faces}, {"estimate_faces", mstats.estimate_faces}}},
-                  {"correspondence", {{"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment},
-                                      {"paths", st.paths}, {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}}},
                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()},
                                 {"mismatches", cert.feature_mismatches}}},
                   {"schedule", schedule.describe()},
                   {"spatial", o->spatial},
-                  {"certificate", certificate_json(cert)},
-                  {"seconds", {{"read", t_read}, {"correspond", t_correspond}, {"maps", st.seconds_maps}, {"align", st.seconds_align},
-                               {"trace", st.seconds_trace}, {"embed", st.seconds_embed}, {"metamesh", t_metamesh},
-                               {"certificate", t_certify}, {"write", t_write}}},
                   {"peak_memory_mb", peak_megabytes()},
               };
+              add_run_to_report(run, r);
+              r["seconds"]["read"] = t_read;
+              r["seconds"]["write"] = t_write;
               write_atomically(o->report, [&](std::ostream& out) { out << r.dump(2) << '\n'; });
             }
             if (!cert.holds()) {

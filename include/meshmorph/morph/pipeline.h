@@ -1,0 +1,54 @@
+// The whole morph after reading: correspondence, metamesh and certificate, as one library call with
+// progress and cancellation, so the CLI (`meshmorph morph`) and the editor (`meshmorph serve`) run
+// the same code.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string_view>
+
+#include "meshmorph/correspond/correspond.h"
+#include "meshmorph/errors.h"
+#include "meshmorph/maps/feature_file.h"
+#include "meshmorph/metamesh/certificate.h"
+#include "meshmorph/metamesh/metamesh.h"
+
+namespace meshmorph {
+
+/// Thrown by run_morph when its cancel flag was set.
+class Cancelled : public Error {
+ public:
+  Cancelled() : Error("cancelled") {}
+};
+
+struct MorphRunOptions {
+  std::size_t base_size = 0;  // source base domain size (0: MAPS' default)
+  /// Progress: the stage running ("maps", "align", "trace", "embed", "dense map", "metamesh",
+  /// "certificate") and the share of the whole run done, in [0, 1]. Called from the running thread.
+  std::function<void(std::string_view stage, double fraction)> on_progress;
+  /// When set and it becomes true, run_morph throws Cancelled at its next check (several per second).
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+struct MorphRun {
+  Correspondence correspondence;
+  Metamesh metamesh;
+  MetameshStats metamesh_stats;
+  Certificate certificate;
+  double seconds_correspond = 0, seconds_metamesh = 0, seconds_certificate = 0;
+};
+
+/// Correspondence, metamesh and certificate of a morphable pair (see morph_incompatibility).
+/// Throws InputError/TopologyError for inputs that cannot be morphed, SolverError when a stage
+/// fails, Cancelled when cancelled.
+MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options = {});
+
+/// The certificate as JSON (the "certificate" object of the morph report; docs/formats.md).
+nlohmann::json certificate_json(const Certificate& certificate);
+
+/// The sizes, counts and seconds of a run as JSON (the morph report's "metamesh", "correspondence"
+/// and "seconds" objects, merged into `report`).
+void add_run_to_report(const MorphRun& run, nlohmann::json& report);
+
+}  // namespace meshmorph
