@@ -63,6 +63,17 @@ target_compile_features(meshmorph PUBLIC cxx_std_20)
 target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL Eigen3::Eigen PkgConfig::STB TinyGLTF::TinyGLTF)
 meshmorph_warnings(meshmorph)
 
+# The editor's server (apps/serve) with its page embedded (cmake/web_assets.cmake).
+enable_language(ASM)
+include(cmake/web_assets.cmake)
+meshmorph_web_assets(web_asset_sources)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+find_package(Threads REQUIRED)
+add_library(meshmorph_serve STATIC apps/serve/server.cpp ${web_asset_sources})
+target_include_directories(meshmorph_serve PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps/serve)
+target_link_libraries(meshmorph_serve PUBLIC meshmorph PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+meshmorph_warnings(meshmorph_serve)
+
 add_executable(meshmorph_cli
   apps/cli/main.cpp
   apps/cli/cmd_info.cpp
@@ -71,9 +82,10 @@ add_executable(meshmorph_cli
   apps/cli/cmd_correspond.cpp
   apps/cli/cmd_morph.cpp
   apps/cli/cmd_render.cpp
+  apps/cli/cmd_serve.cpp
 )
 set_target_properties(meshmorph_cli PROPERTIES OUTPUT_NAME meshmorph)
-target_link_libraries(meshmorph_cli PRIVATE meshmorph CLI11::CLI11)
+target_link_libraries(meshmorph_cli PRIVATE meshmorph meshmorph_serve CLI11::CLI11 Threads::Threads)
 target_compile_definitions(meshmorph_cli PRIVATE MESHMORPH_VERSION="${PROJECT_VERSION}")
 meshmorph_warnings(meshmorph_cli)
 

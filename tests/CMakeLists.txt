@@ -36,3 +36,19 @@ meshmorph_test(morph_test)
 add_dependencies(morph_test remesh meshmorph_cli)
 target_compile_definitions(morph_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")
 target_compile_definitions(morph_test PRIVATE MESHMORPH_GLTF_VALIDATE="${CMAKE_SOURCE_DIR}/tools/gltf-validate/validate.js")
+meshmorph_test(serve_test)
+add_dependencies(serve_test remesh)
+target_link_libraries(serve_test PRIVATE meshmorph_serve PkgConfig::HTTPLIB Threads::Threads)
+target_compile_definitions(serve_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>" MESHMORPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The editor end to end in headless chromium (playwright-core from web/node_modules, Debian's chromium;
+# both installed by scripts/setup).
+find_program(NODE_EXECUTABLE node REQUIRED)
+add_test(NAME Editor.BrowserEndToEnd
+  COMMAND ${NODE_EXECUTABLE} ${PROJECT_SOURCE_DIR}/web/test/editor.test.mjs
+    --meshmorph $<TARGET_FILE:meshmorph_cli>
+    --source ${MESHMORPH_TEST_DATA}/sphere.off --target ${MESHMORPH_TEST_DATA}/cow.off
+    --features ${PROJECT_SOURCE_DIR}/examples/sphere-cow.features.json
+    --validator ${PROJECT_SOURCE_DIR}/tools/gltf-validate/validate.js
+    --out ${CMAKE_BINARY_DIR}/editor-test --screenshot ${CMAKE_BINARY_DIR}/editor-test/editor.png)
+set_tests_properties(Editor.BrowserEndToEnd PROPERTIES TIMEOUT 300)

@@ -29,6 +29,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global);
 Command add_render(CLI::App& app, const GlobalOptions& global);
 Command add_morph(CLI::App& app, const GlobalOptions& global);
 Command add_verify(CLI::App& app, const GlobalOptions& global);
+Command add_serve(CLI::App& app, const GlobalOptions& global);
 
 /// Loads SOURCE and TARGET (warnings on stderr) and throws TopologyError when they cannot be morphed.
 std::pair<LoadedMesh, LoadedMesh> load_morphable_pair(const std::string& source, const std::string& target, const GlobalOptions& global);

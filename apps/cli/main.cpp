@@ -22,7 +22,8 @@ int main(int argc, char** argv) {
   cli::GlobalOptions global;
   app.add_flag("-q,--quiet", global.quiet, "Print no warnings or progress (errors are still printed)");
   const cli::Command commands[] = {cli::add_info(app, global), cli::add_check(app, global), cli::add_maps(app, global), cli::add_correspond(app, global),
-                                   cli::add_morph(app, global), cli::add_verify(app, global), cli::add_render(app, global)};
+                                   cli::add_morph(app, global), cli::add_verify(app, global), cli::add_render(app, global),
+                                   cli::add_serve(app, global)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -44,14 +44,18 @@ const json* side_value(const json& obj, Side s, bool& xyz) {
 
 FeatureFile read_feature_file(const std::filesystem::path& path) {
   const MappedFile file(path);
+  return parse_feature_file(file.data(), file.path());
+}
+
+FeatureFile parse_feature_file(std::string_view text, const std::string& name) {
   FeatureFile out;
-  out.path = file.path();
+  out.path = name;
   json j;
   try {
-    j = json::parse(file.data());
+    j = json::parse(text);
   } catch (const json::parse_error& e) {
     // The line of the byte the parser stopped at.
-    const std::string_view d = file.data().substr(0, std::min<std::size_t>(e.byte, file.data().size()));
+    const std::string_view d = text.substr(0, std::min<std::size_t>(e.byte, text.size()));
     const long line = 1 + static_cast<long>(std::count(d.begin(), d.end(), '\n'));
     std::string what = e.what();
     const auto pos = what.find("syntax error");

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "meshmorph/geometry/vec.h"
@@ -43,6 +44,9 @@ struct FeatureFile {
 /// Reads and checks the structure of a features file. Throws InputError naming the file, the
 /// line of a JSON syntax error, and the feature (by name or index) of a structural error.
 FeatureFile read_feature_file(const std::filesystem::path& path);
+
+/// The same from the text of a features file; `name` stands for the file in messages.
+FeatureFile parse_feature_file(std::string_view text, const std::string& name);
 
 /// Feature pairs: points[i] of the source pairs with points[i] of the target; likewise lines.
 struct FeaturePairs {

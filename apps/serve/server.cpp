@@ -1,0 +1,745 @@
+// The editor's server: embedded page + JSON API (docs/editor.md). cpp-httplib runs each request on
+// a pool thread; all state is behind one mutex; the morph runs on its own thread and reads only
+// immutable snapshots (shared_ptr<const ...>) of the meshes, so uploads during a morph are safe.
+#include "server.h"
+
+#include <httplib.h>
+#include <stdlib.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <queue>
+#include <sstream>
+#include <thread>
+
+#include "assets.h"
+#include "meshmorph/errors.h"
+#include "meshmorph/io/file.h"
+#include "meshmorph/io/gltf.h"
+#include "meshmorph/io/json.h"
+#include "meshmorph/io/mesh_io.h"
+#include "meshmorph/maps/feature_file.h"
+#include "meshmorph/metamesh/metamesh_io.h"
+#include "meshmorph/morph/morph.h"
+#include "meshmorph/morph/pipeline.h"
+
+namespace meshmorph::serve {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+/// A request the client got wrong: answered with this status and {"error": message}.
+struct HttpError : std::runtime_error {
+  int status;
+  HttpError(int s, const std::string& message) : std::runtime_error(message), status(s) {}
+};
+
+struct SideMesh {
+  std::string name;  // as the user knows it: the file name given or uploaded
+  fs::path path;     // where it was read from
+  LoadedMesh loaded;
+  std::vector<std::int64_t> mesh_id;  // file vertex id -> Mesh vertex (-1: unused)
+};
+
+struct Result {
+  std::uint64_t job = 0;
+  std::shared_ptr<const SideMesh> source, target;
+  std::shared_ptr<const Metamesh> metamesh;
+  Schedule schedule;
+  std::optional<SpatialControl> spatial;
+  fs::path glb, ply;
+  json report;
+  json base;  // the source base domain and its edges traced on the target (GET /api/result/base)
+};
+
+struct JobState {
+  std::uint64_t id = 0;
+  std::string state = "idle";  // idle, running, done, failed, cancelled
+  std::string stage;
+  double fraction = 0;
+  std::string error;
+  std::chrono::steady_clock::time_point started;
+  double seconds = 0;
+};
+
+int side_index(const std::string& s) {
+  if (s == "source") return 0;
+  if (s == "target") return 1;
+  throw HttpError(404, "unknown side \"" + s + "\" (expected source or target)");
+}
+
+const char* side_name(int s) { return s == 0 ? "source" : "target"; }
+
+std::string message_for(const InputError& e, const std::string& shown_name) {
+  std::string m = shown_name;
+  if (e.line() > 0) m += ":" + std::to_string(e.line());
+  return m + ": " + e.message();
+}
+
+json parse_body(const httplib::Request& req) {
+  try {
+    return json::parse(req.body);
+  } catch (const json::parse_error& e) {
+    throw HttpError(400, std::string("malformed JSON: ") + e.what());
+  }
+}
+
+template <class T>
+T field(const json& j, const char* key, T fallback) {
+  if (!j.is_object() || !j.contains(key) || j[key].is_null()) return fallback;
+  try {
+    return j[key].get<T>();
+  } catch (const json::exception&) {
+    throw HttpError(400, std::string("\"") + key + "\" has the wrong type");
+  }
+}
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw IoError("cannot read " + p.string());
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void append_le32(std::string& out, std::uint32_t v) {
+  for (int k = 0; k < 4; ++k) out.push_back(char((v >> (8 * k)) & 0xff));
+}
+
+void append_f32(std::string& out, double d) {
+  const float f = static_cast<float>(d);
+  std::uint32_t v;
+  std::memcpy(&v, &f, 4);
+  append_le32(out, v);
+}
+
+// One ustar header (POSIX tar) for a regular file.
+std::string tar_header(const std::string& name, std::size_t size) {
+  std::string h(512, '\0');
+  auto put = [&](std::size_t at, const std::string& s) { std::memcpy(&h[at], s.data(), s.size()); };
+  put(0, name.substr(0, 99));
+  put(100, "0000644");
+  put(108, "0000000");
+  put(116, "0000000");
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "%011llo", static_cast<unsigned long long>(size));
+  put(124, buf);
+  std::snprintf(buf, sizeof buf, "%011llo", static_cast<unsigned long long>(std::time(nullptr)));
+  put(136, buf);
+  put(148, "        ");
+  h[156] = '0';
+  put(257, "ustar");
+  put(263, "00");
+  unsigned sum = 0;
+  for (char c : h) sum += static_cast<unsigned char>(c);
+  std::snprintf(buf, sizeof buf, "%06o", sum);
+  put(148, buf);
+  h[154] = '\0';
+  h[155] = ' ';
+  return h;
+}
+
+// Shortest path along mesh edges (Dijkstra, edge lengths) between two Mesh vertices.
+std::vector<std::uint32_t> edge_path(const Mesh& mesh, std::uint32_t from, std::uint32_t to) {
+  const std::size_t n = mesh.positions.size();
+  std::vector<double> dist(n, HUGE_VAL);
+  std::vector<std::uint32_t> prev(n, UINT32_MAX);
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> q;
+  dist[from] = 0;
+  q.push({0, from});
+  while (!q.empty()) {
+    const auto [d, v] = q.top();
+    q.pop();
+    if (d > dist[v]) continue;
+    if (v == to) break;
+    mesh.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
+      const std::uint32_t w = mesh.topology.to_vertex(h).idx;
+      const double nd = d + norm(mesh.positions[w] - mesh.positions[v]);
+      if (nd < dist[w]) {
+        dist[w] = nd;
+        prev[w] = v;
+        q.push({nd, w});
+      }
+    });
+  }
+  if (dist[to] == HUGE_VAL) throw HttpError(400, "the two vertices are not connected by mesh edges");
+  std::vector<std::uint32_t> path{to};
+  while (path.back() != from) path.push_back(prev[path.back()]);
+  return {path.rbegin(), path.rend()};
+}
+
+}  // namespace
+
+struct Server::Impl {
+  ServerOptions options;
+  httplib::Server http;
+  fs::path work_dir;  // uploads and results; removed on exit
+
+  std::mutex mutex;  // guards everything below
+  std::shared_ptr<const SideMesh> sides[2];
+  json features = json{{"points", json::array()}, {"lines", json::array()}};
+  std::uint64_t uploads = 0;
+  JobState job;
+  std::shared_ptr<const Result> result;
+  std::thread worker;
+  std::atomic<bool> cancel{false};
+
+  explicit Impl(ServerOptions o) : options(std::move(o)) {
+    const char* tmp = std::getenv("TMPDIR");
+    std::string templ = (fs::path(tmp && *tmp ? tmp : "/tmp") / "meshmorph-serve-XXXXXX").string();
+    if (!mkdtemp(templ.data())) throw IoError("cannot create a temporary directory under " + fs::path(templ).parent_path().string());
+    work_dir = templ;
+    try {
+      if (!options.source.empty()) sides[0] = load_side(options.source, fs::path(options.source).filename().string());
+      if (!options.target.empty()) sides[1] = load_side(options.target, fs::path(options.target).filename().string());
+      if (!options.features.empty()) {
+        const MappedFile f(options.features);
+        const FeatureFile file = parse_feature_file(f.data(), options.features);  // throws InputError naming the line
+        set_features(file, json::parse(f.data()));
+      }
+    } catch (...) {
+      std::error_code ec;
+      fs::remove_all(work_dir, ec);
+      throw;
+    }
+    routes();
+  }
+
+  ~Impl() {
+    cancel = true;
+    if (worker.joinable()) worker.join();
+    std::error_code ec;
+    fs::remove_all(work_dir, ec);
+  }
+
+  void log(const std::string& s) const {
+    if (!options.quiet) std::cerr << ("serve: " + s + '\n');  // one write: lines from several threads do not mix
+  }
+
+  std::shared_ptr<const SideMesh> load_side(const fs::path& path, const std::string& shown) const {
+    auto side = std::make_shared<SideMesh>();
+    side->name = shown;
+    side->path = path;
+    side->loaded = load_mesh(path);
+    if (side->loaded.diagnosis.faces > options.max_faces)
+      throw InputError(shown, 0, std::to_string(side->loaded.diagnosis.faces) + " faces, more than this server takes (" +
+                                     std::to_string(options.max_faces) + ")");
+    side->mesh_id = mesh_vertex_ids(side->loaded.mesh);
+    return side;
+  }
+
+  // Checks a features file against the loaded meshes (the sides not loaded yet are checked when they are).
+  void check_features(const FeatureFile& file) const {
+    for (int s = 0; s < 2; ++s)
+      if (sides[s]) features_for_side(file, s == 0 ? Side::source : Side::target, sides[s]->loaded.mesh);
+  }
+
+  void set_features(const FeatureFile& file, const json& text) {
+    check_features(file);
+    features = text;
+  }
+
+  FeaturePairs feature_pairs_now() const {
+    const FeatureFile file = parse_feature_file(features.dump(), "features");
+    return feature_pairs(file, sides[0]->loaded.mesh, sides[1]->loaded.mesh);
+  }
+
+  json side_json(int s) const {
+    if (!sides[s]) return nullptr;
+    const SideMesh& m = *sides[s];
+    return {{"name", m.name},
+            {"vertices", m.loaded.mesh.positions.size()},
+            {"faces", m.loaded.mesh.topology.n_faces()},
+            {"warnings", m.loaded.warnings},
+            {"diagnosis", to_json(m.loaded.diagnosis)}};
+  }
+
+  json morphable_json() const {
+    if (!sides[0] || !sides[1]) return {{"ok", false}, {"reason", "load a source and a target mesh"}};
+    const std::string why = morph_incompatibility(sides[0]->loaded.diagnosis, sides[1]->loaded.diagnosis);
+    return {{"ok", why.empty()}, {"reason", why}};
+  }
+
+  json job_json() const {
+    json j = {{"id", job.id}, {"state", job.state}, {"stage", job.stage}, {"fraction", job.fraction}, {"error", job.error}};
+    j["seconds"] = job.state == "running" ? std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count() : job.seconds;
+    return j;
+  }
+
+  json result_json() const {
+    if (!result) return nullptr;
+    return {{"job", result->job},
+            {"glb", "/api/result/morph.glb"},
+            {"metamesh", "/api/result/metamesh.ply"},
+            {"report", result->report}};
+  }
+
+  json state_json() const {
+    return {{"source", side_json(0)}, {"target", side_json(1)}, {"morphable", morphable_json()}, {"features", features},
+            {"job", job_json()},      {"result", result_json()},
+            {"limits", {{"max_upload_bytes", options.max_upload_bytes}, {"max_faces", options.max_faces}}}};
+  }
+
+  // ---- handlers --------------------------------------------------------------------------------
+
+  void upload(const httplib::Request& req, httplib::Response& res, int s) {
+    std::string name = req.has_param("name") ? req.get_param_value("name") : "";
+    name = fs::path(name).filename().string();  // never a path: only its last component
+    if (name.empty() || name == "." || name == "..") throw HttpError(400, "give the file name: PUT /api/mesh/" + std::string(side_name(s)) + "?name=FILE.obj");
+    try {
+      format_from_path(name);
+    } catch (const InputError& e) {
+      throw HttpError(400, message_for(e, name));
+    }
+    if (req.body.empty()) throw HttpError(400, name + ": empty file");
+    fs::path path;
+    {
+      std::lock_guard lock(mutex);
+      path = work_dir / ("upload-" + std::to_string(++uploads) + "-" + name);
+    }
+    write_atomically(path, [&](std::ostream& out) { out.write(req.body.data(), std::streamsize(req.body.size())); });
+    std::shared_ptr<const SideMesh> side;
+    try {
+      side = load_side(path, name);
+    } catch (const InputError& e) {
+      throw HttpError(400, message_for(e, name));
+    } catch (const TopologyError& e) {
+      throw HttpError(400, name + ": " + e.what());
+    }
+    std::lock_guard lock(mutex);
+    sides[s] = side;
+    // Features that no longer fit the new mesh are dropped (said in the answer).
+    bool cleared = false;
+    try {
+      check_features(parse_feature_file(features.dump(), "features"));
+    } catch (const InputError&) {
+      features = json{{"points", json::array()}, {"lines", json::array()}};
+      cleared = true;
+    }
+    log(std::string("loaded ") + side_name(s) + " " + name);
+    json j = state_json();
+    j["features_cleared"] = cleared;
+    res.set_content(j.dump(), "application/json");
+  }
+
+  void geometry(httplib::Response& res, int s) {
+    std::shared_ptr<const SideMesh> side;
+    {
+      std::lock_guard lock(mutex);
+      side = sides[s];
+    }
+    if (!side) throw HttpError(404, std::string("no ") + side_name(s) + " mesh loaded");
+    const Mesh& m = side->loaded.mesh;
+    const std::size_t nv = m.positions.size(), nf = m.topology.n_faces();
+    std::string out;
+    out.reserve(12 + 12 * nv + 12 * nf + 4 * nv);
+    out += "MMG1";
+    append_le32(out, std::uint32_t(nv));
+    append_le32(out, std::uint32_t(nf));
+    for (const Vec3& p : m.positions) {
+      append_f32(out, p.x);
+      append_f32(out, p.y);
+      append_f32(out, p.z);
+    }
+    for (Face f : m.topology.faces())
+      for (Vertex v : m.topology.face_vertices(f)) append_le32(out, v.idx);
+    for (std::uint32_t id : m.input_vertex) append_le32(out, id);
+    res.set_content(out, "application/octet-stream");
+  }
+
+  void put_features(const httplib::Request& req, httplib::Response& res) {
+    const json j = parse_body(req);
+    std::lock_guard lock(mutex);
+    try {
+      set_features(parse_feature_file(req.body, "features"), j);
+    } catch (const InputError& e) {
+      throw HttpError(400, e.what());
+    }
+    res.set_content(json{{"features", features}}.dump(), "application/json");
+  }
+
+  void path(const httplib::Request& req, httplib::Response& res) {
+    const json j = parse_body(req);
+    const int s = side_index(field<std::string>(j, "side", ""));
+    const auto from = field<std::int64_t>(j, "from", -1), to = field<std::int64_t>(j, "to", -1);
+    std::shared_ptr<const SideMesh> side;
+    {
+      std::lock_guard lock(mutex);
+      side = sides[s];
+    }
+    if (!side) throw HttpError(400, std::string("no ") + side_name(s) + " mesh loaded");
+    auto mesh_vertex = [&](std::int64_t id) {
+      if (id < 0 || id >= std::int64_t(side->mesh_id.size()) || side->mesh_id[std::size_t(id)] < 0)
+        throw HttpError(400, "vertex " + std::to_string(id) + " is not a vertex of " + side->name);
+      return std::uint32_t(side->mesh_id[std::size_t(id)]);
+    };
+    const auto p = edge_path(side->loaded.mesh, mesh_vertex(from), mesh_vertex(to));
+    json ids = json::array();
+    for (std::uint32_t v : p) ids.push_back(side->loaded.mesh.input_vertex[v]);
+    res.set_content(json{{"path", ids}}.dump(), "application/json");
+  }
+
+  void start_morph(const httplib::Request& req, httplib::Response& res) {
+    const json j = req.body.empty() ? json::object() : parse_body(req);
+    if (!j.is_object()) throw HttpError(400, "the morph request is a JSON object");
+    Schedule schedule;
+    try {
+      schedule = parse_schedule(field<std::string>(j, "schedule", "linear"));
+    } catch (const InputError& e) {
+      throw HttpError(400, e.what());
+    }
+    const double duration = field<double>(j, "duration", 2.0);
+    if (!(duration > 0 && duration <= 3600)) throw HttpError(400, "\"duration\" must be in (0, 3600] seconds");
+    const auto base_size = field<std::int64_t>(j, "base_size", 0);
+    if (base_size < 0) throw HttpError(400, "\"base_size\" must be 0 (default) or positive");
+
+    std::lock_guard lock(mutex);
+    if (job.state == "running") throw HttpError(409, "a morph is running (cancel it first: POST /api/job/cancel)");
+    if (!sides[0] || !sides[1]) throw HttpError(400, "load a source and a target mesh first");
+    if (const std::string why = morph_incompatibility(sides[0]->loaded.diagnosis, sides[1]->loaded.diagnosis); !why.empty())
+      throw HttpError(400, "these meshes cannot be morphed: " + why);
+    FeaturePairs features;
+    try {
+      features = feature_pairs_now();
+    } catch (const InputError& e) {
+      throw HttpError(400, e.what());
+    }
+    std::optional<SpatialControl> spatial;
+    if (j.contains("spatial") && !j["spatial"].is_null()) spatial = parse_spatial_request(j["spatial"], *sides[0]);
+
+    if (worker.joinable()) worker.join();  // the previous job has finished
+    cancel = false;
+    job = JobState{};
+    job.id = ++job_counter;
+    job.state = "running";
+    job.stage = "starting";
+    job.started = std::chrono::steady_clock::now();
+    const std::uint64_t id = job.id;
+    worker = std::thread([this, id, s = sides[0], t = sides[1], features, schedule, spatial, duration, base_size] {
+      run_job(id, s, t, features, schedule, spatial, duration, std::size_t(base_size));
+    });
+    log("morph " + std::to_string(id) + " started: " + sides[0]->name + " -> " + sides[1]->name);
+    res.status = 202;
+    res.set_content(json{{"job", job_json()}}.dump(), "application/json");
+  }
+
+  std::uint64_t job_counter = 0;
+
+  static SpatialControl parse_spatial_request(const json& j, const SideMesh& source) {
+    if (!j.is_object()) throw HttpError(400, "\"spatial\" is an object {\"vertices\": [ids], \"weights\": [w], \"lead\": l}");
+    const auto ids = field<std::vector<std::int64_t>>(j, "vertices", {});
+    const auto w = field<std::vector<double>>(j, "weights", {});
+    if (ids.size() != w.size()) throw HttpError(400, "spatial: \"vertices\" and \"weights\" differ in length");
+    SpatialControl sc;
+    sc.lead = field<double>(j, "lead", 0.5);
+    if (!(sc.lead > -1 && sc.lead < 1)) throw HttpError(400, "spatial: \"lead\" must be in (-1, 1)");
+    sc.weight.assign(source.loaded.mesh.positions.size(), 0.0);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      if (ids[i] < 0 || ids[i] >= std::int64_t(source.mesh_id.size()) || source.mesh_id[std::size_t(ids[i])] < 0)
+        throw HttpError(400, "spatial: vertex " + std::to_string(ids[i]) + " is not a vertex of " + source.name);
+      if (!(w[i] >= 0 && w[i] <= 1)) throw HttpError(400, "spatial: weight " + std::to_string(w[i]) + " is not in [0, 1]");
+      sc.weight[std::size_t(source.mesh_id[std::size_t(ids[i])])] = w[i];
+    }
+    return sc;
+  }
+
+  void run_job(std::uint64_t id, std::shared_ptr<const SideMesh> s, std::shared_ptr<const SideMesh> t, FeaturePairs features,
+               Schedule schedule, std::optional<SpatialControl> spatial, double duration, std::size_t base_size) {
+    std::string state = "done", error;
+    std::shared_ptr<Result> r;
+    try {
+      MorphRunOptions ro;
+      ro.base_size = base_size;
+      ro.cancel = &cancel;
+      std::string last;
+      ro.on_progress = [&](std::string_view stage, double f) {
+        std::lock_guard lock(mutex);
+        job.stage = std::string(stage);
+        job.fraction = f;
+        if (job.stage != last) log("morph " + std::to_string(id) + ": " + (last = job.stage));
+      };
+      MorphRun run = run_morph(s->loaded.mesh, t->loaded.mesh, features, ro);
+      {
+        std::lock_guard lock(mutex);
+        job.stage = "write";
+      }
+      r = std::make_shared<Result>();
+      r->job = id;
+      r->source = s;
+      r->target = t;
+      r->schedule = schedule;
+      r->spatial = spatial;
+      const fs::path dir = work_dir / ("job-" + std::to_string(id));
+      fs::create_directories(dir);
+      r->glb = dir / "morph.glb";
+      r->ply = dir / "metamesh.ply";
+      const std::string sn = fs::path(s->name).stem().string(), tn = fs::path(t->name).stem().string();
+      write_morph_glb(morph_glb(run.metamesh, s->loaded.mesh, t->loaded.mesh, schedule, spatial ? &*spatial : nullptr, duration, sn + "-" + tn, tn),
+                      r->glb);
+      write_metamesh_ply(run.metamesh, s->loaded.mesh, t->loaded.mesh, r->ply);
+      r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},
+                   {"target", {{"name", t->name}, {"vertices", t->loaded.mesh.positions.size()}, {"faces", t->loaded.mesh.topology.n_faces()}}},
+                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()}}},
+                   {"schedule", schedule.describe()},
+                   {"spatial", bool(spatial)}};
+      add_run_to_report(run, r->report);
+      r->base = base_json(run, *s, *t);
+      r->metamesh = std::make_shared<const Metamesh>(std::move(run.metamesh));
+      if (!run.certificate.holds()) {
+        state = "failed";
+        error = "the metamesh certificate does not hold: " +
+                (run.certificate.failures.empty() ? std::string("see the report") : run.certificate.failures.front());
+      }
+    } catch (const Cancelled&) {
+      state = "cancelled";
+      r.reset();
+    } catch (const InputError& e) {
+      state = "failed", error = e.what(), r.reset();
+    } catch (const TopologyError& e) {
+      state = "failed", error = e.what(), r.reset();
+    } catch (const SolverError& e) {
+      state = "failed", error = std::string("the morph failed: ") + e.what(), r.reset();
+    } catch (const std::bad_alloc&) {
+      state = "failed", error = "out of memory", r.reset();
+    } catch (const std::exception& e) {
+      state = "failed", error = std::string("internal error: ") + e.what(), r.reset();
+    }
+    std::lock_guard lock(mutex);
+    job.state = state;
+    job.error = error;
+    job.fraction = state == "done" ? 1.0 : job.fraction;
+    job.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+    if (r) result = r;  // a certificate failure still gives its outputs for inspection
+    log("morph " + std::to_string(id) + " " + state + (error.empty() ? "" : ": " + error));
+  }
+
+  // The source base domain (coarsest level: flat triangles on the base vertices) and the source base
+  // edges as traced on the target (the paper's Fig. 9, right).
+  static json base_json(const MorphRun& run, const SideMesh& s, const SideMesh& t) {
+    const Correspondence& c = run.correspondence;
+    json positions = json::array(), faces = json::array(), ids = json::array();
+    for (std::uint32_t v : c.source_param.base.vertex) {
+      const Vec3 p = s.loaded.mesh.positions[v];
+      positions.insert(positions.end(), {p.x, p.y, p.z});
+      ids.push_back(s.loaded.mesh.input_vertex[v]);
+    }
+    for (const auto& f : c.source_param.base.faces) faces.insert(faces.end(), {f[0], f[1], f[2]});
+    json images = json::array();  // M0(b) on the target, per base vertex
+    for (std::uint32_t r : c.target.base_image) {
+      const Vec3 p = c.target.position[r];
+      images.insert(images.end(), {p.x, p.y, p.z});
+    }
+    json paths = json::array();
+    for (const auto& path : c.target.paths) {
+      json line = json::array();
+      for (std::uint32_t r : path) {
+        const Vec3 p = c.target.position[r];
+        line.insert(line.end(), {p.x, p.y, p.z});
+      }
+      paths.push_back(std::move(line));
+    }
+    (void)t;
+    return {{"source_base", {{"positions", positions}, {"faces", faces}, {"vertex_ids", ids}}},
+            {"target_images", images},
+            {"target_paths", paths},
+            {"flipped", c.stats.flipped}};
+  }
+
+  void cancel_job(httplib::Response& res) {
+    std::lock_guard lock(mutex);
+    if (job.state == "running") {
+      cancel = true;
+      log("morph " + std::to_string(job.id) + ": cancel requested");
+    }
+    res.set_content(json{{"job", job_json()}}.dump(), "application/json");
+  }
+
+  std::shared_ptr<const Result> current_result() {
+    std::lock_guard lock(mutex);
+    if (!result) throw HttpError(404, "no morph has been computed yet (POST /api/morph)");
+    return result;
+  }
+
+  void serve_file(httplib::Response& res, const fs::path& path, const std::string& type, const std::string& download_name) {
+    res.set_content(read_file(path), type);
+    res.set_header("Content-Disposition", "attachment; filename=\"" + download_name + "\"");
+  }
+
+  void frames(const httplib::Request& req, httplib::Response& res) {
+    const auto r = current_result();
+    long n = 30;
+    std::string format = "obj";
+    try {
+      if (req.has_param("n")) n = std::stol(req.get_param_value("n"));
+    } catch (const std::exception&) {
+      throw HttpError(400, "n must be a whole number");
+    }
+    if (req.has_param("format")) format = req.get_param_value("format");
+    if (n < 2 || n > 1000) throw HttpError(400, "n must be in [2, 1000]");
+    if (format != "obj" && format != "ply") throw HttpError(400, "format must be obj or ply");
+    struct Stream {
+      long next = 0;
+      std::vector<Color> cs, ct;
+    };
+    auto st = std::make_shared<Stream>();
+    std::tie(st->cs, st->ct) = morph_colors(*r->metamesh, r->source->loaded.mesh, r->target->loaded.mesh);
+    const fs::path tmp = work_dir / ("frames-" + std::to_string(reinterpret_cast<std::uintptr_t>(st.get())));
+    res.set_header("Content-Disposition", "attachment; filename=\"frames.tar\"");
+    res.set_chunked_content_provider("application/x-tar", [this, r, st, n, format, tmp](std::size_t, httplib::DataSink& sink) {
+      if (st->next == n) {
+        const std::string end(1024, '\0');
+        sink.write(end.data(), end.size());
+        sink.done();
+        return true;
+      }
+      const long k = st->next++;
+      PolygonSoup soup;
+      soup.format = format;
+      const std::vector<double> theta =
+          vertex_theta(*r->metamesh, r->source->loaded.mesh, r->schedule, r->spatial ? &*r->spatial : nullptr, double(k) / double(n - 1));
+      soup.positions = morph_positions(*r->metamesh, theta);
+      if (!st->cs.empty()) soup.colors = blend_colors(st->cs, st->ct, theta);
+      soup.triangles = r->metamesh->faces;
+      soup.face_line.assign(soup.triangles.size(), 0);
+      char name[40];
+      std::snprintf(name, sizeof name, "frame_%04ld.%s", k, format.c_str());
+      const fs::path file = tmp.string() + "." + format;
+      std::string data;
+      try {
+        write_soup(soup, file);
+        data = read_file(file);
+      } catch (const std::exception& e) {
+        log(std::string("frames: ") + e.what());
+        return false;
+      }
+      std::error_code ec;
+      fs::remove(file, ec);
+      const std::string header = tar_header(name, data.size());
+      sink.write(header.data(), header.size());
+      sink.write(data.data(), data.size());
+      const std::string pad((512 - data.size() % 512) % 512, '\0');
+      if (!pad.empty()) sink.write(pad.data(), pad.size());
+      return true;
+    });
+  }
+
+  // ---- routing ---------------------------------------------------------------------------------
+
+  using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
+
+  // Every API handler answers errors as {"error": message} with the right status; the server keeps running.
+  httplib::Server::Handler guarded(Handler h) {
+    return [this, h = std::move(h)](const httplib::Request& req, httplib::Response& res) {
+      auto fail = [&](int status, const std::string& message) {
+        res.status = status;
+        res.set_content(json{{"error", message}}.dump(), "application/json");
+        if (status >= 500) log(req.method + " " + req.path + ": " + message);
+      };
+      try {
+        h(req, res);
+      } catch (const HttpError& e) {
+        fail(e.status, e.what());
+      } catch (const InputError& e) {
+        fail(400, e.what());
+      } catch (const TopologyError& e) {
+        fail(400, e.what());
+      } catch (const std::bad_alloc&) {
+        fail(500, "out of memory");
+      } catch (const std::exception& e) {
+        fail(500, std::string("internal error: ") + e.what());
+      }
+    };
+  }
+
+  void routes() {
+    http.set_payload_max_length(options.max_upload_bytes);
+    http.Get("/favicon.ico", [](const httplib::Request&, httplib::Response& res) { res.status = 204; });
+    for (const Asset& a : web_assets()) {
+      const std::string type = std::string(a.content_type) + "; charset=utf-8";
+      http.Get(std::string(a.url), [a, type](const httplib::Request&, httplib::Response& res) {
+        res.set_content(a.data.data(), a.data.size(), type.c_str());
+        res.set_header("Cache-Control", "no-cache");
+      });
+    }
+    http.Get("/api/state", guarded([this](const httplib::Request&, httplib::Response& res) {
+               std::lock_guard lock(mutex);
+               res.set_content(state_json().dump(), "application/json");
+             }));
+    http.Put(R"(/api/mesh/(\w+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
+               upload(req, res, side_index(req.matches[1]));
+             }));
+    http.Get(R"(/api/mesh/(\w+)/geometry)", guarded([this](const httplib::Request& req, httplib::Response& res) {
+               geometry(res, side_index(req.matches[1]));
+             }));
+    http.Get("/api/features", guarded([this](const httplib::Request&, httplib::Response& res) {
+               std::lock_guard lock(mutex);
+               res.set_content(json{{"features", features}}.dump(), "application/json");
+             }));
+    http.Put("/api/features", guarded([this](const httplib::Request& req, httplib::Response& res) { put_features(req, res); }));
+    http.Post("/api/path", guarded([this](const httplib::Request& req, httplib::Response& res) { path(req, res); }));
+    http.Post("/api/morph", guarded([this](const httplib::Request& req, httplib::Response& res) { start_morph(req, res); }));
+    http.Get("/api/job", guarded([this](const httplib::Request&, httplib::Response& res) {
+               std::lock_guard lock(mutex);
+               res.set_content(json{{"job", job_json()}, {"result", result_json()}}.dump(), "application/json");
+             }));
+    http.Post("/api/job/cancel", guarded([this](const httplib::Request&, httplib::Response& res) { cancel_job(res); }));
+    http.Get("/api/result/morph.glb", guarded([this](const httplib::Request&, httplib::Response& res) {
+               const auto r = current_result();
+               serve_file(res, r->glb, "model/gltf-binary", fs::path(r->source->name).stem().string() + "-" + fs::path(r->target->name).stem().string() + ".glb");
+             }));
+    http.Get("/api/result/metamesh.ply", guarded([this](const httplib::Request&, httplib::Response& res) {
+               const auto r = current_result();
+               serve_file(res, r->ply, "application/octet-stream", "metamesh.ply");
+             }));
+    http.Get("/api/result/report.json", guarded([this](const httplib::Request&, httplib::Response& res) {
+               res.set_content(current_result()->report.dump(2), "application/json");
+             }));
+    http.Get("/api/result/base", guarded([this](const httplib::Request&, httplib::Response& res) {
+               res.set_content(current_result()->base.dump(), "application/json");
+             }));
+    http.Get("/api/result/frames.tar", guarded([this](const httplib::Request& req, httplib::Response& res) { frames(req, res); }));
+    http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+      if (!res.body.empty()) return;  // a handler's own error message
+      std::string message = res.status == 404 ? "no such resource: " + req.method + " " + req.path
+                            : res.status == 413 ? "the request is too large"
+                                                : "request failed (" + std::to_string(res.status) + ")";
+      res.set_content(json{{"error", message}}.dump(), "application/json");
+    });
+    http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+      if (req.path.rfind("/api/", 0) == 0 && req.path != "/api/job" && req.path != "/api/state")
+        log(req.method + " " + req.path + " " + std::to_string(res.status));
+    });
+  }
+};
+
+Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}
+
+Server::~Server() { stop(); }
+
+int Server::bind() {
+  Impl& s = *impl_;
+  int port = s.options.port;
+  if (port == 0) port = s.http.bind_to_any_port(s.options.host);
+  else if (!s.http.bind_to_port(s.options.host, port)) port = -1;
+  if (port <= 0) throw IoError("cannot listen on " + s.options.host + ":" + std::to_string(s.options.port) + " (in use? try --port 0 for a free one)");
+  return port;
+}
+
+void Server::listen() { impl_->http.listen_after_bind(); }
+
+void Server::stop() {
+  impl_->cancel = true;
+  impl_->http.stop();
+}
+
+}  // namespace meshmorph::serve

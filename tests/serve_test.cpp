@@ -1,0 +1,364 @@
+// The editor's API against the real server (in process, on a free port): assets, meshes, features,
+// paths, the morph job (progress, 409 while running, cancel), results (.glb, metamesh PLY that
+// certifies, frames tar, base domains), every bad-request class, and concurrent requests.
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "meshmorph/errors.h"
+#include "meshmorph/io/file.h"
+#include "meshmorph/metamesh/certificate.h"
+#include "meshmorph/metamesh/metamesh_io.h"
+#include "remeshed.h"
+#include "server.h"
+#include "test_meshes.h"
+
+namespace meshmorph {
+namespace {
+
+using json = nlohmann::json;
+namespace fs = std::filesystem;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+std::string example_features() { return (fs::path(MESHMORPH_SOURCE_DIR) / "examples/sphere-cow.features.json").string(); }
+
+// A server on a free port, listening on its own thread.
+class Running {
+ public:
+  explicit Running(serve::ServerOptions o) {
+    o.port = 0;
+    o.quiet = true;
+    server_ = std::make_unique<serve::Server>(o);
+    port_ = server_->bind();
+    thread_ = std::thread([this] { server_->listen(); });
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
+    client_->set_read_timeout(120, 0);
+  }
+  ~Running() {
+    server_->stop();
+    thread_.join();
+  }
+  httplib::Client& client() { return *client_; }
+  int port() const { return port_; }
+
+  json get(const std::string& path, int expect = 200) {
+    auto r = client_->Get(path.c_str());
+    EXPECT_TRUE(r) << path;
+    if (!r) return {};
+    EXPECT_EQ(r->status, expect) << path << ": " << r->body;
+    return json::parse(r->body);
+  }
+  json send(const std::string& method, const std::string& path, const std::string& body, int expect) {
+    httplib::Result r = method == "PUT" ? client_->Put(path.c_str(), body, "application/json") : client_->Post(path.c_str(), body, "application/json");
+    EXPECT_TRUE(r) << path;
+    if (!r) return {};
+    EXPECT_EQ(r->status, expect) << method << " " << path << ": " << r->body;
+    return json::parse(r->body);
+  }
+  json wait_for_job(double seconds = 120) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (;;) {
+      json j = get("/api/job");
+      if (j["job"]["state"] != "running") return j;
+      if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > seconds) {
+        ADD_FAILURE() << "the job did not finish in " << seconds << " s";
+        return j;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+
+ private:
+  std::unique_ptr<serve::Server> server_;
+  int port_ = 0;
+  std::thread thread_;
+  std::unique_ptr<httplib::Client> client_;
+};
+
+serve::ServerOptions sphere_cow() {
+  serve::ServerOptions o;
+  o.source = test::data_mesh("sphere.off").string();
+  o.target = test::data_mesh("cow.off").string();
+  o.features = example_features();
+  return o;
+}
+
+TEST(Serve, PageAndThreeJsAreEmbedded) {
+  Running s({});
+  auto page = s.client().Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_EQ(page->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  EXPECT_NE(page->body.find("importmap"), std::string::npos);
+  EXPECT_EQ(page->body, slurp(fs::path(MESHMORPH_SOURCE_DIR) / "web/index.html"));
+  auto three = s.client().Get("/three/build/three.module.js");
+  ASSERT_TRUE(three);
+  EXPECT_EQ(three->get_header_value("Content-Type"), "text/javascript; charset=utf-8");
+  EXPECT_GT(three->body.size(), 100000u);
+  for (const char* p : {"/app.js", "/style.css", "/three/build/three.core.js", "/three/examples/jsm/controls/OrbitControls.js",
+                        "/three/examples/jsm/loaders/GLTFLoader.js", "/three/LICENSE"}) {
+    auto r = s.client().Get(p);
+    ASSERT_TRUE(r) << p;
+    EXPECT_EQ(r->status, 200) << p;
+  }
+  // Nothing else is served: no file system behind the page.
+  for (const char* p : {"/../../etc/passwd", "/etc/passwd", "/three/package.json", "/web/index.html", "/api/nothing"}) {
+    auto r = s.client().Get(p);
+    ASSERT_TRUE(r) << p;
+    EXPECT_EQ(r->status, 404) << p;
+    EXPECT_TRUE(json::parse(r->body).contains("error")) << p;
+  }
+}
+
+TEST(Serve, StateGeometryAndDiagnosisOfCommandLineMeshes) {
+  Running s(sphere_cow());
+  const json st = s.get("/api/state");
+  EXPECT_EQ(st["source"]["name"], "sphere.off");
+  EXPECT_EQ(st["target"]["name"], "cow.off");
+  EXPECT_EQ(st["morphable"]["ok"], true);
+  EXPECT_EQ(st["features"]["points"].size(), 2u);
+  EXPECT_EQ(st["job"]["state"], "idle");
+  EXPECT_TRUE(st["result"].is_null());
+  const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));
+  EXPECT_EQ(st["target"]["faces"], cow.mesh.topology.n_faces());
+  EXPECT_EQ(st["target"]["diagnosis"]["genus"], 0);
+
+  auto g = s.client().Get("/api/mesh/target/geometry");
+  ASSERT_TRUE(g);
+  const std::size_t nv = cow.mesh.positions.size(), nf = cow.mesh.topology.n_faces();
+  ASSERT_EQ(g->body.size(), 12 + 12 * nv + 12 * nf + 4 * nv);
+  EXPECT_EQ(g->body.substr(0, 4), "MMG1");
+  std::uint32_t header[2];
+  std::memcpy(header, g->body.data() + 4, 8);
+  EXPECT_EQ(header[0], nv);
+  EXPECT_EQ(header[1], nf);
+  // Every triangle index is a vertex; positions are the mesh's (as float).
+  const auto* tri = reinterpret_cast<const std::uint32_t*>(g->body.data() + 12 + 12 * nv);
+  for (std::size_t i = 0; i < 3 * nf; ++i) ASSERT_LT(tri[i], nv);
+  const auto* pos = reinterpret_cast<const float*>(g->body.data() + 12);
+  EXPECT_FLOAT_EQ(pos[3 * 7 + 1], float(cow.mesh.positions[7].y));
+}
+
+TEST(Serve, UploadsAndEveryBadUpload) {
+  serve::ServerOptions o;
+  o.max_upload_bytes = 200'000;
+  o.max_faces = 1000;
+  Running s(o);
+  const std::string sphere = slurp(test::data_mesh("sphere.off")), cow = slurp(test::data_mesh("cow.off"));
+  auto put = [&](const std::string& path, const std::string& body) { return s.client().Put(path.c_str(), body, "application/octet-stream"); };
+
+  auto r = put("/api/mesh/source?name=..%2F..%2Fsphere.off", sphere);  // a path is cut to its file name
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(json::parse(r->body)["source"]["name"], "sphere.off");
+
+  struct Bad {
+    std::string path, body;
+    int status;
+    std::string says;
+  };
+  const std::vector<Bad> bad = {
+      {"/api/mesh/source", sphere, 400, "file name"},
+      {"/api/mesh/source?name=sphere.xyz", sphere, 400, "sphere.xyz"},
+      {"/api/mesh/source?name=empty.off", "", 400, "empty"},
+      {"/api/mesh/source?name=broken.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n", 400, "broken.off"},
+      {"/api/mesh/middle?name=sphere.off", sphere, 404, "unknown side"},
+      {"/api/mesh/target?name=big.off", std::string(300'000, ' '), 413, "too large"},
+      {"/api/mesh/target?name=cow.off", cow, 400, "faces"},
+  };
+  for (const Bad& b : bad) {
+    auto x = put(b.path, b.body);
+    ASSERT_TRUE(x) << b.path;
+    EXPECT_EQ(x->status, b.status) << b.path << ": " << x->body;
+    const std::string msg = json::parse(x->body)["error"];
+    EXPECT_NE(msg.find(b.says), std::string::npos) << b.path << ": " << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << "one line: " << msg;
+  }
+  // The refusals changed nothing.
+  const json st = s.get("/api/state");
+  EXPECT_EQ(st["source"]["name"], "sphere.off");
+  EXPECT_TRUE(st["target"].is_null());
+  EXPECT_EQ(st["morphable"]["ok"], false);
+}
+
+TEST(Serve, FeaturesAreValidatedAndARefusalChangesNothing) {
+  Running s(sphere_cow());
+  const json before = s.get("/api/features");
+  json three = before["features"];
+  three["points"].push_back({{"name", "eye"}, {"source", 70}, {"target", 1662}});
+  EXPECT_EQ(s.send("PUT", "/api/features", three.dump(), 200)["features"]["points"].size(), 3u);
+
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"{\"points\": [", "malformed JSON"},
+      {R"({"points": [{"source": 99999, "target": 1}]})", "out of range"},
+      {R"({"points": [{"source": 1, "target": 1}], "curves": []})", "unknown key"},
+      {R"({"points": [{"name": "a", "source": 1, "target": 1}, {"name": "b", "source": 1, "target": 2}]})", "b"},
+      {R"({"lines": [{"name": "cut", "source": [0, 100], "target": [0, 1]}]})", "cut"},
+      {R"([1, 2])", "JSON object"},
+  };
+  for (const auto& [body, says] : bad) {
+    const json e = s.send("PUT", "/api/features", body, 400);
+    EXPECT_NE(e["error"].get<std::string>().find(says), std::string::npos) << body << ": " << e["error"];
+  }
+  EXPECT_EQ(s.get("/api/features")["features"], three);
+}
+
+TEST(Serve, PathsFollowMeshEdges) {
+  Running s(sphere_cow());
+  const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));
+  const json p = s.send("POST", "/api/path", R"({"side": "target", "from": 1156, "to": 2334})", 200)["path"];
+  ASSERT_GE(p.size(), 3u);
+  EXPECT_EQ(p.front(), 1156);
+  EXPECT_EQ(p.back(), 2334);
+  const auto ids = mesh_vertex_ids(cow.mesh);
+  for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+    const Vertex a(std::uint32_t(ids[p[i].get<std::size_t>()])), b(std::uint32_t(ids[p[i + 1].get<std::size_t>()]));
+    bool edge = false;
+    cow.mesh.topology.for_each_outgoing(a, [&](Halfedge h) { edge = edge || cow.mesh.topology.to_vertex(h) == b; });
+    EXPECT_TRUE(edge) << p[i] << " - " << p[i + 1];
+  }
+  // The path feeds a feature line the server accepts.
+  json f = s.get("/api/features")["features"];
+  f["lines"] = json::array({{{"name", "back"}, {"source", {0, 1}}, {"target", p}}});
+  f["lines"][0]["source"] = s.send("POST", "/api/path", R"({"side": "source", "from": 0, "to": 20})", 200)["path"];
+  s.send("PUT", "/api/features", f.dump(), 200);
+
+  EXPECT_NE(s.send("POST", "/api/path", R"({"side": "target", "from": 1, "to": 999999})", 400)["error"].get<std::string>().find("999999"),
+            std::string::npos);
+  s.send("POST", "/api/path", R"({"side": "left", "from": 1, "to": 2})", 404);
+  s.send("POST", "/api/path", R"({"side": "target", "from": "a", "to": 2})", 400);
+  s.send("POST", "/api/path", "not json", 400);
+}
+
+TEST(Serve, MorphJobResultsCertifyAndDownload) {
+  Running s(sphere_cow());
+  EXPECT_EQ(s.get("/api/result/morph.glb", 404).count("error"), 1u);
+  const json started = s.send("POST", "/api/morph", R"({"schedule": "cosine", "duration": 3})", 202);
+  EXPECT_EQ(started["job"]["state"], "running");
+  const json done = s.wait_for_job();
+  ASSERT_EQ(done["job"]["state"], "done") << done.dump();
+  EXPECT_EQ(done["job"]["fraction"], 1.0);
+  const json& report = done["result"]["report"];
+  EXPECT_EQ(report["certificate"]["holds"], true);
+  EXPECT_EQ(report["schedule"], "cosine");
+  EXPECT_GT(report["metamesh"]["faces"].get<std::size_t>(), 5804u);
+
+  auto glb = s.client().Get("/api/result/morph.glb");
+  ASSERT_TRUE(glb);
+  EXPECT_EQ(glb->get_header_value("Content-Type"), "model/gltf-binary");
+  EXPECT_EQ(glb->body.substr(0, 4), "glTF");
+  auto ply = s.client().Get("/api/result/metamesh.ply");
+  ASSERT_TRUE(ply);
+  const fs::path dir = test::temp_dir();
+  write_atomically(dir / "serve-metamesh.ply", [&](std::ostream& out) { out << ply->body; });
+  const LoadedMesh sphere = load_mesh(test::data_mesh("sphere.off")), cow = load_mesh(test::data_mesh("cow.off"));
+  const Metamesh m = read_metamesh_ply(dir / "serve-metamesh.ply", sphere.mesh, cow.mesh);
+  EXPECT_EQ(m.faces.size(), report["metamesh"]["faces"].get<std::size_t>());
+  EXPECT_TRUE(certify(sphere.mesh, cow.mesh, m).holds());
+
+  // Frames: a tar of n OBJ files.
+  auto tar = s.client().Get("/api/result/frames.tar?n=3&format=obj");
+  ASSERT_TRUE(tar);
+  ASSERT_EQ(tar->status, 200);
+  std::vector<std::string> names;
+  for (std::size_t at = 0; at + 512 <= tar->body.size();) {
+    const std::string name = tar->body.substr(at, 100).c_str();
+    if (name.empty()) break;
+    names.push_back(name);
+    const std::size_t size = std::stoull(tar->body.substr(at + 124, 11), nullptr, 8);
+    const std::string obj = tar->body.substr(at + 512, size);
+    std::size_t vertices = 0;
+    for (std::size_t i = 0; (i = obj.find("\nv ", i)) != std::string::npos; ++i) ++vertices;
+    EXPECT_EQ(vertices, m.source_position.size()) << name;
+    at += 512 + (size + 511) / 512 * 512;
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"frame_0000.obj", "frame_0001.obj", "frame_0002.obj"}));
+  s.get("/api/result/frames.tar?n=1", 400);
+  s.get("/api/result/frames.tar?n=3&format=stl", 400);
+
+  const json base = s.get("/api/result/base");
+  EXPECT_EQ(base["flipped"], 0);
+  EXPECT_EQ(base["source_base"]["faces"].size() % 3, 0u);
+  EXPECT_EQ(base["target_paths"].size(), base["source_base"]["faces"].size() / 2);  // E = 3F/2 on a closed surface
+  EXPECT_EQ(s.get("/api/result/report.json")["certificate"]["holds"], true);
+}
+
+TEST(Serve, BadMorphRequests) {
+  Running s(sphere_cow());
+  for (const char* body : {R"({"schedule": "bouncy"})", R"({"duration": -1})", R"({"base_size": -4})", R"({"spatial": {"vertices": [1, 2], "weights": [1]}})",
+                           R"({"spatial": {"vertices": [99999], "weights": [1]}})", R"({"spatial": {"vertices": [1], "weights": [2]}})",
+                           R"({"spatial": {"vertices": [1], "weights": [1], "lead": 1.5}})", R"({"schedule": 3})", "[1"}) {
+    const json e = s.send("POST", "/api/morph", body, 400);
+    EXPECT_FALSE(e["error"].get<std::string>().empty()) << body;
+  }
+  EXPECT_EQ(s.get("/api/job")["job"]["state"], "idle");
+  Running empty({});
+  EXPECT_NE(empty.send("POST", "/api/morph", "{}", 400)["error"].get<std::string>().find("load a source"), std::string::npos);
+  // Meshes that cannot be morphed: a torus and a sphere.
+  serve::ServerOptions o;
+  o.source = test::data_mesh("knot1.off").string();
+  o.target = test::data_mesh("sphere.off").string();
+  Running mismatch(o);
+  EXPECT_EQ(mismatch.get("/api/state")["morphable"]["ok"], false);
+  EXPECT_NE(mismatch.send("POST", "/api/morph", "{}", 400)["error"].get<std::string>().find("genus"), std::string::npos);
+}
+
+TEST(Serve, CancelAConflictAndConcurrentRequestsLeaveAWorkingServer) {
+  serve::ServerOptions o;
+  o.source = test::data_mesh("bunny00.off").string();
+  o.target = test::remeshed("bunny00.off", 60000).string();
+  Running s(o);
+  s.send("POST", "/api/morph", "{}", 202);
+  s.send("POST", "/api/morph", "{}", 409);  // one at a time
+
+  // Meanwhile, state, geometry and feature requests from several threads.
+  std::atomic<int> failures{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      httplib::Client c("127.0.0.1", s.port());
+      for (int i = 0; i < 20; ++i) {
+        auto r = (t % 2) ? c.Get("/api/state") : c.Put("/api/features", R"({"points": [{"source": 5, "target": 5}]})", "application/json");
+        if (!r || r->status != 200) ++failures;
+      }
+    });
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(failures, 0);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  s.send("POST", "/api/job/cancel", "", 200);
+  const json j = s.wait_for_job(30);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(j["job"]["state"], "cancelled");
+  EXPECT_LT(seconds, 5.0) << "a cancel takes effect within a stage";
+  EXPECT_TRUE(j["result"].is_null());
+  EXPECT_EQ(s.get("/api/features")["features"]["points"].size(), 1u);
+  // The server still works: a new job can start (and be cancelled again).
+  s.send("POST", "/api/morph", "{}", 202);
+  s.send("POST", "/api/job/cancel", "", 200);
+  EXPECT_EQ(s.wait_for_job(30)["job"]["state"], "cancelled");
+}
+
+TEST(Serve, BadCommandLineInputIsAnInputError) {
+  serve::ServerOptions o;
+  o.source = test::data_mesh("sphere.off").string();
+  o.target = test::data_mesh("cow.off").string();
+  o.features = (test::temp_dir() / "serve-bad.features.json").string();
+  write_atomically(o.features, [](std::ostream& out) { out << "{\"points\": [{\"source\": 1,\n \"target\": 99999}]}\n"; });
+  EXPECT_THROW(serve::Server server(o), InputError);
+  o.features.clear();
+  o.source = "/nonexistent/mesh.off";
+  EXPECT_THROW(serve::Server server(o), InputError);
+}
+
+}  // namespace
+}  // namespace meshmorph

@@ -1,0 +1,632 @@
+// The meshmorph editor: two views to pair features on, a third to preview the morph. Talks to the
+// JSON API of `meshmorph serve` (docs/editor.md). The page's state is in `state` (also
+// window.meshmorph, which the browser test reads).
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  server: null,                       // last GET /api/state
+  features: { points: [], lines: [] },
+  pending: { source: null, target: null },        // point mode: the half of a pair picked so far
+  pendingLine: { source: [], target: [], done: { source: false, target: false } },
+  selected: null,                     // { kind: 'points'|'lines', index }
+  paint: new Map(),                   // source file vertex id -> weight in (0, 1]
+  job: null,
+  result: null,                       // { job, report }
+  morph: { loaded: false, time: 0, influences: [] },
+  errors: [],
+};
+window.meshmorph = state;
+
+// ---- API ------------------------------------------------------------------------------------------
+
+async function api(method, path, body, raw = false) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    if (body instanceof Blob || body instanceof ArrayBuffer) init.body = body;
+    else { init.body = JSON.stringify(body); init.headers['Content-Type'] = 'application/json'; }
+  } else if (method !== 'GET') init.body = '';
+  const r = await fetch(path, init);
+  if (!r.ok) {
+    let msg = `${method} ${path}: ${r.status}`;
+    try { msg = (await r.json()).error || msg; } catch (e) { /* not JSON */ }
+    throw new Error(msg);
+  }
+  return raw ? r.arrayBuffer() : r.json();
+}
+
+function say(text, error = false) {
+  const m = $('message');
+  m.textContent = text;
+  m.classList.toggle('error', error);
+  if (error) state.errors.push(text);
+}
+
+// ---- views --------------------------------------------------------------------------------------
+
+class View {
+  constructor(id) {
+    this.id = id;
+    this.section = $(`view-${id}`);
+    this.canvas = this.section.querySelector('canvas');
+    this.labels = this.section.querySelector('.labels');
+    this.renderer = new THREE.WebGLRenderer({ canvas: this.canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(window.devicePixelRatio);
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(0x111318);
+    this.camera = new THREE.PerspectiveCamera(40, 1, 0.001, 1000);
+    this.camera.position.set(0, 0, 3);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x445566, 1.6));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+    sun.position.set(1, 2, 3);
+    this.camera.add(sun);
+    this.scene.add(this.camera);
+    this.controls = new OrbitControls(this.camera, this.canvas);
+    this.controls.enableDamping = false;
+    this.mesh = null;
+    this.overlay = new THREE.Group();   // features
+    this.base = new THREE.Group();      // base domain drawings
+    this.scene.add(this.overlay, this.base);
+    this.center = new THREE.Vector3();
+    this.diag = 1;
+    this.labelItems = [];
+    new ResizeObserver(() => this.resize()).observe(this.canvas.parentElement);
+    this.resize();
+  }
+
+  resize() {
+    const box = this.canvas.parentElement;
+    const w = Math.max(1, box.clientWidth), h = Math.max(1, box.clientHeight);
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  frame(object) {
+    const box = new THREE.Box3().setFromObject(object);
+    box.getCenter(this.center);
+    this.diag = box.getSize(new THREE.Vector3()).length() || 1;
+    this.controls.target.copy(this.center);
+    this.camera.near = this.diag / 1000;
+    this.camera.far = this.diag * 100;
+    this.camera.position.copy(this.center).add(new THREE.Vector3(0, 0, 1.6 * this.diag));
+    this.camera.updateProjectionMatrix();
+    this.controls.update();
+  }
+
+  setMesh(mesh) {
+    if (this.mesh) {
+      this.scene.remove(this.mesh);
+      this.mesh.traverse((o) => { if (o.geometry) o.geometry.dispose(); });
+    }
+    this.mesh = mesh;
+    this.scene.add(mesh);
+    this.frame(mesh);
+  }
+
+  // The vertex nearest to where a click hit the mesh (in the geometry's order), or null.
+  pick(event) {
+    if (!this.mesh) return null;
+    const r = this.canvas.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((event.clientX - r.left) / r.width) * 2 - 1, -((event.clientY - r.top) / r.height) * 2 + 1);
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, this.camera);
+    const hit = ray.intersectObject(this.mesh, false)[0];
+    if (!hit || !hit.face) return null;
+    const pos = this.mesh.geometry.attributes.position;
+    let best = null, bestD = Infinity;
+    for (const v of [hit.face.a, hit.face.b, hit.face.c]) {
+      const d = new THREE.Vector3().fromBufferAttribute(pos, v).applyMatrix4(this.mesh.matrixWorld).distanceTo(hit.point);
+      if (d < bestD) { bestD = d; best = v; }
+    }
+    return { vertex: best, point: hit.point };
+  }
+
+  drawLabels() {
+    const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
+    for (const { el, position } of this.labelItems) {
+      const p = position.clone().project(this.camera);
+      const visible = p.z < 1 && Math.abs(p.x) <= 1 && Math.abs(p.y) <= 1;
+      el.style.display = visible ? '' : 'none';
+      el.style.left = `${(p.x * 0.5 + 0.5) * w}px`;
+      el.style.top = `${(-p.y * 0.5 + 0.5) * h}px`;
+    }
+  }
+
+  render() {
+    this.renderer.render(this.scene, this.camera);
+    this.drawLabels();
+  }
+}
+
+const views = { source: new View('source'), target: new View('target'), morph: new View('morph') };
+const sides = ['source', 'target'];
+const geometry = { source: null, target: null };  // { positions, faces, fileIds, index: Map(fileId -> vertex) }
+
+// Linked cameras: the same view direction and relative distance, each around its own mesh.
+let syncing = false;
+for (const a of Object.keys(views)) {
+  views[a].controls.addEventListener('change', () => {
+    if (syncing || !$('link-cameras').checked) return;
+    syncing = true;
+    const va = views[a];
+    const offset = va.camera.position.clone().sub(va.controls.target).divideScalar(va.diag);
+    for (const b of Object.keys(views)) {
+      if (b === a) continue;
+      const vb = views[b];
+      vb.camera.position.copy(vb.controls.target).add(offset.clone().multiplyScalar(vb.diag));
+      vb.camera.up.copy(va.camera.up);
+      vb.controls.update();
+    }
+    syncing = false;
+  });
+}
+
+function animate() {
+  requestAnimationFrame(animate);
+  if (player.playing) player.step();
+  for (const v of Object.values(views)) v.render();
+}
+
+// ---- meshes -------------------------------------------------------------------------------------
+
+async function loadGeometry(side) {
+  const buf = await api('GET', `/api/mesh/${side}/geometry`, undefined, true);
+  const dv = new DataView(buf);
+  const magic = String.fromCharCode(...new Uint8Array(buf, 0, 4));
+  if (magic !== 'MMG1') throw new Error(`${side}: unexpected geometry format`);
+  const nv = dv.getUint32(4, true), nf = dv.getUint32(8, true);
+  const positions = new Float32Array(buf, 12, 3 * nv);
+  const faces = new Uint32Array(buf, 12 + 12 * nv, 3 * nf);
+  const fileIds = new Uint32Array(buf, 12 + 12 * nv + 12 * nf, nv);
+  const index = new Map();
+  fileIds.forEach((id, v) => index.set(id, v));
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(positions, 3));
+  g.setIndex(new THREE.BufferAttribute(faces, 1));
+  g.computeVertexNormals();
+  const colors = new Float32Array(3 * nv).fill(0.75);
+  g.setAttribute('color', new THREE.BufferAttribute(colors, 3));
+  const mesh = new THREE.Mesh(g, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.7, metalness: 0.0, flatShading: false, side: THREE.DoubleSide }));
+  geometry[side] = { positions, faces, fileIds, index, nv };
+  views[side].setMesh(mesh);
+  if (side === 'source') paintColors();
+}
+
+function describe(side) {
+  const s = state.server && state.server[side];
+  if (!s) return 'not loaded';
+  const d = s.diagnosis;
+  const genus = d.genus === null || d.genus === undefined ? '?' : d.genus;
+  return `${s.name}: ${s.vertices} vertices, ${s.faces} faces, genus ${genus}, ${d.boundary_loops} boundary loops`;
+}
+
+function showServerState() {
+  const s = state.server;
+  const m = $('morphable');
+  m.textContent = s.morphable.ok ? 'morphable' : s.morphable.reason;
+  m.className = 'badge ' + (s.morphable.ok ? 'ok' : (s.source && s.target ? 'bad' : ''));
+  for (const side of sides) $(`info-${side}`).textContent = s[side] ? s[side].name : '';
+  $('diagnosis').textContent = sides.map((side) => {
+    const x = s[side];
+    const warn = x && x.warnings.length ? '\n  ' + x.warnings.join('\n  ') : '';
+    return `${side}: ${describe(side)}${warn}`;
+  }).join('\n');
+  $('compute').disabled = !s.morphable.ok || (state.job && state.job.state === 'running');
+}
+
+async function refresh() {
+  state.server = await api('GET', '/api/state');
+  state.features = state.server.features;
+  showServerState();
+  for (const side of sides) {
+    if (state.server[side] && (!geometry[side] || geometry[side].name !== state.server[side].name + state.server[side].faces)) {
+      await loadGeometry(side);
+      geometry[side].name = state.server[side].name + state.server[side].faces;
+    }
+  }
+  drawFeatures();
+  if (state.server.result && (!state.result || state.result.job !== state.server.result.job)) await showResult(state.server.result);
+}
+
+async function upload(side, file) {
+  say(`uploading ${file.name}…`);
+  const r = await api('PUT', `/api/mesh/${side}?name=${encodeURIComponent(file.name)}`, file);
+  geometry[side] = null;
+  await refresh();
+  say(`loaded ${file.name}` + (r.features_cleared ? ' (the features no longer fitted and were cleared)' : ''));
+}
+
+// ---- features -----------------------------------------------------------------------------------
+
+function vertexPosition(side, fileId) {
+  const g = geometry[side];
+  if (!g || !g.index.has(fileId)) return null;
+  const v = g.index.get(fileId);
+  return new THREE.Vector3(g.positions[3 * v], g.positions[3 * v + 1], g.positions[3 * v + 2]);
+}
+
+function marker(view, position, color, scale) {
+  const m = new THREE.Mesh(new THREE.SphereGeometry(view.diag * scale, 12, 8), new THREE.MeshBasicMaterial({ color, depthTest: true }));
+  m.position.copy(position);
+  view.overlay.add(m);
+}
+
+function label(view, position, text, cls) {
+  const el = document.createElement('span');
+  el.textContent = text;
+  el.className = cls;
+  view.labels.appendChild(el);
+  view.labelItems.push({ el, position });
+}
+
+function polyline(view, points, color) {
+  const g = new THREE.BufferGeometry().setFromPoints(points);
+  const l = new THREE.Line(g, new THREE.LineBasicMaterial({ color, depthTest: false }));
+  l.renderOrder = 2;
+  view.overlay.add(l);
+}
+
+function featureName(kind, i) {
+  const f = state.features[kind][i];
+  return f.name || `${kind === 'points' ? 'point' : 'line'} ${i + 1}`;
+}
+
+function drawFeatures() {
+  for (const side of sides) {
+    const view = views[side];
+    view.overlay.clear();
+    view.labels.replaceChildren();
+    view.labelItems = [];
+    if (!geometry[side]) continue;
+    state.features.points.forEach((p, i) => {
+      const pos = vertexPosition(side, p[side]);
+      if (!pos) return;
+      const sel = state.selected && state.selected.kind === 'points' && state.selected.index === i;
+      marker(view, pos, sel ? 0xffffff : 0xff3030, 0.008);
+      label(view, pos, featureName('points', i), 'point' + (sel ? ' selected' : ''));
+    });
+    state.features.lines.forEach((l, i) => {
+      const pts = l[side].map((id) => vertexPosition(side, id)).filter((p) => p);
+      const sel = state.selected && state.selected.kind === 'lines' && state.selected.index === i;
+      polyline(view, pts, sel ? 0xffffff : 0xffd000);
+      if (pts.length) {
+        marker(view, pts[0], 0xffd000, 0.006);
+        marker(view, pts[pts.length - 1], 0xffd000, 0.006);
+        label(view, pts[Math.floor(pts.length / 2)], featureName('lines', i), 'line' + (sel ? ' selected' : ''));
+      }
+    });
+    const pend = state.pending[side];
+    if (pend !== null) marker(view, vertexPosition(side, pend), 0xffa000, 0.01);
+    const pl = state.pendingLine[side];
+    if (pl.length) {
+      const pts = pl.map((id) => vertexPosition(side, id));
+      polyline(view, pts, 0xffa000);
+      marker(view, pts[0], 0xffa000, 0.007);
+    }
+  }
+  drawFeatureList();
+  const p = state.pending, pl = state.pendingLine;
+  $('pending').textContent =
+    p.source !== null ? `point: source ${p.source} picked; click its partner on the target` :
+    p.target !== null ? `point: target ${p.target} picked; click its partner on the source` :
+    pl.source.length || pl.target.length ? `line: source ${pl.source.length} vertices${pl.done.source ? ' (done)' : ''}, target ${pl.target.length}${pl.done.target ? ' (done)' : ''}` : '';
+  $('finish-line').disabled = !(mode() === 'line' && (pl.source.length >= 2 && !pl.done.source || pl.target.length >= 2 && !pl.done.target));
+}
+
+function drawFeatureList() {
+  const ol = $('feature-list');
+  ol.replaceChildren();
+  for (const kind of ['points', 'lines']) {
+    state.features[kind].forEach((f, i) => {
+      const li = document.createElement('li');
+      if (state.selected && state.selected.kind === kind && state.selected.index === i) li.className = 'selected';
+      const tag = document.createElement('span');
+      tag.className = `kind-${kind === 'points' ? 'point' : 'line'}`;
+      tag.textContent = kind === 'points' ? '● ' : '━ ';
+      const name = document.createElement('input');
+      name.value = f.name || '';
+      name.placeholder = featureName(kind, i);
+      name.addEventListener('focus', () => { state.selected = { kind, index: i }; drawFeatures(); name.focus(); });
+      name.addEventListener('change', () => { f.name = name.value; saveFeatures(); });
+      const ids = document.createElement('small');
+      ids.textContent = kind === 'points' ? ` ${f.source}↔${f.target} ` : ` ${f.source.length}↔${f.target.length} vertices `;
+      const del = document.createElement('button');
+      del.textContent = '✕';
+      del.title = 'delete';
+      del.addEventListener('click', () => { state.features[kind].splice(i, 1); state.selected = null; saveFeatures(); });
+      li.append(tag, name, ids, del);
+      ol.appendChild(li);
+    });
+  }
+}
+
+// PUT the features; on a refusal the server's copy is reloaded (nothing half-applied).
+async function saveFeatures() {
+  try {
+    const r = await api('PUT', '/api/features', state.features);
+    state.features = r.features;
+    say(`${state.features.points.length} feature points, ${state.features.lines.length} feature lines`);
+  } catch (e) {
+    say(e.message, true);
+    state.features = (await api('GET', '/api/features')).features;
+  }
+  drawFeatures();
+}
+
+function mode() { return document.querySelector('input[name=mode]:checked').value; }
+
+async function onPick(side, hit) {
+  const id = geometry[side].fileIds[hit.vertex];
+  const m = mode();
+  if (m === 'point') {
+    state.pending[side] = id;
+    if (state.pending.source !== null && state.pending.target !== null) {
+      state.features.points.push({ name: `point ${state.features.points.length + 1}`, source: state.pending.source, target: state.pending.target });
+      state.pending = { source: null, target: null };
+      await saveFeatures();
+    } else drawFeatures();
+  } else if (m === 'line') {
+    const pl = state.pendingLine;
+    if (pl.done[side]) { say(`the ${side} side of this line is finished; draw the other side`); return; }
+    const path = pl[side];
+    if (!path.length) path.push(id);
+    else if (path[path.length - 1] !== id) {
+      try {
+        const r = await api('POST', '/api/path', { side, from: path[path.length - 1], to: id });
+        path.push(...r.path.slice(1));
+      } catch (e) { say(e.message, true); }
+    }
+    drawFeatures();
+  } else if (m === 'move') {
+    if (!state.selected || state.selected.kind !== 'points') { say('select a feature point in the list first'); return; }
+    state.features.points[state.selected.index][side] = id;
+    await saveFeatures();
+  }
+}
+
+async function finishLineSide() {
+  const pl = state.pendingLine;
+  for (const side of sides) if (pl[side].length >= 2 && !pl.done[side]) { pl.done[side] = true; break; }
+  if (pl.done.source && pl.done.target) {
+    state.features.lines.push({ name: `line ${state.features.lines.length + 1}`, source: pl.source, target: pl.target });
+    state.pendingLine = { source: [], target: [], done: { source: false, target: false } };
+    await saveFeatures();
+  } else drawFeatures();
+}
+
+// ---- paint (spatial control) --------------------------------------------------------------------
+
+function paintColors() {
+  const g = geometry.source;
+  if (!g || !views.source.mesh) return;
+  const c = views.source.mesh.geometry.attributes.color;
+  for (let v = 0; v < g.nv; ++v) {
+    const w = state.paint.get(g.fileIds[v]) || 0;
+    c.setXYZ(v, 0.75 + 0.25 * w, 0.75 - 0.45 * w, 0.75 - 0.55 * w);
+  }
+  c.needsUpdate = true;
+}
+
+function paintAt(point) {
+  const g = geometry.source;
+  const r = Number($('brush').value) * views.source.diag;
+  const p = new THREE.Vector3();
+  for (let v = 0; v < g.nv; ++v) {
+    p.set(g.positions[3 * v], g.positions[3 * v + 1], g.positions[3 * v + 2]);
+    const d = p.distanceTo(point);
+    if (d >= r) continue;
+    const x = d / r, w = 1 - x * x * (3 - 2 * x);  // smooth falloff: a soft transition band
+    const id = g.fileIds[v];
+    state.paint.set(id, Math.max(state.paint.get(id) || 0, w));
+  }
+  paintColors();
+}
+
+// ---- interaction --------------------------------------------------------------------------------
+
+for (const side of sides) {
+  const view = views[side];
+  let down = null, painting = false;
+  view.canvas.addEventListener('pointerdown', (e) => {
+    down = { x: e.clientX, y: e.clientY };
+    if (side === 'source' && mode() === 'paint' && e.button === 0) {
+      const hit = view.pick(e);
+      if (hit) { painting = true; paintAt(hit.point); }
+    }
+  });
+  view.canvas.addEventListener('pointermove', (e) => {
+    if (!painting) return;
+    const hit = view.pick(e);
+    if (hit) paintAt(hit.point);
+  });
+  view.canvas.addEventListener('pointerup', (e) => {
+    const wasPainting = painting;
+    painting = false;
+    if (!down || wasPainting) return;
+    const moved = Math.hypot(e.clientX - down.x, e.clientY - down.y);
+    down = null;
+    if (moved > 4 || mode() === 'view' || mode() === 'paint') return;  // a drag orbits
+    const hit = view.pick(e);
+    if (hit) onPick(side, hit).catch((err) => say(err.message, true));
+  });
+}
+
+document.querySelectorAll('input[name=mode]').forEach((r) => r.addEventListener('change', () => {
+  views.source.controls.enabled = mode() !== 'paint';
+  state.pending = { source: null, target: null };
+  drawFeatures();
+}));
+
+for (const side of sides) {
+  $(`upload-${side}`).addEventListener('change', (e) => {
+    const f = e.target.files[0];
+    if (f) upload(side, f).catch((err) => say(err.message, true));
+    e.target.value = '';
+  });
+}
+$('finish-line').addEventListener('click', () => finishLineSide());
+$('load-features').addEventListener('change', async (e) => {
+  const f = e.target.files[0];
+  e.target.value = '';
+  if (!f) return;
+  try {
+    const json = JSON.parse(await f.text());
+    state.features = { points: json.points || [], lines: json.lines || [] };
+    await saveFeatures();
+  } catch (err) { say(`${f.name}: ${err.message}`, true); }
+});
+$('save-features').addEventListener('click', () => {
+  const blob = new Blob([JSON.stringify(state.features, null, 2) + '\n'], { type: 'application/json' });
+  const a = document.createElement('a');
+  a.href = URL.createObjectURL(blob);
+  a.download = 'features.json';
+  a.click();
+  URL.revokeObjectURL(a.href);
+});
+$('clear-paint').addEventListener('click', () => { state.paint.clear(); paintColors(); });
+window.addEventListener('keydown', (e) => {
+  if (e.key === 'Enter' && mode() === 'line') finishLineSide();
+  if (e.key === 'Escape') {
+    state.pending = { source: null, target: null };
+    state.pendingLine = { source: [], target: [], done: { source: false, target: false } };
+    drawFeatures();
+  }
+});
+
+// ---- compute and preview ------------------------------------------------------------------------
+
+async function compute() {
+  const body = { schedule: $('schedule').value };
+  if (state.paint.size) {
+    const vertices = [], weights = [];
+    for (const [id, w] of state.paint) { vertices.push(id); weights.push(Math.min(1, w)); }
+    body.spatial = { vertices, weights, lead: Number($('lead').value) };
+  }
+  try {
+    state.job = (await api('POST', '/api/morph', body)).job;
+  } catch (e) { say(e.message, true); return; }
+  $('compute').disabled = true;
+  $('cancel').disabled = false;
+  say('computing the morph…');
+  poll();
+}
+
+async function poll() {
+  let r;
+  try { r = await api('GET', '/api/job'); } catch (e) { say(e.message, true); setTimeout(poll, 1000); return; }
+  state.job = r.job;
+  $('progress').value = r.job.fraction;
+  $('stage').textContent = r.job.state === 'running' ? `${r.job.stage} (${r.job.seconds.toFixed(1)} s)` : r.job.state;
+  if (r.job.state === 'running') { setTimeout(poll, 200); return; }
+  $('cancel').disabled = true;
+  $('compute').disabled = !(state.server && state.server.morphable.ok);
+  if (r.job.state === 'done') say(`morph computed in ${r.job.seconds.toFixed(2)} s`);
+  else if (r.job.state === 'cancelled') say('cancelled');
+  else say(r.job.error, true);
+  if (r.result && (!state.result || state.result.job !== r.result.job)) await showResult(r.result);
+}
+
+const player = {
+  mixer: null, action: null, clip: null, playing: false, last: 0,
+  set(t) {
+    if (!this.action) return;
+    this.action.time = t * this.clip.duration;
+    this.mixer.update(0);
+    state.morph.time = t;
+    state.morph.influences = Array.from(morphMesh().morphTargetInfluences);
+    $('time').value = t;
+    $('time-label').textContent = `t = ${t.toFixed(2)}`;
+  },
+  play() {
+    this.playing = true;
+    this.last = performance.now();
+    if (state.morph.time >= 1) this.set(0);
+    $('play').textContent = 'Pause';
+  },
+  pause() { this.playing = false; $('play').textContent = 'Play'; },
+  step() {
+    const now = performance.now();
+    const t = Math.min(1, state.morph.time + (now - this.last) / 1000 / this.clip.duration);
+    this.last = now;
+    this.set(t);
+    if (t >= 1) this.pause();
+  },
+};
+
+function morphMesh() {
+  let found = null;
+  views.morph.mesh.traverse((o) => { if (!found && o.isMesh && o.morphTargetInfluences) found = o; });
+  return found;
+}
+
+async function showResult(result) {
+  state.result = result;
+  const cert = result.report.certificate;
+  const c = $('certificate');
+  c.textContent = cert.holds ? `certificate holds · ${result.report.metamesh.faces} faces` : `certificate fails: ${cert.failures[0] || ''}`;
+  c.className = cert.holds ? 'ok' : 'bad';
+  const buf = await api('GET', result.glb, undefined, true);
+  const gltf = await new GLTFLoader().parseAsync(buf, '');
+  const root = gltf.scene;
+  views.morph.setMesh(root);
+  const mesh = morphMesh();
+  mesh.material.side = THREE.DoubleSide;
+  mesh.material.wireframe = $('wireframe').checked;
+  player.mixer = new THREE.AnimationMixer(root);
+  player.clip = gltf.animations[0];
+  player.action = player.mixer.clipAction(player.clip);
+  player.action.setLoop(THREE.LoopOnce, 1);
+  player.action.clampWhenFinished = true;
+  player.action.play();
+  player.set(0);
+  state.morph.loaded = true;
+  for (const id of ['play', 'time']) $(id).disabled = false;
+  const links = { 'dl-glb': result.glb, 'dl-ply': result.metamesh, 'dl-frames': '/api/result/frames.tar?n=30', 'dl-report': '/api/result/report.json' };
+  for (const [id, href] of Object.entries(links)) { $(id).href = href; $(id).classList.remove('disabled'); }
+  if ($('show-base').checked) await showBase();
+}
+
+async function showBase() {
+  for (const side of sides) views[side].base.clear();
+  if (!$('show-base').checked || !state.result) return;
+  const b = await api('GET', '/api/result/base');
+  // Source: the coarsest level (base domain triangles on the base vertices) and its vertices.
+  const sp = b.source_base.positions, sf = b.source_base.faces;
+  const seg = [];
+  for (let i = 0; i < sf.length; i += 3)
+    for (let k = 0; k < 3; ++k) {
+      const a = sf[i + k], c = sf[i + (k + 1) % 3];
+      if (a < c) seg.push(sp[3 * a], sp[3 * a + 1], sp[3 * a + 2], sp[3 * c], sp[3 * c + 1], sp[3 * c + 2]);
+    }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(seg, 3));
+  views.source.base.add(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: 0x40c0ff })));
+  // Target: the source base edges as traced on the target (the paper's Fig. 9, right).
+  const color = b.flipped ? 0xff3030 : 0x40c0ff;
+  for (const path of b.target_paths) {
+    const lg = new THREE.BufferGeometry();
+    lg.setAttribute('position', new THREE.Float32BufferAttribute(path, 3));
+    views.target.base.add(new THREE.Line(lg, new THREE.LineBasicMaterial({ color })));
+  }
+  say(`base domain: ${sp.length / 3} vertices, ${sf.length / 3} faces; ${b.target_paths.length} base edges traced on the target; ${b.flipped} flipped`);
+}
+
+$('compute').addEventListener('click', () => compute());
+$('cancel').addEventListener('click', () => api('POST', '/api/job/cancel').catch((e) => say(e.message, true)));
+$('time').addEventListener('input', (e) => { player.pause(); player.set(Number(e.target.value)); });
+$('play').addEventListener('click', () => (player.playing ? player.pause() : player.play()));
+$('wireframe').addEventListener('change', (e) => { if (state.morph.loaded) morphMesh().material.wireframe = e.target.checked; });
+$('show-base').addEventListener('change', () => showBase().catch((e) => say(e.message, true)));
+
+// ---- start --------------------------------------------------------------------------------------
+
+animate();
+refresh().then(() => {
+  state.ready = true;
+  if (state.server.job.state === 'running') poll();
+  say(state.server.source && state.server.target ? 'pick feature pairs (mode: point), then Compute' : 'load a source and a target mesh');
+}).catch((e) => say(e.message, true));

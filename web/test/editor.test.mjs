@@ -1,0 +1,139 @@
+// End-to-end test of the editor in headless chromium (Debian's /usr/bin/chromium, driven by
+// playwright-core): start `meshmorph serve` on a free port with no meshes, upload two meshes in the
+// page, load a features file, add one more feature pair by clicking on the two canvases, compute,
+// move the slider, and check from the page's state and its pixels that the morph changed; then
+// download the .glb and the metamesh PLY and check them with the glTF validator and `meshmorph verify`.
+//
+// Usage: node editor.test.mjs --meshmorph BIN --source S --target T --features F --validator V.js
+//                              --out DIR [--screenshot PNG]
+import { chromium } from 'playwright-core';
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+
+const args = {};
+for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, '')] = process.argv[i + 1];
+for (const k of ['meshmorph', 'source', 'target', 'features', 'validator', 'out'])
+  if (!args[k]) { console.error(`editor test: missing --${k}`); process.exit(2); }
+fs.mkdirSync(args.out, { recursive: true });
+
+let failures = 0;
+function check(cond, what) {
+  console.log(`${cond ? 'ok  ' : 'FAIL'} ${what}`);
+  if (!cond) failures += 1;
+}
+
+// The server prints its URL on stdout.
+const server = spawn(args.meshmorph, ['serve', '--port', '0'], { stdio: ['ignore', 'pipe', 'pipe'] });
+let serverLog = '';
+server.stderr.on('data', (d) => { serverLog += d; });
+const url = await new Promise((resolve, reject) => {
+  let out = '';
+  server.stdout.on('data', (d) => {
+    out += d;
+    const m = out.match(/http:\/\/[^\s]+/);
+    if (m) resolve(m[0]);
+  });
+  server.on('exit', (code) => reject(new Error(`meshmorph serve exited with ${code}: ${serverLog}`)));
+  setTimeout(() => reject(new Error('meshmorph serve printed no URL in 10 s')), 10000);
+});
+
+const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', headless: true });
+try {
+  const page = await browser.newPage({ viewport: { width: 1500, height: 800 } });
+  const pageErrors = [];
+  page.on('pageerror', (e) => pageErrors.push(e.message));
+  page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
+  await page.goto(url);
+  await page.waitForFunction(() => window.meshmorph && window.meshmorph.ready, null, { timeout: 20000 });
+
+  // Load two meshes by upload.
+  await page.setInputFiles('#upload-source', args.source);
+  await page.waitForFunction(() => window.meshmorph.server && window.meshmorph.server.source, null, { timeout: 20000 });
+  await page.setInputFiles('#upload-target', args.target);
+  await page.waitForFunction(() => window.meshmorph.server && window.meshmorph.server.target && window.meshmorph.server.morphable.ok, null, { timeout: 20000 });
+  check(await page.textContent('#morphable') === 'morphable', 'the page says the pair can be morphed');
+
+  // Features from a file, then one more pair by clicking: point mode, the source canvas, then the target's.
+  await page.setInputFiles('#load-features', args.features);
+  const fileFeatures = JSON.parse(fs.readFileSync(args.features, 'utf8'));
+  await page.waitForFunction((n) => window.meshmorph.features.points.length === n, fileFeatures.points.length, { timeout: 10000 });
+  await page.check('input[name=mode][value=point]');
+  await page.click('#view-source canvas', { position: await canvasPoint(page, 'source', 0.5, 0.5) });
+  await page.waitForFunction(() => window.meshmorph.pending.source !== null, null, { timeout: 5000 });
+  await page.click('#view-target canvas', { position: await canvasPoint(page, 'target', 0.5, 0.5) });
+  await page.waitForFunction((n) => window.meshmorph.features.points.length === n, fileFeatures.points.length + 1, { timeout: 10000 });
+  const added = await page.evaluate(() => window.meshmorph.features.points.at(-1));
+  check(Number.isInteger(added.source) && Number.isInteger(added.target), `a feature pair was added by clicking (${added.source} -> ${added.target})`);
+  const onServer = await (await fetch(`${url}api/features`)).json();
+  check(onServer.features.points.length === fileFeatures.points.length + 1, 'the server has the new pair');
+  check(await page.locator('#view-source .labels span.point').count() === fileFeatures.points.length + 1, 'every feature point is labelled on the source');
+
+  // Compute; wait for the preview.
+  await page.click('#compute');
+  await page.waitForFunction(() => window.meshmorph.job && window.meshmorph.job.state !== 'running', null, { timeout: 180000 });
+  const job = await page.evaluate(() => window.meshmorph.job);
+  check(job.state === 'done', `the morph job is done (${job.state}${job.error ? ': ' + job.error : ''})`);
+  await page.waitForFunction(() => window.meshmorph.morph.loaded, null, { timeout: 30000 });
+  check((await page.textContent('#certificate')).startsWith('certificate holds'), 'the page shows that the certificate holds');
+
+  // The slider: t = 0 is the source, the far right end the target.
+  const pixels0 = await morphPixels(page);
+  const box = await page.locator('#time').boundingBox();
+  await page.mouse.click(box.x + box.width - 1, box.y + box.height / 2);
+  await page.waitForFunction(() => window.meshmorph.morph.time > 0.99, null, { timeout: 5000 });
+  const influences = await page.evaluate(() => window.meshmorph.morph.influences);
+  check(Math.abs(influences.reduce((a, b) => a + b, 0) - 1) < 1e-6, `at the end of the slider the morph target weights sum to 1 (${influences})`);
+  const pixels1 = await morphPixels(page);
+  let changed = 0;
+  for (let i = 0; i < pixels0.length; i += 4)
+    if (Math.abs(pixels0[i] - pixels1[i]) + Math.abs(pixels0[i + 1] - pixels1[i + 1]) + Math.abs(pixels0[i + 2] - pixels1[i + 2]) > 30) changed += 1;
+  const share = changed / (pixels0.length / 4);
+  check(share > 0.02, `the morph view changed between t = 0 and t = 1 (${(100 * share).toFixed(1)}% of the pixels)`);
+  await page.check('#show-base');
+  await page.waitForFunction(() => document.getElementById('message').textContent.startsWith('base domain'), null, { timeout: 10000 });
+  if (args.screenshot) await page.screenshot({ path: args.screenshot });
+
+  // Downloads: the .glb passes the validator, the metamesh passes `meshmorph verify`.
+  const glb = path.join(args.out, 'editor.glb'), ply = path.join(args.out, 'editor-metamesh.ply'), feat = path.join(args.out, 'editor-features.json');
+  fs.writeFileSync(glb, Buffer.from(await (await fetch(url + (await page.getAttribute('#dl-glb', 'href')).slice(1))).arrayBuffer()));
+  fs.writeFileSync(ply, Buffer.from(await (await fetch(url + (await page.getAttribute('#dl-ply', 'href')).slice(1))).arrayBuffer()));
+  fs.writeFileSync(feat, JSON.stringify(onServer.features));
+  let valid = false;
+  try { execFileSync('node', [args.validator, glb], { stdio: 'pipe' }); valid = true; } catch (e) { console.log(String(e.stdout)); }
+  check(valid, 'the downloaded .glb has no glTF validator errors or warnings');
+  let verified = false;
+  try {
+    execFileSync(args.meshmorph, ['verify', args.source, args.target, ply, '--features', feat], { stdio: 'pipe' });
+    verified = true;
+  } catch (e) { console.log(String(e.stdout), String(e.stderr)); }
+  check(verified, 'meshmorph verify accepts the downloaded metamesh');
+  check(pageErrors.length === 0, `no errors in the page (${pageErrors.join(' | ')})`);
+} finally {
+  await browser.close();
+  server.kill('SIGINT');
+}
+const code = await new Promise((resolve) => server.on('exit', (c, sig) => resolve(c ?? sig)));
+check(code === 0, `meshmorph serve stopped cleanly on SIGINT (${code})`);
+if (failures) console.log(serverLog);
+process.exit(failures ? 1 : 0);
+
+// A point on a view's canvas, as a share of its size.
+async function canvasPoint(page, view, fx, fy) {
+  const b = await page.locator(`#view-${view} canvas`).boundingBox();
+  return { x: Math.round(b.width * fx), y: Math.round(b.height * fy) };
+}
+
+// The morph view's pixels (RGBA), read back from its canvas after a render.
+async function morphPixels(page) {
+  return page.evaluate(async () => {
+    await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
+    const src = document.querySelector('#view-morph canvas');
+    const c = document.createElement('canvas');
+    c.width = src.width;
+    c.height = src.height;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(src, 0, 0);
+    return Array.from(ctx.getImageData(0, 0, c.width, c.height).data);
+  });
+}
