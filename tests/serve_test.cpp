@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "meshmorph/correspond/correspond.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/io/file.h"
 #include "meshmorph/metamesh/certificate.h"
@@ -292,11 +293,66 @@ TEST(Serve, MorphJobResultsCertifyAndDownload) {
   EXPECT_EQ(s.get("/api/result/report.json")["certificate"]["holds"], true);
 }
 
+TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
+  Running s(sphere_cow());
+  // Pins need a computed map of the current inputs.
+  s.send("PUT", "/api/pins", R"({"pins": [{"base_vertex": 0, "face": 0, "bary": [1, 0, 0]}]})", 409);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  json j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["kind"], "map");
+  EXPECT_FALSE(j["result"].contains("glb"));
+  s.get("/api/result/morph.glb", 404);  // the map only: no morph to download
+  const json base = s.get("/api/result/base");
+  const std::size_t nb = base["source_base"]["vertex_ids"].size();
+  ASSERT_GT(nb, 4u);
+  // A base vertex that is not a feature point (117 and 138 are), pinned half way from its image to
+  // the centre of the target face it lies in (a small move: the map stays close to the last one).
+  std::size_t b = 0;
+  while (base["source_base"]["vertex_ids"][b] == 117 || base["source_base"]["vertex_ids"][b] == 138) ++b;
+  const json& image = base["target_image_points"][b];
+  const std::uint32_t face = image["face"];
+  Vec3 w{image["bary"][0], image["bary"][1], image["bary"][2]};
+  w = 0.5 * w + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6};
+  const json pin = {{"pins", {{{"base_vertex", b}, {"face", face}, {"bary", {w.x, w.y, w.z}}}}}};
+  s.send("PUT", "/api/pins", pin.dump(), 200);
+  EXPECT_EQ(s.get("/api/state")["pins"].size(), 1u);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["pins"], 1);
+  const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));
+  const Vec3 want = surface_position(cow.mesh, SurfacePoint{face, w});
+  const json img = s.get("/api/result/base")["target_images"];
+  const Vec3 got{img[3 * b], img[3 * b + 1], img[3 * b + 2]};
+  EXPECT_LT(norm(got - want), 1e-9 * cow.diagnosis.bounding_box.diagonal()) << "M0(b) is the pinned point";
+  // The morph with the pin still certifies.
+  s.send("POST", "/api/morph", "{}", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
+
+  for (const std::string bad : {R"({"pins": [{"base_vertex": 100000, "face": 1, "bary": [1, 0, 0]}]})",
+                                R"({"pins": [{"base_vertex": 1, "face": 99999, "bary": [1, 0, 0]}]})",
+                                R"({"pins": [{"base_vertex": 1, "face": 1, "bary": [1, -1, 0]}]})",
+                                R"({"pins": [{"base_vertex": 1, "face": 1, "bary": [1, 0]}]})",
+                                R"({"pins": [{"base_vertex": 1, "face": 1, "bary": [1, 0, 0]}, {"base_vertex": 1, "face": 2, "bary": [1, 0, 0]}]})",
+                                R"({"pin": []})"})
+    s.send("PUT", "/api/pins", bad, 400);
+  EXPECT_EQ(s.get("/api/pins")["pins"], pin["pins"]) << "a refusal changes nothing";
+  // New features: the base domain may change, so the pins go.
+  json f = s.get("/api/features")["features"];
+  f["points"].erase(1);
+  s.send("PUT", "/api/features", f.dump(), 200);
+  EXPECT_TRUE(s.get("/api/pins")["pins"].empty());
+  EXPECT_EQ(s.get("/api/job")["result"]["current"], false);
+}
+
 TEST(Serve, BadMorphRequests) {
   Running s(sphere_cow());
   for (const char* body : {R"({"schedule": "bouncy"})", R"({"duration": -1})", R"({"base_size": -4})", R"({"spatial": {"vertices": [1, 2], "weights": [1]}})",
                            R"({"spatial": {"vertices": [99999], "weights": [1]}})", R"({"spatial": {"vertices": [1], "weights": [2]}})",
-                           R"({"spatial": {"vertices": [1], "weights": [1], "lead": 1.5}})", R"({"schedule": 3})", "[1"}) {
+                           R"({"spatial": {"vertices": [1], "weights": [1], "lead": 1.5}})", R"({"schedule": 3})", R"({"kind": "everything"})", "[1"}) {
     const json e = s.send("POST", "/api/morph", body, 400);
     EXPECT_FALSE(e["error"].get<std::string>().empty()) << body;
   }

@@ -15,7 +15,9 @@ const state = {
   selected: null,                     // { kind: 'points'|'lines', index }
   paint: new Map(),                   // source file vertex id -> weight in (0, 1]
   job: null,
-  result: null,                       // { job, report }
+  result: null,                       // { job, kind: 'morph'|'map', current, report }
+  base: null,                         // GET /api/result/base of the result
+  pins: [],                           // [{ base_vertex, face, bary }] as on the server
   morph: { loaded: false, time: 0, influences: [] },
   errors: [],
 };
@@ -92,7 +94,10 @@ class View {
     this.controls.target.copy(this.center);
     this.camera.near = this.diag / 1000;
     this.camera.far = this.diag * 100;
-    this.camera.position.copy(this.center).add(new THREE.Vector3(0, 0, 1.6 * this.diag));
+    // Far enough that the bounding sphere fits both the vertical and the horizontal field of view.
+    const v = THREE.MathUtils.degToRad(this.camera.fov), h = 2 * Math.atan(Math.tan(v / 2) * this.camera.aspect);
+    const distance = (0.5 * this.diag) / Math.sin(Math.min(v, h) / 2);
+    this.camera.position.copy(this.center).add(new THREE.Vector3(0, 0, 1.02 * distance));
     this.camera.updateProjectionMatrix();
     this.controls.update();
   }
@@ -122,7 +127,7 @@ class View {
       const d = new THREE.Vector3().fromBufferAttribute(pos, v).applyMatrix4(this.mesh.matrixWorld).distanceTo(hit.point);
       if (d < bestD) { bestD = d; best = v; }
     }
-    return { vertex: best, point: hit.point };
+    return { vertex: best, point: hit.point, raw: hit };
   }
 
   drawLabels() {
@@ -221,6 +226,7 @@ function showServerState() {
 async function refresh() {
   state.server = await api('GET', '/api/state');
   state.features = state.server.features;
+  state.pins = state.server.pins;
   showServerState();
   for (const side of sides) {
     if (state.server[side] && (!geometry[side] || geometry[side].name !== state.server[side].name + state.server[side].faces)) {
@@ -349,6 +355,7 @@ async function saveFeatures() {
   try {
     const r = await api('PUT', '/api/features', state.features);
     state.features = r.features;
+    state.pins = (await api('GET', '/api/pins')).pins;  // new features clear the pins
     say(`${state.features.points.length} feature points, ${state.features.lines.length} feature lines`);
   } catch (e) {
     say(e.message, true);
@@ -426,6 +433,85 @@ function paintAt(point) {
   paintColors();
 }
 
+// ---- pins (coarse user control of M0) ------------------------------------------------------------
+
+// The base vertex whose image on the target is nearest the pointer on screen (within 12 px), or null.
+function nearestImage(event) {
+  const b = state.base;
+  if (!b) return null;
+  const view = views.target, r = view.canvas.getBoundingClientRect();
+  const fixed = new Set(state.features.points.map((p) => p.source));
+  let best = null, bestD = 12;
+  const p = new THREE.Vector3();
+  for (let i = 0; i < b.target_images.length / 3; ++i) {
+    if (fixed.has(b.source_base.vertex_ids[i])) continue;
+    p.set(b.target_images[3 * i], b.target_images[3 * i + 1], b.target_images[3 * i + 2]).project(view.camera);
+    const d = Math.hypot((p.x * 0.5 + 0.5) * r.width - (event.clientX - r.left), (-p.y * 0.5 + 0.5) * r.height - (event.clientY - r.top));
+    if (d < bestD && p.z < 1) { bestD = d; best = i; }
+  }
+  return best;
+}
+
+// The target surface point (face, barycentric) under the pointer.
+function surfacePoint(hit) {
+  const g = geometry.target, f = hit.faceIndex;
+  const corner = (k) => { const v = g.faces[3 * f + k]; return new THREE.Vector3(g.positions[3 * v], g.positions[3 * v + 1], g.positions[3 * v + 2]); };
+  const w = new THREE.Triangle(corner(0), corner(1), corner(2)).getBarycoord(hit.point, new THREE.Vector3());
+  const bary = [Math.max(0, w.x), Math.max(0, w.y), Math.max(0, w.z)];
+  const sum = bary[0] + bary[1] + bary[2];
+  return { face: f, bary: bary.map((x) => x / sum) };
+}
+
+async function setPins(pins) {
+  try {
+    state.pins = (await api('PUT', '/api/pins', { pins })).pins;
+  } catch (e) { say(e.message, true); return; }
+  $('clear-pins').disabled = !state.pins.length;
+  await startJob({ kind: 'map' });
+}
+
+async function ensureMap() {
+  const r = await api('GET', '/api/job');
+  if (r.result && r.result.current) return true;
+  say('computing the map (base domains) first…');
+  await startJob({ kind: 'map' });
+  return false;
+}
+
+{
+  const view = views.target;
+  let dragging = null, ghost = null;
+  view.canvas.addEventListener('pointerdown', (e) => {
+    if (mode() !== 'pin' || e.button !== 0) return;
+    const b = nearestImage(e);
+    if (b === null) return;
+    dragging = b;
+    view.controls.enabled = false;
+    ghost = new THREE.Mesh(new THREE.SphereGeometry(view.diag * 0.01, 12, 8), new THREE.MeshBasicMaterial({ color: 0xffa000, depthTest: false }));
+    ghost.renderOrder = 4;
+    ghost.position.set(...state.base.target_images.slice(3 * b, 3 * b + 3));
+    view.overlay.add(ghost);
+  });
+  view.canvas.addEventListener('pointermove', (e) => {
+    if (dragging === null) return;
+    const hit = view.pick(e);
+    if (hit) ghost.position.copy(hit.point);
+  });
+  view.canvas.addEventListener('pointerup', async (e) => {
+    if (dragging === null) return;
+    const b = dragging;
+    dragging = null;
+    view.controls.enabled = true;
+    view.overlay.remove(ghost);
+    const hit = view.pick(e);
+    if (!hit) return;
+    const sp = surfacePoint(hit.raw);
+    const pins = state.pins.filter((p) => p.base_vertex !== b);
+    pins.push({ base_vertex: b, face: sp.face, bary: sp.bary });
+    await setPins(pins);
+  });
+}
+
 // ---- interaction --------------------------------------------------------------------------------
 
 for (const side of sides) {
@@ -455,8 +541,12 @@ for (const side of sides) {
   });
 }
 
-document.querySelectorAll('input[name=mode]').forEach((r) => r.addEventListener('change', () => {
+document.querySelectorAll('input[name=mode]').forEach((r) => r.addEventListener('change', async () => {
   views.source.controls.enabled = mode() !== 'paint';
+  if (mode() === 'pin' && (await ensureMap())) {
+    $('show-base').checked = true;
+    await showBase();
+  }
   state.pending = { source: null, target: null };
   drawFeatures();
 }));
@@ -488,6 +578,7 @@ $('save-features').addEventListener('click', () => {
   URL.revokeObjectURL(a.href);
 });
 $('clear-paint').addEventListener('click', () => { state.paint.clear(); paintColors(); });
+$('clear-pins').addEventListener('click', () => setPins([]));
 window.addEventListener('keydown', (e) => {
   if (e.key === 'Enter' && mode() === 'line') finishLineSide();
   if (e.key === 'Escape') {
@@ -499,8 +590,10 @@ window.addEventListener('keydown', (e) => {
 
 // ---- compute and preview ------------------------------------------------------------------------
 
-async function compute() {
-  const body = { schedule: $('schedule').value };
+async function compute() { await startJob({ kind: 'morph' }); }
+
+async function startJob(extra) {
+  const body = { schedule: $('schedule').value, ...extra };
   if (state.paint.size) {
     const vertices = [], weights = [];
     for (const [id, w] of state.paint) { vertices.push(id); weights.push(Math.min(1, w)); }
@@ -511,7 +604,7 @@ async function compute() {
   } catch (e) { say(e.message, true); return; }
   $('compute').disabled = true;
   $('cancel').disabled = false;
-  say('computing the morph…');
+  say(body.kind === 'map' ? 'computing the map…' : 'computing the morph…');
   poll();
 }
 
@@ -524,7 +617,7 @@ async function poll() {
   if (r.job.state === 'running') { setTimeout(poll, 200); return; }
   $('cancel').disabled = true;
   $('compute').disabled = !(state.server && state.server.morphable.ok);
-  if (r.job.state === 'done') say(`morph computed in ${r.job.seconds.toFixed(2)} s`);
+  if (r.job.state === 'done') say(`${r.result && r.result.kind === 'map' ? 'map' : 'morph'} computed in ${r.job.seconds.toFixed(2)} s`);
   else if (r.job.state === 'cancelled') say('cancelled');
   else say(r.job.error, true);
   if (r.result && (!state.result || state.result.job !== r.result.job)) await showResult(r.result);
@@ -565,6 +658,15 @@ function morphMesh() {
 
 async function showResult(result) {
   state.result = result;
+  if (result.kind === 'map') {
+    const c = $('certificate');
+    c.textContent = `map computed (${result.report.pins} pins); Compute for the morph`;
+    c.className = '';
+    for (const id of ['dl-glb', 'dl-ply', 'dl-frames', 'dl-report']) $(id).classList.add('disabled');
+    $('show-base').checked = true;
+    await showBase();
+    return;
+  }
   const cert = result.report.certificate;
   const c = $('certificate');
   c.textContent = cert.holds ? `certificate holds · ${result.report.metamesh.faces} faces` : `certificate fails: ${cert.failures[0] || ''}`;
@@ -594,6 +696,7 @@ async function showBase() {
   for (const side of sides) views[side].base.clear();
   if (!$('show-base').checked || !state.result) return;
   const b = await api('GET', '/api/result/base');
+  state.base = b;
   // Source: the coarsest level (base domain triangles on the base vertices) and its vertices.
   const sp = b.source_base.positions, sf = b.source_base.faces;
   const seg = [];
@@ -612,6 +715,20 @@ async function showBase() {
     lg.setAttribute('position', new THREE.Float32BufferAttribute(path, 3));
     views.target.base.add(new THREE.Line(lg, new THREE.LineBasicMaterial({ color })));
   }
+  // M0 of every base vertex: a dot on the target (orange: pinned; red: a feature, not draggable).
+  const fixed = new Set(state.features.points.map((p) => p.source));
+  const pinned = new Set(state.pins.map((p) => p.base_vertex));
+  const colors = [];
+  b.source_base.vertex_ids.forEach((id, i) => {
+    const c = fixed.has(id) ? [1, 0.2, 0.2] : pinned.has(i) ? [1, 0.6, 0] : [0.3, 0.85, 1];
+    colors.push(...c);
+  });
+  const dg = new THREE.BufferGeometry();
+  dg.setAttribute('position', new THREE.Float32BufferAttribute(b.target_images, 3));
+  dg.setAttribute('color', new THREE.Float32BufferAttribute(colors, 3));
+  const dots = new THREE.Points(dg, new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }));
+  dots.renderOrder = 3;
+  views.target.base.add(dots);
   say(`base domain: ${sp.length / 3} vertices, ${sf.length / 3} faces; ${b.target_paths.length} base edges traced on the target; ${b.flipped} flipped`);
 }
 

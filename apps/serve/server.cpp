@@ -7,6 +7,7 @@
 #include <stdlib.h>
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -52,6 +53,9 @@ struct SideMesh {
 
 struct Result {
   std::uint64_t job = 0;
+  std::string kind = "morph";     // "morph", or "map": the correspondence only (no metamesh, no downloads)
+  std::uint64_t inputs = 0;       // Impl::inputs when the job started
+  std::size_t base_vertices = 0;  // of the source base domain
   std::shared_ptr<const SideMesh> source, target;
   std::shared_ptr<const Metamesh> metamesh;
   Schedule schedule;
@@ -189,6 +193,9 @@ struct Server::Impl {
   std::shared_ptr<const SideMesh> sides[2];
   json features = json{{"points", json::array()}, {"lines", json::array()}};
   std::uint64_t uploads = 0;
+  std::uint64_t inputs = 1;  // changes with the meshes and the features; pins belong to one version
+  std::vector<Pin> pins;
+  json pins_json = json::array();
   JobState job;
   std::shared_ptr<const Result> result;
   std::thread worker;
@@ -246,7 +253,15 @@ struct Server::Impl {
 
   void set_features(const FeatureFile& file, const json& text) {
     check_features(file);
+    if (text != features) inputs_changed();
     features = text;
+  }
+
+  // New meshes or features: the base domain (and so every pin) may differ.
+  void inputs_changed() {
+    ++inputs;
+    pins.clear();
+    pins_json = json::array();
   }
 
   FeaturePairs feature_pairs_now() const {
@@ -278,15 +293,18 @@ struct Server::Impl {
 
   json result_json() const {
     if (!result) return nullptr;
-    return {{"job", result->job},
-            {"glb", "/api/result/morph.glb"},
-            {"metamesh", "/api/result/metamesh.ply"},
-            {"report", result->report}};
+    json j = {{"job", result->job}, {"kind", result->kind}, {"current", result->inputs == inputs}, {"report", result->report}};
+    if (result->kind == "morph") {
+      j["glb"] = "/api/result/morph.glb";
+      j["metamesh"] = "/api/result/metamesh.ply";
+      j["frames"] = "/api/result/frames.tar";
+    }
+    return j;
   }
 
   json state_json() const {
     return {{"source", side_json(0)}, {"target", side_json(1)}, {"morphable", morphable_json()}, {"features", features},
-            {"job", job_json()},      {"result", result_json()},
+            {"pins", pins_json},      {"job", job_json()},      {"result", result_json()},
             {"limits", {{"max_upload_bytes", options.max_upload_bytes}, {"max_faces", options.max_faces}}}};
   }
 
@@ -318,6 +336,7 @@ struct Server::Impl {
     }
     std::lock_guard lock(mutex);
     sides[s] = side;
+    inputs_changed();
     // Features that no longer fit the new mesh are dropped (said in the answer).
     bool cleared = false;
     try {
@@ -402,6 +421,8 @@ struct Server::Impl {
     if (!(duration > 0 && duration <= 3600)) throw HttpError(400, "\"duration\" must be in (0, 3600] seconds");
     const auto base_size = field<std::int64_t>(j, "base_size", 0);
     if (base_size < 0) throw HttpError(400, "\"base_size\" must be 0 (default) or positive");
+    const std::string kind = field<std::string>(j, "kind", "morph");
+    if (kind != "morph" && kind != "map") throw HttpError(400, "\"kind\" must be \"morph\" or \"map\" (the correspondence only)");
 
     std::lock_guard lock(mutex);
     if (job.state == "running") throw HttpError(409, "a morph is running (cancel it first: POST /api/job/cancel)");
@@ -424,11 +445,9 @@ struct Server::Impl {
     job.state = "running";
     job.stage = "starting";
     job.started = std::chrono::steady_clock::now();
-    const std::uint64_t id = job.id;
-    worker = std::thread([this, id, s = sides[0], t = sides[1], features, schedule, spatial, duration, base_size] {
-      run_job(id, s, t, features, schedule, spatial, duration, std::size_t(base_size));
-    });
-    log("morph " + std::to_string(id) + " started: " + sides[0]->name + " -> " + sides[1]->name);
+    JobInput in{job.id, kind, inputs, sides[0], sides[1], features, pins, schedule, spatial, duration, std::size_t(base_size)};
+    worker = std::thread([this, in = std::move(in)] { run_job(in); });
+    log(kind + " " + std::to_string(job.id) + " started: " + sides[0]->name + " -> " + sides[1]->name);
     res.status = 202;
     res.set_content(json{{"job", job_json()}}.dump(), "application/json");
   }
@@ -453,28 +472,65 @@ struct Server::Impl {
     return sc;
   }
 
-  void run_job(std::uint64_t id, std::shared_ptr<const SideMesh> s, std::shared_ptr<const SideMesh> t, FeaturePairs features,
-               Schedule schedule, std::optional<SpatialControl> spatial, double duration, std::size_t base_size) {
+  struct JobInput {
+    std::uint64_t id;
+    std::string kind;
+    std::uint64_t inputs;
+    std::shared_ptr<const SideMesh> s, t;
+    FeaturePairs features;
+    std::vector<Pin> pins;
+    Schedule schedule;
+    std::optional<SpatialControl> spatial;
+    double duration;
+    std::size_t base_size;
+  };
+
+  void run_job(const JobInput& in) {
+    const std::uint64_t id = in.id;
+    const auto& s = in.s;
+    const auto& t = in.t;
+    const FeaturePairs& features = in.features;
+    const Schedule& schedule = in.schedule;
+    const auto& spatial = in.spatial;
     std::string state = "done", error;
     std::shared_ptr<Result> r;
     try {
       MorphRunOptions ro;
-      ro.base_size = base_size;
+      ro.base_size = in.base_size;
+      ro.pins = in.pins;
+      ro.correspondence_only = in.kind == "map";
       ro.cancel = &cancel;
       std::string last;
       ro.on_progress = [&](std::string_view stage, double f) {
         std::lock_guard lock(mutex);
         job.stage = std::string(stage);
         job.fraction = f;
-        if (job.stage != last) log("morph " + std::to_string(id) + ": " + (last = job.stage));
+        if (job.stage != last) log(in.kind + " " + std::to_string(id) + ": " + (last = job.stage));
       };
       MorphRun run = run_morph(s->loaded.mesh, t->loaded.mesh, features, ro);
+      r = std::make_shared<Result>();
+      r->job = id;
+      r->kind = in.kind;
+      r->inputs = in.inputs;
+      r->base_vertices = run.correspondence.source_param.base.vertex.size();
+      r->base = base_json(run.correspondence, *s);
+      r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},
+                   {"target", {{"name", t->name}, {"vertices", t->loaded.mesh.positions.size()}, {"faces", t->loaded.mesh.topology.n_faces()}}},
+                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()}}},
+                   {"pins", in.pins.size()},
+                   {"schedule", schedule.describe()},
+                   {"spatial", bool(spatial)}};
+      add_run_to_report(run, r->report);
+      if (in.kind == "map") {
+        r->report.erase("metamesh");
+        r->report.erase("certificate");
+        finish_job(id, in.kind, "done", "", r);
+        return;
+      }
       {
         std::lock_guard lock(mutex);
         job.stage = "write";
       }
-      r = std::make_shared<Result>();
-      r->job = id;
       r->source = s;
       r->target = t;
       r->schedule = schedule;
@@ -484,16 +540,9 @@ struct Server::Impl {
       r->glb = dir / "morph.glb";
       r->ply = dir / "metamesh.ply";
       const std::string sn = fs::path(s->name).stem().string(), tn = fs::path(t->name).stem().string();
-      write_morph_glb(morph_glb(run.metamesh, s->loaded.mesh, t->loaded.mesh, schedule, spatial ? &*spatial : nullptr, duration, sn + "-" + tn, tn),
+      write_morph_glb(morph_glb(run.metamesh, s->loaded.mesh, t->loaded.mesh, schedule, spatial ? &*spatial : nullptr, in.duration, sn + "-" + tn, tn),
                       r->glb);
       write_metamesh_ply(run.metamesh, s->loaded.mesh, t->loaded.mesh, r->ply);
-      r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},
-                   {"target", {{"name", t->name}, {"vertices", t->loaded.mesh.positions.size()}, {"faces", t->loaded.mesh.topology.n_faces()}}},
-                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()}}},
-                   {"schedule", schedule.describe()},
-                   {"spatial", bool(spatial)}};
-      add_run_to_report(run, r->report);
-      r->base = base_json(run, *s, *t);
       r->metamesh = std::make_shared<const Metamesh>(std::move(run.metamesh));
       if (!run.certificate.holds()) {
         state = "failed";
@@ -514,19 +563,22 @@ struct Server::Impl {
     } catch (const std::exception& e) {
       state = "failed", error = std::string("internal error: ") + e.what(), r.reset();
     }
+    finish_job(id, in.kind, state, error, r);
+  }
+
+  void finish_job(std::uint64_t id, const std::string& kind, const std::string& state, const std::string& error, std::shared_ptr<const Result> r) {
     std::lock_guard lock(mutex);
     job.state = state;
     job.error = error;
     job.fraction = state == "done" ? 1.0 : job.fraction;
     job.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
-    if (r) result = r;  // a certificate failure still gives its outputs for inspection
-    log("morph " + std::to_string(id) + " " + state + (error.empty() ? "" : ": " + error));
+    if (r) result = std::move(r);  // a certificate failure still gives its outputs for inspection
+    log(kind + " " + std::to_string(id) + " " + state + (error.empty() ? "" : ": " + error));
   }
 
   // The source base domain (coarsest level: flat triangles on the base vertices) and the source base
   // edges as traced on the target (the paper's Fig. 9, right).
-  static json base_json(const MorphRun& run, const SideMesh& s, const SideMesh& t) {
-    const Correspondence& c = run.correspondence;
+  static json base_json(const Correspondence& c, const SideMesh& s) {
     json positions = json::array(), faces = json::array(), ids = json::array();
     for (std::uint32_t v : c.source_param.base.vertex) {
       const Vec3 p = s.loaded.mesh.positions[v];
@@ -534,10 +586,14 @@ struct Server::Impl {
       ids.push_back(s.loaded.mesh.input_vertex[v]);
     }
     for (const auto& f : c.source_param.base.faces) faces.insert(faces.end(), {f[0], f[1], f[2]});
-    json images = json::array();  // M0(b) on the target, per base vertex
+    json images = json::array(), image_points = json::array();  // M0(b) on the target, per base vertex
     for (std::uint32_t r : c.target.base_image) {
       const Vec3 p = c.target.position[r];
       images.insert(images.end(), {p.x, p.y, p.z});
+    }
+    for (std::uint32_t v : c.source_param.base.vertex) {
+      const SurfacePoint& p = c.map[v];
+      image_points.push_back({{"face", p.face}, {"bary", {p.bary.x, p.bary.y, p.bary.z}}});
     }
     json paths = json::array();
     for (const auto& path : c.target.paths) {
@@ -548,9 +604,9 @@ struct Server::Impl {
       }
       paths.push_back(std::move(line));
     }
-    (void)t;
     return {{"source_base", {{"positions", positions}, {"faces", faces}, {"vertex_ids", ids}}},
             {"target_images", images},
+            {"target_image_points", image_points},
             {"target_paths", paths},
             {"flipped", c.stats.flipped}};
   }
@@ -559,15 +615,50 @@ struct Server::Impl {
     std::lock_guard lock(mutex);
     if (job.state == "running") {
       cancel = true;
-      log("morph " + std::to_string(job.id) + ": cancel requested");
+      log("job " + std::to_string(job.id) + ": cancel requested");
     }
     res.set_content(json{{"job", job_json()}}.dump(), "application/json");
   }
 
-  std::shared_ptr<const Result> current_result() {
+  std::shared_ptr<const Result> current_result(bool morph = true) {
     std::lock_guard lock(mutex);
-    if (!result) throw HttpError(404, "no morph has been computed yet (POST /api/morph)");
+    if (!result) throw HttpError(404, "nothing has been computed yet (POST /api/morph)");
+    if (morph && result->kind != "morph") throw HttpError(404, "the last job computed the map only: compute the morph (POST /api/morph)");
     return result;
+  }
+
+  // PUT /api/pins {"pins": [{"base_vertex": b, "face": f, "bary": [u, v, w]}]}: source base vertex b
+  // goes to the point of target face f with barycentric weights (u, v, w). The base vertex ids are
+  // those of the last computed result, which must be of the current meshes and features.
+  void put_pins(const httplib::Request& req, httplib::Response& res) {
+    const json j = parse_body(req);
+    if (!j.is_object() || !j.contains("pins") || !j["pins"].is_array()) throw HttpError(400, "expected {\"pins\": [{\"base_vertex\": b, \"face\": f, \"bary\": [u, v, w]}]}");
+    std::lock_guard lock(mutex);
+    if (!j["pins"].empty() && (!result || result->inputs != inputs))
+      throw HttpError(409, "pins refer to the base domain of a computed map of the current meshes and features: compute first");
+    std::vector<Pin> out;
+    std::vector<char> seen(result ? result->base_vertices : 0, 0);
+    for (std::size_t i = 0; i < j["pins"].size(); ++i) {
+      const json& p = j["pins"][i];
+      const std::string what = "pin " + std::to_string(i);
+      const auto b = field<std::int64_t>(p, "base_vertex", -1), f = field<std::int64_t>(p, "face", -1);
+      const auto w = field<std::vector<double>>(p, "bary", {});
+      if (b < 0 || b >= std::int64_t(result->base_vertices))
+        throw HttpError(400, what + ": base vertex " + std::to_string(b) + " out of range (the base domain has " + std::to_string(result->base_vertices) + ")");
+      if (seen[std::size_t(b)]++) throw HttpError(400, what + ": base vertex " + std::to_string(b) + " is pinned twice");
+      if (f < 0 || f >= std::int64_t(sides[1]->loaded.mesh.topology.n_faces()))
+        throw HttpError(400, what + ": face " + std::to_string(f) + " is not a face of " + sides[1]->name);
+      if (w.size() != 3 || !(w[0] >= 0 && w[1] >= 0 && w[2] >= 0) || !(w[0] + w[1] + w[2] > 0) || !std::isfinite(w[0] + w[1] + w[2]))
+        throw HttpError(400, what + ": \"bary\" must be three non-negative weights");
+      const double sum = w[0] + w[1] + w[2];
+      Pin pin;
+      pin.base_vertex = std::uint32_t(b);
+      pin.target = SurfacePoint{std::uint32_t(f), {w[0] / sum, w[1] / sum, w[2] / sum}};
+      out.push_back(pin);
+    }
+    pins = std::move(out);
+    pins_json = j["pins"];
+    res.set_content(json{{"pins", pins_json}}.dump(), "application/json");
   }
 
   void serve_file(httplib::Response& res, const fs::path& path, const std::string& type, const std::string& download_name) {
@@ -686,6 +777,11 @@ struct Server::Impl {
                res.set_content(json{{"features", features}}.dump(), "application/json");
              }));
     http.Put("/api/features", guarded([this](const httplib::Request& req, httplib::Response& res) { put_features(req, res); }));
+    http.Get("/api/pins", guarded([this](const httplib::Request&, httplib::Response& res) {
+               std::lock_guard lock(mutex);
+               res.set_content(json{{"pins", pins_json}}.dump(), "application/json");
+             }));
+    http.Put("/api/pins", guarded([this](const httplib::Request& req, httplib::Response& res) { put_pins(req, res); }));
     http.Post("/api/path", guarded([this](const httplib::Request& req, httplib::Response& res) { path(req, res); }));
     http.Post("/api/morph", guarded([this](const httplib::Request& req, httplib::Response& res) { start_morph(req, res); }));
     http.Get("/api/job", guarded([this](const httplib::Request&, httplib::Response& res) {
@@ -702,10 +798,10 @@ struct Server::Impl {
                serve_file(res, r->ply, "application/octet-stream", "metamesh.ply");
              }));
     http.Get("/api/result/report.json", guarded([this](const httplib::Request&, httplib::Response& res) {
-               res.set_content(current_result()->report.dump(2), "application/json");
+               res.set_content(current_result(false)->report.dump(2), "application/json");
              }));
     http.Get("/api/result/base", guarded([this](const httplib::Request&, httplib::Response& res) {
-               res.set_content(current_result()->base.dump(), "application/json");
+               res.set_content(current_result(false)->base.dump(), "application/json");
              }));
     http.Get("/api/result/frames.tar", guarded([this](const httplib::Request& req, httplib::Response& res) { frames(req, res); }));
     http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {

@@ -38,8 +38,12 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
   auto t0 = std::chrono::steady_clock::now();
   report("maps", 0);
-  run.correspondence = correspond(source, target, features, {}, copts);
+  run.correspondence = correspond(source, target, features, options.pins, copts);
   run.seconds_correspond = seconds_since(t0);
+  if (options.correspondence_only) {
+    if (options.on_progress) options.on_progress("dense map", 1.0);
+    return run;
+  }
 
   report("metamesh", stage_start("metamesh"));
   MetameshOptions mopts;

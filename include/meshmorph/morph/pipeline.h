@@ -24,6 +24,8 @@ class Cancelled : public Error {
 
 struct MorphRunOptions {
   std::size_t base_size = 0;  // source base domain size (0: MAPS' default)
+  std::vector<Pin> pins;      // user pins of source base vertices (see correspond())
+  bool correspondence_only = false;  // stop after the correspondence (the editor's map preview)
   /// Progress: the stage running ("maps", "align", "trace", "embed", "dense map", "metamesh",
   /// "certificate") and the share of the whole run done, in [0, 1]. Called from the running thread.
   std::function<void(std::string_view stage, double fraction)> on_progress;
@@ -33,7 +35,7 @@ struct MorphRunOptions {
 
 struct MorphRun {
   Correspondence correspondence;
-  Metamesh metamesh;
+  Metamesh metamesh;  // empty when correspondence_only
   MetameshStats metamesh_stats;
   Certificate certificate;
   double seconds_correspond = 0, seconds_metamesh = 0, seconds_certificate = 0;
