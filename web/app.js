@@ -22,6 +22,13 @@ const state = {
   errors: [],
 };
 window.meshmorph = state;
+window.meshmorphViews = () => views;  // for the console
+// Where a 3D point of a view is on the page (client pixels): for the browser test and the console.
+state.toScreen = (view, x, y, z) => {
+  const v = views[view], r = v.canvas.getBoundingClientRect();
+  const p = new THREE.Vector3(x, y, z).project(v.camera);
+  return { x: r.left + (p.x * 0.5 + 0.5) * r.width, y: r.top + (-p.y * 0.5 + 0.5) * r.height, visible: p.z < 1 };
+};
 
 // ---- API ------------------------------------------------------------------------------------------
 
@@ -87,8 +94,7 @@ class View {
     this.camera.updateProjectionMatrix();
   }
 
-  frame(object) {
-    const box = new THREE.Box3().setFromObject(object);
+  frame(object, box = new THREE.Box3().setFromObject(object)) {
     box.getCenter(this.center);
     this.diag = box.getSize(new THREE.Vector3()).length() || 1;
     this.controls.target.copy(this.center);
@@ -102,14 +108,14 @@ class View {
     this.controls.update();
   }
 
-  setMesh(mesh) {
+  setMesh(mesh, box) {
     if (this.mesh) {
       this.scene.remove(this.mesh);
       this.mesh.traverse((o) => { if (o.geometry) o.geometry.dispose(); });
     }
     this.mesh = mesh;
     this.scene.add(mesh);
-    this.frame(mesh);
+    this.frame(mesh, box);
   }
 
   // The vertex nearest to where a click hit the mesh (in the geometry's order), or null.
@@ -223,9 +229,12 @@ function showServerState() {
   $('compute').disabled = !s.morphable.ok || (state.job && state.job.state === 'running');
 }
 
+// A features file may leave out "points" or "lines".
+function normalized(f) { return { ...f, points: f.points || [], lines: f.lines || [] }; }
+
 async function refresh() {
   state.server = await api('GET', '/api/state');
-  state.features = state.server.features;
+  state.features = normalized(state.server.features);
   state.pins = state.server.pins;
   showServerState();
   for (const side of sides) {
@@ -354,12 +363,12 @@ function drawFeatureList() {
 async function saveFeatures() {
   try {
     const r = await api('PUT', '/api/features', state.features);
-    state.features = r.features;
+    state.features = normalized(r.features);
     state.pins = (await api('GET', '/api/pins')).pins;  // new features clear the pins
     say(`${state.features.points.length} feature points, ${state.features.lines.length} feature lines`);
   } catch (e) {
     say(e.message, true);
-    state.features = (await api('GET', '/api/features')).features;
+    state.features = normalized((await api('GET', '/api/features')).features);
   }
   drawFeatures();
 }
@@ -674,8 +683,16 @@ async function showResult(result) {
   const buf = await api('GET', result.glb, undefined, true);
   const gltf = await new GLTFLoader().parseAsync(buf, '');
   const root = gltf.scene;
-  views.morph.setMesh(root);
-  const mesh = morphMesh();
+  // The box of every frame: the start and each morph target (three's own box of a morphed geometry
+  // adds the delta box to the base box, which is far too large).
+  let mesh = null;
+  root.traverse((o) => { if (!mesh && o.isMesh && o.morphTargetInfluences) mesh = o; });
+  const box = new THREE.Box3(), p = new THREE.Vector3(), d = new THREE.Vector3();
+  const pos = mesh.geometry.attributes.position;
+  for (let i = 0; i < pos.count; ++i) box.expandByPoint(p.fromBufferAttribute(pos, i));
+  for (const delta of mesh.geometry.morphAttributes.position || [])
+    for (let i = 0; i < pos.count; ++i) box.expandByPoint(p.fromBufferAttribute(pos, i).add(d.fromBufferAttribute(delta, i)));
+  views.morph.setMesh(root, box);
   mesh.material.side = THREE.DoubleSide;
   mesh.material.wireframe = $('wireframe').checked;
   player.mixer = new THREE.AnimationMixer(root);

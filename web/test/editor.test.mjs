@@ -108,6 +108,56 @@ try {
     verified = true;
   } catch (e) { console.log(String(e.stdout), String(e.stderr)); }
   check(verified, 'meshmorph verify accepts the downloaded metamesh');
+
+  // Pins: drag the image of a source base vertex (a dot on the target) a few pixels; the map is recomputed.
+  await page.check('input[name=mode][value=pin]');
+  await page.waitForFunction(() => window.meshmorph.base && window.meshmorph.result && window.meshmorph.result.current, null, { timeout: 30000 });
+  const dot = await page.evaluate(() => {
+    const s = window.meshmorph, b = s.base, fixed = new Set(s.features.points.map((p) => p.source));
+    for (let i = 0; i < b.target_images.length / 3; ++i) {
+      if (fixed.has(b.source_base.vertex_ids[i])) continue;
+      const p = s.toScreen('target', ...b.target_images.slice(3 * i, 3 * i + 3));
+      const box = document.querySelector('#view-target canvas').getBoundingClientRect();
+      if (p.visible && p.x > box.left + 40 && p.x < box.right - 40 && p.y > box.top + 40 && p.y < box.bottom - 40) {
+        // Only a dot on the visible side: the mesh under the pointer is hit at the dot itself.
+        return { i, x: p.x, y: p.y };
+      }
+    }
+    return null;
+  });
+  check(dot !== null, 'a base vertex image is visible on the target');
+  if (dot) {
+    const jobBefore = await page.evaluate(() => window.meshmorph.job.id);
+    await page.mouse.move(dot.x, dot.y);
+    await page.mouse.down();
+    await page.mouse.move(dot.x + 3, dot.y + 2, { steps: 3 });
+    await page.mouse.up();
+    await page.waitForFunction((id) => window.meshmorph.job.id > id && window.meshmorph.job.state !== 'running', jobBefore, { timeout: 120000 });
+    const pinned = await page.evaluate(() => ({ pins: window.meshmorph.pins, job: window.meshmorph.job, kind: window.meshmorph.result.kind }));
+    check(pinned.pins.length === 1 && pinned.pins[0].base_vertex === dot.i, `the dragged base vertex is pinned (${JSON.stringify(pinned.pins)})`);
+    check(pinned.job.state === 'done' && pinned.kind === 'map', `the map was recomputed with the pin (${pinned.job.state} ${pinned.job.error})`);
+  }
+
+  // A feature line: two clicks on each side (the path follows mesh edges), Finish after each side; then delete it.
+  await page.check('input[name=mode][value=line]');
+  for (const side of ['source', 'target']) {
+    await page.click(`#view-${side} canvas`, { position: await canvasPoint(page, side, 0.4, 0.45) });
+    await page.click(`#view-${side} canvas`, { position: await canvasPoint(page, side, 0.6, 0.44) });
+    await page.waitForFunction((sd) => window.meshmorph.pendingLine[sd].length >= 2, side, { timeout: 10000 }).catch(async (e) => {
+      console.log(JSON.stringify(await page.evaluate(() => ({ p: window.meshmorph.pendingLine, e: window.meshmorph.errors, m: document.getElementById("message").textContent }))));
+      throw e;
+    });
+    await page.click('#finish-line');
+  }
+  await page.waitForFunction(() => window.meshmorph.features.lines.length === 1, null, { timeout: 10000 });
+  const line = await page.evaluate(() => window.meshmorph.features.lines[0]);
+  check(line.source.length >= 2 && line.target.length >= 2, `a feature line was drawn (${line.source.length} and ${line.target.length} vertices)`);
+  const withLine = await (await fetch(`${url}api/features`)).json();
+  check(withLine.features.lines.length === 1, 'the server has the line');
+  await page.locator('#feature-list li').last().locator('button').click();
+  await page.waitForFunction(() => window.meshmorph.features.lines.length === 0, null, { timeout: 10000 });
+  check((await (await fetch(`${url}api/features`)).json()).features.lines.length === 0, 'deleting the line in the list deletes it on the server');
+
   check(pageErrors.length === 0, `no errors in the page (${pageErrors.join(' | ')})`);
 } finally {
   await browser.close();
