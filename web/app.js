@@ -676,6 +676,7 @@ async function showResult(result) {
     await showBase();
     return;
   }
+  state.morph.loaded = false;
   const cert = result.report.certificate;
   const c = $('certificate');
   c.textContent = cert.holds ? `certificate holds · ${result.report.metamesh.faces} faces` : `certificate fails: ${cert.failures[0] || ''}`;
@@ -703,6 +704,7 @@ async function showResult(result) {
   player.action.play();
   player.set(0);
   state.morph.loaded = true;
+  state.morph.job = result.job;  // the job whose .glb is shown
   for (const id of ['play', 'time']) $(id).disabled = false;
   const links = { 'dl-glb': result.glb, 'dl-ply': result.metamesh, 'dl-frames': '/api/result/frames.tar?n=30', 'dl-report': '/api/result/report.json' };
   for (const [id, href] of Object.entries(links)) { $(id).href = href; $(id).classList.remove('disabled'); }

@@ -158,6 +158,32 @@ try {
   await page.waitForFunction(() => window.meshmorph.features.lines.length === 0, null, { timeout: 10000 });
   check((await (await fetch(`${url}api/features`)).json()).features.lines.length === 0, 'deleting the line in the list deletes it on the server');
 
+
+  // Spatial control: paint a region of the source with the brush, compute with the cosine schedule, play.
+  await page.check('input[name=mode][value=paint]');
+  const a = await canvasPoint(page, 'source', 0.45, 0.45), sbox = await page.locator('#view-source canvas').boundingBox();
+  await page.mouse.move(sbox.x + a.x, sbox.y + a.y);
+  await page.mouse.down();
+  await page.mouse.move(sbox.x + a.x + 40, sbox.y + a.y + 10, { steps: 5 });
+  await page.mouse.up();
+  const painted = await page.evaluate(() => window.meshmorph.paint.size);
+  check(painted > 0, `the brush painted ${painted} source vertices`);
+  await page.selectOption('#schedule', 'cosine');
+  const before = await page.evaluate(() => window.meshmorph.result.job);
+  await page.click('#compute');
+  await page.waitForFunction((id) => window.meshmorph.result && window.meshmorph.result.job > id && window.meshmorph.morph.job === window.meshmorph.result.job, before, { timeout: 120000 });
+  const spatial = await page.evaluate(() => ({ report: window.meshmorph.result.report, n: window.meshmorph.morph.influences.length }));
+  check(spatial.report.spatial === true && spatial.report.schedule === 'cosine' && spatial.report.certificate.holds, 'the painted, cosine morph is computed and certified');
+  check(spatial.n === 16, `a spatial morph plays as keyframe targets (${spatial.n})`);
+  const glb2 = path.join(args.out, 'editor-spatial.glb');
+  fs.writeFileSync(glb2, Buffer.from(await (await fetch(`${url}api/result/morph.glb`)).arrayBuffer()));
+  let valid2 = false;
+  try { execFileSync('node', [args.validator, glb2], { stdio: 'pipe' }); valid2 = true; } catch (e) { console.log(String(e.stdout)); }
+  check(valid2, 'the spatial .glb has no validator errors or warnings');
+  await page.click('#play');
+  await page.waitForFunction(() => window.meshmorph.morph.time >= 1, null, { timeout: 20000 });
+  check(await page.textContent('#play') === 'Play', 'Play runs the animation to its end and stops');
+
   check(pageErrors.length === 0, `no errors in the page (${pageErrors.join(' | ')})`);
 } finally {
   await browser.close();
