@@ -42,6 +42,7 @@ add_library(meshmorph
   src/metamesh/metamesh_io.cpp
   src/morph/morph.cpp
   src/morph/pipeline.cpp
+  src/morph/attributes.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
   src/mesh/polygon_soup.cpp

@@ -52,3 +52,8 @@ add_test(NAME Editor.BrowserEndToEnd
     --validator ${PROJECT_SOURCE_DIR}/tools/gltf-validate/validate.js
     --out ${CMAKE_BINARY_DIR}/editor-test --screenshot ${CMAKE_BINARY_DIR}/editor-test/editor.png)
 set_tests_properties(Editor.BrowserEndToEnd PROPERTIES TIMEOUT 300)
+
+meshmorph_test(attributes_test)
+add_dependencies(attributes_test meshmorph_cli)
+target_compile_definitions(attributes_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>" MESHMORPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MESHMORPH_GLTF_VALIDATE="${CMAKE_SOURCE_DIR}/tools/gltf-validate/validate.js")

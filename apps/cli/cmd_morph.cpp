@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iostream>
 #include <optional>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
@@ -18,6 +19,7 @@
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh.h"
 #include "meshmorph/metamesh/metamesh_io.h"
+#include "meshmorph/morph/attributes.h"
 #include "meshmorph/morph/morph.h"
 #include "meshmorph/morph/pipeline.h"
 
@@ -50,6 +52,7 @@ void print_verdict(const Certificate& c, std::ostream& out) {
 Command add_morph(CLI::App& app, const GlobalOptions& global) {
   struct Opts {
     std::string source, target, features, out, metamesh, frames_dir, format = "obj", schedule = "linear", spatial, report;
+    std::string target_texture, bake, bake_size;
     std::size_t frames = 0, base_size = 0;
     double duration = 2;
   };
@@ -70,11 +73,16 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--duration", o->duration, "Animation length in the .glb, seconds")->check(CLI::PositiveNumber);
   sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
   sub->add_option("--report", o->report, "Write a JSON report: sizes, time and memory per stage, certificate, feature errors");
+  sub->add_option("--target-texture", o->target_texture, "The target's texture (PNG, JPEG, ...), for --bake");
+  sub->add_option("--bake", o->bake, "Texture transfer: write OUT.png, the target's texture on the source's UV layout (needs UVs on both)");
+  sub->add_option("--bake-size", o->bake_size, "Size of the --bake image, WxH (default: the target texture's)");
   return {sub, [o, &global] {
             namespace fs = std::filesystem;
             const Schedule schedule = parse_schedule(o->schedule);
-            if (o->out.empty() && o->metamesh.empty() && o->frames == 0)
-              throw InputError("morph: nothing to write: give -o OUT.glb, --metamesh M.ply or --frames N --frames-dir DIR");
+            if (o->out.empty() && o->metamesh.empty() && o->frames == 0 && o->bake.empty())
+              throw InputError("morph: nothing to write: give -o OUT.glb, --metamesh M.ply, --frames N --frames-dir DIR or --bake OUT.png");
+            if (o->bake.empty() != o->target_texture.empty()) throw InputError("morph: --bake and --target-texture go together");
+            if (!o->bake_size.empty() && o->bake.empty()) throw InputError("morph: --bake-size needs --bake");
             if ((o->frames > 0) != !o->frames_dir.empty()) throw InputError("morph: --frames and --frames-dir go together");
             std::vector<fs::path> inputs{o->source, o->target};
             if (!o->features.empty()) inputs.push_back(o->features);
@@ -83,7 +91,16 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
               check_output_path(o->out, inputs);
             }
             if (!o->metamesh.empty()) check_output_path(o->metamesh, inputs);
+            if (!o->target_texture.empty()) inputs.push_back(o->target_texture);
             if (!o->report.empty()) check_output_path(o->report, inputs);
+            if (!o->bake.empty()) check_output_path(o->bake, inputs);
+            int bake_w = 0, bake_h = 0;
+            if (!o->bake_size.empty()) {
+              char x = 0;
+              std::istringstream in(o->bake_size);
+              if (!(in >> bake_w >> x >> bake_h) || x != 'x' || bake_w <= 0 || bake_h <= 0 || bake_w > 16384 || bake_h > 16384 || !in.eof())
+                throw InputError("morph: --bake-size " + o->bake_size + " is not WxH (1..16384 each)");
+            }
             if (!o->frames_dir.empty() && !fs::is_directory(o->frames_dir))
               throw InputError(o->frames_dir + ": the frames directory does not exist");
             auto progress = [&](const std::string& s) {
@@ -96,6 +113,12 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             std::optional<SpatialControl> spatial;
             if (!o->spatial.empty()) spatial = parse_spatial(o->spatial, ls.mesh, features.source);
             const SpatialControl* sp = spatial ? &*spatial : nullptr;
+            std::optional<Image> texture;
+            if (!o->target_texture.empty()) {
+              if (!ls.mesh.has_uvs()) throw InputError(o->source, 0, "has no texture coordinates (vt) to bake the target's texture onto");
+              if (!lt.mesh.has_uvs()) throw InputError(o->target, 0, "has no texture coordinates to look the texture up with");
+              texture = read_image(o->target_texture);
+            }
             const double t_read = seconds_since(t0);
 
             MorphRunOptions ropts;
@@ -128,6 +151,11 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
               std::snprintf(name, sizeof name, "frame_%04zu.%s", k, o->format.c_str());
               write_soup(soup, fs::path(o->frames_dir) / name);
             }
+            BakeStats bake_stats;
+            if (texture) {
+              const Image baked = bake_texture(m, ls.mesh, lt.mesh, *texture, bake_w ? bake_w : texture->width, bake_h ? bake_h : texture->height, 2, &bake_stats);
+              write_png(baked, o->bake);
+            }
             const double t_write = seconds_since(t0);
 
             std::cout << "morph: " << ls.mesh.topology.n_faces() << " -> " << lt.mesh.topology.n_faces() << " faces; metamesh "
@@ -136,6 +164,8 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             print_verdict(cert, std::cout);
             std::cout << "time: read " << t_read << " s, correspond " << run.seconds_correspond << " s, metamesh " << run.seconds_metamesh
                       << " s, certificate " << run.seconds_certificate << " s, write " << t_write << " s; peak memory " << peak_megabytes() << " MB\n";
+            if (texture)
+              std::cout << "baked the target's texture onto the source's UV layout: " << o->bake << " (" << bake_stats.texels << " texels covered)\n";
             if (!o->out.empty()) std::cout << "wrote " << o->out << " (open it in Blender, three.js or any glTF viewer; schedule " << schedule.describe() << ")\n";
             if (!o->report.empty()) {
               nlohmann::json r = {
@@ -147,6 +177,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
                   {"spatial", o->spatial},
                   {"peak_memory_mb", peak_megabytes()},
               };
+              if (texture) r["bake"] = {{"path", o->bake}, {"texels", bake_stats.texels}, {"padded", bake_stats.padded}};
               add_run_to_report(run, r);
               r["seconds"]["read"] = t_read;
               r["seconds"]["write"] = t_write;

@@ -49,6 +49,20 @@ int add_vec3(tinygltf::Model& m, const std::vector<Vec3>& v, bool bounds) {
   return static_cast<int>(m.accessors.size() - 1);
 }
 
+// A float VEC2 texture coordinate accessor; OBJ's v points up, glTF's down: v' = 1 - v.
+int add_texcoords(tinygltf::Model& m, const std::vector<Vec2>& uv) {
+  std::vector<float> f;
+  f.reserve(2 * uv.size());
+  for (const Vec2& t : uv) f.insert(f.end(), {static_cast<float>(t.x), static_cast<float>(1 - t.y)});
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, f.data(), f.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = uv.size();
+  a.type = TINYGLTF_TYPE_VEC2;
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
 int add_scalars(tinygltf::Model& m, const std::vector<double>& v, bool bounds) {
   std::vector<float> f(v.begin(), v.end());
   tinygltf::Accessor a;
@@ -106,6 +120,7 @@ void write_model(tinygltf::Model& m, const std::filesystem::path& path) {
 void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   bool sizes = g.normals.size() == g.positions.size() && g.weights.size() == g.times.size() * g.targets.size() && !g.targets.empty();
   sizes = sizes && (g.colors.empty() || g.colors.size() == g.positions.size());
+  sizes = sizes && (g.uv0.empty() || g.uv0.size() == g.positions.size()) && (g.uv1.empty() || g.uv1.size() == g.positions.size());
   for (const auto& t : g.targets)
     sizes = sizes && t.positions.size() == g.positions.size() && (t.normals.empty() || t.normals.size() == g.positions.size()) &&
             (t.colors.empty() || t.colors.size() == g.positions.size());
@@ -119,6 +134,8 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   prim.attributes["POSITION"] = add_vec3(m, g.positions, true);
   prim.attributes["NORMAL"] = add_vec3(m, g.normals, false);
   if (!g.colors.empty()) prim.attributes["COLOR_0"] = add_colors(m, g.colors, nullptr);
+  if (!g.uv0.empty()) prim.attributes["TEXCOORD_0"] = add_texcoords(m, g.uv0);
+  if (!g.uv1.empty()) prim.attributes[g.uv0.empty() ? "TEXCOORD_0" : "TEXCOORD_1"] = add_texcoords(m, g.uv1);
   std::vector<Vec3> d(g.positions.size());
   tinygltf::Value::Array names;
   for (const auto& t : g.targets) {

@@ -1,5 +1,7 @@
 #include "meshmorph/morph/morph.h"
 
+#include "meshmorph/morph/attributes.h"
+
 #include <charconv>
 #include <cctype>
 #include <map>
@@ -267,13 +269,34 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
                    double duration, std::string name, std::string target_name) {
   MorphGlb g;
   g.name = std::move(name);
-  g.positions = m.source_position;
-  g.triangles = m.faces;
-  g.normals = vertex_normals(g.positions, g.triangles);
+  // Corner attributes (UVs, input normals) split the metamesh vertices at the seams of either input.
+  const CornerAttributes as = corner_attributes(m, source, Side::source), at = corner_attributes(m, target, Side::target);
+  const bool split = !as.uv.empty() || !at.uv.empty() || !as.normal.empty() || !at.normal.empty();
+  SplitVertices sv;
+  if (split) sv = split_at_seams(m, as, at);
+  auto per_vertex = [&](auto values) {  // metamesh vertex values -> render vertex values
+    if (!split || values.empty()) return values;
+    decltype(values) out(sv.origin.size());
+    for (std::size_t r = 0; r < out.size(); ++r) out[r] = values[sv.origin[r]];
+    return out;
+  };
+  auto per_corner = [&](const auto& values) {  // metamesh corner values -> render vertex values
+    std::remove_cvref_t<decltype(values)> out(sv.origin.size());
+    for (std::size_t r = 0; r < out.size(); ++r) out[r] = values[sv.corner[r]];
+    return out;
+  };
+  auto normals_at = [&](const std::vector<Vec3>& p) { return per_vertex(vertex_normals(p, m.faces)); };
+  g.positions = per_vertex(m.source_position);
+  g.triangles = split ? sv.faces : m.faces;
+  // Input normals where the input has them; else recomputed from the shape.
+  g.normals = as.normal.empty() ? normals_at(m.source_position) : per_corner(as.normal);
+  std::vector<Vec3> target_normals = at.normal.empty() ? normals_at(m.target_position) : per_corner(at.normal);
+  if (!as.uv.empty()) g.uv0 = per_corner(as.uv);
+  if (!at.uv.empty()) g.uv1 = per_corner(at.uv);
   auto [cs, ct] = morph_colors(m, source, target);
-  g.colors = cs;
+  g.colors = per_vertex(cs);
   if (!spatial) {
-    g.targets.push_back({std::move(target_name), m.target_position, vertex_normals(m.target_position, g.triangles), std::move(ct)});
+    g.targets.push_back({std::move(target_name), per_vertex(m.target_position), std::move(target_normals), per_vertex(ct)});
     const int samples = schedule.kind == Schedule::Kind::linear ? 2 : 61;
     for (int k = 0; k < samples; ++k) {
       const double t = double(k) / (samples - 1);
@@ -283,13 +306,25 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
     return g;
   }
   constexpr int keys = 16;
+  const bool input_normals = !as.normal.empty() && !at.normal.empty();
   for (int k = 1; k <= keys; ++k) {
     const double t = double(k) / keys;
     const std::vector<double> theta = vertex_theta(m, source, schedule, spatial, t);
-    std::vector<Vec3> p = morph_positions(m, theta);
-    std::vector<Vec3> n = vertex_normals(p, g.triangles);
-    g.targets.push_back({target_name + " t=" + std::to_string(k) + "/" + std::to_string(keys), std::move(p), std::move(n),
-                         cs.empty() ? std::vector<Color>{} : blend_colors(cs, ct, theta)});
+    const std::vector<Vec3> p = morph_positions(m, theta);
+    std::vector<Vec3> n;
+    if (input_normals) {  // both inputs have normals: blend them per vertex by its θ
+      n.resize(g.positions.size());
+      for (std::size_t r = 0; r < n.size(); ++r) {
+        const double th = theta[sv.origin[r]];
+        const Vec3 x = (1 - th) * g.normals[r] + th * target_normals[r];
+        const double l = norm(x);
+        n[r] = l > 0 ? x / l : g.normals[r];
+      }
+    } else {
+      n = normals_at(p);
+    }
+    g.targets.push_back({target_name + " t=" + std::to_string(k) + "/" + std::to_string(keys), per_vertex(p), std::move(n),
+                         cs.empty() ? std::vector<Color>{} : per_vertex(blend_colors(cs, ct, theta))});
   }
   for (int k = 0; k <= keys; ++k) {
     g.times.push_back(duration * k / keys);

@@ -24,6 +24,7 @@ struct MorphGlb {
   std::string name = "morph";
   std::vector<Vec3> positions, normals;  // the base shape (all weights 0)
   std::vector<Color> colors;             // COLOR_0 of the base shape, or empty
+  std::vector<Vec2> uv0, uv1;            // TEXCOORD_0 (the source's UVs) and TEXCOORD_1 (the target's), or empty; v up as in OBJ
   std::vector<std::array<std::uint32_t, 3>> triangles;
   std::vector<Target> targets;
   std::vector<double> times;    // animation keyframes (seconds), LINEAR; empty: no animation
