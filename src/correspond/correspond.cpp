@@ -219,16 +219,19 @@ void Builder::align() {
     } else {
       // The meshes as given, or their principal axes: whichever ICP takes closer.
       const Similarity pca = detail::pca_alignment(s_, t_, *closest_);
-      const auto from_pca = detail::icp(s_, t_, *closest_, pca, from, to, 10);
-      const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
+      // Which start is better is clear from a few hundred points.
+      const auto from_pca = detail::icp(s_, t_, *closest_, pca, from, to, 10, 800);
+      const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10, 800);
       const bool given = as_given.rms <= from_pca.rms;
       start = given ? as_given.transform : from_pca.transform;
       out_.stats.alignment = given ? "icp" : "pca+icp";
     }
-    const auto r = detail::icp(s_, t_, *closest_, start, from, to, options_.icp_iterations);
+    // Coarse to fine: converge on 800 points, then polish on 3000.
+    const auto coarse = detail::icp(s_, t_, *closest_, start, from, to, options_.icp_iterations, 800);
+    const auto r = detail::icp(s_, t_, *closest_, coarse.transform, from, to, std::min(options_.icp_iterations, 6), 3000);
     start = r.transform;
     out_.stats.icp_rms = r.rms;
-    out_.stats.icp_iterations = r.iterations;
+    out_.stats.icp_iterations = coarse.iterations + r.iterations;
   }
   out_.alignment = start;
   // Orientation: the target's normals should agree with the aligned source's.
