@@ -31,7 +31,7 @@ add_dependencies(correspond_test remesh meshmorph_cli)
 target_compile_definitions(correspond_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")
 meshmorph_test(metamesh_test)
 add_dependencies(metamesh_test remesh)
-target_compile_definitions(metamesh_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")
+target_compile_definitions(metamesh_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>" MESHMORPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 meshmorph_test(morph_test)
 add_dependencies(morph_test remesh meshmorph_cli)
 target_compile_definitions(morph_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")
@@ -57,3 +57,11 @@ meshmorph_test(attributes_test)
 add_dependencies(attributes_test meshmorph_cli)
 target_compile_definitions(attributes_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>" MESHMORPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MESHMORPH_GLTF_VALIDATE="${CMAKE_SOURCE_DIR}/tools/gltf-validate/validate.js")
+
+# Blender import of the morph (only where Blender is installed; scripts/setup does not install it).
+find_program(BLENDER_EXECUTABLE blender)
+if(BLENDER_EXECUTABLE)
+  add_test(NAME Blender.ImportsTheMorphAsShapeKeys
+    COMMAND ${PROJECT_SOURCE_DIR}/tests/blender_test.sh $<TARGET_FILE:meshmorph_cli> ${MESHMORPH_TEST_DATA} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Blender.ImportsTheMorphAsShapeKeys PROPERTIES TIMEOUT 300)
+endif()

@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "meshmorph/correspond/correspond.h"
+#include "meshmorph/maps/feature_file.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/metamesh/certificate.h"
@@ -88,6 +89,17 @@ TEST(Metamesh, DifferentShapesSphereToCowIsCertified) {
   const Mesh s = load(test::data_mesh("sphere966.off")), t = load(test::data_mesh("cow.off"));
   const Built b = build(s, t);
   expect_certified(b, s, t);
+}
+
+// The default job (scripts/demo: sphere.off -> cow.off with two feature pairs) stays near the size
+// the crossing estimate predicts. A small change of the alignment once made its correspondence so
+// distorted that the metamesh grew 8-fold (and took 80 s): this catches that.
+TEST(Metamesh, TheDemoPairStaysNearItsEstimate) {
+  const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
+  const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/sphere-cow.features.json"), s, t);
+  const Built b = build(s, t, f);
+  expect_certified(b, s, t);
+  EXPECT_LT(b.m.faces.size(), 8 * b.stats.estimate_faces);
 }
 
 // The certificate is not a formality: each kind of damage to a valid metamesh is caught.

@@ -219,19 +219,19 @@ void Builder::align() {
     } else {
       // The meshes as given, or their principal axes: whichever ICP takes closer.
       const Similarity pca = detail::pca_alignment(s_, t_, *closest_);
-      // Which start is better is clear from a few hundred points.
-      const auto from_pca = detail::icp(s_, t_, *closest_, pca, from, to, 10, 800);
-      const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10, 800);
+      // (800 points here change the choice on sphere -> cow, and the correspondence with it.)
+      const auto from_pca = detail::icp(s_, t_, *closest_, pca, from, to, 10);
+      const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
       const bool given = as_given.rms <= from_pca.rms;
       start = given ? as_given.transform : from_pca.transform;
       out_.stats.alignment = given ? "icp" : "pca+icp";
     }
-    // Coarse to fine: converge on 800 points, then polish on 3000.
-    const auto coarse = detail::icp(s_, t_, *closest_, start, from, to, options_.icp_iterations, 800);
-    const auto r = detail::icp(s_, t_, *closest_, coarse.transform, from, to, std::min(options_.icp_iterations, 6), 3000);
+    // (Coarse to fine — 800 points, then 3000 — is faster but lands elsewhere enough to change the
+    // correspondence of sphere -> cow a lot: the traced paths are sensitive to the alignment.)
+    const auto r = detail::icp(s_, t_, *closest_, start, from, to, options_.icp_iterations);
     start = r.transform;
     out_.stats.icp_rms = r.rms;
-    out_.stats.icp_iterations = coarse.iterations + r.iterations;
+    out_.stats.icp_iterations = r.iterations;
   }
   out_.alignment = start;
   // Orientation: the target's normals should agree with the aligned source's.
