@@ -14,6 +14,7 @@
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/morph/attributes.h"
 #include "meshmorph/morph/morph.h"
+#include "gltf_validate.h"
 #include "remeshed.h"
 #include "run_cli.h"
 #include "test_meshes.h"
@@ -247,13 +248,7 @@ TEST(TextureTransfer, CliBakesAndWritesUvsInTheGlb) {
   const std::string bytes((std::istreambuf_iterator<char>(in)), {});
   EXPECT_NE(bytes.find("\"TEXCOORD_0\""), std::string::npos);
   EXPECT_NE(bytes.find("\"TEXCOORD_1\""), std::string::npos);
-  const std::string cmd = std::string("node ") + MESHMORPH_GLTF_VALIDATE + " " + glb.string() + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string text;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) text.append(buf, n);
-  EXPECT_EQ(pclose(pipe), 0) << text;
+  test::expect_valid_glb(glb, 1);
 
   // Bad input: one line, exit code 2.
   const std::string plain = test::data_mesh("sphere.off").string(), tex = (dir / "cow-texture.png").string();

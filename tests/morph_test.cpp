@@ -16,6 +16,7 @@
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh_io.h"
 #include "meshmorph/morph/morph.h"
+#include "gltf_validate.h"
 #include "remeshed.h"
 #include "run_cli.h"
 #include "test_meshes.h"
@@ -24,31 +25,6 @@ namespace meshmorph {
 namespace {
 
 namespace fs = std::filesystem;
-
-// The Khronos validator: no errors, no warnings, morph targets and an animation; and the targets
-// counted in the file itself.
-void expect_valid_glb(const fs::path& glb, std::size_t targets) {
-  const std::string cmd = std::string("node ") + MESHMORPH_GLTF_VALIDATE + " " + glb.string() + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string text;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) text.append(buf, n);
-  const int rc = pclose(p);
-  EXPECT_EQ(rc, 0) << text;
-  const auto v = nlohmann::json::parse(text);
-  EXPECT_EQ(v["errors"].get<int>(), 0) << text;
-  EXPECT_EQ(v["warnings"].get<int>(), 0) << text;
-  EXPECT_TRUE(v["morphTargets"].get<bool>());
-  EXPECT_EQ(v["animations"].get<int>(), 1);
-  // The JSON chunk of the .glb names every target.
-  std::ifstream in(glb, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const std::size_t at = bytes.find("\"targetNames\"");
-  ASSERT_NE(at, std::string::npos);
-  const std::string names = bytes.substr(at, bytes.find(']', at) - at);
-  EXPECT_EQ(static_cast<std::size_t>(std::count(names.begin(), names.end(), ',')) + 1, targets) << names;
-}
 
 TEST(Schedule, LinearCosineAndKeyframes) {
   const Schedule lin = parse_schedule("linear"), cos = parse_schedule("cosine");
@@ -182,7 +158,7 @@ TEST(Attributes, VertexColoursFollowBothSides) {
   write_soup(c, dir / "c.ply");
   const auto r = test::run_cli({"morph", (dir / "a.ply").string(), (dir / "c.ply").string(), "-o", (dir / "ac.glb").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  expect_valid_glb(dir / "ac.glb", 1);
+  test::expect_valid_glb(dir / "ac.glb", 1);
 }
 
 TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
@@ -195,7 +171,7 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("certificate: holds"), std::string::npos) << r.out;
   EXPECT_GT(fs::file_size(glb), 1000u);
-  expect_valid_glb(glb, 1);
+  test::expect_valid_glb(glb, 1);
   std::ifstream in(report);
   const auto j = nlohmann::json::parse(in);
   EXPECT_TRUE(j["certificate"]["holds"].get<bool>());
@@ -222,7 +198,7 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   const auto sp = test::run_cli({"morph", s, s, "--features", features.string(), "--spatial", "feature=start,radius=0.2,lead=0.5", "-o",
                                  sglb.string(), "--frames", "3", "--frames-dir", (dir / "frames").string()});
   ASSERT_EQ(sp.exit_code, 0) << sp.err;
-  expect_valid_glb(sglb, 16);
+  test::expect_valid_glb(sglb, 16);
 
   // verify: holds for the written metamesh (independently of how it was built) ...
   const auto v = test::run_cli({"verify", s, t, mm.string()});

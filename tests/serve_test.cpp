@@ -395,7 +395,7 @@ TEST(Serve, CancelAConflictAndConcurrentRequestsLeaveAWorkingServer) {
   const json j = s.wait_for_job(30);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(j["job"]["state"], "cancelled");
-  EXPECT_LT(seconds, 5.0) << "a cancel takes effect within a stage";
+  EXPECT_LT(seconds, 10.0) << "a cancel takes effect within a stage (a few tenths of a second here; sanitizer builds are slower)";
   EXPECT_TRUE(j["result"].is_null());
   EXPECT_EQ(s.get("/api/features")["features"]["points"].size(), 1u);
   // The server still works: a new job can start (and be cancelled again).

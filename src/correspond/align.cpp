@@ -118,21 +118,18 @@ Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPo
 }
 
 IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closest, Similarity start,
-              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations, std::size_t samples) {
-  const std::vector<Vec3> pts = sample(source, samples);
+              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations) {
+  const std::vector<Vec3> pts = sample(source, 3000);
   IcpResult out{start, 0, 0};
   Eigen::Matrix3d r = to_eigen(start.rotation);
   Eigen::Vector3d t = ev(start.translation);
   const double s = start.scale;
   std::vector<double> dist(pts.size());
   std::vector<Vec3> q(pts.size()), n(pts.size()), x(pts.size());
-  std::vector<std::uint32_t> face(pts.size());
   for (int it = 0; it < max_iterations; ++it) {
     for (std::size_t i = 0; i < pts.size(); ++i) {
       x[i] = vv(s * r * ev(pts[i]) + t);
-      // From the second iteration on, the last answer is a close start (the points moved little).
-      const SurfacePoint sp = it == 0 ? closest.closest(x[i], &q[i]) : closest.closest(x[i], &q[i], face[i], q[i]);
-      face[i] = sp.face;
+      const SurfacePoint sp = closest.closest(x[i], &q[i]);
       n[i] = face_normal(target, sp.face);
       dist[i] = norm(q[i] - x[i]);
     }

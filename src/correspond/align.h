@@ -29,8 +29,7 @@ struct IcpResult {
 
 /// Chen–Medioni point-to-plane ICP from `start`, rigid (the scale of `start` is kept); pairs farther
 /// than 3 median distances are dropped each step; feature pairs, if any, are added with weight 10.
-/// Uses `samples` points of the source (area-stratified).
 IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closest, Similarity start,
-              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations, std::size_t samples = 3000);
+              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations);
 
 }  // namespace meshmorph::detail

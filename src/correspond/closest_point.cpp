@@ -18,7 +18,6 @@ using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
 }  // namespace
 
 struct ClosestPoint::Tree {
-  using Hit = meshmorph::detail::Tree::Point_and_primitive_id;
   std::vector<Triangle> triangles;
   meshmorph::detail::Tree tree;
 };
@@ -36,23 +35,14 @@ ClosestPoint::ClosestPoint(const Mesh& mesh) : mesh_(mesh), tree_(std::make_uniq
 
 ClosestPoint::~ClosestPoint() = default;
 
-template <class Hit>
-SurfacePoint ClosestPoint::answer(const Hit& hit, Vec3* position) const {
+SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position) const {
+  const auto hit = tree_->tree.closest_point_and_primitive(Kernel::Point_3(q.x, q.y, q.z));
   const auto face = static_cast<std::uint32_t>(hit.second - tree_->triangles.cbegin());
   const auto c = mesh_.topology.face_vertices(Face(face));
   const Vec3 hp{hit.first.x(), hit.first.y(), hit.first.z()};
   const Vec3 w = closest_weights(hp, mesh_.positions[c[0].idx], mesh_.positions[c[1].idx], mesh_.positions[c[2].idx]);
   if (position) *position = w.x * mesh_.positions[c[0].idx] + w.y * mesh_.positions[c[1].idx] + w.z * mesh_.positions[c[2].idx];
   return {face, w};
-}
-
-SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position) const {
-  return answer(tree_->tree.closest_point_and_primitive(Kernel::Point_3(q.x, q.y, q.z)), position);
-}
-
-SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position, std::uint32_t hint_face, Vec3 hint_position) const {
-  const Tree::Hit hint{Kernel::Point_3(hint_position.x, hint_position.y, hint_position.z), tree_->triangles.cbegin() + hint_face};
-  return answer(tree_->tree.closest_point_and_primitive(Kernel::Point_3(q.x, q.y, q.z), hint), position);
 }
 
 Vec3 closest_weights(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {

@@ -17,14 +17,9 @@ class ClosestPoint {
 
   /// The surface point of the mesh nearest to q, and its position.
   SurfacePoint closest(Vec3 q, Vec3* position = nullptr) const;
-  /// The same, starting the search from a surface point known to be near (its face and position):
-  /// much faster for a query that moved little since `hint` was its answer (ICP iterations).
-  SurfacePoint closest(Vec3 q, Vec3* position, std::uint32_t hint_face, Vec3 hint_position) const;
 
  private:
   struct Tree;
-  template <class Hit>
-  SurfacePoint answer(const Hit& hit, Vec3* position) const;
   const Mesh& mesh_;
   std::unique_ptr<Tree> tree_;
 };

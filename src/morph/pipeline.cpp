@@ -36,6 +36,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   CorrespondOptions copts;
   copts.maps.base_size = options.base_size;
   copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
+  copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
   auto t0 = std::chrono::steady_clock::now();
   report("maps", 0);
   run.correspondence = correspond(source, target, features, options.pins, copts);
