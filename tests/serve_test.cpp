@@ -290,6 +290,20 @@ TEST(Serve, MorphJobResultsCertifyAndDownload) {
   EXPECT_EQ(base["flipped"], 0);
   EXPECT_EQ(base["source_base"]["faces"].size() % 3, 0u);
   EXPECT_EQ(base["target_paths"].size(), base["source_base"]["faces"].size() / 2);  // E = 3F/2 on a closed surface
+  // The target's own coarsest level: a genus-0 base domain (F = 2V - 4) that keeps the feature points.
+  const json& tb = base["target_base"];
+  const std::size_t tv = tb["positions"].size() / 3, tf = tb["faces"].size() / 3;
+  EXPECT_GE(tv, 4u);
+  EXPECT_LT(tv, 5804u / 2);
+  EXPECT_EQ(tf, 2 * tv - 4);
+  const LoadedMesh cow_mesh = load_mesh(test::data_mesh("cow.off"));
+  for (const int fid : {1156, 2334}) {
+    const Vec3 p = cow_mesh.mesh.positions[std::size_t(mesh_vertex_ids(cow_mesh.mesh)[std::size_t(fid)])];
+    bool found = false;
+    for (std::size_t i = 0; i < tv; ++i)
+      found = found || (tb["positions"][3 * i] == p.x && tb["positions"][3 * i + 1] == p.y && tb["positions"][3 * i + 2] == p.z);
+    EXPECT_TRUE(found) << "target feature " << fid << " is a target base vertex";
+  }
   EXPECT_EQ(s.get("/api/result/report.json")["certificate"]["holds"], true);
 }
 

@@ -711,6 +711,19 @@ async function showResult(result) {
   if ($('show-base').checked) await showBase();
 }
 
+// The edges of a base domain (flat triangles on its base vertices) as line segments.
+function baseEdges(base, color) {
+  const p = base.positions, f = base.faces, seg = [];
+  for (let i = 0; i < f.length; i += 3)
+    for (let k = 0; k < 3; ++k) {
+      const a = f[i + k], c = f[i + (k + 1) % 3];
+      if (a < c) seg.push(p[3 * a], p[3 * a + 1], p[3 * a + 2], p[3 * c], p[3 * c + 1], p[3 * c + 2]);
+    }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(seg, 3));
+  return new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color }));
+}
+
 async function showBase() {
   for (const side of sides) views[side].base.clear();
   if (!$('show-base').checked || !state.result) return;
@@ -718,15 +731,9 @@ async function showBase() {
   state.base = b;
   // Source: the coarsest level (base domain triangles on the base vertices) and its vertices.
   const sp = b.source_base.positions, sf = b.source_base.faces;
-  const seg = [];
-  for (let i = 0; i < sf.length; i += 3)
-    for (let k = 0; k < 3; ++k) {
-      const a = sf[i + k], c = sf[i + (k + 1) % 3];
-      if (a < c) seg.push(sp[3 * a], sp[3 * a + 1], sp[3 * a + 2], sp[3 * c], sp[3 * c + 1], sp[3 * c + 2]);
-    }
-  const g = new THREE.BufferGeometry();
-  g.setAttribute('position', new THREE.Float32BufferAttribute(seg, 3));
-  views.source.base.add(new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: 0x40c0ff })));
+  views.source.base.add(baseEdges(b.source_base, 0x40c0ff));
+  // The target's own coarsest level (MAPS on the target alone), in green.
+  if (b.target_base) views.target.base.add(baseEdges(b.target_base, 0x50e070));
   // Target: the source base edges as traced on the target (the paper's Fig. 9, right).
   const color = b.flipped ? 0xff3030 : 0x40c0ff;
   for (const path of b.target_paths) {
@@ -748,7 +755,8 @@ async function showBase() {
   const dots = new THREE.Points(dg, new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }));
   dots.renderOrder = 3;
   views.target.base.add(dots);
-  say(`base domain: ${sp.length / 3} vertices, ${sf.length / 3} faces; ${b.target_paths.length} base edges traced on the target; ${b.flipped} flipped`);
+  const tb = b.target_base ? `; the target's own: ${b.target_base.positions.length / 3} vertices` : '';
+  say(`base domain: ${sp.length / 3} vertices, ${sf.length / 3} faces; ${b.target_paths.length} base edges traced on the target; ${b.flipped} flipped${tb}`);
 }
 
 $('compute').addEventListener('click', () => compute());

@@ -514,6 +514,24 @@ struct Server::Impl {
       r->inputs = in.inputs;
       r->base_vertices = run.correspondence.source_param.base.vertex.size();
       r->base = base_json(run.correspondence, *s);
+      {
+        // The target's own coarsest level, for display (meshmorph maps the target through the
+        // source's base domain; this is the base domain MAPS gives the target on its own).
+        std::lock_guard lock(mutex);
+        job.stage = "target base domain";
+      }
+      MapsOptions mo;
+      mo.on_level = [&](std::size_t, std::size_t) {
+        if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
+      };
+      const Parameterization tp = build_maps(t->loaded.mesh, features.target, mo);
+      json tpos = json::array(), tfaces = json::array();
+      for (std::uint32_t v : tp.base.vertex) {
+        const Vec3 q = t->loaded.mesh.positions[v];
+        tpos.insert(tpos.end(), {q.x, q.y, q.z});
+      }
+      for (const auto& f : tp.base.faces) tfaces.insert(tfaces.end(), {f[0], f[1], f[2]});
+      r->base["target_base"] = {{"positions", tpos}, {"faces", tfaces}};
       r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},
                    {"target", {{"name", t->name}, {"vertices", t->loaded.mesh.positions.size()}, {"faces", t->loaded.mesh.topology.n_faces()}}},
                    {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()}}},
