@@ -81,6 +81,34 @@ void BM_Morph(benchmark::State& state, const char* name, int source_faces, int t
   state.counters["peak_MB"] = double(peak_rss_mb());
 }
 
+// The editor's re-solve after one pin (issue 4 point 5, target <= 100 ms for 20k-face pairs): the
+// correspondence again with the MAPS and the alignment of the first run reused. The pin moves one
+// base vertex half way towards the centre of the target face its image lies in.
+void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
+  const Correspondence first = correspond(s, t);
+  Pin pin;
+  pin.base_vertex = 0;
+  const SurfacePoint image = first.map[first.source_param.base.vertex[0]];
+  pin.target = {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}};
+  CorrespondOptions reuse;
+  reuse.reuse = &first;
+  std::size_t flipped = 0;
+  for (auto _ : state) {
+    const Correspondence c = correspond(s, t, {}, {pin}, reuse);
+    flipped = c.stats.flipped;
+    state.counters["trace_s"] = c.stats.seconds_trace;
+    state.counters["embed_s"] = c.stats.seconds_embed;
+  }
+  if (flipped) state.SkipWithError("the re-solved map has flipped triangles");
+  state.counters["source_faces"] = double(s.topology.n_faces());
+  state.counters["target_faces"] = double(t.topology.n_faces());
+  state.counters["first_correspond_s"] = first.stats.seconds_maps + first.stats.seconds_align + first.stats.seconds_trace + first.stats.seconds_embed +
+                                         first.stats.seconds_dense;
+}
+
+BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(3);
+
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, mannequin_100k_100k, "mannequin-devil.off", 100000, 105000)->Unit(benchmark::kMillisecond)->Iterations(1);

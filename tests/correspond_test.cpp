@@ -168,6 +168,36 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
     EXPECT_LT(norm(surface_position(t, m.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 1e-12);
 }
 
+// The editor's re-solve: a pin with the MAPS and alignment of an earlier run gives exactly the map
+// a run from scratch with that pin gives, and the pinned base vertex lands on the pin.
+TEST(Correspond, ReusingMapsAndAlignmentGivesTheSameMapAsFromScratch) {
+  const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
+  FeaturePairs f;
+  f.source.points = {117, 138};
+  f.target.points = {1156, 2334};
+  const Correspondence first = correspond(s, t, f);
+  EXPECT_FALSE(first.stats.reused);
+  // Pin a base vertex that is not a feature half way from its image to the centre of that face.
+  std::uint32_t b = 0;
+  while (first.source_param.base.vertex[b] == 117 || first.source_param.base.vertex[b] == 138) ++b;
+  const SurfacePoint image = first.map[first.source_param.base.vertex[b]];
+  Pin pin;
+  pin.base_vertex = b;
+  pin.target = {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}};
+  CorrespondOptions again;
+  again.reuse = &first;
+  const Correspondence reused = correspond(s, t, f, {pin}, again);
+  const Correspondence scratch = correspond(s, t, f, {pin});
+  EXPECT_TRUE(reused.stats.reused);
+  expect_valid(s, t, reused);
+  ASSERT_EQ(reused.map.size(), scratch.map.size());
+  for (std::size_t v = 0; v < reused.map.size(); ++v) {
+    ASSERT_EQ(reused.map[v].face, scratch.map[v].face) << v;
+    ASSERT_EQ(reused.map[v].bary, scratch.map[v].bary) << v;
+  }
+  EXPECT_LT(norm(surface_position(t, reused.map[first.source_param.base.vertex[b]]) - surface_position(t, pin.target)), 1e-12);
+}
+
 TEST(Correspond, DifferentTopologyIsRefused) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("knot1.off"));
   EXPECT_THROW(correspond(s, t), TopologyError);

@@ -315,6 +315,7 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
   json j = s.wait_for_job();
   ASSERT_EQ(j["job"]["state"], "done") << j.dump();
   EXPECT_EQ(j["result"]["kind"], "map");
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["reused_maps_and_alignment"], false);
   EXPECT_FALSE(j["result"].contains("glb"));
   s.get("/api/result/morph.glb", 404);  // the map only: no morph to download
   const json base = s.get("/api/result/base");
@@ -335,6 +336,7 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
   j = s.wait_for_job();
   ASSERT_EQ(j["job"]["state"], "done") << j.dump();
   EXPECT_EQ(j["result"]["report"]["pins"], 1);
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["reused_maps_and_alignment"], true) << "a re-solve reuses MAPS and the alignment";
   const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));
   const Vec3 want = surface_position(cow.mesh, SurfacePoint{face, w});
   const json img = s.get("/api/result/base")["target_images"];

@@ -56,6 +56,8 @@ struct Result {
   std::string kind = "morph";     // "morph", or "map": the correspondence only (no metamesh, no downloads)
   std::uint64_t inputs = 0;       // Impl::inputs when the job started
   std::size_t base_vertices = 0;  // of the source base domain
+  std::size_t base_size = 0;      // the job's option
+  std::shared_ptr<const Correspondence> correspondence;  // reused by the next job of the same inputs
   std::shared_ptr<const SideMesh> source, target;
   std::shared_ptr<const Metamesh> metamesh;
   Schedule schedule;
@@ -445,7 +447,10 @@ struct Server::Impl {
     job.state = "running";
     job.stage = "starting";
     job.started = std::chrono::steady_clock::now();
-    JobInput in{job.id, kind, inputs, sides[0], sides[1], features, pins, schedule, spatial, duration, std::size_t(base_size)};
+    // Same meshes, features and base size as the last result: its MAPS and alignment are reused.
+    std::shared_ptr<const Result> previous;
+    if (result && result->inputs == inputs && result->base_size == std::size_t(base_size)) previous = result;
+    JobInput in{job.id, kind, inputs, sides[0], sides[1], features, pins, schedule, spatial, duration, std::size_t(base_size), previous};
     worker = std::thread([this, in = std::move(in)] { run_job(in); });
     log(kind + " " + std::to_string(job.id) + " started: " + sides[0]->name + " -> " + sides[1]->name);
     res.status = 202;
@@ -483,6 +488,7 @@ struct Server::Impl {
     std::optional<SpatialControl> spatial;
     double duration;
     std::size_t base_size;
+    std::shared_ptr<const Result> previous;  // of the same inputs: its MAPS, alignment and target base domain are reused
   };
 
   void run_job(const JobInput& in) {
@@ -499,6 +505,7 @@ struct Server::Impl {
       ro.base_size = in.base_size;
       ro.pins = in.pins;
       ro.correspondence_only = in.kind == "map";
+      ro.reuse = in.previous ? in.previous->correspondence.get() : nullptr;
       ro.cancel = &cancel;
       std::string last;
       ro.on_progress = [&](std::string_view stage, double f) {
@@ -513,25 +520,10 @@ struct Server::Impl {
       r->kind = in.kind;
       r->inputs = in.inputs;
       r->base_vertices = run.correspondence.source_param.base.vertex.size();
+      r->base_size = in.base_size;
       r->base = base_json(run.correspondence, *s);
-      {
-        // The target's own coarsest level, for display (meshmorph maps the target through the
-        // source's base domain; this is the base domain MAPS gives the target on its own).
-        std::lock_guard lock(mutex);
-        job.stage = "target base domain";
-      }
-      MapsOptions mo;
-      mo.on_level = [&](std::size_t, std::size_t) {
-        if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
-      };
-      const Parameterization tp = build_maps(t->loaded.mesh, features.target, mo);
-      json tpos = json::array(), tfaces = json::array();
-      for (std::uint32_t v : tp.base.vertex) {
-        const Vec3 q = t->loaded.mesh.positions[v];
-        tpos.insert(tpos.end(), {q.x, q.y, q.z});
-      }
-      for (const auto& f : tp.base.faces) tfaces.insert(tfaces.end(), {f[0], f[1], f[2]});
-      r->base["target_base"] = {{"positions", tpos}, {"faces", tfaces}};
+      if (in.previous && in.previous->base.contains("target_base")) r->base["target_base"] = in.previous->base["target_base"];
+      else r->base["target_base"] = target_base_json(*t, features);
       r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},
                    {"target", {{"name", t->name}, {"vertices", t->loaded.mesh.positions.size()}, {"faces", t->loaded.mesh.topology.n_faces()}}},
                    {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()}}},
@@ -539,6 +531,7 @@ struct Server::Impl {
                    {"schedule", schedule.describe()},
                    {"spatial", bool(spatial)}};
       add_run_to_report(run, r->report);
+      r->correspondence = std::make_shared<const Correspondence>(std::move(run.correspondence));
       if (in.kind == "map") {
         r->report.erase("metamesh");
         r->report.erase("certificate");
@@ -592,6 +585,27 @@ struct Server::Impl {
     job.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
     if (r) result = std::move(r);  // a certificate failure still gives its outputs for inspection
     log(kind + " " + std::to_string(id) + " " + state + (error.empty() ? "" : ": " + error));
+  }
+
+  // The target's own coarsest level, for display (meshmorph maps the target through the source's
+  // base domain; this is the base domain MAPS gives the target on its own, features kept).
+  json target_base_json(const SideMesh& t, const FeaturePairs& features) {
+    {
+      std::lock_guard lock(mutex);
+      job.stage = "target base domain";
+    }
+    MapsOptions mo;
+    mo.on_level = [&](std::size_t, std::size_t) {
+      if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
+    };
+    const Parameterization tp = build_maps(t.loaded.mesh, features.target, mo);
+    json tpos = json::array(), tfaces = json::array();
+    for (std::uint32_t v : tp.base.vertex) {
+      const Vec3 q = t.loaded.mesh.positions[v];
+      tpos.insert(tpos.end(), {q.x, q.y, q.z});
+    }
+    for (const auto& f : tp.base.faces) tfaces.insert(tfaces.end(), {f[0], f[1], f[2]});
+    return {{"positions", tpos}, {"faces", tfaces}};
   }
 
   // The source base domain (coarsest level: flat triangles on the base vertices) and the source base

@@ -210,7 +210,12 @@ void Builder::align() {
     to.push_back(t_.positions[features_.target.points[i]]);
   }
   Similarity start;
-  if (!options_.align) {
+  if (options_.reuse) {
+    start = options_.reuse->alignment;
+    out_.stats.alignment = options_.reuse->stats.alignment;
+    out_.stats.icp_rms = options_.reuse->stats.icp_rms;
+    out_.stats.icp_iterations = 0;
+  } else if (!options_.align) {
     out_.stats.alignment = "none";
   } else {
     if (from.size() >= 3) {
@@ -908,7 +913,12 @@ void Builder::run() {
   check_topology();
   auto t0 = std::chrono::steady_clock::now();
   stage("maps");
-  out_.source_param = build_maps(s_, features_.source, options_.maps);
+  if (options_.reuse) {
+    out_.source_param = options_.reuse->source_param;
+    out_.stats.reused = true;
+  } else {
+    out_.source_param = build_maps(s_, features_.source, options_.maps);
+  }
   out_.stats.seconds_maps = seconds_since(t0);
   source_index_ = std::make_unique<ParameterizationIndex>(s_, out_.source_param);
   if (options_.align_interior) source_closest_ = std::make_unique<detail::ClosestPoint>(s_);

@@ -35,6 +35,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   MorphRun run;
   CorrespondOptions copts;
   copts.maps.base_size = options.base_size;
+  copts.reuse = options.reuse;
   copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
   copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
   auto t0 = std::chrono::steady_clock::now();
@@ -91,7 +92,7 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
                    {"coincident", ms.coincident},          {"welded", ms.welded},           {"needles_flipped", ms.needles_flipped},
                    {"exact_base_faces", ms.exact_faces},   {"estimate_faces", ms.estimate_faces}};
   r["correspondence"] = {{"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"paths", st.paths},
-                         {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}};
+                         {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused}};
   r["certificate"] = certificate_json(run.certificate);
   auto& s = r["seconds"];
   s["correspond"] = run.seconds_correspond;

@@ -29,12 +29,17 @@ struct Pin {
   SurfacePoint target;
 };
 
+struct Correspondence;
+
 struct CorrespondOptions {
   MapsOptions maps;        // for the source's MAPS
   bool align = true;       // global alignment (Procrustes / PCA, then ICP); false: the meshes are aligned as given
   int icp_iterations = 30;
   bool align_interior = true;  // blend each region's Tutte embedding toward the aligned closest-point map where it stays bijective
   std::function<void(std::string_view stage)> on_stage;  // progress: called when a stage starts
+  /// An earlier correspond() of the same meshes, features and MAPS options: its source MAPS and its
+  /// alignment are reused, and only M0 is recomputed (the editor's re-solve after a pin).
+  const Correspondence* reuse = nullptr;
 };
 
 struct CorrespondStats {
@@ -51,6 +56,7 @@ struct CorrespondStats {
   std::size_t flipped = 0;           // refined target triangles with non-positive area in their base face (0 required)
   std::size_t unmapped = 0;          // source vertices whose image could not be located (0 required)
   bool target_reversed = false;      // the target's orientation was opposite the source's and was flipped
+  bool reused = false;               // MAPS and the alignment came from CorrespondOptions::reuse
 };
 
 /// The target surface cut into one region per source base face, each embedded in that face.

@@ -26,6 +26,7 @@ struct MorphRunOptions {
   std::size_t base_size = 0;  // source base domain size (0: MAPS' default)
   std::vector<Pin> pins;      // user pins of source base vertices (see correspond())
   bool correspondence_only = false;  // stop after the correspondence (the editor's map preview)
+  const Correspondence* reuse = nullptr;  // an earlier run's correspondence of the same inputs (CorrespondOptions::reuse)
   /// Progress: the stage running ("maps", "align", "trace", "embed", "dense map", "metamesh",
   /// "certificate") and the share of the whole run done, in [0, 1]. Called from the running thread.
   std::function<void(std::string_view stage, double fraction)> on_progress;
