@@ -97,6 +97,9 @@ void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_fa
   for (auto _ : state) {
     const Correspondence c = correspond(s, t, {}, {pin}, reuse);
     flipped = c.stats.flipped;
+    state.counters["maps_s"] = c.stats.seconds_maps;
+    state.counters["align_s"] = c.stats.seconds_align;
+    state.counters["dense_s"] = c.stats.seconds_dense;
     state.counters["trace_s"] = c.stats.seconds_trace;
     state.counters["embed_s"] = c.stats.seconds_embed;
   }
