@@ -37,7 +37,7 @@ add_dependencies(morph_test remesh meshmorph_cli)
 target_compile_definitions(morph_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>")
 target_compile_definitions(morph_test PRIVATE MESHMORPH_GLTF_VALIDATE="${CMAKE_SOURCE_DIR}/tools/gltf-validate/validate.js")
 meshmorph_test(serve_test)
-add_dependencies(serve_test remesh)
+add_dependencies(serve_test remesh meshmorph_cli)
 target_link_libraries(serve_test PRIVATE meshmorph_serve PkgConfig::HTTPLIB Threads::Threads)
 target_compile_definitions(serve_test PRIVATE MESHMORPH_REMESH="$<TARGET_FILE:remesh>" MESHMORPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

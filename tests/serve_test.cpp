@@ -16,6 +16,7 @@
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh_io.h"
 #include "remeshed.h"
+#include "run_cli.h"
 #include "server.h"
 #include "test_meshes.h"
 
@@ -430,6 +431,19 @@ TEST(Serve, BadCommandLineInputIsAnInputError) {
   o.features.clear();
   o.source = "/nonexistent/mesh.off";
   EXPECT_THROW(serve::Server server(o), InputError);
+}
+
+TEST(ServeCli, BadArgumentsAreOneLineAndExitCode2) {
+  const std::string sphere = test::data_mesh("sphere.off").string();
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {"serve", "/nonexistent/mesh.off"},
+           {"serve", sphere, test::data_mesh("cow.off").string(), "--features", "/nonexistent/f.json"},
+           {"serve", "--host", "not a host"},
+           {"serve", "--port", "70000"}}) {
+    const auto r = test::run_cli(args);
+    EXPECT_EQ(r.exit_code, 2) << args.back() << ": " << r.err;
+    EXPECT_EQ(r.err_lines().size(), 1u) << r.err;
+  }
 }
 
 }  // namespace

@@ -20,7 +20,7 @@ Command add_serve(CLI::App& app, const GlobalOptions& global) {
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("serve", "Start the editor in the browser: pick features, compute, preview and download the morph");
-  sub->add_option("SOURCE", o->source, "Source mesh to start with (or upload one in the page)");
+  sub->add_option("SOURCE", o->source, "Source mesh to start with (or upload one in the page; the target may be uploaded too)");
   sub->add_option("TARGET", o->target, "Target mesh to start with");
   sub->add_option("--features", o->features, "Features file to start with (JSON; docs/formats.md)");
   sub->add_option("--host", o->host, "Address to listen on (127.0.0.1: this machine only; 0.0.0.0: every network)");
@@ -29,7 +29,6 @@ Command add_serve(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--max-faces", o->max_faces, "Refuse meshes with more faces")->check(CLI::PositiveNumber);
   sub->add_option("--max-upload-mb", o->max_upload_mb, "Refuse uploads above this size, MB")->check(CLI::PositiveNumber);
   return {sub, [o, &global] {
-            if (o->source.empty() != o->target.empty() && !o->target.empty()) throw InputError("serve: give SOURCE with TARGET");
             if (o->host.empty() || o->host.find_first_not_of("0123456789abcdefABCDEF.:-[]localhost") != std::string::npos)
               throw InputError("serve: --host " + o->host + " is not an address");
             // SIGINT/SIGTERM are taken by a thread that stops the server (pool threads inherit the mask).
