@@ -40,6 +40,7 @@ add_library(meshmorph
   src/metamesh/metamesh.cpp
   src/metamesh/certificate.cpp
   src/metamesh/metamesh_io.cpp
+  src/metamesh/distortion.cpp
   src/morph/morph.cpp
   src/morph/pipeline.cpp
   src/morph/attributes.cpp

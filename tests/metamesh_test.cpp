@@ -102,6 +102,36 @@ TEST(Metamesh, TheDemoPairStaysNearItsEstimate) {
   EXPECT_LT(b.m.faces.size(), 8 * b.stats.estimate_faces);
 }
 
+// The distortion of M on a flat square: the identity is an isometry; stretching x by 2 has angle
+// distortion 2 everywhere and, up to the global scale, no area distortion.
+TEST(MapDistortion, IdentityAndAStretch) {
+  Metamesh m;
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) m.source_position.push_back({double(i), double(j), 0});
+  for (std::uint32_t j = 0; j < 2; ++j)
+    for (std::uint32_t i = 0; i < 2; ++i) {
+      const std::uint32_t a = 3 * j + i;
+      m.faces.push_back({a, a + 1, a + 4});
+      m.faces.push_back({a, a + 4, a + 3});
+    }
+  m.target_position = m.source_position;
+  Distortion d = map_distortion(m);
+  EXPECT_NEAR(d.angle_mean, 1, 1e-12);
+  EXPECT_NEAR(d.angle_max, 1, 1e-12);
+  EXPECT_NEAR(d.area_max, 0, 1e-12);
+  for (Vec3& p : m.target_position) p.x *= 2;
+  d = map_distortion(m);
+  EXPECT_NEAR(d.angle_mean, 2, 1e-12);
+  EXPECT_NEAR(d.angle_p95, 2, 1e-12);
+  EXPECT_NEAR(d.area_max, 0, 1e-12);
+  // One cell squeezed: its two faces shrink in area against the rest.
+  m.target_position = m.source_position;
+  m.target_position[4] = {0.9, 0.9, 0};
+  d = map_distortion(m);
+  EXPECT_GT(d.angle_max, 1.01);
+  EXPECT_GT(d.area_max, 0.01);
+}
+
 // The certificate is not a formality: each kind of damage to a valid metamesh is caught.
 TEST(Certificate, CatchesEveryKindOfDamage) {
   const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off", 3000));

@@ -177,6 +177,12 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   EXPECT_TRUE(j["certificate"]["holds"].get<bool>());
   EXPECT_GT(j["metamesh"]["faces"].get<std::size_t>(), 4000u);
   EXPECT_GT(j["peak_memory_mb"].get<double>(), 0.0);
+  // The distortion of M is reported: 1 at best (conformal), ordered mean <= p95 <= max. (Its value
+  // here, mean 1.9, is far from the 1 a remesh of the same shape should give: issue 4.)
+  EXPECT_GE(j["distortion"]["angle_mean"].get<double>(), 1.0);
+  EXPECT_LE(j["distortion"]["angle_mean"].get<double>(), j["distortion"]["angle_p95"].get<double>());
+  EXPECT_LE(j["distortion"]["angle_p95"].get<double>(), j["distortion"]["angle_max"].get<double>());
+  EXPECT_GE(j["distortion"]["area_mean"].get<double>(), 0.0);
   // Frames replay the schedule: the first is the source, the last the target (same positions).
   const Mesh sm = load_mesh(s).mesh, tmesh = load_mesh(t).mesh;
   const Metamesh m = read_metamesh_ply(mm, sm, tmesh);

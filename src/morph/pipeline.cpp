@@ -94,6 +94,11 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   r["correspondence"] = {{"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"paths", st.paths},
                          {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused}};
   r["certificate"] = certificate_json(run.certificate);
+  if (!m.faces.empty()) {
+    const Distortion d = map_distortion(m);
+    r["distortion"] = {{"angle_mean", d.angle_mean}, {"angle_p95", d.angle_p95}, {"angle_max", d.angle_max},
+                       {"area_mean", d.area_mean},   {"area_p95", d.area_p95},   {"area_max", d.area_max}};
+  }
   auto& s = r["seconds"];
   s["correspond"] = run.seconds_correspond;
   s["maps"] = st.seconds_maps;

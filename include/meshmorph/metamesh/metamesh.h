@@ -44,3 +44,14 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
                         const MetameshOptions& options = {});
 
 }  // namespace meshmorph
+
+namespace meshmorph {
+
+/// How far the map M (source to target, linear on each metamesh face from P_s to P_t) is from an
+/// isometry up to the global scale, over the metamesh faces weighted by their source area: per face
+/// the linear map J has singular values σ1 >= σ2; angle distortion σ1/σ2 (1: conformal), area
+/// distortion |log(det J / s)| with s the target's total area over the source's (0: area-preserving
+/// up to scale). Faces degenerate on either side are left out.
+Distortion map_distortion(const Metamesh& m);
+
+}  // namespace meshmorph
