@@ -67,60 +67,79 @@ void validate_features(const Mesh& mesh, const Features& features) {
   }
 }
 
-Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {
-  LevelMesh level = LevelMesh::from_parameterization(mesh, param);
-  const HalfedgeMesh& t = mesh.topology;
-  struct Sample {
-    double weight, angle, area_ratio;
+TriangleFrame triangle_frame(Vec3 a, Vec3 b, Vec3 c) {
+  TriangleFrame f;
+  f.l1 = norm(b - a);
+  f.px = dot(b - a, c - a) / f.l1;
+  f.py = norm(cross(b - a, c - a)) / f.l1;
+  return f;
+}
+
+DistortionSample linear_map(const TriangleFrame& from, Vec2 e1, Vec2 e2) {
+  // J = [e1 e2] · [[l1 px] [0 py]]^-1
+  DistortionSample s{};
+  s.weight = 0.5 * from.l1 * from.py;
+  s.j00 = e1.x / from.l1, s.j10 = e1.y / from.l1;
+  s.j01 = (e2.x - from.px * s.j00) / from.py, s.j11 = (e2.y - from.px * s.j10) / from.py;
+  return s;
+}
+
+Distortion summarize_distortion(const std::vector<DistortionSample>& samples) {
+  struct Value {
+    double weight, angle, det;
   };
-  std::vector<Sample> samples;
-  samples.reserve(t.n_faces());
-  LevelMesh::Chart chart;
-  double fine_area = 0, base_area = 0;
-  for (Face f : t.faces()) {
-    if (level.chart(f, chart, false) <= 0) continue;
-    const auto v = t.face_vertices(f);
-    const Vec3 a = mesh.positions[v[0].idx], b = mesh.positions[v[1].idx], c = mesh.positions[v[2].idx];
-    // The fine triangle embedded isometrically: p0 = 0, p1 on the x-axis.
-    const double l1 = norm(b - a);
-    const double px = dot(b - a, c - a) / l1, py = norm(cross(b - a, c - a)) / l1;
-    const Vec2 e1 = chart.position[1] - chart.position[0], e2 = chart.position[2] - chart.position[0];
-    // J = [e1 e2] · [[l1 px] [0 py]]^-1
-    const double j00 = e1.x / l1, j10 = e1.y / l1;
-    const double j01 = (e2.x - px * j00) / py, j11 = (e2.y - px * j10) / py;
-    const double det = j00 * j11 - j01 * j10;
-    const double fro = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11;
+  std::vector<Value> values;
+  values.reserve(samples.size());
+  double total = 0, weighted_det = 0;
+  for (const DistortionSample& j : samples) {
+    const double det = j.j00 * j.j11 - j.j01 * j.j10;
+    const double fro = j.j00 * j.j00 + j.j01 * j.j01 + j.j10 * j.j10 + j.j11 * j.j11;
     const double disc = std::sqrt(std::max(0.0, fro * fro - 4 * det * det));
     const double s1 = std::sqrt((fro + disc) / 2), s2 = std::sqrt(std::max(0.0, (fro - disc) / 2));
-    const double area = 0.5 * l1 * py;
-    fine_area += area;
-    base_area += area * det;
-    samples.push_back({area, s2 > 0 ? s1 / s2 : 1e300, det});
+    total += j.weight;
+    weighted_det += j.weight * det;
+    values.push_back({j.weight, s2 > 0 ? s1 / s2 : 1e300, det});
   }
   Distortion d;
-  if (samples.empty() || !(fine_area > 0)) return d;
-  const double scale = base_area / fine_area;
+  if (values.empty() || !(total > 0)) return d;
+  const double scale = weighted_det / total;
   auto summarize = [&](auto value, double& mean, double& p95, double& max) {
     std::vector<std::pair<double, double>> vw;
-    for (const auto& s : samples) vw.push_back({value(s), s.weight});
+    for (const auto& v : values) vw.push_back({value(v), v.weight});
     std::sort(vw.begin(), vw.end());
     double acc = 0;
     mean = 0;
     for (const auto& [x, w] : vw) mean += x * w;
-    mean /= fine_area;
+    mean /= total;
     p95 = vw.back().first;
     for (const auto& [x, w] : vw) {
       acc += w;
-      if (acc >= 0.95 * fine_area) {
+      if (acc >= 0.95 * total) {
         p95 = x;
         break;
       }
     }
     max = vw.back().first;
   };
-  summarize([](const Sample& s) { return s.angle; }, d.angle_mean, d.angle_p95, d.angle_max);
-  summarize([&](const Sample& s) { return std::abs(std::log(s.area_ratio / scale)); }, d.area_mean, d.area_p95, d.area_max);
+  summarize([](const Value& v) { return v.angle; }, d.angle_mean, d.angle_p95, d.angle_max);
+  summarize([&](const Value& v) { return std::abs(std::log(v.det / scale)); }, d.area_mean, d.area_p95, d.area_max);
   return d;
+}
+
+Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {
+  LevelMesh level = LevelMesh::from_parameterization(mesh, param);
+  const HalfedgeMesh& t = mesh.topology;
+  std::vector<DistortionSample> samples;
+  samples.reserve(t.n_faces());
+  LevelMesh::Chart chart;
+  for (Face f : t.faces()) {
+    if (level.chart(f, chart, false) <= 0) continue;
+    const auto v = t.face_vertices(f);
+    // The fine triangle embedded isometrically, mapped onto its chart.
+    const TriangleFrame fine = triangle_frame(mesh.positions[v[0].idx], mesh.positions[v[1].idx], mesh.positions[v[2].idx]);
+    samples.push_back(linear_map(fine, chart.position[1] - chart.position[0], chart.position[2] - chart.position[0]));
+  }
+  return summarize_distortion(samples);
 }
 
 std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param) {

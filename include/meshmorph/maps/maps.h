@@ -93,6 +93,22 @@ struct Distortion {
 };
 Distortion measure_distortion(const Mesh& mesh, const Parameterization& param);
 
+/// One triangle's linear map J between two isometric 2D embeddings, and its weight (its area).
+struct DistortionSample {
+  double weight;
+  double j00, j01, j10, j11;
+};
+/// The embedding of triangle (a, b, c) with a at 0 and b on the x axis: b = (l1, 0), c = (px, py).
+struct TriangleFrame {
+  double l1 = 0, px = 0, py = 0;
+};
+TriangleFrame triangle_frame(Vec3 a, Vec3 b, Vec3 c);
+/// J mapping the triangle of `from` onto the triangle whose edges b - a, c - a are e1, e2.
+DistortionSample linear_map(const TriangleFrame& from, Vec2 e1, Vec2 e2);
+/// Angle distortion σ1/σ2 and area distortion |log(det J / s)| (s: the weighted mean of det J) as
+/// weighted mean, 95th percentile and maximum (a degenerate J counts as angle distortion 1e300).
+Distortion summarize_distortion(const std::vector<DistortionSample>& samples);
+
 /// The number of fine triangles that are inverted, degenerate or overlapping others in their
 /// base-domain chart: a triangle counts when its chart orientation is not positive, when its
 /// chart holds a base vertex strictly inside, or when at one of its corners the fine triangles'
