@@ -27,6 +27,17 @@ int add_view(tinygltf::Model& m, const void* bytes, std::size_t size, int target
   return static_cast<int>(m.bufferViews.size() - 1);
 }
 
+// A float accessor of `count` elements of `type` (VEC3, ...) over a new view of `f`.
+int add_floats(tinygltf::Model& m, const std::vector<float>& f, std::size_t count, int type, int target) {
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, f.data(), f.size() * sizeof(float), target);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = count;
+  a.type = type;
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
 // A float VEC3 accessor of `v` (with min and max when `bounds`).
 int add_vec3(tinygltf::Model& m, const std::vector<Vec3>& v, bool bounds) {
   std::vector<float> f;
@@ -39,14 +50,9 @@ int add_vec3(tinygltf::Model& m, const std::vector<Vec3>& v, bool bounds) {
       lo[k] = std::min(lo[k], static_cast<double>(x));
       hi[k] = std::max(hi[k], static_cast<double>(x));
     }
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, f.data(), f.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = v.size();
-  a.type = TINYGLTF_TYPE_VEC3;
-  if (bounds && !v.empty()) a.minValues = lo, a.maxValues = hi;
-  m.accessors.push_back(a);
-  return static_cast<int>(m.accessors.size() - 1);
+  const int a = add_floats(m, f, v.size(), TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER);
+  if (bounds && !v.empty()) m.accessors[a].minValues = lo, m.accessors[a].maxValues = hi;
+  return a;
 }
 
 // A float VEC2 texture coordinate accessor; OBJ's v points up, glTF's down: v' = 1 - v.
@@ -54,28 +60,17 @@ int add_texcoords(tinygltf::Model& m, const std::vector<Vec2>& uv) {
   std::vector<float> f;
   f.reserve(2 * uv.size());
   for (const Vec2& t : uv) f.insert(f.end(), {static_cast<float>(t.x), static_cast<float>(1 - t.y)});
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, f.data(), f.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = uv.size();
-  a.type = TINYGLTF_TYPE_VEC2;
-  m.accessors.push_back(a);
-  return static_cast<int>(m.accessors.size() - 1);
+  return add_floats(m, f, uv.size(), TINYGLTF_TYPE_VEC2, TINYGLTF_TARGET_ARRAY_BUFFER);
 }
 
 int add_scalars(tinygltf::Model& m, const std::vector<double>& v, bool bounds) {
-  std::vector<float> f(v.begin(), v.end());
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, f.data(), f.size() * sizeof(float), -1);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = v.size();
-  a.type = TINYGLTF_TYPE_SCALAR;
+  const std::vector<float> f(v.begin(), v.end());
+  const int a = add_floats(m, f, v.size(), TINYGLTF_TYPE_SCALAR, -1);
   if (bounds && !f.empty()) {
-    a.minValues = {*std::min_element(f.begin(), f.end())};
-    a.maxValues = {*std::max_element(f.begin(), f.end())};
+    m.accessors[a].minValues = {*std::min_element(f.begin(), f.end())};
+    m.accessors[a].maxValues = {*std::max_element(f.begin(), f.end())};
   }
-  m.accessors.push_back(a);
-  return static_cast<int>(m.accessors.size() - 1);
+  return a;
 }
 
 // A float VEC4 colour accessor; with `base`, the deltas colors - base (a morph target's).
@@ -86,13 +81,7 @@ int add_colors(tinygltf::Model& m, const std::vector<Color>& colors, const std::
     const Color c = colors[i], b = base ? (*base)[i] : Color{0, 0, 0, 0};
     col.insert(col.end(), {c.r - b.r, c.g - b.g, c.b - b.b, c.a - b.a});
   }
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, col.data(), col.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = colors.size();
-  a.type = TINYGLTF_TYPE_VEC4;
-  m.accessors.push_back(a);
-  return static_cast<int>(m.accessors.size() - 1);
+  return add_floats(m, col, colors.size(), TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
 }
 
 int add_indices(tinygltf::Model& m, const std::vector<std::array<std::uint32_t, 3>>& triangles) {
