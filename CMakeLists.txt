@@ -46,6 +46,7 @@ add_library(meshmorph
   src/morph/attributes.cpp
   src/mesh/halfedge_mesh.cpp
   src/mesh/mesh.cpp
+  src/mesh/edge_paths.cpp
   src/mesh/polygon_soup.cpp
   src/mesh/diagnosis.cpp
   src/io/file.cpp

@@ -17,7 +17,6 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <queue>
 #include <sstream>
 #include <thread>
 
@@ -28,6 +27,7 @@
 #include "meshmorph/io/json.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/maps/feature_file.h"
+#include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/metamesh/metamesh_io.h"
 #include "meshmorph/morph/morph.h"
 #include "meshmorph/morph/pipeline.h"
@@ -154,33 +154,12 @@ std::string tar_header(const std::string& name, std::size_t size) {
   return h;
 }
 
-// Shortest path along mesh edges (Dijkstra, edge lengths) between two Mesh vertices.
+// Shortest path along mesh edges between two Mesh vertices.
 std::vector<std::uint32_t> edge_path(const Mesh& mesh, std::uint32_t from, std::uint32_t to) {
-  const std::size_t n = mesh.positions.size();
-  std::vector<double> dist(n, HUGE_VAL);
-  std::vector<std::uint32_t> prev(n, UINT32_MAX);
-  using Item = std::pair<double, std::uint32_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> q;
-  dist[from] = 0;
-  q.push({0, from});
-  while (!q.empty()) {
-    const auto [d, v] = q.top();
-    q.pop();
-    if (d > dist[v]) continue;
-    if (v == to) break;
-    mesh.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
-      const std::uint32_t w = mesh.topology.to_vertex(h).idx;
-      const double nd = d + norm(mesh.positions[w] - mesh.positions[v]);
-      if (nd < dist[w]) {
-        dist[w] = nd;
-        prev[w] = v;
-        q.push({nd, w});
-      }
-    });
-  }
-  if (dist[to] == HUGE_VAL) throw HttpError(400, "the two vertices are not connected by mesh edges");
+  const EdgePaths p = edge_paths(mesh, {from}, HUGE_VAL, to);
+  if (p.distance[to] == HUGE_VAL) throw HttpError(400, "the two vertices are not connected by mesh edges");
   std::vector<std::uint32_t> path{to};
-  while (path.back() != from) path.push_back(prev[path.back()]);
+  while (path.back() != from) path.push_back(p.previous[path.back()]);
   return {path.rbegin(), path.rend()};
 }
 

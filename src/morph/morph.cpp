@@ -1,11 +1,11 @@
 #include "meshmorph/morph/morph.h"
 
+#include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/morph/attributes.h"
 
 #include <charconv>
 #include <cctype>
 #include <map>
-#include <queue>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -95,22 +95,8 @@ std::vector<Vec3> morph_positions(const Metamesh& m, double theta) {
 }
 
 std::vector<double> region_weights(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, double radius, double band) {
-  const auto& topo = mesh.topology;
-  std::vector<double> dist(mesh.positions.size(), HUGE_VAL);
-  using Item = std::pair<double, std::uint32_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> q;
-  for (std::uint32_t s : seeds) dist[s] = 0, q.push({0, s});
   const double reach = radius + band;
-  while (!q.empty()) {
-    const auto [d, v] = q.top();
-    q.pop();
-    if (d > dist[v] || d > reach) continue;
-    topo.for_each_outgoing(Vertex(v), [&](Halfedge h) {
-      const std::uint32_t w = topo.to_vertex(h).idx;
-      const double nd = d + norm(mesh.positions[w] - mesh.positions[v]);
-      if (nd < dist[w]) dist[w] = nd, q.push({nd, w});
-    });
-  }
+  const std::vector<double> dist = edge_paths(mesh, seeds, reach).distance;
   std::vector<double> w(dist.size());
   for (std::size_t v = 0; v < w.size(); ++v) {
     if (dist[v] <= radius) w[v] = 1;

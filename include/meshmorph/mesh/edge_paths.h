@@ -1,0 +1,23 @@
+// Shortest paths along mesh edges (Dijkstra, edge lengths): region weights of the spatial control,
+// the editor's feature lines.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "meshmorph/mesh/mesh.h"
+
+namespace meshmorph {
+
+struct EdgePaths {
+  std::vector<double> distance;         // #V: from the nearest seed, HUGE_VAL where not reached
+  std::vector<std::uint32_t> previous;  // #V: the vertex before on that path, UINT32_MAX for seeds and unreached
+};
+
+/// Distances from `seeds` along edges; vertices farther than `max_distance` are not expanded, and
+/// the search stops once `target` (if given) is settled.
+EdgePaths edge_paths(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, double max_distance = HUGE_VAL,
+                     std::uint32_t target = UINT32_MAX);
+
+}  // namespace meshmorph

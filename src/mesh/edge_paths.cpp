@@ -1,0 +1,29 @@
+#include "meshmorph/mesh/edge_paths.h"
+
+#include <functional>
+#include <queue>
+#include <utility>
+
+namespace meshmorph {
+
+EdgePaths edge_paths(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, double max_distance, std::uint32_t target) {
+  const auto& topo = mesh.topology;
+  EdgePaths out{std::vector<double>(mesh.positions.size(), HUGE_VAL), std::vector<std::uint32_t>(mesh.positions.size(), UINT32_MAX)};
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> q;
+  for (std::uint32_t s : seeds) out.distance[s] = 0, q.push({0, s});
+  while (!q.empty()) {
+    const auto [d, v] = q.top();
+    q.pop();
+    if (d > out.distance[v] || d > max_distance) continue;
+    if (v == target) break;
+    topo.for_each_outgoing(Vertex(v), [&](Halfedge h) {
+      const std::uint32_t w = topo.to_vertex(h).idx;
+      const double nd = d + norm(mesh.positions[w] - mesh.positions[v]);
+      if (nd < out.distance[w]) out.distance[w] = nd, out.previous[w] = v, q.push({nd, w});
+    });
+  }
+  return out;
+}
+
+}  // namespace meshmorph
