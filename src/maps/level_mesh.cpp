@@ -11,8 +11,9 @@
 namespace meshmorph::detail {
 
 
-LevelMesh::LevelMesh(const Mesh& mesh)
+LevelMesh::LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank)
     : mesh_(mesh),
+      rank_(rank),
       vertex_faces_(mesh.positions.size()),
       alive_(mesh.positions.size(), 1),
       alive_count_(mesh.positions.size()),
@@ -28,10 +29,16 @@ LevelMesh::LevelMesh(const Mesh& mesh)
 void LevelMesh::cache_fine_faces() {
   const HalfedgeMesh& t = mesh_.topology;
   fine_faces_.resize(t.n_faces());
+  std::vector<std::uint32_t> valence(mesh_.positions.size(), 0);
   for (Face f : t.faces()) {
     const auto v = t.face_vertices(f);
     fine_faces_[f.idx] = {v[0].idx, v[1].idx, v[2].idx};
+    for (Vertex x : v) ++valence[x.idx];
   }
+  // A level vertex's valence grows a little above its fine one as its neighbours go.
+  for (std::size_t v = 0; v < valence.size(); ++v) vertex_faces_[v].reserve(valence[v] + 2);
+  boundary_.resize(mesh_.positions.size());
+  for (Vertex v : t.vertices()) boundary_[v.idx] = t.is_boundary(v);
 }
 
 LevelMesh::LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>> faces, std::vector<char> alive,
@@ -198,9 +205,6 @@ bool LevelMesh::is_boundary_edge(std::uint32_t a, std::uint32_t b) const {
   return n == 1;
 }
 
-// Level vertices keep the fine mesh's boundary: removals never open or close a boundary.
-bool LevelMesh::is_boundary_vertex(std::uint32_t v) const { return mesh_.topology.is_boundary(Vertex(v)); }
-
 double LevelMesh::expected_angle(std::uint32_t p) {
   if (alive_[p]) {  // the cone angle: the sum of the faces' angles at p
     double sum = 0;
@@ -355,7 +359,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
   // along the shortest arc that holds the corners. w: the lowest-numbered vertex that qualifies (a
   // corner at a level vertex must be w or one of its neighbours).
   std::array<std::uint32_t, 3> cand = faces_[f0];
-  std::sort(cand.begin(), cand.end());
+  std::sort(cand.begin(), cand.end(), [&](std::uint32_t a, std::uint32_t b) { return rank(a) < rank(b); });
   for (std::uint32_t w : cand) {
     bool ok = true;
     for (int k = 0; k < 3 && ok; ++k) {

@@ -16,8 +16,10 @@ inline constexpr std::uint32_t kNone = 0xffffffffu;
 
 class LevelMesh {
  public:
-  /// The finest level: the mesh itself, every vertex alive.
-  explicit LevelMesh(const Mesh& mesh);
+  /// The finest level: the mesh itself, every vertex alive. `rank` (#V, optional) replaces the
+  /// vertex ids where the chart convention picks "the lowest-numbered" vertex, so that a renumbered
+  /// copy of a mesh gets the charts of the original.
+  explicit LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank = nullptr);
   /// A given level: `faces` over fine vertex ids, `alive` level vertices, and for every other fine
   /// vertex its face and barycentric weights.
   LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>> faces, std::vector<char> alive,
@@ -45,7 +47,7 @@ class LevelMesh {
   /// HalfedgeMesh::ring). False if its faces do not form one fan.
   bool ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const;
   bool has_edge(std::uint32_t a, std::uint32_t b) const;
-  bool is_boundary_vertex(std::uint32_t v) const;
+  bool is_boundary_vertex(std::uint32_t v) const { return boundary_[v]; }
   bool has_face(std::uint32_t a, std::uint32_t b, std::uint32_t c) const;
 
   // Editing, for the hierarchy. Killed faces keep their slot and point list until released.
@@ -99,9 +101,12 @@ class LevelMesh {
   void link(std::uint32_t f);
   void unlink(std::uint32_t f);
 
-  void cache_fine_faces();
+  void cache_fine_faces();  // and boundary_, and room in vertex_faces_
+
+  std::uint32_t rank(std::uint32_t v) const { return rank_ ? (*rank_)[v] : v; }
 
   const Mesh& mesh_;
+  const std::vector<std::uint32_t>* rank_ = nullptr;
   std::vector<std::array<std::uint32_t, 3>> fine_faces_;  // #F fine: corners (face_vertices order)
   std::vector<std::array<std::uint32_t, 3>> faces_;
   std::vector<std::array<Vec2, 3>> frames_;  // each face embedded isometrically in the plane
@@ -112,6 +117,7 @@ class LevelMesh {
   std::vector<std::uint32_t> free_faces_;
   std::vector<std::vector<std::uint32_t>> vertex_faces_;
   std::vector<char> alive_;
+  std::vector<char> boundary_;  // #V fine: on the mesh's boundary (removals never open or close one)
   std::size_t alive_count_ = 0;
   std::vector<std::uint32_t> point_face_;
   std::vector<Vec3> point_bary_;

@@ -22,15 +22,18 @@ enum class Role : std::uint8_t { free, line, boundary, fixed };
 
 class Hierarchy {
  public:
-  Hierarchy(const Mesh& mesh, const Features& features, const MapsOptions& options)
-      : mesh_(mesh), options_(options), level_(mesh), role_(mesh.positions.size(), Role::free),
+  // `mesh` is the local copy (see LocalOrder), `input_id` its vertices' ids in the input mesh.
+  Hierarchy(const Mesh& mesh, const Features& features, const MapsOptions& options, const std::vector<std::uint32_t>& input_id)
+      : mesh_(mesh), options_(options), input_id_(input_id), level_(mesh, &input_id), role_(mesh.positions.size(), Role::free),
         line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
         centered_(mesh.positions.size()),
         fine_faces_(mesh.topology.n_faces()),
-        face_(mesh.topology.n_faces()), vertex_stamp_(mesh.positions.size(), 0),
+        face_(mesh.topology.n_faces()), face_stamp_(mesh.topology.n_faces(), 0), face_center_(mesh.topology.n_faces(), kNone), vertex_stamp_(mesh.positions.size(), 0),
         move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0),
         measure_(mesh.positions.size()), measure_version_(mesh.positions.size(), kNone) {
     const HalfedgeMesh& t = mesh.topology;
+    local_id_.resize(input_id.size());
+    for (std::uint32_t v = 0; v < input_id.size(); ++v) local_id_[input_id[v]] = v;
     for (Vertex v : t.vertices())
       if (t.is_boundary(v)) role_[v.idx] = Role::boundary;
     // The fine faces at each fine vertex, with the vertex's corner, in contiguous rows.
@@ -101,7 +104,10 @@ class Hierarchy {
       }
       for (std::size_t i = 0; i < candidates.size(); ++i)
         priority[candidates[i]] = removal_priority(measures[i], max_area, max_curvature, options_.lambda);
-      std::stable_sort(candidates.begin(), candidates.end(), [&](auto a, auto b) { return priority[a] < priority[b]; });
+      // Ties go to the lower input id: the hierarchy does not depend on the local order.
+      std::sort(candidates.begin(), candidates.end(), [&](auto a, auto b) {
+        return priority[a] != priority[b] ? priority[a] < priority[b] : input_id_[a] < input_id_[b];
+      });
       std::size_t removed = 0;
       for (std::uint32_t v : candidates) {
         if (blocked[v] == level) continue;
@@ -122,7 +128,7 @@ class Hierarchy {
   // would reproduce it). A move is kept only when every triangle at the vertex stays positive in
   // the face's barycentric frame: orientation is linear along the move, so nothing folds on the
   // way and every winding is kept. Returns the number of moves made.
-  std::size_t smooth(int iterations) {
+  std::size_t smooth(int iterations, std::vector<std::uint32_t>* moved = nullptr) {
     const HalfedgeMesh& t = mesh_.topology;
     std::size_t moves = 0;
     std::vector<Vertex> ring;
@@ -130,7 +136,8 @@ class Hierarchy {
     std::vector<double> weight;
     auto unit = [](int sl) { return Vec3{sl == 0 ? 1.0 : 0.0, sl == 1 ? 1.0 : 0.0, sl == 2 ? 1.0 : 0.0}; };
     for (int it = 0; it < iterations; ++it)
-      for (std::uint32_t p = 0; p < mesh_.positions.size(); ++p) {
+      for (std::uint32_t input = 0; input < mesh_.positions.size(); ++input) {  // in input order, as Gauss-Seidel goes
+        const std::uint32_t p = local_id_[input];
         if (level_.alive(p) || role_[p] != Role::free) continue;
         const std::uint32_t face = level_.point_face(p);
         const auto& tri = level_.face(face);
@@ -170,6 +177,7 @@ class Hierarchy {
         for (std::size_t j = 0; j < k && positive; ++j) positive = orient_barycentric(target, coords[j], coords[(j + 1) % k]) > 0;
         if (!positive) continue;
         level_.restore_point(p, face, target);
+        if (moved) moved->push_back(p);
         ++moves;
       }
     return moves;
@@ -187,35 +195,69 @@ class Hierarchy {
       if (!level_.alive(p)) level_.restore_point(p, level_.point_face(p), b[p]);
   }
 
+  // Π in the input mesh's numbering: base vertices in input order, point and base_vertex_of
+  // indexed by input vertex.
   Parameterization result() const {
     Parameterization out;
     const std::size_t nv = mesh_.positions.size();
+    std::vector<std::int32_t> base_of_local(nv, -1);
     out.base_vertex_of.assign(nv, -1);
-    for (std::uint32_t v = 0; v < nv; ++v)
-      if (level_.alive(v)) {
-        out.base_vertex_of[v] = static_cast<std::int32_t>(out.base.vertex.size());
-        out.base.vertex.push_back(v);
-      }
+    for (std::uint32_t input = 0; input < nv; ++input) {
+      const std::uint32_t v = local_id_[input];
+      if (!level_.alive(v)) continue;
+      base_of_local[v] = out.base_vertex_of[input] = static_cast<std::int32_t>(out.base.vertex.size());
+      out.base.vertex.push_back(input);
+    }
     std::vector<std::uint32_t> face_id(level_.face_slots(), kNone);
     for (std::uint32_t f = 0; f < level_.face_slots(); ++f) {
       if (!level_.face_alive(f)) continue;
       face_id[f] = static_cast<std::uint32_t>(out.base.faces.size());
       const auto& t = level_.face(f);
-      out.base.faces.push_back({static_cast<std::uint32_t>(out.base_vertex_of[t[0]]), static_cast<std::uint32_t>(out.base_vertex_of[t[1]]),
-                                static_cast<std::uint32_t>(out.base_vertex_of[t[2]])});
+      out.base.faces.push_back({static_cast<std::uint32_t>(base_of_local[t[0]]), static_cast<std::uint32_t>(base_of_local[t[1]]),
+                                static_cast<std::uint32_t>(base_of_local[t[2]])});
     }
     out.point.resize(nv);
     for (std::uint32_t v = 0; v < nv; ++v) {
+      BasePoint& b = out.point[input_id_[v]];
       if (level_.alive(v)) {
         const std::uint32_t f = level_.vertex_faces(v).front();
         const auto& t = level_.face(f);
-        out.point[v] = {face_id[f], {t[0] == v ? 1.0 : 0.0, t[1] == v ? 1.0 : 0.0, t[2] == v ? 1.0 : 0.0}};
+        b = {face_id[f], {t[0] == v ? 1.0 : 0.0, t[1] == v ? 1.0 : 0.0, t[2] == v ? 1.0 : 0.0}};
       } else {
-        out.point[v] = {face_id[level_.point_face(v)], level_.point_bary(v)};
+        b = {face_id[level_.point_face(v)], level_.point_bary(v)};
       }
     }
     out.stats = stats_;
     return out;
+  }
+
+  // The distortion sample of every fine face in its chart at the current level (weight 0 when it
+  // has no positive chart, which a finished hierarchy never leaves), as measure_distortion would
+  // compute it from result(); `only`: just the faces at these vertices.
+  void distortion_samples(std::vector<DistortionSample>& samples, const std::vector<std::uint32_t>* only = nullptr) {
+    const std::size_t nf = fine_faces_.size();
+    samples.resize(nf);
+    auto sample = [&](std::uint32_t f) {
+      const auto& c = fine_faces_[f];
+      if (level_.chart(Face(f), chart_, false) <= 0) {
+        samples[f] = {};
+        return;
+      }
+      const TriangleFrame fine = triangle_frame(mesh_.positions[c[0]], mesh_.positions[c[1]], mesh_.positions[c[2]]);
+      samples[f] = linear_map(fine, chart_.position[1] - chart_.position[0], chart_.position[2] - chart_.position[0]);
+    };
+    if (!only) {
+      for (std::uint32_t f = 0; f < nf; ++f) sample(f);
+      return;
+    }
+    ++stamp_value_;
+    for (std::uint32_t p : *only)
+      for (std::uint32_t i = vf_begin_[p]; i < vf_begin_[p + 1]; ++i) {
+        const std::uint32_t f = vf_face_[i];
+        if (face_stamp_[f] == stamp_value_) continue;
+        face_stamp_[f] = stamp_value_;
+        sample(f);
+      }
   }
 
  private:
@@ -431,15 +473,15 @@ class Hierarchy {
       return true;
     };
     auto check = [&](Face f) {
-      if (face_[f.idx].stamp == stamp_value_) return true;
-      face_[f.idx].stamp = stamp_value_;
+      if (face_stamp_[f.idx] == stamp_value_) return true;
+      face_stamp_[f.idx] = stamp_value_;
       if (affine_move(f)) {
         face_[f.idx].pending_slot = kNone;
         pending_invalid_.push_back(f.idx);  // its cached angles are stale once committed
         return true;  // an affine move of a whole fan keeps every winding
       }
       if (level_.chart(f, chart_, false) <= 0) return false;
-      if (chart_.center != face_[f.idx].center) pending_.push_back({f.idx, chart_.center});
+      if (chart_.center != face_center_[f.idx]) pending_.push_back({f.idx, chart_.center});
       if (chart_.center != kNone) {
         Arc a;
         a.size = static_cast<std::uint8_t>(std::min<std::size_t>(chart_.arc_size, 255));
@@ -479,7 +521,7 @@ class Hierarchy {
       if (!has_diagonal) continue;
       for (std::uint32_t i = vf_begin_[w]; i < vf_begin_[w + 1]; ++i) {
         const std::uint32_t f = vf_face_[i];
-        if (face_[f].center == kNone) continue;
+        if (face_center_[f] == kNone) continue;
         // Recheck when a new edge joins w to a vertex of one of the triangle's corner faces.
         bool affected = false;
         for (const auto& [x, y] : diagonal_) {
@@ -500,7 +542,7 @@ class Hierarchy {
     // have one way only.
     for (auto g : ring_faces_)
       for (auto f : g < face_arcs_.size() ? face_arcs_[g] : no_arcs_) {
-        if (face_[f].center == kNone) continue;
+        if (face_center_[f] == kNone) continue;
         const Arc& a = face_[f].arc;
         bool listed = false;
         for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) listed = listed || a.face[d] == g;
@@ -516,7 +558,7 @@ class Hierarchy {
         auto& list = centered_[w][b];
         std::size_t keep = 0;
         for (auto f : list) {
-          if (face_[f].center != w || bucket(face_[f].arc.size) != b) continue;  // stale
+          if (face_center_[f] != w || bucket(face_[f].arc.size) != b) continue;  // stale
           list[keep++] = f;
           if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
         }
@@ -539,7 +581,7 @@ class Hierarchy {
         for (std::uint32_t i = vf_begin_[v]; i < vf_begin_[v + 1]; ++i) {
           const std::uint32_t g = vf_face_[i];
           const int k = vf_corner_[i];
-          if (face_[g].stamp == stamp_value_) {
+          if (face_stamp_[g] == stamp_value_) {
             if (face_[g].pending_slot == kNone) {  // moved affinely: chart it now, as it will be
               if (level_.chart(Face(g), chart_, false) <= 0) return false;
               face_[g].pending_slot = static_cast<std::uint32_t>(pending_angles_.size());
@@ -567,14 +609,14 @@ class Hierarchy {
   // Keeps what the checks of a committed removal found: charts' centres and arcs (indexed by
   // centre and by face), angles.
   void commit_charts() {
-    for (const auto& [f, c] : pending_) face_[f].center = c;
+    for (const auto& [f, c] : pending_) face_center_[f] = c;
     for (const auto& [f, a] : pending_arcs_) {
       const Arc& old = face_[f].arc;
       bool same = old.size == a.size && old.size <= Arc::kMax;
       for (std::size_t d = 0; same && d < a.size; ++d) same = old.face[d] == a.face[d];
       face_[f].arc = a;
       if (same && !arc_new_centre(f)) continue;
-      centered_[face_[f].center][bucket(a.size)].push_back(f);
+      centered_[face_center_[f]][bucket(a.size)].push_back(f);
       for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) {
         if (face_arcs_.size() <= a.face[d]) face_arcs_.resize(a.face[d] + 1);
         face_arcs_[a.face[d]].push_back(f);
@@ -598,6 +640,8 @@ class Hierarchy {
 
   const Mesh& mesh_;
   MapsOptions options_;
+  const std::vector<std::uint32_t>& input_id_;  // #V local: the input vertex id
+  std::vector<std::uint32_t> local_id_;         // #V input: the local vertex id
   LevelMesh level_;
   std::vector<Role> role_;
   std::vector<std::uint32_t> line_prev_, line_next_;
@@ -620,17 +664,17 @@ class Hierarchy {
   std::vector<std::uint32_t> changed_, winding_vertices_;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> diagonal_;
   std::vector<std::uint32_t> pending_invalid_;
-  // What the checks keep per fine face, together (one cache line): the stamp of the last check,
-  // the fan its chart unfolds (kNone for a single face) and its arc, the chart's angles.
+  // What the checks keep per fine face, together: the chart's arc and angles.
   struct FaceState {
-    std::uint32_t stamp = 0;
-    std::uint32_t center = kNone;
     std::uint32_t pending_slot = 0;
     bool angle_valid = false;
     Arc arc;
     std::array<double, 3> angle{};
   };
   std::vector<FaceState> face_;  // #F fine
+  // The hottest per-face state apart: the stamp of the last check, the fan its chart unfolds
+  // (kNone for a single face).
+  std::vector<std::uint32_t> face_stamp_, face_center_;  // #F fine
   std::vector<std::uint32_t> vertex_stamp_, move_stamp_, move_index_;
   std::uint32_t removed_ = kNone;  // the vertex being removed
   std::vector<std::uint64_t> refused_;  // #V: fingerprint at the last refusal
@@ -649,26 +693,104 @@ class Hierarchy {
 
 std::size_t default_base_size(std::size_t vertices) { return std::clamp<std::size_t>(vertices / 64, 100, 2000); }
 
+namespace {
+
+// The hierarchy's working copy of a mesh: vertices in Morton order of their positions, so that
+// what one removal touches lies close together in memory (files often list vertices in no spatial
+// order: in bunny00.off a face's corners lie half the vertex array apart). Faces keep their order
+// and their corners' order, and every tie the hierarchy breaks by vertex id it breaks by input id:
+// the result is the one the input order gives, bit for bit. (The correspondence is sensitive to
+// the smallest change of the parameterization, so it must not depend on how memory is laid out.)
+struct LocalOrder {
+  Mesh mesh;                            // positions and topology only
+  std::vector<std::uint32_t> input_id;  // #V: the input vertex of each local vertex
+};
+
+std::uint64_t morton_key(Vec3 p, Vec3 lo, Vec3 scale) {
+  auto spread = [](std::uint64_t x) {  // 21 bits to every third bit
+    x &= 0x1fffff;
+    x = (x | x << 32) & 0x1f00000000ffffull;
+    x = (x | x << 16) & 0x1f0000ff0000ffull;
+    x = (x | x << 8) & 0x100f00f00f00f00full;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+  };
+  auto q = [](double t) { return static_cast<std::uint64_t>(std::clamp(t, 0.0, 1.0) * 2097151.0); };
+  return spread(q((p.x - lo.x) * scale.x)) | spread(q((p.y - lo.y) * scale.y)) << 1 | spread(q((p.z - lo.z) * scale.z)) << 2;
+}
+
+LocalOrder local_order(const Mesh& input) {
+  const std::size_t nv = input.positions.size();
+  Vec3 lo = input.positions.empty() ? Vec3{} : input.positions[0], hi = lo;
+  for (const Vec3& p : input.positions)
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)}, hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  auto inv = [](double extent) { return extent > 0 ? 1 / extent : 0.0; };
+  const Vec3 scale{inv(hi.x - lo.x), inv(hi.y - lo.y), inv(hi.z - lo.z)};
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> key(nv);
+  for (std::uint32_t v = 0; v < nv; ++v) key[v] = {morton_key(input.positions[v], lo, scale), v};
+  std::sort(key.begin(), key.end());
+  LocalOrder out;
+  out.input_id.resize(nv);
+  std::vector<std::uint32_t> local(nv);
+  out.mesh.positions.resize(nv);
+  for (std::uint32_t v = 0; v < nv; ++v) {
+    out.input_id[v] = key[v].second;
+    local[key[v].second] = v;
+    out.mesh.positions[v] = input.positions[key[v].second];
+  }
+  const HalfedgeMesh& t = input.topology;
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  faces.reserve(t.n_faces());
+  for (Face f : t.faces()) {
+    const auto c = t.face_vertices(f);
+    faces.push_back({local[c[0].idx], local[c[1].idx], local[c[2].idx]});
+  }
+  out.mesh.topology = HalfedgeMesh::from_triangles(nv, faces);
+  return out;
+}
+
+double mean_distortion(const std::vector<DistortionSample>& samples) {
+  std::vector<DistortionSample> valid;
+  valid.reserve(samples.size());
+  for (const auto& s : samples)
+    if (s.weight > 0) valid.push_back(s);
+  const Distortion d = summarize_distortion(valid, false);
+  return d.angle_mean + d.area_mean;
+}
+
+}  // namespace
+
 Parameterization build_maps(const Mesh& mesh, const Features& features, const MapsOptions& options) {
   validate_features(mesh, features);
   MapsOptions o = options;
   if (o.base_size == 0) o.base_size = default_base_size(mesh.positions.size());
-  Hierarchy h(mesh, features, o);
+  const LocalOrder local = local_order(mesh);
+  std::vector<std::uint32_t> local_id(mesh.positions.size());
+  for (std::uint32_t v = 0; v < local_id.size(); ++v) local_id[local.input_id[v]] = v;
+  Features lf = features;
+  for (auto& p : lf.points) p = local_id[p];
+  for (auto& l : lf.lines)
+    for (auto& v : l.vertices) v = local_id[v];
+  Hierarchy h(local.mesh, lf, o, local.input_id);
   h.run();
-  Parameterization p = h.result();
   if (o.smoothing_iterations > 0) {
-    const Distortion before = measure_distortion(mesh, p);
+    // Kept only when it lowers the distortion: only the faces at moved points change.
+    std::vector<DistortionSample> samples;
+    h.distortion_samples(samples);
+    const double before = mean_distortion(samples);
     const std::vector<Vec3> saved = h.parameter_points();
-    const std::size_t moves = h.smooth(o.smoothing_iterations);
-    Parameterization smoothed = h.result();
-    const Distortion after = measure_distortion(mesh, smoothed);
-    if (moves > 0 && after.angle_mean + after.area_mean < before.angle_mean + before.area_mean) {
-      smoothed.stats.smoothing_moves = moves;
-      return smoothed;
+    std::vector<std::uint32_t> moved;
+    const std::size_t moves = h.smooth(o.smoothing_iterations, &moved);
+    h.distortion_samples(samples, &moved);
+    if (moves > 0 && mean_distortion(samples) < before) {
+      Parameterization p = h.result();
+      p.stats.smoothing_moves = moves;
+      return p;
     }
     h.restore_parameter_points(saved);
   }
-  return p;
+  return h.result();
 }
 
 }  // namespace meshmorph

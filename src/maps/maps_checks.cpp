@@ -84,7 +84,7 @@ DistortionSample linear_map(const TriangleFrame& from, Vec2 e1, Vec2 e2) {
   return s;
 }
 
-Distortion summarize_distortion(const std::vector<DistortionSample>& samples) {
+Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bool percentiles) {
   struct Value {
     double weight, angle, det;
   };
@@ -104,6 +104,12 @@ Distortion summarize_distortion(const std::vector<DistortionSample>& samples) {
   if (values.empty() || !(total > 0)) return d;
   const double scale = weighted_det / total;
   auto summarize = [&](auto value, double& mean, double& p95, double& max) {
+    if (!percentiles) {
+      mean = 0;
+      for (const auto& v : values) mean += value(v) * v.weight;
+      mean /= total;
+      return;
+    }
     std::vector<std::pair<double, double>> vw;
     for (const auto& v : values) vw.push_back({value(v), v.weight});
     std::sort(vw.begin(), vw.end());

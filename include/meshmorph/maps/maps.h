@@ -106,8 +106,9 @@ TriangleFrame triangle_frame(Vec3 a, Vec3 b, Vec3 c);
 /// J mapping the triangle of `from` onto the triangle whose edges b - a, c - a are e1, e2.
 DistortionSample linear_map(const TriangleFrame& from, Vec2 e1, Vec2 e2);
 /// Angle distortion σ1/σ2 and area distortion |log(det J / s)| (s: the weighted mean of det J) as
-/// weighted mean, 95th percentile and maximum (a degenerate J counts as angle distortion 1e300).
-Distortion summarize_distortion(const std::vector<DistortionSample>& samples);
+/// weighted mean, 95th percentile and maximum (a degenerate J counts as angle distortion 1e300);
+/// without `percentiles` only the means (no sorting).
+Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bool percentiles = true);
 
 /// The number of fine triangles that are inverted, degenerate or overlapping others in their
 /// base-domain chart: a triangle counts when its chart orientation is not positive, when its
