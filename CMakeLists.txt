@@ -36,6 +36,7 @@ add_library(meshmorph
   src/correspond/refined_mesh.cpp
   src/correspond/closest_point.cpp
   src/correspond/align.cpp
+  src/correspond/sphere.cpp
   src/correspond/correspond.cpp
   src/metamesh/metamesh.cpp
   src/metamesh/certificate.cpp

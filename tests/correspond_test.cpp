@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <numeric>
@@ -41,7 +42,9 @@ Accuracy accuracy(const Mesh& s, const Mesh& t, const Correspondence& c, Truth t
   std::vector<double> e;
   for (std::size_t v = 0; v < s.positions.size(); ++v) e.push_back(norm(surface_position(t, c.map[v]) - truth(s.positions[v])) / diag);
   std::sort(e.begin(), e.end());
-  return {std::accumulate(e.begin(), e.end(), 0.0) / double(e.size()), e[e.size() * 95 / 100]};
+  const Accuracy a{std::accumulate(e.begin(), e.end(), 0.0) / double(e.size()), e[e.size() * 95 / 100]};
+  std::printf("  |M(s) - D(s)|: mean %.3f%%, p95 %.3f%% of the diagonal\n", 100 * a.mean, 100 * a.p95);
+  return a;
 }
 
 // Every property of a valid correspondence, checked from the result alone.
@@ -98,6 +101,21 @@ TEST(Correspond, Genus1KnotAgainstItsRemeshMeetsTheAccuracyTargets) {
   EXPECT_LE(a.p95, 0.015);
 }
 
+// §3.2's relaxation must not drag a correct correspondence away from the truth: a similarity is
+// its fixed point. (Measured with 30 steps: knot 0.387% / 1.186%, against 0.369% / 1.061% without;
+// the disk improves from 0.625% / 2.481% to 0.551% / 1.992%. Not a clear win, so off by default.)
+TEST(Correspond, RelaxationKeepsTheTruth) {
+  const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off"));
+  CorrespondOptions o;
+  o.relax_iterations = 30;
+  const Correspondence c = correspond(s, t, {}, {}, o);
+  expect_valid(s, t, c);
+  EXPECT_GT(c.stats.relax_iterations, 0);
+  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
+  EXPECT_LE(a.mean, 0.005);
+  EXPECT_LE(a.p95, 0.015);
+}
+
 TEST(Correspond, Genus3ElephantAgainstItsRemesh) {
   // Measured 0.50% / 1.51%: at the targets (0.5% / 1.5%) but not yet safely under them.
   const Accuracy a = against_remesh("elephant.off");
@@ -111,6 +129,23 @@ TEST(Correspond, RealPairElephantAndRefinedElephant) {
   expect_valid(s, t, c);
   const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
   EXPECT_LE(a.mean, 0.01);
+}
+
+// A sphere onto a cow: ICP leaves 10% of the diagonal, the closest-point guess folds and the
+// traced paths spiral. The spherical charts of both base domains give a valid map whose paths need
+// far less refinement.
+TEST(Correspond, DissimilarGenus0ShapesStartFromTheSphericalCharts) {
+  const Mesh s = load(test::data_mesh("sphere966.off")), t = load(test::data_mesh("cow.off"));
+  const Correspondence c = correspond(s, t);
+  expect_valid(s, t, c);
+  EXPECT_EQ(c.stats.initial, "sphere");
+  CorrespondOptions closest;
+  closest.sphere_when_residual = 1e9;
+  const Correspondence d = correspond(s, t, {}, {}, closest);
+  expect_valid(s, t, d);
+  EXPECT_EQ(d.stats.initial, "closest point");
+  std::printf("  refined target: %zu faces from the spherical start, %zu from the closest point\n", c.stats.refined_faces, d.stats.refined_faces);
+  EXPECT_LT(c.stats.refined_faces, d.stats.refined_faces);
 }
 
 TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {

@@ -28,11 +28,13 @@ struct Built {
   Metamesh m;
   MetameshStats stats;
   Certificate cert;
+  CorrespondStats correspondence;
 };
 
 Built build(const Mesh& s, const Mesh& t, const FeaturePairs& features = {}) {
   const Correspondence c = correspond(s, t, features);
   Built b;
+  b.correspondence = c.stats;
   const auto t0 = std::chrono::steady_clock::now();
   b.m = build_metamesh(s, t, c, &b.stats);
   b.cert = certify(s, t, b.m, &features);
@@ -93,13 +95,16 @@ TEST(Metamesh, DifferentShapesSphereToCowIsCertified) {
 
 // The default job (scripts/demo: sphere.off -> cow.off with two feature pairs) stays near the size
 // the crossing estimate predicts. A small change of the alignment once made its correspondence so
-// distorted that the metamesh grew 8-fold (and took 80 s): this catches that.
+// distorted that the metamesh grew 8-fold (and took 80 s): this catches that. The shapes differ
+// (ICP residual 11% of the diagonal), so M0 starts from the spherical charts: 2.4x the estimate
+// (the closest-point start gave 6.5x).
 TEST(Metamesh, TheDemoPairStaysNearItsEstimate) {
   const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
   const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/sphere-cow.features.json"), s, t);
   const Built b = build(s, t, f);
   expect_certified(b, s, t);
-  EXPECT_LT(b.m.faces.size(), 8 * b.stats.estimate_faces);
+  EXPECT_EQ(b.correspondence.initial, "sphere");
+  EXPECT_LT(b.m.faces.size(), 4 * b.stats.estimate_faces);
 }
 
 // The distortion of M on a flat square: the identity is an isometry; stretching x by 2 has angle

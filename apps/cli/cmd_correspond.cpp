@@ -143,6 +143,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             std::cout << "correspondence: " << c.source_param.base.vertex.size() << " base vertices, " << st.paths << " paths ("
                       << st.forced_paths << " along features and boundaries), target refined to " << st.refined_vertices << " vertices\n"
                       << "alignment: " << st.alignment << ", ICP residual " << st.icp_rms / diag << " of the diagonal\n"
+                      << "initial M0: " << st.initial << "\n"
                       << "validity: " << st.flipped << " flipped triangles, " << st.unmapped << " unmapped vertices; " << st.guided_regions
                       << " of " << c.source_param.base.faces.size() << " regions follow the closest-point guide\n"
                       << "time: read " << t_read << " s, correspond " << t_total << " s (maps " << st.seconds_maps << ", align "
@@ -155,6 +156,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
                   {"base", {{"vertices", c.source_param.base.vertex.size()}, {"faces", c.source_param.base.faces.size()}}},
                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()},
                                 {"max_error", feature_error}}},
+                  {"initial", {{"method", st.initial}, {"relax_iterations", st.relax_iterations}}},
                   {"alignment", {{"method", st.alignment}, {"icp_iterations", st.icp_iterations}, {"icp_rms", st.icp_rms},
                                  {"target_reversed", st.target_reversed}}},
                   {"paths", {{"traced", st.paths}, {"forced", st.forced_paths}, {"retries", st.path_retries}}},

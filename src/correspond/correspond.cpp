@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <queue>
 #include <unordered_map>
 #include <unordered_set>
@@ -18,6 +19,7 @@
 #include "meshmorph/geometry/grid_cover.h"
 #include "meshmorph/geometry/predicates.h"
 #include "refined_mesh.h"
+#include "sphere.h"
 
 namespace meshmorph {
 namespace {
@@ -150,6 +152,7 @@ class Builder {
   void place_chain(const Chain& c);
   std::uint32_t insert_point(SurfacePoint p);
   void place_images();
+  void relax(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at);
   void ensure_room();
   void split_chords(const std::vector<std::uint32_t>& around);
   std::vector<std::uint32_t> sector(std::uint32_t b, std::uint32_t toward);
@@ -172,6 +175,17 @@ class Builder {
   std::unique_ptr<ParameterizationIndex> source_index_;
   std::unique_ptr<detail::ClosestPoint> source_closest_;
   std::vector<std::vector<Vec3>> guide_;  // per base edge: the source base edge projected onto the target
+  // The initial M0 through spherical embeddings of both base domains (genus 0, when the
+  // closest-point guess folds): the target's MAPS, its sphere, and each source base vertex's
+  // direction on it.
+  bool sphere_ = false;
+  Parameterization target_param_;
+  std::unique_ptr<ParameterizationIndex> target_index_;
+  std::optional<detail::SphereChart> target_sphere_;
+  std::vector<Vec3> sphere_image_;
+  std::optional<SurfacePoint> from_sphere(Vec3 y) const;
+  Vec3 sphere_direction(SurfacePoint p) const;
+  bool place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at);
   std::unique_ptr<RefinedMesh> r_;
   BaseGraph g_;
   std::vector<Chain> chains_;
@@ -460,14 +474,173 @@ void Builder::place_images() {
     image_[p.base_vertex] = v;
     blocked_[v] = 1;
   }
-  for (std::uint32_t b = 0; b < base.vertex.size(); ++b) {
-    if (image_[b] != none) continue;
-    const Vec3 q = detail::apply(out_.alignment, s_.positions[base.vertex[b]]);
-    const SurfacePoint p = closest_->closest(q);
-    const std::uint32_t v = insert_point(p);
+  // The rest: the closest target point to the aligned source (the initial guess), relaxed.
+  const std::size_t nb = base.vertex.size();
+  std::vector<char> free(nb, 0);
+  std::vector<Vec3> x(nb);
+  std::vector<SurfacePoint> at(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    if (image_[b] != none) {
+      x[b] = r_->position(image_[b]);
+      continue;
+    }
+    free[b] = 1;
+    at[b] = closest_->closest(detail::apply(out_.alignment, s_.positions[base.vertex[b]]), &x[b]);
+  }
+  // Shapes that ICP cannot bring together (a residual above sphere_when_residual of the
+  // diagonal) make the closest-point guess fold: start from the base domains' spherical charts.
+  if (out_.stats.icp_rms > options_.sphere_when_residual * t_.bounding_box().diagonal() && place_by_sphere(free, x, at)) out_.stats.initial = "sphere";
+  if (!sphere_) relax(free, x, at);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    if (!free[b]) continue;
+    const std::uint32_t v = insert_point(at[b]);
     blocked_.resize(r_->n_vertices(), 0);
     image_[b] = v;
     blocked_[v] = 1;
+  }
+}
+
+// A direction on the target's sphere as a target surface point: its target base point, Π_t⁻¹.
+std::optional<SurfacePoint> Builder::from_sphere(Vec3 y) const { return target_index_->to_surface(target_sphere_->locate(y)); }
+
+// Π_t of a target surface point, as a direction on the target's sphere.
+Vec3 Builder::sphere_direction(SurfacePoint p) const { return target_sphere_->direction(target_index_->to_base(p)); }
+
+// The initial M0 for genus 0 when the closest-point guess folds: both base domains charted on the
+// sphere, the source's rotated onto the target's (Kabsch on every base vertex's guess, fixed ones
+// weighing 10), each free vertex then mapped through the target's chart and Π_t⁻¹. Homeomorphisms
+// composed: the images keep the source's cyclic orders. False (nothing changed) when a chart fails.
+bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at) {
+  if (euler_characteristic(s_) != 2 || !boundary_loops(s_).empty()) return false;
+  const auto& sb = out_.source_param.base;
+  const auto source_sphere = detail::SphereChart::build(sb.vertex.size(), sb.faces);
+  if (!source_sphere) return false;
+  target_param_ = build_maps(t_, features_.target, options_.maps);
+  target_sphere_ = detail::SphereChart::build(target_param_.base.vertex.size(), target_param_.base.faces);
+  if (!target_sphere_) return false;
+  target_index_ = std::make_unique<ParameterizationIndex>(t_, target_param_);
+  const std::size_t nb = sb.vertex.size();
+  std::vector<Vec3> from(nb), goal(nb);
+  std::vector<double> w(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    from[b] = source_sphere->vertex(b);
+    goal[b] = sphere_direction(free[b] ? at[b] : closest_->closest(x[b]));
+    w[b] = free[b] ? 1.0 : 10.0;
+  }
+  // Then refined where the composed map fits the aligned source better: the sum of squared 3D
+  // distances between each base vertex's image and its aligned source position (fixed ones
+  // weighing 10), over small turns about the axes, halving.
+  std::vector<Vec3> aligned(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) aligned[b] = free[b] ? detail::apply(out_.alignment, s_.positions[sb.vertex[b]]) : x[b];
+  auto misfit = [&](const std::array<double, 9>& r) {
+    double e = 0;
+    for (std::uint32_t b = 0; b < nb; ++b) e += w[b] * squared_norm(surface_position(t_, target_index_->to_surface(target_sphere_->locate(detail::rotate(r, from[b])))) - aligned[b]);
+    return e;
+  };
+  auto turn = [](const std::array<double, 9>& r, int axis, double angle) {
+    const double c = std::cos(angle), s = std::sin(angle);
+    std::array<double, 9> q{1, 0, 0, 0, 1, 0, 0, 0, 1};
+    const int i = (axis + 1) % 3, j = (axis + 2) % 3;
+    q[3 * i + i] = c, q[3 * i + j] = -s, q[3 * j + i] = s, q[3 * j + j] = c;
+    std::array<double, 9> out{};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        for (int k = 0; k < 3; ++k) out[3 * a + b] += q[3 * a + k] * r[3 * k + b];
+    return out;
+  };
+  auto rot = detail::best_rotation(from, goal, w);
+  double best = misfit(rot);
+  for (double angle = 0.5; angle > 0.01; angle /= 2) {
+    bool improved = true;
+    while (improved) {
+      improved = false;
+      for (int axis = 0; axis < 3; ++axis)
+        for (double sign : {1.0, -1.0}) {
+          const auto r = turn(rot, axis, sign * angle);
+          const double e = misfit(r);
+          if (e < best) best = e, rot = r, improved = true;
+        }
+    }
+  }
+  std::vector<Vec3> y(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) y[b] = detail::rotate(rot, from[b]);
+  std::vector<SurfacePoint> placed(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    if (!free[b]) continue;
+    const auto p = from_sphere(y[b]);
+    if (!p) return false;
+    placed[b] = *p;
+  }
+  for (std::uint32_t b = 0; b < nb; ++b)
+    if (free[b]) at[b] = placed[b], x[b] = surface_position(t_, placed[b]);
+  sphere_image_ = std::move(y);
+  sphere_ = true;
+  return true;
+}
+
+// §3.2's relaxation of M0 on the base vertices: each free image moves on the target toward the
+// combination of its base neighbours' images that reproduces the source there (mean value weights
+// of the source base ring, plus the ring's offset from its centre, both carried by the alignment),
+// under-relaxed, projected back onto the target. A map that is a similarity is left where it is
+// (the truth is a fixed point); a folded closest-point guess (dissimilar shapes) unfolds.
+void Builder::relax(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at) {
+  const int iterations = options_.relax_iterations;
+  const double factor = options_.relax_factor;
+  if (iterations <= 0) return;
+  const auto& base = out_.source_param.base;
+  const std::size_t nb = base.vertex.size();
+  const Vec3 origin = detail::apply(out_.alignment, Vec3{});
+  auto linear = [&](Vec3 v) { return detail::apply(out_.alignment, v) - origin; };
+  std::vector<std::vector<double>> weight(nb);
+  std::vector<Vec3> offset(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    if (!free[b]) continue;
+    const auto& ring = g_.rotation[b];
+    const std::size_t k = ring.size();
+    const Vec3 c = s_.positions[base.vertex[b]];
+    auto& w = weight[b];
+    w.assign(k, 0.0);
+    double total = 0;
+    for (std::size_t j = 0; j < k; ++j) {
+      const Vec3 p = s_.positions[base.vertex[ring[j]]] - c, q = s_.positions[base.vertex[ring[(j + 1) % k]]] - c;
+      const double half_tan = norm(cross(p, q)) / (norm(p) * norm(q) + dot(p, q));  // tan(angle / 2)
+      w[j] += half_tan / norm(p);
+      w[(j + 1) % k] += half_tan / norm(q);
+    }
+    for (double v : w) total += v;
+    if (!(total > 0) || !std::isfinite(total)) {
+      w.assign(k, 1.0 / double(k));
+    } else {
+      for (double& v : w) v /= total;
+    }
+    Vec3 mean;
+    for (std::size_t j = 0; j < k; ++j) mean += w[j] * s_.positions[base.vertex[ring[j]]];
+    offset[b] = linear(c - mean);
+  }
+  std::vector<Vec3> next = x;
+  for (int it = 0; it < iterations; ++it) {
+    double moved = 0, scale = 0;
+    for (std::uint32_t b = 0; b < nb; ++b) {
+      if (!free[b]) continue;
+      const auto& ring = g_.rotation[b];
+      Vec3 goal = offset[b];
+      double reach = 0;
+      for (std::size_t j = 0; j < ring.size(); ++j) goal += weight[b][j] * x[ring[j]], reach += norm(x[ring[j]] - x[b]);
+      reach /= double(ring.size());
+      // Under-relaxed, and at most a third of the mean distance to the neighbours per step, so
+      // that the projection back onto the target stays on the same part of the surface.
+      Vec3 step = factor * (goal - x[b]);
+      const double len = norm(step);
+      if (len > reach / 3) step = (reach / 3 / len) * step;
+      Vec3 q;
+      at[b] = closest_->closest(x[b] + step, &q);
+      next[b] = q;
+      moved = std::max(moved, norm(q - x[b]));
+      scale = std::max(scale, reach);
+    }
+    x = next;
+    ++out_.stats.relax_iterations;
+    if (moved <= 1e-4 * scale) break;
   }
 }
 
@@ -556,6 +729,12 @@ void Builder::build_guide(std::uint32_t e) {
   g.push_back(r_->position(image_[a]));
   for (int k = 1; k < steps; ++k) {
     const double u = double(k) / steps;
+    if (sphere_) {  // the great arc between the two directions, through the target's sphere
+      if (const auto p = from_sphere(normalized((1 - u) * sphere_image_[a] + u * sphere_image_[b]))) {
+        g.push_back(surface_position(t_, *p));
+        continue;
+      }
+    }
     Vec3 w;
     w[ia] = 1 - u, w[ib] = u;
     const SurfacePoint sp = source_index_->to_surface({f, w});
@@ -811,7 +990,7 @@ void Builder::embed() {
     // Projection guide: where the aligned closest source point of each interior vertex says it
     // belongs in this base face. Blend the Tutte layout toward it as far as every face stays
     // positive (λ = 1, 1/2, 1/4, 1/8, else 0): the Tutte embedding is the certified fallback.
-    if (!inner.empty() && options_.align_interior) {
+    if (!inner.empty() && options_.align_interior && !sphere_) {
       std::vector<Vec2> goal(inner.size());
       std::vector<char> has(inner.size(), 0);
       for (std::size_t i = 0; i < inner.size(); ++i) {

@@ -35,6 +35,9 @@ struct CorrespondOptions {
   MapsOptions maps;        // for the source's MAPS
   bool align = true;       // global alignment (Procrustes / PCA, then ICP); false: the meshes are aligned as given
   int icp_iterations = 30;
+  int relax_iterations = 0;    // §3.2: relaxation of M0 on the base vertices (0: the closest-point guess)
+  double relax_factor = 0.5;   // under-relaxation: the fraction of the way to the goal per step
+  double sphere_when_residual = 0.01;  // closed genus 0: an ICP residual above this fraction of the diagonal starts M0 from spherical charts of both base domains
   bool align_interior = true;  // blend each region's Tutte embedding toward the aligned closest-point map where it stays bijective
   std::function<void(std::string_view stage)> on_stage;  // progress: called when a stage starts
   /// An earlier correspond() of the same meshes, features and MAPS options: its source MAPS and its
@@ -47,6 +50,8 @@ struct CorrespondStats {
   std::string alignment;      // "procrustes+icp", "icp" (from the meshes as given), "pca+icp" or "none"
   double icp_rms = 0;         // point-to-plane residual after ICP
   int icp_iterations = 0;
+  int relax_iterations = 0;   // relaxation steps made
+  std::string initial = "closest point";  // the initial M0: "closest point" (aligned source projected) or "sphere" (spherical charts)
   std::size_t paths = 0;             // traced base edges (= source base edges)
   std::size_t forced_paths = 0;      // of them, along feature lines and boundary loops
   std::size_t path_retries = 0;      // paths that needed local refinement before they could be traced
