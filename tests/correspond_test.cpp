@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <numeric>
 #include <set>
 
@@ -16,6 +17,7 @@
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/predicates.h"
 #include "meshmorph/io/mesh_io.h"
+#include "meshmorph/maps/feature_file.h"
 #include "remeshed.h"
 #include "run_cli.h"
 #include "test_meshes.h"
@@ -203,6 +205,45 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
     EXPECT_LT(norm(surface_position(t, m.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 1e-12);
 }
 
+// Pins from the features file: the source vertex becomes a base vertex and lands exactly on its
+// target — a vertex, or the closest surface point to a position (not snapped to a vertex). A pin
+// on a feature point, on a boundary, pinned twice or out of range is refused naming the pin.
+TEST(Correspond, PinsFromTheFeaturesFileLandExactly) {
+  const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
+  const Vec3 off_vertex = 0.5 * (t.positions[100] + t.positions[t.topology.to_vertex(t.topology.halfedge(Vertex(100))).idx]);
+  const std::string text = R"({"points": [{"source": 117, "target": 1156, "name": "nose"}, {"source": 138, "target": 2334}],
+    "pins": [{"source": 40, "target": 500, "name": "back"},
+             {"source": 80, "target_xyz": [)" + std::to_string(off_vertex.x) + "," + std::to_string(off_vertex.y) + "," +
+                           std::to_string(off_vertex.z) + "], \"name\": \"flank\"}]}";
+  const FeaturePairs f = feature_pairs(parse_feature_file(text, "pins.json"), s, t);
+  ASSERT_EQ(f.pins.size(), 2u);
+  const Correspondence c = correspond(s, t, f);
+  expect_valid(s, t, c);
+  const auto bb = t.bounding_box();
+  const double diag = norm(bb.max - bb.min);
+  EXPECT_GE(c.source_param.base_vertex_of[40], 0);  // sphere.off: file ids are Mesh ids
+  EXPECT_LT(norm(surface_position(t, c.map[40]) - t.positions[500]) / diag, 1e-9);
+  // The position is on a target edge's midpoint (rounded by the text): M lands on the surface there.
+  EXPECT_LT(norm(surface_position(t, c.map[80]) - off_vertex) / diag, 1e-6);
+  for (std::uint32_t w = 0; w < t.positions.size(); ++w) EXPECT_GT(norm(surface_position(t, c.map[80]) - t.positions[w]) / diag, 1e-4);
+  // Bad pins.
+  auto refused = [&](const std::string& pins, const std::string& why) {
+    SCOPED_TRACE(pins);
+    try {
+      feature_pairs(parse_feature_file(R"({"points": [{"source": 117, "target": 1156, "name": "nose"}], "pins": )" + pins + "}", "pins.json"), s, t);
+      ADD_FAILURE() << "accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  refused(R"([{"source": 117, "target": 3, "name": "p"}])", "pin 'p': source vertex 117 is a feature point");
+  refused(R"([{"source": 5, "target": 3}, {"source": 5, "target": 9}])", "pin 1: source vertex pinned twice");
+  refused(R"([{"source": 5000, "target": 3}])", "pin 0: vertex 5000 out of range");
+  refused(R"([{"source": 5, "target": 99999}])", "pin 0: vertex 99999 out of range");
+  refused(R"([{"source": 5}])", "pin 0: no \"target\"");
+  refused(R"({"source": 5})", "\"pins\" must be an array");
+}
+
 // The editor's re-solve: a pin with the MAPS and alignment of an earlier run gives exactly the map
 // a run from scratch with that pin gives, and the pinned base vertex lands on the pin.
 TEST(Correspond, ReusingMapsAndAlignmentGivesTheSameMapAsFromScratch) {
@@ -257,6 +298,19 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_NE(bad.err.find("genus 0"), std::string::npos) << bad.err;
   EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
   EXPECT_FALSE(fs::exists(temp_dir() / "bad.ply"));
+
+  // A pin on a feature point: one line naming the file and the pin, exit 2, nothing written.
+  const fs::path pins = temp_dir() / "bad-pin.json";
+  {
+    std::ofstream(pins) << R"({"points": [{"source": 117, "target": 1156}], "pins": [{"source": 117, "target": 5, "name": "ear"}]})";
+  }
+  const auto pin = test::run_cli({"correspond", test::data_mesh("sphere.off").string(), test::data_mesh("cow.off").string(), "--features",
+                                  pins.string(), "--map", (temp_dir() / "pin.ply").string()});
+  EXPECT_EQ(pin.exit_code, 2);
+  EXPECT_NE(pin.err.find("bad-pin.json"), std::string::npos) << pin.err;
+  EXPECT_NE(pin.err.find("pin 'ear': source vertex 117 is a feature point"), std::string::npos) << pin.err;
+  EXPECT_EQ(std::count(pin.err.begin(), pin.err.end(), '\n'), 1) << pin.err;
+  EXPECT_FALSE(fs::exists(temp_dir() / "pin.ply"));
 }
 
 }  // namespace

@@ -466,7 +466,25 @@ void Builder::place_images() {
     image_[b] = v;
     blocked_[v] = 1;
   }
-  for (const Pin& p : pins_) {
+  // The features file's pins: their source vertices are base vertices (MAPS kept them).
+  std::vector<Pin> pins = pins_;
+  for (const VertexPin& vp : features_.pins) {
+    const std::int32_t b = out_.source_param.base_vertex_of[vp.source_vertex];
+    MM_ASSERT(b >= 0, "a pinned vertex is not a base vertex");
+    Pin p{static_cast<std::uint32_t>(b), {}};
+    if (vp.target_vertex) {
+      const Halfedge h = t_.topology.halfedge(Vertex(*vp.target_vertex));
+      const Face f = t_.topology.face(t_.topology.is_boundary(h) ? t_.topology.opposite(h) : h);
+      const auto c = t_.topology.face_vertices(f);
+      p.target = {f.idx, {c[0].idx == *vp.target_vertex ? 1.0 : 0.0, c[1].idx == *vp.target_vertex ? 1.0 : 0.0, c[2].idx == *vp.target_vertex ? 1.0 : 0.0}};
+    } else {
+      p.target = closest_->closest(*vp.target_xyz);
+    }
+    for (const Pin& q : pins)
+      if (q.base_vertex == p.base_vertex) throw InputError("", 0, "pin \"" + vp.name + "\": its source vertex is pinned in the editor too");
+    pins.push_back(p);
+  }
+  for (const Pin& p : pins) {
     if (p.base_vertex >= base.vertex.size()) throw InputError("", 0, "pin: base vertex " + std::to_string(p.base_vertex) + " out of range");
     if (image_[p.base_vertex] != none) throw InputError("", 0, "pin: base vertex " + std::to_string(p.base_vertex) + " is fixed by a feature");
     const std::uint32_t v = insert_point(p.target);
@@ -1096,7 +1114,11 @@ void Builder::run() {
     out_.source_param = options_.reuse->source_param;
     out_.stats.reused = true;
   } else {
-    out_.source_param = build_maps(s_, features_.source, options_.maps);
+    // Pinned vertices are base vertices: MAPS keeps them as it keeps feature points.
+    Features kept = features_.source;
+    kept.point_names.resize(kept.points.size());
+    for (const VertexPin& p : features_.pins) kept.points.push_back(p.source_vertex), kept.point_names.push_back(p.name);
+    out_.source_param = build_maps(s_, kept, options_.maps);
   }
   out_.stats.seconds_maps = seconds_since(t0);
   source_index_ = std::make_unique<ParameterizationIndex>(s_, out_.source_param);

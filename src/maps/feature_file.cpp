@@ -100,29 +100,54 @@ FeatureFile parse_feature_file(std::string_view text, const std::string& name) {
       out.lines.push_back(std::move(fl));
     }
   }
+  if (j.contains("pins")) {
+    if (!j["pins"].is_array()) throw InputError(out.path, 0, "\"pins\" must be an array");
+    for (std::size_t i = 0; i < j["pins"].size(); ++i) {
+      const json& p = j["pins"][i];
+      FeaturePairPin fp;
+      if (p.is_object() && p.contains("name") && p["name"].is_string()) fp.name = p["name"].get<std::string>();
+      const std::string what = label(fp.name, "pin", i);
+      if (!p.is_object()) throw InputError(out.path, 0, what + ": expected an object {\"source\": id, \"target\": id or \"target_xyz\": [x, y, z]}");
+      for (Side s : {Side::source, Side::target}) {
+        bool xyz = false;
+        const json* v = side_value(p, s, xyz);
+        if (!v) throw InputError(out.path, 0, what + ": no \"" + (s == Side::source ? "source" : "target") + "\"");
+        fp.side[static_cast<int>(s)] = parse_ref(*v, out.path, what);
+      }
+      out.pins.push_back(std::move(fp));
+    }
+  }
   return out;
 }
+
+namespace {
+
+// File vertex ids to Mesh vertex ids, positions to the nearest vertex.
+std::uint32_t resolve_ref(const FeatureFile& file, const Mesh& mesh, const std::vector<std::int64_t>& mesh_of, const FeatureRef& r,
+                          const std::string& what) {
+  if (r.xyz) {
+    std::uint32_t best = 0;
+    double best_d = HUGE_VAL;
+    for (std::uint32_t v = 0; v < mesh.positions.size(); ++v) {
+      const double d = squared_norm(mesh.positions[v] - *r.xyz);
+      if (d < best_d) best_d = d, best = v;
+    }
+    return best;
+  }
+  if (*r.id >= mesh_of.size() || mesh_of[*r.id] < 0)
+    throw InputError(file.path, 0,
+                     what + ": vertex " + std::to_string(*r.id) +
+                         (*r.id >= mesh_of.size() ? " out of range (the mesh has " + std::to_string(mesh_of.size()) + " vertices)" : " is used by no face"));
+  return static_cast<std::uint32_t>(mesh_of[*r.id]);
+}
+
+}  // namespace
 
 Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh) {
   // File vertex ids to Mesh vertex ids (-1: a vertex no face uses).
   const std::vector<std::int64_t> mesh_of = mesh_vertex_ids(mesh);
   const int k = static_cast<int>(side);
-  auto resolve = [&](const FeatureRef& r, const std::string& what) -> std::uint32_t {
-    if (r.xyz) {
-      std::uint32_t best = 0;
-      double best_d = HUGE_VAL;
-      for (std::uint32_t v = 0; v < mesh.positions.size(); ++v) {
-        const double d = squared_norm(mesh.positions[v] - *r.xyz);
-        if (d < best_d) best_d = d, best = v;
-      }
-      return best;
-    }
-    if (*r.id >= mesh_of.size() || mesh_of[*r.id] < 0)
-      throw InputError(file.path, 0,
-                       what + ": vertex " + std::to_string(*r.id) +
-                           (*r.id >= mesh_of.size() ? " out of range (the mesh has " + std::to_string(mesh_of.size()) + " vertices)" : " is used by no face"));
-    return static_cast<std::uint32_t>(mesh_of[*r.id]);
-  };
+  auto resolve = [&](const FeatureRef& r, const std::string& what) { return resolve_ref(file, mesh, mesh_of, r, what); };
   Features f;
   for (std::size_t i = 0; i < file.points.size(); ++i) {
     const auto& p = file.points[i];
@@ -144,7 +169,32 @@ Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh)
 }
 
 FeaturePairs feature_pairs(const FeatureFile& file, const Mesh& source, const Mesh& target) {
-  return {features_for_side(file, Side::source, source), features_for_side(file, Side::target, target)};
+  FeaturePairs out{features_for_side(file, Side::source, source), features_for_side(file, Side::target, target), {}};
+  // Pins: a source vertex whose image is free (not a feature point, not on a line or boundary).
+  const std::vector<std::int64_t> source_of = mesh_vertex_ids(source), target_of = mesh_vertex_ids(target);
+  std::vector<std::uint8_t> fixed(source.positions.size(), 0), pinned(source.positions.size(), 0);
+  for (auto v : out.source.points) fixed[v] = 1;
+  for (const auto& l : out.source.lines)
+    for (auto v : l.vertices) fixed[v] = 2;
+  for (Vertex v : source.topology.vertices())
+    if (source.topology.is_boundary(v)) fixed[v.idx] = 3;
+  for (std::size_t i = 0; i < file.pins.size(); ++i) {
+    const auto& p = file.pins[i];
+    const std::string what = label(p.name, "pin", i);
+    VertexPin pin;
+    pin.name = p.name;
+    pin.source_vertex = resolve_ref(file, source, source_of, p.side[0], what);
+    static const char* why[] = {"", "is a feature point (its image is its pair)", "is on a feature line (its image lies on the paired line)",
+                                "is on a boundary (its image lies on the paired boundary)"};
+    const std::uint32_t file_id = source.input_vertex.empty() ? pin.source_vertex : source.input_vertex[pin.source_vertex];
+    if (fixed[pin.source_vertex]) throw InputError(file.path, 0, what + ": source vertex " + std::to_string(file_id) + " " + why[fixed[pin.source_vertex]]);
+    if (pinned[pin.source_vertex]) throw InputError(file.path, 0, what + ": source vertex pinned twice");
+    pinned[pin.source_vertex] = 1;
+    if (p.side[1].xyz) pin.target_xyz = p.side[1].xyz;
+    else pin.target_vertex = resolve_ref(file, target, target_of, p.side[1], what);
+    out.pins.push_back(std::move(pin));
+  }
+  return out;
 }
 
 }  // namespace meshmorph
