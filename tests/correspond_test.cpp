@@ -244,6 +244,50 @@ TEST(Correspond, PinsFromTheFeaturesFileLandExactly) {
   refused(R"({"source": 5})", "\"pins\" must be an array");
 }
 
+// Contradictory pairs are refused before any heavy work, naming them: a point pair with one side on
+// a boundary and the other not; lines that meet at a vertex in a cyclic order the target does not
+// have (the same order, or all junctions reversed for a target of opposite orientation, is fine).
+TEST(Correspond, ContradictoryFeaturePairsAreRefused) {
+  const Mesh disk = load(test::data_mesh("mannequin-devil.off"));
+  std::uint32_t on_boundary = 0, inside = 0;
+  for (Vertex v : disk.topology.vertices()) (disk.topology.is_boundary(v) ? on_boundary : inside) = v.idx;
+  auto file_id = [](const Mesh& m, std::uint32_t v) { return std::to_string(m.input_vertex.empty() ? v : m.input_vertex[v]); };
+  try {
+    feature_pairs(parse_feature_file(R"({"points": [{"source": )" + file_id(disk, on_boundary) + R"(, "target": )" + file_id(disk, inside) +
+                                         R"(, "name": "hem"}]})",
+                                     "f.json"),
+                  disk, disk);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("feature point 'hem': the source vertex is on a boundary and the target vertex is not"), std::string::npos)
+        << e.what();
+  }
+  // Four lines out of one vertex of the sphere, and the target with two of them swapped.
+  const Mesh s = load(test::data_mesh("sphere.off"));
+  std::vector<Vertex> ring;
+  std::uint32_t v = 0;
+  for (; v < s.positions.size(); ++v) {
+    s.topology.ring(Vertex(v), ring);
+    if (ring.size() >= 4) break;
+  }
+  auto lines = [&](std::array<int, 4> order) {
+    std::string out;
+    for (int k = 0; k < 4; ++k)
+      out += std::string(k ? ", " : "") + "{\"source\": [" + std::to_string(v) + ", " + std::to_string(ring[k].idx) + "], \"target\": [" +
+             std::to_string(v) + ", " + std::to_string(ring[order[k]].idx) + "], \"name\": \"l" + std::to_string(k) + "\"}";
+    return R"({"lines": [)" + out + "]}";
+  };
+  EXPECT_EQ(feature_pairs(parse_feature_file(lines({0, 1, 2, 3}), "f.json"), s, s).source.lines.size(), 4u);
+  EXPECT_EQ(feature_pairs(parse_feature_file(lines({3, 2, 1, 0}), "f.json"), s, s).source.lines.size(), 4u);  // all reversed
+  try {
+    feature_pairs(parse_feature_file(lines({0, 2, 1, 3}), "f.json"), s, s);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("meet at source vertex " + std::to_string(v) + " in a cyclic order the target does not have"), std::string::npos)
+        << e.what();
+  }
+}
+
 // The editor's re-solve: a pin with the MAPS and alignment of an earlier run gives exactly the map
 // a run from scratch with that pin gives, and the pinned base vertex lands on the pin.
 TEST(Correspond, ReusingMapsAndAlignmentGivesTheSameMapAsFromScratch) {

@@ -168,8 +168,76 @@ Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh)
   return f;
 }
 
+namespace {
+
+// The lines leaving vertex v, in the counter-clockwise order of their first edges around v.
+std::vector<std::size_t> lines_around(const Mesh& mesh, const Features& f, std::uint32_t v) {
+  std::vector<Vertex> ring;
+  mesh.topology.ring(Vertex(v), ring);
+  std::vector<std::pair<std::size_t, std::size_t>> at;  // (ring position, line)
+  for (std::size_t li = 0; li < f.lines.size(); ++li) {
+    const auto& l = f.lines[li].vertices;
+    const bool closed = l.size() > 2 && l.front() == l.back();
+    for (std::size_t e : {std::size_t{0}, l.size() - 1}) {
+      if (l[e] != v || (closed && e != 0)) continue;
+      const std::uint32_t next = e == 0 ? l[1] : l[l.size() - 2];
+      for (std::size_t r = 0; r < ring.size(); ++r)
+        if (ring[r].idx == next) at.push_back({r, li});
+    }
+  }
+  std::sort(at.begin(), at.end());
+  std::vector<std::size_t> out;
+  for (const auto& [r, li] : at) out.push_back(li);
+  return out;
+}
+
+bool same_cycle(std::vector<std::size_t> a, const std::vector<std::size_t>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    if (a == b) return true;
+    std::rotate(a.begin(), a.begin() + 1, a.end());
+  }
+  return a.empty();
+}
+
+}  // namespace
+
 FeaturePairs feature_pairs(const FeatureFile& file, const Mesh& source, const Mesh& target) {
   FeaturePairs out{features_for_side(file, Side::source, source), features_for_side(file, Side::target, target), {}};
+  // Pairs that contradict each other (exit 2 before any heavy work). A point on a boundary pairs
+  // with a point on a boundary: a boundary maps onto a boundary.
+  for (std::size_t i = 0; i < out.source.points.size(); ++i) {
+    const bool sb = source.topology.is_boundary(Vertex(out.source.points[i])), tb = target.topology.is_boundary(Vertex(out.target.points[i]));
+    if (sb != tb)
+      throw InputError(file.path, 0, label(file.points[i].name, "feature point", i) + ": the " + (sb ? "source" : "target") +
+                                         " vertex is on a boundary and the " + (sb ? "target" : "source") + " vertex is not (boundaries map onto boundaries)");
+  }
+  // Lines meeting at a vertex leave it in the same cyclic order on both sides (all junctions the
+  // same way round, or all reversed: a target of the opposite orientation).
+  if (out.source.lines.size() == out.target.lines.size() && out.source.lines.size() >= 3) {
+    std::vector<std::uint32_t> junctions;
+    for (const auto& l : out.source.lines)
+      for (std::uint32_t v : {l.vertices.front(), l.vertices.back()})
+        if (std::find(junctions.begin(), junctions.end(), v) == junctions.end()) junctions.push_back(v);
+    int sense = 0;  // +1 same order, -1 reversed, 0 not yet known
+    for (std::uint32_t v : junctions) {
+      const std::vector<std::size_t> a = lines_around(source, out.source, v);
+      if (a.size() < 3) continue;  // two lines have one cyclic order
+      // The paired target vertex: where the same lines end on the target.
+      const auto& first = out.source.lines[a[0]].vertices;
+      const auto& tl = out.target.lines[a[0]].vertices;
+      const std::uint32_t tv = first.front() == v ? tl.front() : tl.back();
+      const std::vector<std::size_t> b = lines_around(target, out.target, tv);
+      std::vector<std::size_t> reversed(b.rbegin(), b.rend());
+      const int here = same_cycle(a, b) ? 1 : same_cycle(a, reversed) ? -1 : 0;
+      std::string names;
+      for (std::size_t li : a) names += (names.empty() ? "" : ", ") + label(file.lines[li].name, "feature line", li);
+      if (here == 0 || (sense != 0 && here != sense))
+        throw InputError(file.path, 0, names + " meet at source vertex " + std::to_string(source.input_vertex.empty() ? v : source.input_vertex[v]) +
+                                           " in a cyclic order the target does not have");
+      sense = here;
+    }
+  }
   // Pins: a source vertex whose image is free (not a feature point, not on a line or boundary).
   const std::vector<std::int64_t> source_of = mesh_vertex_ids(source), target_of = mesh_vertex_ids(target);
   std::vector<std::uint8_t> fixed(source.positions.size(), 0), pinned(source.positions.size(), 0);
