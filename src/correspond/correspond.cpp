@@ -175,15 +175,14 @@ class Builder {
   std::unique_ptr<ParameterizationIndex> source_index_;
   std::unique_ptr<detail::ClosestPoint> source_closest_;
   std::vector<std::vector<Vec3>> guide_;  // per base edge: the source base edge projected onto the target
-  // The initial M0 through spherical embeddings of both base domains (genus 0, when the
-  // closest-point guess folds): the target's MAPS, its sphere, and each source base vertex's
-  // direction on it.
+  // The initial M0 through spherical charts of both base domains (closed genus 0 shapes that ICP
+  // cannot bring together): the target's MAPS, its chart, and each source base vertex's direction.
   bool sphere_ = false;
   Parameterization target_param_;
   std::unique_ptr<ParameterizationIndex> target_index_;
   std::optional<detail::SphereChart> target_sphere_;
   std::vector<Vec3> sphere_image_;
-  std::optional<SurfacePoint> from_sphere(Vec3 y) const;
+  SurfacePoint from_sphere(Vec3 y) const;
   Vec3 sphere_direction(SurfacePoint p) const;
   bool place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at);
   std::unique_ptr<RefinedMesh> r_;
@@ -519,12 +518,12 @@ void Builder::place_images() {
 }
 
 // A direction on the target's sphere as a target surface point: its target base point, Π_t⁻¹.
-std::optional<SurfacePoint> Builder::from_sphere(Vec3 y) const { return target_index_->to_surface(target_sphere_->locate(y)); }
+SurfacePoint Builder::from_sphere(Vec3 y) const { return target_index_->to_surface(target_sphere_->locate(y)); }
 
 // Π_t of a target surface point, as a direction on the target's sphere.
 Vec3 Builder::sphere_direction(SurfacePoint p) const { return target_sphere_->direction(target_index_->to_base(p)); }
 
-// The initial M0 for genus 0 when the closest-point guess folds: both base domains charted on the
+// The initial M0 for closed genus 0 shapes that differ: both base domains charted on the
 // sphere, the source's rotated onto the target's (Kabsch on every base vertex's guess, fixed ones
 // weighing 10), each free vertex then mapped through the target's chart and Π_t⁻¹. Homeomorphisms
 // composed: the images keep the source's cyclic orders. False (nothing changed) when a chart fails.
@@ -552,7 +551,7 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   for (std::uint32_t b = 0; b < nb; ++b) aligned[b] = free[b] ? detail::apply(out_.alignment, s_.positions[sb.vertex[b]]) : x[b];
   auto misfit = [&](const std::array<double, 9>& r) {
     double e = 0;
-    for (std::uint32_t b = 0; b < nb; ++b) e += w[b] * squared_norm(surface_position(t_, target_index_->to_surface(target_sphere_->locate(detail::rotate(r, from[b])))) - aligned[b]);
+    for (std::uint32_t b = 0; b < nb; ++b) e += w[b] * squared_norm(surface_position(t_, from_sphere(detail::rotate(r, from[b]))) - aligned[b]);
     return e;
   };
   auto turn = [](const std::array<double, 9>& r, int axis, double angle) {
@@ -582,15 +581,8 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   }
   std::vector<Vec3> y(nb);
   for (std::uint32_t b = 0; b < nb; ++b) y[b] = detail::rotate(rot, from[b]);
-  std::vector<SurfacePoint> placed(nb);
-  for (std::uint32_t b = 0; b < nb; ++b) {
-    if (!free[b]) continue;
-    const auto p = from_sphere(y[b]);
-    if (!p) return false;
-    placed[b] = *p;
-  }
   for (std::uint32_t b = 0; b < nb; ++b)
-    if (free[b]) at[b] = placed[b], x[b] = surface_position(t_, placed[b]);
+    if (free[b]) at[b] = from_sphere(y[b]), x[b] = surface_position(t_, at[b]);
   sphere_image_ = std::move(y);
   sphere_ = true;
   return true;
@@ -747,9 +739,10 @@ void Builder::build_guide(std::uint32_t e) {
   g.push_back(r_->position(image_[a]));
   for (int k = 1; k < steps; ++k) {
     const double u = double(k) / steps;
-    if (sphere_) {  // the great arc between the two directions, through the target's sphere
-      if (const auto p = from_sphere(normalized((1 - u) * sphere_image_[a] + u * sphere_image_[b]))) {
-        g.push_back(surface_position(t_, *p));
+    if (sphere_) {  // the great arc between the two directions, through the target's chart
+      const Vec3 arc = (1 - u) * sphere_image_[a] + u * sphere_image_[b];
+      if (norm(arc) > 1e-9) {  // (ends never antipodal in practice)
+        g.push_back(surface_position(t_, from_sphere(normalized(arc))));
         continue;
       }
     }

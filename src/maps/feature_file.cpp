@@ -65,20 +65,23 @@ FeatureFile parse_feature_file(std::string_view text, const std::string& name) {
   for (const auto& [key, value] : j.items())
     if (key != "points" && key != "lines" && key != "pins")
       throw InputError(out.path, 0, "unknown key \"" + key + "\" (expected \"points\", \"lines\", \"pins\")");
+  // A point pair or a pin: a name and one vertex reference per side.
+  auto point_like = [&](const json& p, const char* kind, std::size_t i, const char* expected, std::string& name, FeatureRef (&side)[2]) {
+    if (p.is_object() && p.contains("name") && p["name"].is_string()) name = p["name"].get<std::string>();
+    const std::string what = label(name, kind, i);
+    if (!p.is_object()) throw InputError(out.path, 0, what + ": expected an object " + expected);
+    for (Side s : {Side::source, Side::target}) {
+      bool xyz = false;
+      const json* v = side_value(p, s, xyz);
+      if (!v) throw InputError(out.path, 0, what + ": no \"" + (s == Side::source ? "source" : "target") + "\"");
+      side[static_cast<int>(s)] = parse_ref(*v, out.path, what);
+    }
+  };
   if (j.contains("points")) {
     if (!j["points"].is_array()) throw InputError(out.path, 0, "\"points\" must be an array");
     for (std::size_t i = 0; i < j["points"].size(); ++i) {
-      const json& p = j["points"][i];
       FeaturePairPoint fp;
-      if (p.is_object() && p.contains("name") && p["name"].is_string()) fp.name = p["name"].get<std::string>();
-      const std::string what = label(fp.name, "feature point", i);
-      if (!p.is_object()) throw InputError(out.path, 0, what + ": expected an object {\"source\": id, \"target\": id}");
-      for (Side s : {Side::source, Side::target}) {
-        bool xyz = false;
-        const json* v = side_value(p, s, xyz);
-        if (!v) throw InputError(out.path, 0, what + ": no \"" + (s == Side::source ? "source" : "target") + "\"");
-        fp.side[static_cast<int>(s)] = parse_ref(*v, out.path, what);
-      }
+      point_like(j["points"][i], "feature point", i, "{\"source\": id, \"target\": id}", fp.name, fp.side);
       out.points.push_back(std::move(fp));
     }
   }
@@ -103,17 +106,8 @@ FeatureFile parse_feature_file(std::string_view text, const std::string& name) {
   if (j.contains("pins")) {
     if (!j["pins"].is_array()) throw InputError(out.path, 0, "\"pins\" must be an array");
     for (std::size_t i = 0; i < j["pins"].size(); ++i) {
-      const json& p = j["pins"][i];
       FeaturePairPin fp;
-      if (p.is_object() && p.contains("name") && p["name"].is_string()) fp.name = p["name"].get<std::string>();
-      const std::string what = label(fp.name, "pin", i);
-      if (!p.is_object()) throw InputError(out.path, 0, what + ": expected an object {\"source\": id, \"target\": id or \"target_xyz\": [x, y, z]}");
-      for (Side s : {Side::source, Side::target}) {
-        bool xyz = false;
-        const json* v = side_value(p, s, xyz);
-        if (!v) throw InputError(out.path, 0, what + ": no \"" + (s == Side::source ? "source" : "target") + "\"");
-        fp.side[static_cast<int>(s)] = parse_ref(*v, out.path, what);
-      }
+      point_like(j["pins"][i], "pin", i, "{\"source\": id, \"target\": id or \"target_xyz\": [x, y, z]}", fp.name, fp.side);
       out.pins.push_back(std::move(fp));
     }
   }
