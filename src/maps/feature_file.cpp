@@ -77,40 +77,36 @@ FeatureFile parse_feature_file(std::string_view text, const std::string& name) {
       side[static_cast<int>(s)] = parse_ref(*v, out.path, what);
     }
   };
-  if (j.contains("points")) {
-    if (!j["points"].is_array()) throw InputError(out.path, 0, "\"points\" must be an array");
-    for (std::size_t i = 0; i < j["points"].size(); ++i) {
-      FeaturePairPoint fp;
-      point_like(j["points"][i], "feature point", i, "{\"source\": id, \"target\": id}", fp.name, fp.side);
-      out.points.push_back(std::move(fp));
+  // Each array element, with its index (a missing key is an empty array).
+  auto each = [&](const char* key, auto&& read) {
+    if (!j.contains(key)) return;
+    if (!j[key].is_array()) throw InputError(out.path, 0, std::string("\"") + key + "\" must be an array");
+    for (std::size_t i = 0; i < j[key].size(); ++i) read(j[key][i], i);
+  };
+  each("points", [&](const json& p, std::size_t i) {
+    FeaturePairPoint fp;
+    point_like(p, "feature point", i, "{\"source\": id, \"target\": id}", fp.name, fp.side);
+    out.points.push_back(std::move(fp));
+  });
+  each("lines", [&](const json& l, std::size_t i) {
+    FeaturePairLine fl;
+    if (l.is_object() && l.contains("name") && l["name"].is_string()) fl.name = l["name"].get<std::string>();
+    const std::string what = label(fl.name, "feature line", i);
+    if (!l.is_object()) throw InputError(out.path, 0, what + ": expected an object {\"source\": [ids], \"target\": [ids]}");
+    for (Side s : {Side::source, Side::target}) {
+      bool xyz = false;
+      const json* v = side_value(l, s, xyz);
+      if (!v || !v->is_array() || v->size() < 2)
+        throw InputError(out.path, 0, what + ": \"" + (s == Side::source ? "source" : "target") + "\" must be a path of at least two vertices");
+      for (const json& x : *v) fl.side[static_cast<int>(s)].push_back(parse_ref(x, out.path, what));
     }
-  }
-  if (j.contains("lines")) {
-    if (!j["lines"].is_array()) throw InputError(out.path, 0, "\"lines\" must be an array");
-    for (std::size_t i = 0; i < j["lines"].size(); ++i) {
-      const json& l = j["lines"][i];
-      FeaturePairLine fl;
-      if (l.is_object() && l.contains("name") && l["name"].is_string()) fl.name = l["name"].get<std::string>();
-      const std::string what = label(fl.name, "feature line", i);
-      if (!l.is_object()) throw InputError(out.path, 0, what + ": expected an object {\"source\": [ids], \"target\": [ids]}");
-      for (Side s : {Side::source, Side::target}) {
-        bool xyz = false;
-        const json* v = side_value(l, s, xyz);
-        if (!v || !v->is_array() || v->size() < 2)
-          throw InputError(out.path, 0, what + ": \"" + (s == Side::source ? "source" : "target") + "\" must be a path of at least two vertices");
-        for (const json& x : *v) fl.side[static_cast<int>(s)].push_back(parse_ref(x, out.path, what));
-      }
-      out.lines.push_back(std::move(fl));
-    }
-  }
-  if (j.contains("pins")) {
-    if (!j["pins"].is_array()) throw InputError(out.path, 0, "\"pins\" must be an array");
-    for (std::size_t i = 0; i < j["pins"].size(); ++i) {
-      FeaturePairPin fp;
-      point_like(j["pins"][i], "pin", i, "{\"source\": id, \"target\": id or \"target_xyz\": [x, y, z]}", fp.name, fp.side);
-      out.pins.push_back(std::move(fp));
-    }
-  }
+    out.lines.push_back(std::move(fl));
+  });
+  each("pins", [&](const json& p, std::size_t i) {
+    FeaturePairPin fp;
+    point_like(p, "pin", i, "{\"source\": id, \"target\": id or \"target_xyz\": [x, y, z]}", fp.name, fp.side);
+    out.pins.push_back(std::move(fp));
+  });
   return out;
 }
 

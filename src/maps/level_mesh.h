@@ -125,4 +125,8 @@ class LevelMesh {
   std::vector<Fan> fans_;
 };
 
+/// The distortion sample of a fine triangle (its corners, in face order) in its chart: the linear
+/// map from the triangle's isometric embedding onto the chart's isometric positions.
+DistortionSample chart_distortion(const Mesh& mesh, const std::array<std::uint32_t, 3>& corners, const LevelMesh::Chart& chart);
+
 }  // namespace meshmorph::detail

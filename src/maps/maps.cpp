@@ -238,13 +238,7 @@ class Hierarchy {
     const std::size_t nf = fine_faces_.size();
     samples.resize(nf);
     auto sample = [&](std::uint32_t f) {
-      const auto& c = fine_faces_[f];
-      if (level_.chart(Face(f), chart_, false) <= 0) {
-        samples[f] = {};
-        return;
-      }
-      const TriangleFrame fine = triangle_frame(mesh_.positions[c[0]], mesh_.positions[c[1]], mesh_.positions[c[2]]);
-      samples[f] = linear_map(fine, chart_.position[1] - chart_.position[0], chart_.position[2] - chart_.position[0]);
+      samples[f] = level_.chart(Face(f), chart_, false) > 0 ? detail::chart_distortion(mesh_, fine_faces_[f], chart_) : DistortionSample{};
     };
     if (!only) {
       for (std::uint32_t f = 0; f < nf; ++f) sample(f);

@@ -132,6 +132,12 @@ Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bo
   return d;
 }
 
+DistortionSample detail::chart_distortion(const Mesh& mesh, const std::array<std::uint32_t, 3>& c, const LevelMesh::Chart& chart) {
+  // The fine triangle embedded isometrically, mapped onto its chart.
+  const TriangleFrame fine = triangle_frame(mesh.positions[c[0]], mesh.positions[c[1]], mesh.positions[c[2]]);
+  return linear_map(fine, chart.position[1] - chart.position[0], chart.position[2] - chart.position[0]);
+}
+
 Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {
   LevelMesh level = LevelMesh::from_parameterization(mesh, param);
   const HalfedgeMesh& t = mesh.topology;
@@ -141,9 +147,7 @@ Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {
   for (Face f : t.faces()) {
     if (level.chart(f, chart, false) <= 0) continue;
     const auto v = t.face_vertices(f);
-    // The fine triangle embedded isometrically, mapped onto its chart.
-    const TriangleFrame fine = triangle_frame(mesh.positions[v[0].idx], mesh.positions[v[1].idx], mesh.positions[v[2].idx]);
-    samples.push_back(linear_map(fine, chart.position[1] - chart.position[0], chart.position[2] - chart.position[0]));
+    samples.push_back(detail::chart_distortion(mesh, {v[0].idx, v[1].idx, v[2].idx}, chart));
   }
   return summarize_distortion(samples);
 }
