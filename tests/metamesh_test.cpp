@@ -71,9 +71,10 @@ TEST(Metamesh, Genus1KnotAgainstItsRemeshIsCertified) {
 }
 
 // A mesh morphed into itself: every target vertex lands within rounding of its source twin.
-// (sphere: needles thinner than rounding are flipped; knot1: target vertices snapped onto source ones)
+// (sphere: needles thinner than rounding are flipped; knot1: target vertices snapped onto source ones;
+// cow: the weld folds a sliver strip into a flap, which is removed)
 TEST(Metamesh, MeshToItselfIsCertified) {
-  for (const char* name : {"knot1.off", "sphere.off"}) {
+  for (const char* name : {"knot1.off", "sphere.off", "cow.off"}) {
     const Mesh s = load(test::data_mesh(name));
     const Built b = build(s, s);
     expect_certified(b, s, s);

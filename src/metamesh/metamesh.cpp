@@ -18,6 +18,7 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 #include <CGAL/intersections.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -824,6 +825,77 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
   return welded;
 }
 
+// Welding can fold a sliver strip onto itself: two faces on the same three vertices with opposite
+// orientations (a flap, both of area below rounding), glued into the surface along an edge that
+// then has four faces. Remove both when that leaves no input vertex out of every face; vertices
+// left in no face (crossings only) are dropped. Returns the flaps removed. The certificate checks
+// the result independently.
+std::size_t remove_flaps(Metamesh& m) {
+  // A flap's faces are thin at P_s: only those are candidates.
+  auto thin = [&](const std::array<std::uint32_t, 3>& f) {
+    const Vec3 a = m.source_position[f[0]], b = m.source_position[f[1]], c = m.source_position[f[2]];
+    const double l2 = std::max({dot(b - a, b - a), dot(c - b, c - b), dot(a - c, a - c)});
+    return norm(cross(b - a, c - a)) <= 1e-12 * l2;
+  };
+  auto sorted = [](std::array<std::uint32_t, 3> f) {
+    std::sort(f.begin(), f.end());
+    return f;
+  };
+  struct TripleHash {
+    std::size_t operator()(const std::array<std::uint32_t, 3>& f) const {
+      return std::hash<std::uint64_t>{}((std::uint64_t(f[0]) << 32 | f[1]) * 0x9E3779B97F4A7C15ull ^ f[2]);
+    }
+  };
+  std::unordered_map<std::array<std::uint32_t, 3>, std::uint32_t, TripleHash> first;  // sorted corners -> face
+  std::vector<std::uint32_t> uses(m.source_position.size(), 0);
+  for (const auto& f : m.faces)
+    for (std::uint32_t v : f) ++uses[v];
+  std::vector<char> drop(m.faces.size(), 0);
+  std::size_t flaps = 0;
+  for (std::uint32_t i = 0; i < m.faces.size(); ++i) {
+    if (!thin(m.faces[i])) continue;
+    const auto [it, fresh] = first.emplace(sorted(m.faces[i]), i);
+    if (fresh) continue;
+    const std::uint32_t j = it->second;
+    if (drop[j]) continue;
+    // Opposite orientation: g is f with two corners swapped.
+    const auto& f = m.faces[i];
+    const auto& g = m.faces[j];
+    const int k = int(std::find(g.begin(), g.end(), f[0]) - g.begin());
+    if (g[(k + 1) % 3] == f[1]) continue;  // the same orientation: not a flap
+    bool keeps_inputs = true;
+    for (std::uint32_t v : f)
+      if (uses[v] == 2 && (m.source_vertex[v] >= 0 || m.target_vertex[v] >= 0)) keeps_inputs = false;
+    if (!keeps_inputs) continue;
+    drop[i] = drop[j] = 1;
+    for (std::uint32_t v : f) uses[v] -= 2;
+    ++flaps;
+  }
+  if (!flaps) return 0;
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    if (drop[i]) continue;
+    m.faces[out] = m.faces[i], m.source_face[out] = m.source_face[i], m.target_face[out] = m.target_face[i];
+    ++out;
+  }
+  m.faces.resize(out), m.source_face.resize(out), m.target_face.resize(out);
+  std::vector<std::uint32_t> id(uses.size(), 0);
+  std::uint32_t next = 0;
+  for (std::uint32_t v = 0; v < uses.size(); ++v) {
+    id[v] = next;
+    if (!uses[v]) continue;
+    m.source_position[next] = m.source_position[v], m.target_position[next] = m.target_position[v];
+    m.source_point[next] = m.source_point[v], m.target_point[next] = m.target_point[v];
+    m.source_vertex[next] = m.source_vertex[v], m.target_vertex[next] = m.target_vertex[v];
+    ++next;
+  }
+  for (auto& f : m.faces)
+    for (auto& v : f) v = id[v];
+  m.source_position.resize(next), m.target_position.resize(next), m.source_point.resize(next), m.target_point.resize(next);
+  m.source_vertex.resize(next), m.target_vertex.resize(next);
+  return flaps;
+}
+
 // A needle (a, b, x) whose apex x lies within rounding of its long edge ab on both sides (height
 // below 1e-12 of |ab|, x between a and b) is exact but its doubles can have either orientation.
 // Flip ab: (a, b, x) + (b, a, y) become (x, a, y) + (x, y, b), both inside the neighbour's source and
@@ -886,8 +958,9 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
   Overlay overlay(source, target, c, options);
   Metamesh m = overlay.run(stats);
   const std::size_t welded = weld_short_edges(source, target, m, 1e-10, 1e-13);
+  const std::size_t flaps = welded ? remove_flaps(m) : 0;
   const std::size_t flips = flip_needles(m);
-  if (stats) stats->welded = welded, stats->needles_flipped = flips;
+  if (stats) stats->welded = welded, stats->flaps_removed = flaps, stats->needles_flipped = flips;
   return m;
 }
 
