@@ -150,6 +150,22 @@ TEST(Correspond, DissimilarGenus0ShapesStartFromTheSphericalCharts) {
   EXPECT_LT(c.stats.refined_faces, d.stats.refined_faces);
 }
 
+// A map too distorted to trace within the refinement budget stops with a SolverError that says so
+// (cow -> bull with these five features refined the target past 4M vertices and 2 GB before the
+// budget), here forced by a tiny budget on a pair that works.
+TEST(Correspond, ARefinementPastTheBudgetStopsWithAClearError) {
+  const Mesh s = load(test::data_mesh("sphere966.off")), t = load(test::data_mesh("cow.off"));
+  CorrespondOptions o;
+  o.max_refined_vertices = t.positions.size() + 10;
+  try {
+    correspond(s, t, {}, {}, o);
+    FAIL() << "no error";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("too distorted"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("add feature points"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {
   const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
   const Correspondence c = correspond(s, t);
@@ -355,6 +371,15 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_NE(pin.err.find("pin 'ear': source vertex 117 is a feature point"), std::string::npos) << pin.err;
   EXPECT_EQ(std::count(pin.err.begin(), pin.err.end(), '\n'), 1) << pin.err;
   EXPECT_FALSE(fs::exists(temp_dir() / "pin.ply"));
+
+  // Two genus-1 shapes with no feature to hold the map (knot1 and elk): a base edge cannot be
+  // traced. Exit 3 with one line that says what to add, nothing written.
+  const auto untraceable = test::run_cli({"correspond", test::data_mesh("knot1.off").string(), test::data_mesh("elk.off").string(),
+                                          "--map", (temp_dir() / "elk.ply").string(), "-q"});
+  EXPECT_EQ(untraceable.exit_code, 3) << untraceable.err;
+  EXPECT_NE(untraceable.err.find("add feature points"), std::string::npos) << untraceable.err;
+  EXPECT_EQ(std::count(untraceable.err.begin(), untraceable.err.end(), '\n'), 1) << untraceable.err;
+  EXPECT_FALSE(fs::exists(temp_dir() / "elk.ply"));
 }
 
 }  // namespace

@@ -81,5 +81,28 @@ TEST(SphereChart, BestRotationRecoversARotation) {
   for (int i = 0; i < 9; ++i) EXPECT_NEAR(found[i], r[i], 1e-12);
 }
 
+// A Möbius map of the sphere is fixed by three points: their images under a known one give it back,
+// and so do ten (the least-squares fit is then exact too).
+TEST(SphereChart, FitMobiusRecoversAMobiusMap) {
+  std::mt19937 rng(11);
+  detail::SphereMobius t;
+  t.a = {0.3, -0.2, 0.25};
+  const double c = std::cos(1.1), s = std::sin(1.1);
+  t.r = {1, 0, 0, 0, c, -s, 0, s, c};
+  for (const int n : {3, 10}) {
+    std::vector<Vec3> a, b;
+    std::vector<double> w;
+    for (int i = 0; i < n; ++i) a.push_back(random_direction(rng)), b.push_back(t(a.back())), w.push_back(1);
+    const detail::SphereMobius found = detail::fit_mobius(a, b, w);
+    for (int i = 0; i < n; ++i) EXPECT_LT(norm(found(a[i]) - b[i]), 1e-7) << n << " points, point " << i;
+    // A homeomorphism: other directions go where t takes them when n pins it down.
+    if (n == 10)
+      for (int i = 0; i < 20; ++i) {
+        const Vec3 y = random_direction(rng);
+        EXPECT_LT(norm(found(y) - t(y)), 1e-6);
+      }
+  }
+}
+
 }  // namespace
 }  // namespace meshmorph

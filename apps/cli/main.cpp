@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
   } catch (const TopologyError& e) {
     std::cerr << "meshmorph: error: " << e.what() << '\n';
     return 2;
+  } catch (const SolverError& e) {
+    std::cerr << "meshmorph: error: " << e.what() << '\n';
+    return 3;
   } catch (const IoError& e) {
     std::cerr << "meshmorph: error: " << e.what() << '\n';
     return 1;

@@ -1,6 +1,6 @@
 // The exception hierarchy of meshmorph (model: pmp's exceptions.h).
-// The CLI maps InputError and TopologyError to exit code 2 (bad input / not morphable) and every
-// other exception to exit code 1 (internal error).
+// The CLI maps InputError and TopologyError to exit code 2 (bad input / not morphable), SolverError
+// to 3 (these features are not enough to map the pair) and every other exception to 1.
 #pragma once
 
 #include <stdexcept>

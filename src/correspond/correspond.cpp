@@ -581,6 +581,22 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   }
   std::vector<Vec3> y(nb);
   for (std::uint32_t b = 0; b < nb; ++b) y[b] = detail::rotate(rot, from[b]);
+  // Fixed vertices (feature points, pins, chains) are where they must be, and a rotation cannot put
+  // them all there: a Möbius map after it carries their directions onto their targets' (exactly
+  // for up to three) and the free vertices along (weakly held where the rotation put them), so that
+  // the images around a feature agree with it and its paths need not wind round the others.
+  std::vector<Vec3> fit_from, fit_to;
+  std::vector<double> fit_w;
+  std::size_t n_free = 0;
+  for (std::uint32_t b = 0; b < nb; ++b)
+    if (!free[b]) fit_from.push_back(y[b]), fit_to.push_back(goal[b]), fit_w.push_back(1.0);
+    else ++n_free;
+  if (!fit_from.empty()) {
+    for (std::uint32_t b = 0; b < nb; ++b)
+      if (free[b]) fit_from.push_back(y[b]), fit_to.push_back(y[b]), fit_w.push_back(0.05 / double(n_free));
+    const detail::SphereMobius t = detail::fit_mobius(fit_from, fit_to, fit_w);
+    for (std::uint32_t b = 0; b < nb; ++b) y[b] = free[b] ? t(y[b]) : goal[b];
+  }
   for (std::uint32_t b = 0; b < nb; ++b)
     if (free[b]) at[b] = from_sphere(y[b]), x[b] = surface_position(t_, at[b]);
   sphere_image_ = std::move(y);
@@ -856,7 +872,17 @@ void Builder::trace_all() {
     else rest.push_back(e);
   }
   tree.insert(tree.end(), rest.begin(), rest.end());
+  const std::size_t budget = options_.max_refined_vertices ? options_.max_refined_vertices
+                                                           : std::max<std::size_t>(500000, 50 * t_.positions.size());
+  std::size_t done = 0;
   for (std::uint32_t e : tree) {
+    if (r_->n_vertices() > budget)
+      throw SolverError("correspondence: after " + std::to_string(done) + " of " + std::to_string(tree.size()) +
+                        " base edges the traced paths have refined the target to " + std::to_string(r_->n_vertices()) +
+                        " vertices (it has " + std::to_string(t_.positions.size()) +
+                        "): the base-domain map is too distorted for these shapes; add feature points pairing their "
+                        "extremities (docs/correspond.md)");
+    ++done;
     if (trace(e)) continue;
     // Blocked: refine around both ends and try again.
     ++out_.stats.path_retries;

@@ -23,8 +23,9 @@ RefinedMesh::RefinedMesh(const Mesh& mesh, bool reverse) {
     face_.push_back({c[0].idx, c[1].idx, c[2].idx});
     parent_.push_back(f.idx);
     parent_bary_.push_back(w);
-    children_[f.idx].push_back(f.idx);
+    children_[f.idx].push_back(f.idx);  // generation 0
   }
+  generation_.assign(face_.size(), 0);
   opposite_.assign(3 * face_.size(), none);
   std::unordered_map<std::uint64_t, std::uint32_t> half;
   half.reserve(3 * face_.size());
@@ -89,13 +90,25 @@ std::uint32_t RefinedMesh::find_halfedge(std::uint32_t a, std::uint32_t b) const
   }
 }
 
+const std::vector<std::uint32_t>& RefinedMesh::children(std::uint32_t parent) {
+  auto& list = children_[parent];
+  std::size_t keep = 0;
+  children_out_.clear();
+  for (const std::uint64_t e : list) {
+    const auto f = static_cast<std::uint32_t>(e);
+    if (e >> 32 != generation_[f]) continue;
+    list[keep++] = e;
+    children_out_.push_back(f);
+  }
+  list.resize(keep);
+  return children_out_;
+}
+
 void RefinedMesh::replace(const std::vector<std::uint32_t>& old, const std::vector<NewFace>& fresh,
                           const std::vector<std::uint64_t>& new_boundary) {
   // The patch's outer halfedges keep their opposites: remember them by (from, to).
   std::unordered_map<std::uint64_t, std::uint32_t> outer;
-  std::vector<std::uint32_t> parents_old;
   for (std::uint32_t f : old) {
-    parents_old.push_back(parent_[f]);
     for (int i = 0; i < 3; ++i) {
       const std::uint32_t h = 3 * f + i, o = opposite_[h];
       const bool inner = o != none && std::find(old.begin(), old.end(), o / 3) != old.end();
@@ -107,21 +120,19 @@ void RefinedMesh::replace(const std::vector<std::uint32_t>& old, const std::vect
   while (slot.size() < fresh.size()) {
     const auto f = static_cast<std::uint32_t>(face_.size());
     face_.push_back({});
+    generation_.push_back(0);
     parent_.push_back(0);
     parent_bary_.push_back({});
     opposite_.insert(opposite_.end(), 3, none);
     slot.push_back(f);
   }
   MM_ASSERT(slot.size() == fresh.size(), "face count");
-  for (std::size_t k = 0; k < old.size(); ++k) {
-    auto& ch = children_[parents_old[k]];
-    ch.erase(std::remove(ch.begin(), ch.end(), old[k]), ch.end());
-  }
+  for (std::uint32_t f : old) ++generation_[f];  // their entries in children_ are stale now
   for (std::size_t k = 0; k < fresh.size(); ++k) {
     face_[slot[k]] = fresh[k].v;
     parent_[slot[k]] = fresh[k].parent;
     parent_bary_[slot[k]] = fresh[k].bary;
-    children_[fresh[k].parent].push_back(slot[k]);
+    children_[fresh[k].parent].push_back(std::uint64_t(generation_[slot[k]]) << 32 | slot[k]);
   }
   std::unordered_map<std::uint64_t, std::uint32_t> inner;
   for (std::uint32_t f : slot)

@@ -39,8 +39,8 @@ class RefinedMesh {
   /// A halfedge from a to b, or none.
   std::uint32_t find_halfedge(std::uint32_t a, std::uint32_t b) const;
 
-  /// Faces of the original mesh's face `f` (its refinement).
-  const std::vector<std::uint32_t>& children(std::uint32_t parent) const { return children_[parent]; }
+  /// Faces of the original mesh's face `parent` (its refinement), in the order they were made.
+  const std::vector<std::uint32_t>& children(std::uint32_t parent);
 
   /// Inserts a vertex inside face f at weights w of its corners; returns it.
   std::uint32_t split_face(std::uint32_t f, Vec3 w);
@@ -67,7 +67,12 @@ class RefinedMesh {
   std::vector<std::uint32_t> parent_;
   std::vector<std::array<Vec3, 3>> parent_bary_;
   std::vector<std::uint32_t> opposite_;
-  std::vector<std::vector<std::uint32_t>> children_;
+  // Per original face, its refined faces as (generation << 32 | face), in the order they were made.
+  // A face slot's generation grows when it is replaced, so a stale entry is told by its generation
+  // and dropped on the next look (no linear erase per split: parents cut into thousands of faces).
+  std::vector<std::vector<std::uint64_t>> children_;
+  std::vector<std::uint32_t> generation_;  // #faces
+  std::vector<std::uint32_t> children_out_;
 };
 
 }  // namespace meshmorph::detail

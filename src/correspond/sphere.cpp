@@ -203,4 +203,76 @@ Vec3 rotate(const std::array<double, 9>& r, Vec3 v) {
   return {r[0] * v.x + r[1] * v.y + r[2] * v.z, r[3] * v.x + r[4] * v.y + r[5] * v.z, r[6] * v.x + r[7] * v.y + r[8] * v.z};
 }
 
+
+Vec3 SphereMobius::operator()(Vec3 x) const { return normalized(rotate(r, mobius_add(a, x))); }
+
+namespace {
+
+// The rotation by the rotation vector w (Rodrigues), row-major.
+std::array<double, 9> rotation_of(const Eigen::Vector3d& w) {
+  const Eigen::Matrix3d m = w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() : Eigen::Matrix3d::Identity();
+  return {m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1), m(2, 2)};
+}
+
+// Parameters: the boost (3) and the rotation vector (3).
+SphereMobius mobius_of(const Eigen::Matrix<double, 6, 1>& p, double max_boost) {
+  SphereMobius t;
+  Vec3 a{p(0), p(1), p(2)};
+  const double n = norm(a);
+  if (n > max_boost) a = (max_boost / n) * a;
+  t.a = a;
+  t.r = rotation_of(p.tail<3>());
+  return t;
+}
+
+}  // namespace
+
+SphereMobius fit_mobius(std::span<const Vec3> a, std::span<const Vec3> b, std::span<const double> w, double max_boost) {
+  using P = Eigen::Matrix<double, 6, 1>;
+  const std::size_t n = a.size();
+  auto residual = [&](const P& p, Eigen::VectorXd& r) {
+    const SphereMobius t = mobius_of(p, max_boost);
+    r.resize(3 * Eigen::Index(n));
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 d = std::sqrt(w[i]) * (t(a[i]) - b[i]);
+      r(3 * i) = d.x, r(3 * i + 1) = d.y, r(3 * i + 2) = d.z;
+    }
+    return r.squaredNorm();
+  };
+  P p = P::Zero();
+  Eigen::VectorXd r, rp, rm;
+  double e = residual(p, r), lambda = 1e-3;
+  Eigen::MatrixXd jac(3 * Eigen::Index(n), 6);
+  for (int it = 0; it < 100 && e > 1e-28; ++it) {
+    constexpr double h = 1e-7;
+    for (int k = 0; k < 6; ++k) {
+      P q = p;
+      q(k) += h;
+      residual(q, rp);
+      q(k) -= 2 * h;
+      residual(q, rm);
+      jac.col(k) = (rp - rm) / (2 * h);
+    }
+    const Eigen::Matrix<double, 6, 6> jtj = jac.transpose() * jac;
+    const P g = jac.transpose() * r;
+    bool improved = false, converged = false;
+    for (int tries = 0; tries < 10 && !improved; ++tries) {
+      Eigen::Matrix<double, 6, 6> m = jtj;
+      m.diagonal() += lambda * (jtj.diagonal().array() + 1e-12).matrix();
+      const P q = p - m.ldlt().solve(g);
+      Eigen::VectorXd rq;
+      const double eq = residual(q, rq);
+      if (eq < e) {
+        converged = e - eq <= 1e-12 * e;
+        p = q, r = rq, e = eq, improved = true;
+        lambda = std::max(lambda / 3, 1e-9);
+      } else {
+        lambda *= 4;
+      }
+    }
+    if (!improved || converged) break;
+  }
+  return mobius_of(p, max_boost);
+}
+
 }  // namespace meshmorph::detail

@@ -44,6 +44,19 @@ class SphereChart {
   std::vector<Vec3> vertex_;
 };
 
+/// An orientation-preserving Möbius map of the unit sphere: x ↦ R (a ⊕ x), a boost by a (|a| < 1,
+/// Möbius addition in the unit ball) then a rotation R (row-major 3x3). A homeomorphism of the sphere.
+struct SphereMobius {
+  Vec3 a;
+  std::array<double, 9> r{1, 0, 0, 0, 1, 0, 0, 0, 1};
+  Vec3 operator()(Vec3 x) const;
+};
+
+/// The Möbius map (boost at most `max_boost`) minimizing Σ w_i |T(a_i) − b_i|² over points on the unit
+/// sphere, from the identity by Levenberg–Marquardt. Three points with distinct images are matched
+/// exactly when the weights allow it.
+SphereMobius fit_mobius(std::span<const Vec3> a, std::span<const Vec3> b, std::span<const double> w, double max_boost = 0.9);
+
 /// The rotation R (row-major 3x3) minimizing Σ w_i |R a_i − b_i|² (Kabsch).
 std::array<double, 9> best_rotation(std::span<const Vec3> a, std::span<const Vec3> b, std::span<const double> w);
 Vec3 rotate(const std::array<double, 9>& r, Vec3 v);

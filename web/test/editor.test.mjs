@@ -67,7 +67,11 @@ try {
   check(Number.isInteger(added.source) && Number.isInteger(added.target), `a feature pair was added by clicking (${added.source} -> ${added.target})`);
   const onServer = await (await fetch(`${url}api/features`)).json();
   check(onServer.features.points.length === fileFeatures.points.length + 1, 'the server has the new pair');
-  check(await page.locator('#view-source .labels span.point').count() === fileFeatures.points.length + 1, 'every feature point is labelled on the source');
+  // Labels follow the next frame: wait for them rather than count at once (a race that failed once).
+  const labelled = await page
+    .waitForFunction((n) => document.querySelectorAll('#view-source .labels span.point').length === n, fileFeatures.points.length + 1, { timeout: 5000 })
+    .then(() => true, () => false);
+  check(labelled, 'every feature point is labelled on the source');
 
   // Compute; wait for the preview.
   await page.click('#compute');

@@ -38,6 +38,10 @@ struct CorrespondOptions {
   int relax_iterations = 0;    // §3.2: relaxation of M0 on the base vertices (0: the closest-point guess)
   double relax_factor = 0.5;   // under-relaxation: the fraction of the way to the goal per step
   double sphere_when_residual = 0.01;  // closed genus 0: an ICP residual above this fraction of the diagonal starts M0 from spherical charts of both base domains
+  /// The traced paths refine the target; when it would grow past this many vertices (0: 50 times the
+  /// target's, at least 500k) the base-domain map is too distorted for these shapes and correspond()
+  /// stops with a SolverError that asks for feature points, instead of running out of time or memory.
+  std::size_t max_refined_vertices = 0;
   bool align_interior = true;  // blend each region's Tutte embedding toward the aligned closest-point map where it stays bijective
   std::function<void(std::string_view stage)> on_stage;  // progress: called when a stage starts
   /// An earlier correspond() of the same meshes, features and MAPS options: its source MAPS and its
