@@ -129,7 +129,10 @@ class Overlay {
   void target_pieces();
   void overlay_face(std::uint32_t f, Metamesh& m);
   template <class O>
-  LocalOverlay overlay_local(std::uint32_t f, bool exact) const;
+  LocalOverlay overlay_local(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint64_t, Vec2>>& points,
+                             bool exact) const;
+  bool folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const;
+  int target_sign_ = 1;  // the orientation of the target faces' weights against the base face's
   void commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m);
   std::int32_t id_of(std::uint64_t key) const;
   void set_id(std::uint64_t key, std::int32_t id);
@@ -144,11 +147,28 @@ class Overlay {
   std::vector<Location> loc_;                                    // #V_s
   std::unordered_map<std::uint64_t, double> crossing_t_;         // key_crossing -> canonical t
   std::vector<std::vector<Piece>> pieces_;                       // per base face
+  std::vector<std::vector<std::pair<std::uint32_t, Piece>>> interior_;  // per base face: refined edges inside a target face (its id), constraints only where needed
   std::vector<std::vector<std::pair<std::uint64_t, Vec2>>> points_;  // per base face: input points
   std::vector<std::int32_t> source_id_, refined_id_;
   std::unordered_map<std::uint64_t, std::int32_t> crossing_id_;
   std::vector<char> done_;  // per metamesh vertex: points computed
   std::unordered_map<std::uint32_t, Vec2> snap_;  // refined target vertices moved onto a source vertex
+  // Per (source base face, target face): the refined triangles there. The overlay takes the target
+  // faces' edges only (a refined edge inside a target face is no constraint), so a vertex's target
+  // point is found among these.
+  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
+  Vec3 target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const;
+  // The refined triangles of the base face being overlaid with their neighbours across each edge
+  // (rebuilt per face), for point location by walking from the last triangle found.
+  struct Locator {
+    std::uint32_t k = 1;                            // a k x k bucket grid: a triangle near x to start from
+    std::vector<std::uint32_t> start;               // per cell: a triangle (index) covering it, or none
+    std::vector<std::uint32_t> tri;                 // refined triangles of the region
+    std::vector<std::array<std::uint32_t, 3>> across;  // per triangle, edge k (corner k to k + 1): the neighbour's index, or none
+    mutable std::uint32_t hint = 0;
+  } locator_;
+  void build_locator(std::uint32_t f);
+  std::vector<std::vector<std::uint32_t>> region_tris_;  // per base face: its refined triangles
   std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0;
 };
 
@@ -388,21 +408,89 @@ void Overlay::target_pieces() {
   half.reserve(te.faces.size() * 3);
   for (std::uint32_t g = 0; g < te.faces.size(); ++g)
     for (int k = 0; k < 3; ++k) half.emplace((std::uint64_t(te.faces[g][k]) << 32) | te.faces[g][(k + 1) % 3], g);
+  // The walls are the target faces' edges, cut by the base edges: refined edges between two refined
+  // triangles of one target face in one region are left out (the refinement's own splits are not
+  // the target's edges; as constraints they would only add crossings). Labels are target faces.
   for (std::uint32_t g = 0; g < te.faces.size(); ++g) {
     const std::uint32_t f = te.region[g];
+    cells_[(std::uint64_t(f) << 32) | te.parent[g]].push_back(g);
+    region_tris_[f].push_back(g);
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = te.faces[g][k], b = te.faces[g][(k + 1) % 3];
       const auto it = half.find((std::uint64_t(b) << 32) | a);
       std::int32_t right = -1;
       if (it != half.end() && te.region[it->second] == f) {
         if (a > b) continue;  // inserted from the other face
-        right = static_cast<std::int32_t>(it->second);
+        if (te.parent[it->second] == te.parent[g]) {  // inside one target face
+          interior_[f].push_back({te.parent[g], Piece{1, static_cast<std::int32_t>(te.parent[g]), static_cast<std::int32_t>(te.parent[g]),
+                                                      {key_refined(a), key_refined(b)}, {xy(g, k), xy(g, (k + 1) % 3)}}});
+          continue;
+        }
+        right = static_cast<std::int32_t>(te.parent[it->second]);
       }
       const Vec2 xa = xy(g, k), xb = xy(g, (k + 1) % 3);
-      pieces_[f].push_back({1, static_cast<std::int32_t>(g), right, {key_refined(a), key_refined(b)}, {xa, xb}});
+      pieces_[f].push_back({1, static_cast<std::int32_t>(te.parent[g]), right, {key_refined(a), key_refined(b)}, {xa, xb}});
+      points_[f].push_back({key_refined(a), xa});
+      points_[f].push_back({key_refined(b), xb});
     }
-    for (int k = 0; k < 3; ++k) points_[f].push_back({key_refined(te.faces[g][k]), xy(g, k)});
   }
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g) {
+    const auto& pb = te.parent_bary[g];
+    const int o = orient2d(Vec2{pb[0].y, pb[0].z}, Vec2{pb[1].y, pb[1].z}, Vec2{pb[2].y, pb[2].z});
+    if (o != 0) {
+      target_sign_ = o;
+      break;
+    }
+  }
+}
+
+// The weights in target face `target_face` of the point x of base face f: through the refined
+// triangle there that holds x best.
+Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const {
+  const auto it = cells_.find((std::uint64_t(f) << 32) | target_face);
+  if (it == cells_.end()) throw InvariantError("metamesh: a target face label with no refined triangle in its base face");
+  double best = -1e300;
+  Vec3 bw;
+  std::uint32_t bg = it->second.front();
+  auto consider = [&](std::uint32_t g) {
+    const Vec2 a = target_xy(g, 0), b = target_xy(g, 1), c = target_xy(g, 2);
+    if (cross(b - a, c - a) == 0) return;
+    const Vec3 w = barycentric_weights(x, a, b, c);
+    const double m = min_weight(w);
+    if (m > best) best = m, bw = w, bg = g;
+  };
+  // Walk from the last triangle found toward x (across the edge whose weight is most negative),
+  // then take the best of that triangle and its neighbours in the target face; the whole list of
+  // the target face's refined triangles there when that fails.
+  const Locator& l = locator_;
+  const auto cell = [&](double v) { return static_cast<std::uint32_t>(std::clamp(std::floor(v * l.k), 0.0, double(l.k - 1))); };
+  std::uint32_t i = l.start[std::size_t(cell(x.x)) * l.k + cell(x.y)];
+  if (i == none) i = l.hint < l.tri.size() ? l.hint : 0;
+  for (std::size_t steps = 0; steps <= l.tri.size(); ++steps) {
+    const std::uint32_t g = l.tri[i];
+    const Vec2 a = target_xy(g, 0), b = target_xy(g, 1), cc = target_xy(g, 2);
+    if (cross(b - a, cc - a) <= 0) break;
+    const Vec3 w = barycentric_weights(x, a, b, cc);
+    const int k = w.x <= w.y && w.x <= w.z ? 0 : w.y <= w.z ? 1 : 2;
+    if (w[k] >= -1e-12) break;
+    const std::uint32_t j = l.across[i][(k + 1) % 3];  // the edge opposite corner k
+    if (j == none) break;
+    i = j;
+  }
+  l.hint = i;
+  const auto& te = c_.target;
+  if (te.parent[l.tri[i]] == target_face) consider(l.tri[i]);
+  for (const std::uint32_t j : l.across[i])
+    if (j != none) {
+      if (te.parent[l.tri[j]] == target_face) consider(l.tri[j]);
+      for (const std::uint32_t q : l.across[j])
+        if (q != none && te.parent[l.tri[q]] == target_face) consider(l.tri[q]);
+    }
+  if (best < -1e-6)  // (rounded crossings lie up to about 1e-9 outside tiny triangles: that is found)
+    for (const std::uint32_t g : it->second) consider(g);
+  const Vec3 b = clamp_normalize(bw);
+  const auto& pb = c_.target.parent_bary[bg];
+  return clamp_normalize(b.x * pb[0] + b.y * pb[1] + b.z * pb[2]);
 }
 
 // The overlay of base face f: input points, crossings (every proper crossing of a source piece
@@ -411,16 +499,16 @@ void Overlay::target_pieces() {
 // vertex already there), the pieces as constraints, and labels by flood fill from the oriented
 // walls. Throws FastPathFailed when the rounded crossings do not give a valid overlay.
 template <class O>
-LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
+LocalOverlay Overlay::overlay_local(std::uint32_t f, const std::vector<Piece>& pieces,
+                                    const std::vector<std::pair<std::uint64_t, Vec2>>& points, bool exact) const {
   using K = typename O::Kernel;
   using CT = typename O::CT;
   using VH = typename CT::Vertex_handle;
   using FH = typename CT::Face_handle;
-  const auto& pieces = pieces_[f];
   LocalOverlay out;
   CT ct;
   std::unordered_map<std::uint64_t, VH> vh;
-  vh.reserve(points_[f].size());
+  vh.reserve(points.size());
   FH hint;
   auto add_vertex = [&](VH v, Vec2 x) {
     if (v->info().local < 0) {
@@ -428,7 +516,7 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
       out.vertices.push_back({{0, 0}, 0, x});
     }
   };
-  for (const auto& [key, x] : points_[f]) {
+  for (const auto& [key, x] : points) {
     if (vh.count(key)) continue;
     const VH v = ct.insert(typename K::Point_2(x.x, x.y), hint);
     hint = v->face();
@@ -630,15 +718,101 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, bool exact) const {
   return out;
 }
 
+void Overlay::build_locator(std::uint32_t f) {
+  Locator& l = locator_;
+  l.tri = region_tris_[f];
+  l.across.assign(l.tri.size(), {none, none, none});
+  l.hint = 0;
+  const auto& te = c_.target;
+  auto directed = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
+  std::unordered_map<std::uint64_t, std::uint32_t> half;
+  half.reserve(3 * l.tri.size());
+  for (std::uint32_t i = 0; i < l.tri.size(); ++i)
+    for (int k = 0; k < 3; ++k) half.emplace(directed(te.faces[l.tri[i]][k], te.faces[l.tri[i]][(k + 1) % 3]), i);
+  for (std::uint32_t i = 0; i < l.tri.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (const auto it = half.find(directed(te.faces[l.tri[i]][(k + 1) % 3], te.faces[l.tri[i]][k])); it != half.end()) l.across[i][k] = it->second;
+  // The grid: per cell, the smallest triangle that covers it (a crowded cell starts in its crowd).
+  l.k = std::clamp<std::uint32_t>(static_cast<std::uint32_t>(std::sqrt(double(l.tri.size()))), 1, 1024);
+  l.start.assign(std::size_t(l.k) * l.k, none);
+  std::vector<double> area(l.start.size(), HUGE_VAL);
+  for (std::uint32_t i = 0; i < l.tri.size(); ++i) {
+    const Vec2 p[3] = {target_xy(l.tri[i], 0), target_xy(l.tri[i], 1), target_xy(l.tri[i], 2)};
+    const double a = std::abs(cross(p[1] - p[0], p[2] - p[0]));
+    for_each_covered_cell(std::span<const Vec2>(p, 3), l.k, 0.0, [&](std::uint32_t ci, std::uint32_t cj) {
+      const std::size_t c = std::size_t(ci) * l.k + cj;
+      if (a < area[c]) area[c] = a, l.start[c] = i;
+    });
+  }
+}
+
+// The overlay of base face f with the target faces' edges as walls; where the target's piecewise
+// linear map folds a metamesh face in its target face (it bends at refinement edges the face
+// spans), those target faces' refinement edges are added as constraints and the face is redone;
+// after three rounds, all of them (every face then lies in one refined triangle).
 void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
-  LocalOverlay local;
-  try {
-    local = overlay_local<Fast>(f, false);
-  } catch (const FastPathFailed&) {
-    local = overlay_local<Exact>(f, true);
-    ++exact_faces_;
+  build_locator(f);
+  std::vector<Piece> pieces = pieces_[f];
+  std::vector<std::pair<std::uint64_t, Vec2>> points = points_[f];
+  std::vector<char> added(interior_[f].size(), 0);
+  auto overlay = [&] {
+    try {
+      return overlay_local<Fast>(f, pieces, points, false);
+    } catch (const FastPathFailed&) {
+      ++exact_faces_;
+      return overlay_local<Exact>(f, pieces, points, true);
+    }
+  };
+  auto add_cells = [&](auto&& wanted) {
+    bool any = false;
+    for (std::size_t i = 0; i < interior_[f].size(); ++i)
+      if (!added[i] && wanted(interior_[f][i].first)) {
+        const Piece& p = interior_[f][i].second;
+        pieces.push_back(p);
+        points.push_back({p.key[0], p.x[0]});
+        points.push_back({p.key[1], p.x[1]});
+        added[i] = 1, any = true;
+      }
+    return any;
+  };
+  LocalOverlay local = overlay();
+  std::vector<std::uint32_t> folded;
+  for (int round = 0; folds_in_target(f, local, folded); ++round) {
+    std::sort(folded.begin(), folded.end());
+    const bool any = round < 3 ? add_cells([&](std::uint32_t c) { return std::binary_search(folded.begin(), folded.end(), c); })
+                               : add_cells([](std::uint32_t) { return true; });
+    if (!any) break;  // nothing left to add: the certificate will tell
+    local = overlay();
   }
   commit(f, local, m);
+}
+
+// Whether a face of the local overlay is folded (or flat) in its target face at the target points
+// its vertices will get; `cells` gets those target faces.
+bool Overlay::folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const {
+  cells.clear();
+  for (std::size_t i = 0; i < local.faces.size(); ++i) {
+    const auto tf = static_cast<std::uint32_t>(local.labels[i][1]);
+    const auto tv = t_.topology.face_vertices(Face(tf));
+    Vec2 w[3];
+    for (int k = 0; k < 3; ++k) {
+      const auto& v = local.vertices[local.faces[i][k]];
+      std::int64_t corner = -1;
+      for (int j = 0; j < v.keys; ++j) {
+        const std::uint64_t kind = v.key[j] >> 62, idx = v.key[j] & ((std::uint64_t(1) << 62) - 1);
+        if (kind == 1 && idx < t_.positions.size()) corner = static_cast<std::int64_t>(idx);
+      }
+      Vec3 b;
+      if (corner >= 0) b = {tv[0].idx == corner ? 1.0 : 0.0, tv[1].idx == corner ? 1.0 : 0.0, tv[2].idx == corner ? 1.0 : 0.0};
+      else b = target_weights(f, tf, v.x);
+      w[k] = {b.y, b.z};
+    }
+    // Folded, or flat: all three on one target edge where its polyline bends in the base face (a
+    // refinement vertex on the edge), which rounds either way in 3D.
+    const double area = target_sign_ * cross(w[1] - w[0], w[2] - w[0]);
+    if (target_sign_ * orient2d(w[0], w[1], w[2]) <= 0 || area <= 1e-13) cells.push_back(tf);
+  }
+  return !cells.empty();
 }
 
 // Metamesh ids for the vertices of one face's overlay (input points keep the id they got in a
@@ -668,14 +842,13 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
       if (kind == 1 && idx < t_.positions.size()) m.target_vertex[id[i]] = static_cast<std::int32_t>(idx);
     }
   }
-  const auto& te = c_.target;
   for (std::size_t fi = 0; fi < local.faces.size(); ++fi) {
     const std::int32_t sl = local.labels[fi][0], tl = local.labels[fi][1];
     std::array<std::uint32_t, 3> tri;
     for (int k = 0; k < 3; ++k) tri[k] = id[local.faces[fi][k]];
     m.faces.push_back(tri);
     m.source_face.push_back(static_cast<std::uint32_t>(sl));
-    m.target_face.push_back(te.parent[static_cast<std::uint32_t>(tl)]);
+    m.target_face.push_back(static_cast<std::uint32_t>(tl));
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t v = tri[k];
       if (done_[v]) continue;
@@ -702,8 +875,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         m.source_position[v] = w.x * s_.positions[sv[0].idx] + w.y * s_.positions[sv[1].idx] + w.z * s_.positions[sv[2].idx];
       }
       // Target side.
-      const auto g = static_cast<std::uint32_t>(tl);
-      const Face pf(te.parent[g]);
+      const Face pf(static_cast<std::uint32_t>(tl));
       const auto tv = t_.topology.face_vertices(pf);
       Vec3 w;
       if (m.target_vertex[v] >= 0) {
@@ -711,9 +883,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         w = {tv[0].idx == r ? 1.0 : 0.0, tv[1].idx == r ? 1.0 : 0.0, tv[2].idx == r ? 1.0 : 0.0};
         m.target_position[v] = t_.positions[r];
       } else {
-        const Vec3 b = clamp_normalize(barycentric_weights(x, target_xy(g, 0), target_xy(g, 1), target_xy(g, 2)));
-        const auto& pb = te.parent_bary[g];
-        w = clamp_normalize(b.x * pb[0] + b.y * pb[1] + b.z * pb[2]);
+        w = target_weights(f, pf.idx, x);
         m.target_position[v] = w.x * t_.positions[tv[0].idx] + w.y * t_.positions[tv[1].idx] + w.z * t_.positions[tv[2].idx];
       }
       m.target_point[v] = {pf.idx, w};
@@ -733,6 +903,8 @@ Metamesh Overlay::run(MetameshStats* stats) {
   source_id_.assign(s_.positions.size(), -1);
   refined_id_.assign(c_.target.position.size(), -1);
   pieces_.assign(nb, {});
+  interior_.assign(nb, {});
+  region_tris_.assign(nb, {});
   points_.assign(nb, {});
   locate_sources();
   source_pieces();
@@ -742,7 +914,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
   m.faces.reserve(expect), m.source_face.reserve(expect), m.target_face.reserve(expect);
   for (std::uint32_t f = 0; f < nb; ++f) {
     overlay_face(f, m);
-    pieces_[f] = {}, points_[f] = {};
+    pieces_[f] = {}, points_[f] = {}, interior_[f] = {}, region_tris_[f] = {};
     if (options_.on_progress && (f % 64 == 0 || f + 1 == nb)) options_.on_progress(double(f + 1) / double(nb));
   }
   for (std::size_t v = 0; v < s_.positions.size(); ++v)
@@ -896,28 +1068,39 @@ std::size_t remove_flaps(Metamesh& m) {
   return flaps;
 }
 
-// A needle (a, b, x) whose apex x lies within rounding of its long edge ab on both sides (height
+// A needle (a, b, x) whose apex x lies within rounding of its long edge ab on one side (height
 // below 1e-12 of |ab|, x between a and b) is exact but its doubles can have either orientation.
-// Flip ab: (a, b, x) + (b, a, y) become (x, a, y) + (x, y, b), both inside the neighbour's source and
-// target faces (ab is an edge of them and x is within rounding of ab). Returns the flips made.
-std::size_t flip_needles(Metamesh& m) {
+// Flip ab: (a, b, x) + (b, a, y) become (x, a, y) + (x, y, b). On a side where it is a needle both
+// new faces lie in the neighbour's input face (ab is an edge of it and x is within rounding of
+// ab); on a side where it is not, the two old faces must share their input face and both new faces
+// must be positive in it. Returns the flips made.
+std::size_t flip_needles(const Mesh& source, const Mesh& target, Metamesh& m) {
   auto key = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
   auto needle = [](Vec3 a, Vec3 b, Vec3 x) {
     const Vec3 ab = b - a, ax = x - a;
     const double l2 = dot(ab, ab), along = dot(ax, ab);
     return l2 > 0 && along > 0 && along < l2 && norm(cross(ab, ax)) <= 1e-12 * l2;
   };
-  auto is_needle = [&](const std::array<std::uint32_t, 3>& f, int k) {
-    const std::uint32_t a = f[k], b = f[(k + 1) % 3], x = f[(k + 2) % 3];
-    return needle(m.source_position[a], m.source_position[b], m.source_position[x]) &&
-           needle(m.target_position[a], m.target_position[b], m.target_position[x]);
+  const std::vector<Vec3>* pos[2] = {&m.source_position, &m.target_position};
+  std::vector<std::uint32_t>* face_in[2] = {&m.source_face, &m.target_face};
+  const Mesh* in[2] = {&source, &target};
+  auto is_needle = [&](int side, const std::array<std::uint32_t, 3>& f, int k) {
+    const auto& p = *pos[side];
+    return needle(p[f[k]], p[f[(k + 1) % 3]], p[f[(k + 2) % 3]]);
+  };
+  auto positive = [&](int side, std::uint32_t input_face, const std::array<std::uint32_t, 3>& f) {
+    const auto v = in[side]->topology.face_vertices(Face(input_face));
+    const auto& q = in[side]->positions;
+    const Vec3 n = cross(q[v[1].idx] - q[v[0].idx], q[v[2].idx] - q[v[0].idx]);
+    const auto& p = *pos[side];
+    return dot(cross(p[f[1]] - p[f[0]], p[f[2]] - p[f[0]]), n) > 0;
   };
   // Needles are rare: the edge map covers only the faces at their vertices.
   std::vector<std::uint32_t> candidates;
   std::vector<char> near(m.source_position.size(), 0);
   for (std::uint32_t i = 0; i < m.faces.size(); ++i)
     for (int k = 0; k < 3; ++k)
-      if (is_needle(m.faces[i], k)) {
+      if (is_needle(0, m.faces[i], k) || is_needle(1, m.faces[i], k)) {
         candidates.push_back(i);
         for (std::uint32_t v : m.faces[i]) near[v] = 1;
         break;
@@ -932,17 +1115,28 @@ std::size_t flip_needles(Metamesh& m) {
     for (int k = 0; k < 3; ++k) {
       const auto f = m.faces[i];
       const std::uint32_t a = f[k], b = f[(k + 1) % 3], x = f[(k + 2) % 3];
-      if (!is_needle(f, k)) continue;
+      const bool thin[2] = {is_needle(0, f, k), is_needle(1, f, k)};
+      if (!thin[0] && !thin[1]) continue;
       const auto it = face_of.find(key(b, a));
       if (it == face_of.end()) continue;
       const std::uint32_t j = it->second;
       const std::uint32_t y = m.faces[j][0] + m.faces[j][1] + m.faces[j][2] - a - b;
       if (y == x || face_of.count(key(x, y)) || face_of.count(key(y, x))) continue;
+      const std::array<std::uint32_t, 3> fi{x, a, y}, fj{x, y, b};
+      std::uint32_t take[2];
+      bool ok = true;
+      for (int side = 0; side < 2 && ok; ++side) {
+        take[side] = (*face_in[side])[j];
+        if (!thin[side]) ok = (*face_in[side])[i] == take[side];
+        ok = ok && positive(side, take[side], fi) && positive(side, take[side], fj);
+      }
+      if (!ok) continue;
       for (const auto& g : {m.faces[i], m.faces[j]})
         for (int c = 0; c < 3; ++c) face_of.erase(key(g[c], g[(c + 1) % 3]));
-      m.faces[i] = {x, a, y};
-      m.faces[j] = {x, y, b};
-      m.source_face[i] = m.source_face[j], m.target_face[i] = m.target_face[j];
+      m.faces[i] = fi;
+      m.faces[j] = fj;
+      m.source_face[i] = m.source_face[j] = take[0];
+      m.target_face[i] = m.target_face[j] = take[1];
       for (const std::uint32_t g : {i, j})
         for (int c = 0; c < 3; ++c) face_of[key(m.faces[g][c], m.faces[g][(c + 1) % 3])] = g;
       ++flips;
@@ -959,7 +1153,12 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
   Metamesh m = overlay.run(stats);
   const std::size_t welded = weld_short_edges(source, target, m, 1e-10, 1e-13);
   const std::size_t flaps = welded ? remove_flaps(m) : 0;
-  const std::size_t flips = flip_needles(m);
+  std::size_t flips = 0;
+  for (int pass = 0; pass < 8; ++pass) {  // a flip can leave a needle next to it
+    const std::size_t made = flip_needles(source, target, m);
+    flips += made;
+    if (!made) break;
+  }
   if (stats) stats->welded = welded, stats->flaps_removed = flaps, stats->needles_flipped = flips;
   return m;
 }
