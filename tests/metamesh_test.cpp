@@ -57,10 +57,13 @@ void expect_certified(const Built& b, const Mesh& s, const Mesh& t) {
   EXPECT_GE(b.m.faces.size(), std::max(s.topology.n_faces(), t.topology.n_faces()));
 }
 
+// Also the size issue 5 asks for: within 1.2 times the crossing estimate for a similar pair (only
+// the target faces' edges are walls; 1.06 when every refinement edge was one).
 TEST(Metamesh, Genus3ElephantAndRefinedElephantIsCertified) {
   const Mesh s = load(test::data_mesh("elephant.off")), t = load(test::data_mesh("refined_elephant.off"));
   const Built b = build(s, t);
   expect_certified(b, s, t);
+  EXPECT_LE(double(b.m.faces.size()), 1.2 * double(b.stats.estimate_faces));
 }
 
 TEST(Metamesh, Genus1KnotAgainstItsRemeshIsCertified) {
@@ -97,15 +100,15 @@ TEST(Metamesh, DifferentShapesSphereToCowIsCertified) {
 // The default job (scripts/demo: sphere.off -> cow.off with two feature pairs) stays near the size
 // the crossing estimate predicts. A small change of the alignment once made its correspondence so
 // distorted that the metamesh grew 8-fold (and took 80 s): this catches that. The shapes differ
-// (ICP residual 11% of the diagonal), so M0 starts from the spherical charts: 2.4x the estimate
-// (the closest-point start gave 6.5x).
+// (ICP residual 11% of the diagonal), so M0 starts from the spherical charts (the closest-point
+// start gave 6.5x the estimate).
 TEST(Metamesh, TheDemoPairStaysNearItsEstimate) {
   const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
   const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/sphere-cow.features.json"), s, t);
   const Built b = build(s, t, f);
   expect_certified(b, s, t);
   EXPECT_EQ(b.correspondence.initial, "sphere");
-  EXPECT_LT(b.m.faces.size(), 4 * b.stats.estimate_faces);
+  EXPECT_LT(b.m.faces.size(), 2 * b.stats.estimate_faces);  // 1.59 (2.4 before the Möbius fit and the target-edge walls)
 }
 
 // The distortion of M on a flat square: the identity is an isometry; stretching x by 2 has angle

@@ -169,7 +169,7 @@ class Overlay {
   } locator_;
   void build_locator(std::uint32_t f);
   std::vector<std::vector<std::uint32_t>> region_tris_;  // per base face: its refined triangles
-  std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0;
+  std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0, redone_ = 0;
 };
 
 std::int32_t Overlay::id_of(std::uint64_t key) const {
@@ -783,6 +783,7 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
                                : add_cells([](std::uint32_t) { return true; });
     if (!any) break;  // nothing left to add: the certificate will tell
     local = overlay();
+    ++redone_;
   }
   commit(f, local, m);
 }
@@ -925,6 +926,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
     stats->intersections = intersections_;
     stats->coincident = coincident_;
     stats->exact_faces = exact_faces_;
+    stats->redone_faces = redone_;
     const double ns = double(s_.topology.n_faces()), nt = double(t_.topology.n_faces());
     stats->estimate_faces = static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -26,6 +26,7 @@ struct MetameshStats {
   std::size_t intersections = 0;  // vertices where a source edge crosses a target edge
   std::size_t coincident = 0;     // vertices that are a source and a target vertex at once
   std::size_t exact_faces = 0;    // base faces whose overlay needed exact crossings (the rest: rounded, checked)
+  std::size_t redone_faces = 0;   // overlays redone with refinement edges where the target's map folded a face (docs/morph.md)
   std::size_t welded = 0;         // vertices joined across a sub-precision edge (see docs/morph.md, "Weld")
   std::size_t flaps_removed = 0;  // pairs of opposite faces on the same three vertices the weld left (docs/morph.md)
   std::size_t needles_flipped = 0;  // faces thinner than rounding turned by an edge flip (see docs/morph.md)
