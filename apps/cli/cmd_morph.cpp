@@ -184,7 +184,10 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
               write_atomically(o->report, [&](std::ostream& out) { out << r.dump(2) << '\n'; });
             }
             if (!cert.holds()) {
-              std::cerr << "meshmorph: internal error: the metamesh certificate does not hold (outputs written for inspection)\n";
+              // Seen only where the map squeezes a region below what doubles can orient (dissimilar
+              // shapes without features, docs/correspond.md); anywhere else it is a bug.
+              std::cerr << "meshmorph: error: the metamesh certificate does not hold (outputs written for inspection): on shapes "
+                           "this different add feature points pairing their extremities; otherwise please report it with the inputs\n";
               return 1;
             }
             return 0;
