@@ -39,7 +39,8 @@ class RefinedMesh {
   /// A halfedge from a to b, or none.
   std::uint32_t find_halfedge(std::uint32_t a, std::uint32_t b) const;
 
-  /// Faces of the original mesh's face `parent` (its refinement), in the order they were made.
+  /// Faces of the original mesh's face `parent` (its refinement), in the order they were made; the
+  /// list is valid until the next call or split.
   const std::vector<std::uint32_t>& children(std::uint32_t parent);
 
   /// Inserts a vertex inside face f at weights w of its corners; returns it.

@@ -934,6 +934,33 @@ Metamesh Overlay::run(MetameshStats* stats) {
   return m;
 }
 
+// Keeps the faces i for which corners(i, f) is true, with the corners f it sets (in order; it may
+// read m.faces[i], which is not yet overwritten).
+template <class Fn>
+void keep_faces(Metamesh& m, Fn&& corners) {
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    std::array<std::uint32_t, 3> f;
+    if (!corners(i, f)) continue;
+    m.faces[out] = f, m.source_face[out] = m.source_face[i], m.target_face[out] = m.target_face[i];
+    ++out;
+  }
+  m.faces.resize(out), m.source_face.resize(out), m.target_face.resize(out);
+}
+
+// Moves vertex v's data to id[v] (the kept vertices, numbered in order; -1: dropped), `count` kept.
+void keep_vertices(Metamesh& m, const std::vector<std::int32_t>& id, std::uint32_t count) {
+  for (std::uint32_t v = 0; v < id.size(); ++v) {
+    if (id[v] < 0) continue;
+    const auto j = static_cast<std::size_t>(id[v]);
+    m.source_position[j] = m.source_position[v], m.target_position[j] = m.target_position[v];
+    m.source_point[j] = m.source_point[v], m.target_point[j] = m.target_point[v];
+    m.source_vertex[j] = m.source_vertex[v], m.target_vertex[j] = m.target_vertex[v];
+  }
+  m.source_position.resize(count), m.target_position.resize(count), m.source_point.resize(count), m.target_point.resize(count);
+  m.source_vertex.resize(count), m.target_vertex.resize(count);
+}
+
 // Vertices of the exact overlay can be closer than double precision can tell apart (a target
 // vertex the map puts within 1e-16 of a source vertex or edge: common when the two meshes share
 // vertices). Their faces are exact but round to zero or negative area. Weld every edge shorter than
@@ -978,24 +1005,11 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
   std::uint32_t next = 0;
   for (std::uint32_t v = 0; v < n; ++v)
     if (find(v) == v) id[v] = static_cast<std::int32_t>(next++);
-  std::size_t out = 0;
-  for (std::size_t i = 0; i < m.faces.size(); ++i) {
-    std::array<std::uint32_t, 3> f;
+  keep_faces(m, [&](std::size_t i, std::array<std::uint32_t, 3>& f) {
     for (int k = 0; k < 3; ++k) f[k] = static_cast<std::uint32_t>(id[find(m.faces[i][k])]);
-    if (f[0] == f[1] || f[1] == f[2] || f[2] == f[0]) continue;
-    m.faces[out] = f, m.source_face[out] = m.source_face[i], m.target_face[out] = m.target_face[i];
-    ++out;
-  }
-  m.faces.resize(out), m.source_face.resize(out), m.target_face.resize(out);
-  for (std::uint32_t v = 0; v < n; ++v) {
-    if (id[v] < 0) continue;
-    const auto j = static_cast<std::size_t>(id[v]);
-    m.source_position[j] = m.source_position[v], m.target_position[j] = m.target_position[v];
-    m.source_point[j] = m.source_point[v], m.target_point[j] = m.target_point[v];
-    m.source_vertex[j] = m.source_vertex[v], m.target_vertex[j] = m.target_vertex[v];
-  }
-  m.source_position.resize(next), m.target_position.resize(next), m.source_point.resize(next), m.target_point.resize(next);
-  m.source_vertex.resize(next), m.target_vertex.resize(next);
+    return f[0] != f[1] && f[1] != f[2] && f[2] != f[0];
+  });
+  keep_vertices(m, id, next);
   return welded;
 }
 
@@ -1046,27 +1060,15 @@ std::size_t remove_flaps(Metamesh& m) {
     ++flaps;
   }
   if (!flaps) return 0;
-  std::size_t out = 0;
-  for (std::size_t i = 0; i < m.faces.size(); ++i) {
-    if (drop[i]) continue;
-    m.faces[out] = m.faces[i], m.source_face[out] = m.source_face[i], m.target_face[out] = m.target_face[i];
-    ++out;
-  }
-  m.faces.resize(out), m.source_face.resize(out), m.target_face.resize(out);
-  std::vector<std::uint32_t> id(uses.size(), 0);
+  std::vector<std::int32_t> id(uses.size(), -1);
   std::uint32_t next = 0;
-  for (std::uint32_t v = 0; v < uses.size(); ++v) {
-    id[v] = next;
-    if (!uses[v]) continue;
-    m.source_position[next] = m.source_position[v], m.target_position[next] = m.target_position[v];
-    m.source_point[next] = m.source_point[v], m.target_point[next] = m.target_point[v];
-    m.source_vertex[next] = m.source_vertex[v], m.target_vertex[next] = m.target_vertex[v];
-    ++next;
-  }
-  for (auto& f : m.faces)
-    for (auto& v : f) v = id[v];
-  m.source_position.resize(next), m.target_position.resize(next), m.source_point.resize(next), m.target_point.resize(next);
-  m.source_vertex.resize(next), m.target_vertex.resize(next);
+  for (std::uint32_t v = 0; v < uses.size(); ++v)
+    if (uses[v]) id[v] = static_cast<std::int32_t>(next++);
+  keep_faces(m, [&](std::size_t i, std::array<std::uint32_t, 3>& f) {
+    for (int k = 0; k < 3; ++k) f[k] = static_cast<std::uint32_t>(id[m.faces[i][k]]);
+    return !drop[i];
+  });
+  keep_vertices(m, id, next);
   return flaps;
 }
 
