@@ -86,17 +86,24 @@ void BM_Morph(benchmark::State& state, const char* name, int source_faces, int t
 // base vertex half way towards the centre of the target face its image lies in.
 void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_faces, int target_faces) {
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
-  const Correspondence first = correspond(s, t);
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, {}, {}, keep);
   Pin pin;
   pin.base_vertex = 0;
   const SurfacePoint image = first.map[first.source_param.base.vertex[0]];
   pin.target = {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}};
   CorrespondOptions reuse;
   reuse.reuse = &first;
+  reuse.keep_state = true;
+  reuse.incremental = state.range(0) != 0;
   std::size_t flipped = 0;
+  std::string resolve;
   for (auto _ : state) {
     const Correspondence c = correspond(s, t, {}, {pin}, reuse);
     flipped = c.stats.flipped;
+    resolve = c.stats.resolve;
+    state.counters["regions"] = double(c.stats.resolved_regions);
     state.counters["maps_s"] = c.stats.seconds_maps;
     state.counters["align_s"] = c.stats.seconds_align;
     state.counters["dense_s"] = c.stats.seconds_dense;
@@ -104,13 +111,15 @@ void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_fa
     state.counters["embed_s"] = c.stats.seconds_embed;
   }
   if (flipped) state.SkipWithError("the re-solved map has flipped triangles");
+  state.SetLabel(resolve);
   state.counters["source_faces"] = double(s.topology.n_faces());
   state.counters["target_faces"] = double(t.topology.n_faces());
   state.counters["first_correspond_s"] = first.stats.seconds_maps + first.stats.seconds_align + first.stats.seconds_trace + first.stats.seconds_embed +
                                          first.stats.seconds_dense;
 }
 
-BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(3);
+// Arg 1: incremental (the editor's default), 0: M0 from the start with MAPS, alignment and trees reused.
+BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(40);
 
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);

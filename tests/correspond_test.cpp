@@ -18,6 +18,8 @@
 #include "meshmorph/geometry/predicates.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/maps/feature_file.h"
+#include "meshmorph/metamesh/certificate.h"
+#include "meshmorph/metamesh/metamesh.h"
 #include "remeshed.h"
 #include "run_cli.h"
 #include "test_meshes.h"
@@ -332,6 +334,106 @@ TEST(Correspond, ReusingMapsAndAlignmentGivesTheSameMapAsFromScratch) {
     ASSERT_EQ(reused.map[v].bary, scratch.map[v].bary) << v;
   }
   EXPECT_LT(norm(surface_position(t, reused.map[first.source_param.base.vertex[b]]) - surface_position(t, pin.target)), 1e-12);
+}
+
+// The base faces around base vertex b (its star).
+std::vector<char> star_of(const Correspondence& c, std::uint32_t b) {
+  const auto& faces = c.source_param.base.faces;
+  std::vector<char> star(faces.size(), 0);
+  for (std::size_t f = 0; f < faces.size(); ++f) star[f] = faces[f][0] == b || faces[f][1] == b || faces[f][2] == b;
+  return star;
+}
+
+// A pin half way from base vertex b's image to the centre of the target face the image lies in.
+Pin pin_near_image(const Correspondence& c, std::uint32_t b) {
+  const SurfacePoint image = c.map[c.source_param.base.vertex[b]];
+  return {b, {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}}};
+}
+
+// The editor's incremental re-solve: a pin moved within the star of its base vertex changes the
+// map in that star only, the result is as valid as a full solve (a bijection whose metamesh is
+// certified), edits chain, unchanged pins give the same map, and a pin out of its star or removed
+// is solved from the start (the same map as from scratch).
+TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
+  const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
+  FeaturePairs f;
+  f.source.points = {117, 138};
+  f.target.points = {1156, 2334};
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  ASSERT_TRUE(first.state);
+  EXPECT_EQ(first.stats.resolve, "full");
+  auto is_feature = [&](std::uint32_t b) { return first.source_param.base.vertex[b] == 117 || first.source_param.base.vertex[b] == 138; };
+  std::uint32_t b = 0;
+  while (is_feature(b)) ++b;
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &first;
+  const Pin p1 = pin_near_image(first, b);
+  const Correspondence one = correspond(s, t, f, {p1}, inc);
+  EXPECT_EQ(one.stats.resolve, "local");
+  const auto star = star_of(first, b);
+  EXPECT_GE(one.stats.resolved_regions, std::size_t(std::count(star.begin(), star.end(), 1)));
+  EXPECT_LT(one.stats.resolved_regions, first.source_param.base.faces.size() / 4);
+  expect_valid(s, t, one);
+  EXPECT_LT(norm(surface_position(t, one.map[one.source_param.base.vertex[b]]) - surface_position(t, p1.target)), 1e-12);
+  // Outside the re-embedded regions the map is the earlier one, exactly.
+  std::size_t kept = 0, changed = 0;
+  for (std::size_t v = 0; v < s.positions.size(); ++v) {
+    const bool same = one.map[v].face == first.map[v].face && one.map[v].bary == first.map[v].bary;
+    if (!star[first.source_param.point[v].face]) kept += same;
+    else changed += !same;
+  }
+  EXPECT_GT(changed, 0u);
+  std::size_t outside = 0;
+  for (std::size_t v = 0; v < s.positions.size(); ++v) outside += !star[first.source_param.point[v].face];
+  EXPECT_GE(kept, outside * 9 / 10);  // (regions beside the star are embedded again only where a path needed room)
+  {
+    MetameshStats ms;
+    const Metamesh m = build_metamesh(s, t, one, &ms);
+    const Certificate cert = certify(s, t, m, &f);
+    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+  }
+  // A second pin on a neighbour of b, from that result: local again, and the first pin holds.
+  const std::uint32_t b2 = [&] {
+    for (const auto& face : first.source_param.base.faces)
+      for (int k = 0; k < 3; ++k)
+        if (face[k] == b && !is_feature(face[(k + 1) % 3])) return face[(k + 1) % 3];
+    return b;
+  }();
+  ASSERT_NE(b2, b);
+  inc.reuse = &one;
+  const Pin p2 = pin_near_image(one, b2);
+  const Correspondence two = correspond(s, t, f, {p1, p2}, inc);
+  EXPECT_EQ(two.stats.resolve, "local");
+  expect_valid(s, t, two);
+  EXPECT_LT(norm(surface_position(t, two.map[two.source_param.base.vertex[b]]) - surface_position(t, p1.target)), 1e-12);
+  EXPECT_LT(norm(surface_position(t, two.map[two.source_param.base.vertex[b2]]) - surface_position(t, p2.target)), 1e-12);
+  // The same pins again: the same map.
+  inc.reuse = &two;
+  const Correspondence same = correspond(s, t, f, {p1, p2}, inc);
+  EXPECT_EQ(same.stats.resolve, "unchanged");
+  for (std::size_t v = 0; v < s.positions.size(); ++v) ASSERT_TRUE(same.map[v].face == two.map[v].face && same.map[v].bary == two.map[v].bary) << v;
+  // A pin removed: from the start, as from scratch.
+  const Correspondence removed = correspond(s, t, f, {p2}, inc);
+  EXPECT_EQ(removed.stats.resolve, "full");
+  const Correspondence scratch = correspond(s, t, f, {p2});
+  for (std::size_t v = 0; v < s.positions.size(); ++v)
+    ASSERT_TRUE(removed.map[v].face == scratch.map[v].face && removed.map[v].bary == scratch.map[v].bary) << v;
+  // A pin far outside b's star (at the image of a base vertex that is no neighbour): from the start.
+  std::uint32_t far = 0;
+  const auto& fb = first.source_param.base;
+  auto neighbour = [&](std::uint32_t x) {
+    for (std::size_t g = 0; g < fb.faces.size(); ++g)
+      if (star[g] && (fb.faces[g][0] == x || fb.faces[g][1] == x || fb.faces[g][2] == x)) return true;
+    return false;
+  };
+  while (neighbour(far)) ++far;
+  inc.reuse = &first;
+  const Correspondence moved_far = correspond(s, t, f, {Pin{b, pin_near_image(first, far).target}}, inc);
+  EXPECT_EQ(moved_far.stats.resolve, "full");
+  expect_valid(s, t, moved_far);
 }
 
 TEST(Correspond, DifferentTopologyIsRefused) {

@@ -20,6 +20,7 @@
 #include "meshmorph/geometry/predicates.h"
 #include "refined_mesh.h"
 #include "sphere.h"
+#include "state.h"
 
 namespace meshmorph {
 namespace {
@@ -145,24 +146,36 @@ class Builder {
   void run();
 
  private:
+  void full_solve();
+  bool resolve_locally();
+  bool move_image(const Pin& pin, std::vector<char>& dirty);
+  void save_state();
+  void copy_refined_out();
+  std::uint32_t locate(SurfacePoint p);
+  std::uint32_t locate(SurfacePoint p, Vec3& bw);
   void stage(std::string_view name) { if (options_.on_stage) options_.on_stage(name); }
   void check_topology() const;
   void align();
   void build_chains();
   void place_chain(const Chain& c);
-  std::uint32_t insert_point(SurfacePoint p);
+  std::uint32_t insert_point(SurfacePoint p, bool exact = false);
   void place_images();
   void relax(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at);
   void ensure_room();
+  void ensure_room(std::uint32_t b);
   void split_chords(const std::vector<std::uint32_t>& around);
   std::vector<std::uint32_t> sector(std::uint32_t b, std::uint32_t toward);
   void build_guide(std::uint32_t e);
   bool trace(std::uint32_t e);
   void record_path(std::uint32_t e, std::vector<std::uint32_t> path);
+  bool trace_or_refine(std::uint32_t e);
   void trace_all();
   std::vector<std::vector<double>> edge_parameters() const;
+  std::vector<std::uint32_t> assign_regions() const;
   void embed();
-  void dense_map();
+  void embed_regions(const std::vector<std::vector<std::uint32_t>>& faces_of, const std::vector<char>* only);
+  void count_flipped();
+  void dense_map(const std::vector<char>* only = nullptr);
 
   const Mesh& s_;
   const Mesh& t_;
@@ -171,16 +184,16 @@ class Builder {
   const CorrespondOptions& options_;
   Correspondence& out_;
 
-  std::unique_ptr<detail::ClosestPoint> closest_;
-  std::unique_ptr<ParameterizationIndex> source_index_;
-  std::unique_ptr<detail::ClosestPoint> source_closest_;
+  const detail::CorrespondState* reused_ = nullptr;  // the reused result's state, when it fits
+  std::shared_ptr<const detail::ClosestPoint> closest_;
+  std::shared_ptr<const Parameterization> source_param_;     // a copy of out_.source_param that source_index_ refers to
+  std::shared_ptr<const ParameterizationIndex> source_index_;
+  std::shared_ptr<const detail::ClosestPoint> source_closest_;
   std::vector<std::vector<Vec3>> guide_;  // per base edge: the source base edge projected onto the target
   // The initial M0 through spherical charts of both base domains (closed genus 0 shapes that ICP
   // cannot bring together): the target's MAPS, its chart, and each source base vertex's direction.
   bool sphere_ = false;
-  Parameterization target_param_;
-  std::unique_ptr<ParameterizationIndex> target_index_;
-  std::optional<detail::SphereChart> target_sphere_;
+  std::shared_ptr<const detail::TargetSphere> target_sphere_;
   std::vector<Vec3> sphere_image_;
   SurfacePoint from_sphere(Vec3 y) const;
   Vec3 sphere_direction(SurfacePoint p) const;
@@ -195,6 +208,9 @@ class Builder {
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> first_steps_;  // per base vertex: (refined neighbour, base neighbour)
   std::vector<std::vector<std::uint32_t>> paths_;  // per base edge
   std::vector<char> traced_;
+  std::vector<char> fixed_;            // per base vertex: placed by a feature, a chain or a features-file pin
+  std::vector<char> guided_;           // per region: embedded toward the closest-point guide
+  std::vector<std::uint32_t> region_;  // per refined face: its region (after embedding, or as the reused result left it)
   // Dijkstra scratch
   std::vector<double> dist_;
   std::vector<std::uint32_t> prev_, stamp_;
@@ -216,7 +232,7 @@ void Builder::check_topology() const {
 void Builder::align() {
   auto t0 = std::chrono::steady_clock::now();
   stage("align");
-  closest_ = std::make_unique<detail::ClosestPoint>(t_);
+  if (!closest_) closest_ = std::make_shared<const detail::ClosestPoint>(t_);
   std::vector<Vec3> from, to;
   for (std::size_t i = 0; i < features_.source.points.size(); ++i) {
     from.push_back(s_.positions[features_.source.points[i]]);
@@ -417,10 +433,14 @@ void Builder::record_path(std::uint32_t e, std::vector<std::uint32_t> path) {
   paths_[e] = std::move(path);
 }
 
-// Inserts a target surface point as a refined vertex (snapping to a free vertex very close to it).
-std::uint32_t Builder::insert_point(SurfacePoint p) {
-  std::uint32_t best = none;
+// The refined face containing a target surface point (the most inside of its parent's children).
+std::uint32_t Builder::locate(SurfacePoint p) {
   Vec3 bw;
+  return locate(p, bw);
+}
+
+std::uint32_t Builder::locate(SurfacePoint p, Vec3& bw) {
+  std::uint32_t best = none;
   double score = -1e300;
   for (std::uint32_t f : r_->children(p.face)) {
     const auto& c = r_->parent_bary(f);
@@ -433,7 +453,26 @@ std::uint32_t Builder::insert_point(SurfacePoint p) {
   }
   MM_ASSERT(best != none, "point location in the refined target");
   bw = clamp_normalize(bw);
+  return best;
+}
+
+// Inserts a target surface point as a refined vertex (snapping to a free vertex very close to it).
+// `exact` (pins): the vertex is at the point itself.
+std::uint32_t Builder::insert_point(SurfacePoint p, bool exact) {
+  Vec3 bw;
+  const std::uint32_t best = locate(p, bw);
   const auto fv = r_->face(best);
+  if (exact) {
+    for (int i = 0; i < 3; ++i)
+      if (bw[i] >= 1 - 1e-12 && !blocked_[fv[i]]) return fv[i];
+    for (int i = 0; i < 3; ++i) {
+      if (bw[i] > 1e-12 || path_edges_.count(edge_key(fv[(i + 1) % 3], fv[(i + 2) % 3]))) continue;
+      const double wa = bw[(i + 1) % 3], wb = bw[(i + 2) % 3];
+      if (wa > 1e-12 && wb > 1e-12) return r_->split_edge(3 * best + (i + 1) % 3, wb / (wa + wb));
+    }
+    if (min_weight(bw) > 1e-12) return r_->split_face(best, bw);
+    // (On a path or at a blocked vertex: nudged inside, as a guessed image is.)
+  }
   for (int i = 0; i < 3; ++i)
     if (bw[i] > 0.97 && !blocked_[fv[i]]) return fv[i];
   for (int i = 0; i < 3; ++i) {
@@ -483,10 +522,14 @@ void Builder::place_images() {
       if (q.base_vertex == p.base_vertex) throw InputError("", 0, "pin \"" + vp.name + "\": its source vertex is pinned in the editor too");
     pins.push_back(p);
   }
-  for (const Pin& p : pins) {
+  fixed_.assign(base.vertex.size(), 0);
+  for (std::uint32_t b = 0; b < base.vertex.size(); ++b) fixed_[b] = image_[b] != none;
+  for (std::size_t i = 0; i < pins.size(); ++i) {
+    const Pin& p = pins[i];
     if (p.base_vertex >= base.vertex.size()) throw InputError("", 0, "pin: base vertex " + std::to_string(p.base_vertex) + " out of range");
     if (image_[p.base_vertex] != none) throw InputError("", 0, "pin: base vertex " + std::to_string(p.base_vertex) + " is fixed by a feature");
-    const std::uint32_t v = insert_point(p.target);
+    if (i >= pins_.size()) fixed_[p.base_vertex] = 1;  // a features-file pin: not the editor's to move
+    const std::uint32_t v = insert_point(p.target, true);
     blocked_.resize(r_->n_vertices(), 0);
     image_[p.base_vertex] = v;
     blocked_[v] = 1;
@@ -518,10 +561,10 @@ void Builder::place_images() {
 }
 
 // A direction on the target's sphere as a target surface point: its target base point, Π_t⁻¹.
-SurfacePoint Builder::from_sphere(Vec3 y) const { return target_index_->to_surface(target_sphere_->locate(y)); }
+SurfacePoint Builder::from_sphere(Vec3 y) const { return target_sphere_->index->to_surface(target_sphere_->chart->locate(y)); }
 
 // Π_t of a target surface point, as a direction on the target's sphere.
-Vec3 Builder::sphere_direction(SurfacePoint p) const { return target_sphere_->direction(target_index_->to_base(p)); }
+Vec3 Builder::sphere_direction(SurfacePoint p) const { return target_sphere_->chart->direction(target_sphere_->index->to_base(p)); }
 
 // The initial M0 for closed genus 0 shapes that differ: both base domains charted on the
 // sphere, the source's rotated onto the target's (Kabsch on every base vertex's guess, fixed ones
@@ -532,10 +575,14 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   const auto& sb = out_.source_param.base;
   const auto source_sphere = detail::SphereChart::build(sb.vertex.size(), sb.faces);
   if (!source_sphere) return false;
-  target_param_ = build_maps(t_, features_.target, options_.maps);
-  target_sphere_ = detail::SphereChart::build(target_param_.base.vertex.size(), target_param_.base.faces);
-  if (!target_sphere_) return false;
-  target_index_ = std::make_unique<ParameterizationIndex>(t_, target_param_);
+  if (!target_sphere_) {  // (kept in the state: a re-solve of the same meshes reuses it)
+    auto ts = std::make_shared<detail::TargetSphere>();
+    ts->param = build_maps(t_, features_.target, options_.maps);
+    ts->chart = detail::SphereChart::build(ts->param.base.vertex.size(), ts->param.base.faces);
+    if (!ts->chart) return false;
+    ts->index = std::make_unique<ParameterizationIndex>(t_, ts->param);
+    target_sphere_ = std::move(ts);
+  }
   const std::size_t nb = sb.vertex.size();
   std::vector<Vec3> from(nb), goal(nb);
   std::vector<double> w(nb);
@@ -673,23 +720,25 @@ void Builder::relax(const std::vector<char>& free, std::vector<Vec3>& x, std::ve
 // Every image needs more free neighbours than base edges: split the edges of its link (each split
 // adds a neighbour) until it has.
 void Builder::ensure_room() {
+  for (std::uint32_t b = 0; b < image_.size(); ++b) ensure_room(b);
+}
+
+void Builder::ensure_room(std::uint32_t b) {
   std::vector<std::uint32_t> ring;
-  for (std::uint32_t b = 0; b < image_.size(); ++b) {
-    const std::uint32_t v = image_[b];
-    for (int guard = 0; guard < 64; ++guard) {
-      const bool closed = r_->ring(v, ring);
-      if (ring.size() >= g_.rotation[b].size() + 3) break;
-      std::uint32_t best = none;
-      double bl = -1;
-      for (std::size_t i = 0; i + (closed ? 0 : 1) < ring.size(); ++i) {
-        const std::uint32_t x = ring[i], y = ring[(i + 1) % ring.size()];
-        const double l = norm(r_->position(x) - r_->position(y));
-        if (!path_edges_.count(edge_key(x, y)) && l > bl) bl = l, best = r_->find_halfedge(x, y);
-      }
-      if (best == none) break;
-      r_->split_edge(best, 0.5);
-      blocked_.resize(r_->n_vertices(), 0);
+  const std::uint32_t v = image_[b];
+  for (int guard = 0; guard < 64; ++guard) {
+    const bool closed = r_->ring(v, ring);
+    if (ring.size() >= g_.rotation[b].size() + 3) break;
+    std::uint32_t best = none;
+    double bl = -1;
+    for (std::size_t i = 0; i + (closed ? 0 : 1) < ring.size(); ++i) {
+      const std::uint32_t x = ring[i], y = ring[(i + 1) % ring.size()];
+      const double l = norm(r_->position(x) - r_->position(y));
+      if (!path_edges_.count(edge_key(x, y)) && l > bl) bl = l, best = r_->find_halfedge(x, y);
     }
+    if (best == none) break;
+    r_->split_edge(best, 0.5);
+    blocked_.resize(r_->n_vertices(), 0);
   }
 }
 
@@ -846,6 +895,24 @@ bool Builder::trace(std::uint32_t e) {
   return true;
 }
 
+// Traces e; when it is blocked, refines around both ends and tries once more.
+bool Builder::trace_or_refine(std::uint32_t e) {
+  if (trace(e)) return true;
+  ++out_.stats.path_retries;
+  std::vector<std::uint32_t> ring, around;
+  for (std::uint32_t b : g_.edges[e]) {
+    r_->ring(image_[b], ring);
+    around.insert(around.end(), ring.begin(), ring.end());
+  }
+  for (std::uint32_t v : around) {
+    r_->ring(v, ring);
+    for (std::uint32_t w : ring)
+      if (!path_edges_.count(edge_key(v, w)) && v < w) r_->split_edge_between(v, w, 0.5);
+  }
+  blocked_.resize(r_->n_vertices(), 0);
+  return trace(e);
+}
+
 void Builder::trace_all() {
   const auto t0 = std::chrono::steady_clock::now();
   stage("trace");
@@ -883,21 +950,7 @@ void Builder::trace_all() {
                         "): the base-domain map is too distorted for these shapes; add feature points pairing their "
                         "extremities (docs/correspond.md)");
     ++done;
-    if (trace(e)) continue;
-    // Blocked: refine around both ends and try again.
-    ++out_.stats.path_retries;
-    std::vector<std::uint32_t> ring, around;
-    for (std::uint32_t b : g_.edges[e]) {
-      r_->ring(image_[b], ring);
-      around.insert(around.end(), ring.begin(), ring.end());
-    }
-    for (std::uint32_t v : around) {
-      r_->ring(v, ring);
-      for (std::uint32_t w : ring)
-        if (!path_edges_.count(edge_key(v, w)) && v < w) r_->split_edge_between(v, w, 0.5);
-    }
-    blocked_.resize(r_->n_vertices(), 0);
-    if (!trace(e))
+    if (!trace_or_refine(e))
       throw SolverError("correspondence: the base edge " + std::to_string(g_.edges[e][0]) + "-" + std::to_string(g_.edges[e][1]) +
                         " cannot be traced on the target without crossing another (add feature points near it)");
   }
@@ -905,7 +958,6 @@ void Builder::trace_all() {
   out_.stats.seconds_trace = seconds_since(t0);
 }
 
-// Cuts the refined target into regions and embeds each in its base face (mean value weights).
 // Per base edge, the canonical parameter of each path vertex (arc length from edges[e][0], as a
 // multiple of 2^-53 so that 1 - t is exact): 0 at the first, 1 at the last.
 std::vector<std::vector<double>> Builder::edge_parameters() const {
@@ -920,23 +972,19 @@ std::vector<std::vector<double>> Builder::edge_parameters() const {
   return t;
 }
 
-void Builder::embed() {
-  const auto t0 = std::chrono::steady_clock::now();
-  stage("embed");
+// Per refined face, the source base face whose region it lies in: a flood fill from each base
+// face's first path edge, stopped by path edges.
+std::vector<std::uint32_t> Builder::assign_regions() const {
   const auto& base = out_.source_param.base;
-  const std::size_t nf = r_->n_faces(), nv = r_->n_vertices();
+  const std::size_t nf = r_->n_faces();
   std::vector<std::uint32_t> region(nf, none);
-  auto path_dir = [&](std::uint32_t i, std::uint32_t j) {
-    const std::uint32_t e = g_.edge(i, j);
-    std::vector<std::uint32_t> p = paths_[e];
-    if (g_.edges[e][0] != i) std::reverse(p.begin(), p.end());
-    return p;
-  };
   std::vector<std::uint32_t> stack;
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
     const auto& bf = base.faces[f];
-    const auto p = path_dir(bf[0], bf[1]);
-    const std::uint32_t h = r_->find_halfedge(p[0], p[1]);
+    const std::uint32_t e = g_.edge(bf[0], bf[1]);
+    const auto& p = paths_[e];
+    const bool forward = g_.edges[e][0] == bf[0];
+    const std::uint32_t h = forward ? r_->find_halfedge(p[0], p[1]) : r_->find_halfedge(p[p.size() - 1], p[p.size() - 2]);
     if (h == none) throw InvariantError("embedding: a path edge is not an edge");
     if (region[h / 3] != none) throw SolverError("correspondence: the traced regions do not match the base faces (a path went around the wrong side)");
     region[h / 3] = f;
@@ -956,18 +1004,48 @@ void Builder::embed() {
   }
   for (std::uint32_t f = 0; f < nf; ++f)
     if (region[f] == none) throw SolverError("correspondence: part of the target lies in no traced region");
+  return region;
+}
 
-  // Faces per region.
-  std::vector<std::vector<std::uint32_t>> faces_of(base.faces.size());
-  for (std::uint32_t f = 0; f < nf; ++f) faces_of[region[f]].push_back(f);
+// Cuts the refined target into regions and embeds each in its base face.
+void Builder::embed() {
+  const auto t0 = std::chrono::steady_clock::now();
+  stage("embed");
+  region_ = assign_regions();
+  std::vector<std::vector<std::uint32_t>> faces_of(out_.source_param.base.faces.size());
+  for (std::uint32_t f = 0; f < region_.size(); ++f) faces_of[region_[f]].push_back(f);
+  out_.target.layout.assign(r_->n_faces(), {});
+  guided_.assign(faces_of.size(), 0);
+  embed_regions(faces_of, nullptr);
+  out_.target.region = region_;
+  count_flipped();
+  out_.stats.seconds_embed = seconds_since(t0);
+}
+
+// The refined triangles that are not positive in their base face, and the guided regions.
+void Builder::count_flipped() {
+  const auto& te = out_.target;
+  std::size_t flipped = 0;
+  for (const auto& l : te.layout)
+    if (orient2d(Vec2{l[0].y, l[0].z}, Vec2{l[1].y, l[1].z}, Vec2{l[2].y, l[2].z}) <= 0) ++flipped;
+  out_.stats.flipped = flipped;
+  out_.stats.guided_regions = static_cast<std::size_t>(std::count(guided_.begin(), guided_.end(), 1));
+}
+
+// Embeds each region (all, or those `only` marks) in its base face: mean value weights (a Tutte
+// map with a convex boundary, bijective), blended toward the closest-point guide where that stays
+// bijective. Writes out_.target.layout of their faces and guided_.
+void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces_of, const std::vector<char>* only) {
+  const auto& base = out_.source_param.base;
+  const std::size_t nv = r_->n_vertices();
   auto& te = out_.target;
-  te.layout.assign(nf, {});
   std::vector<std::int32_t> local(nv, -1);
   std::vector<Vec2> xy(nv);
   std::vector<char> on_boundary(nv, 0);
   std::vector<std::uint32_t> ring;
   const auto edge_t = edge_parameters();
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
+    if (only && !(*only)[f]) continue;
     const auto& bf = base.faces[f];
     // The region is laid out in the base face's barycentric frame (w1, w2): corners (0,0), (1,0),
     // (0,1). Convex combinations and orientations are affine-invariant, so this is the isometric
@@ -1027,6 +1105,7 @@ void Builder::embed() {
     // Projection guide: where the aligned closest source point of each interior vertex says it
     // belongs in this base face. Blend the Tutte layout toward it as far as every face stays
     // positive (λ = 1, 1/2, 1/4, 1/8, else 0): the Tutte embedding is the certified fallback.
+    guided_[f] = 0;
     if (!inner.empty() && options_.align_interior && !sphere_) {
       std::vector<Vec2> goal(inner.size());
       std::vector<char> has(inner.size(), 0);
@@ -1047,36 +1126,38 @@ void Builder::embed() {
           const auto& c = r_->face(g);
           if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) <= 0) { ok = false; break; }
         }
-        if (ok) { ++out_.stats.guided_regions; break; }
+        if (ok) { guided_[f] = 1; break; }
         for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = tutte[i];
       }
     }
-    // Corner weights in the base face, and the orientation check.
+    // Corner weights in the base face.
     for (std::uint32_t g : faces_of[f]) {
       const auto& c = r_->face(g);
       for (int k = 0; k < 3; ++k) te.layout[g][k] = {1 - xy[c[k]].x - xy[c[k]].y, xy[c[k]].x, xy[c[k]].y};
-      if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) <= 0) ++out_.stats.flipped;
     }
     for (std::uint32_t v : inner) local[v] = -1;
     for (std::uint32_t v : bverts) on_boundary[v] = 0;
   }
-  te.region = std::move(region);
-  out_.stats.seconds_embed = seconds_since(t0);
 }
 
-void Builder::dense_map() {
+// M on the source vertices (each located in the embedded regions of its base face) and M^-1 on the
+// target vertices; all of them, or those of the base faces `only` marks (the rest kept).
+void Builder::dense_map(const std::vector<char>* only) {
   const auto t0 = std::chrono::steady_clock::now();
   stage("dense map");
   const auto& te = out_.target;
   const auto& param = out_.source_param;
   const std::size_t nb = param.base.faces.size();
+  auto wanted = [&](std::uint32_t f) { return !only || (*only)[f]; };
   // Per base face a bucket grid over (w1, w2) of its refined faces.
   std::vector<std::vector<std::uint32_t>> faces_of(nb);
-  for (std::uint32_t g = 0; g < te.faces.size(); ++g) faces_of[te.region[g]].push_back(g);
-  std::vector<std::uint32_t> k(nb);
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g)
+    if (wanted(te.region[g])) faces_of[te.region[g]].push_back(g);
+  std::vector<std::uint32_t> k(nb, 1);
   std::vector<std::vector<std::vector<std::uint32_t>>> grid(nb);
   auto uv = [&](std::uint32_t g, int c) { return Vec2{te.layout[g][c].y, te.layout[g][c].z}; };
   for (std::uint32_t f = 0; f < nb; ++f) {
+    if (!wanted(f)) continue;
     k[f] = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::sqrt(faces_of[f].size() / 2.0)));
     grid[f].assign(std::size_t(k[f]) * k[f], {});
     for (std::uint32_t g : faces_of[f]) {
@@ -1085,9 +1166,11 @@ void Builder::dense_map() {
     }
   }
   out_.map.resize(s_.positions.size());
+  std::size_t unmapped = 0;
   for (std::size_t v = 0; v < s_.positions.size(); ++v) {
     const BasePoint& bp = param.point[v];
     const std::uint32_t f = bp.face;
+    if (!wanted(f)) continue;
     const Vec2 x{bp.bary.y, bp.bary.z};
     const auto cell = [&](double c) { return std::min<std::uint32_t>(k[f] - 1, static_cast<std::uint32_t>(std::clamp(c, 0.0, 1.0) * k[f])); };
     std::uint32_t best = none;
@@ -1104,30 +1187,55 @@ void Builder::dense_map() {
     if (score < -1e-9)
       for (std::uint32_t g : faces_of[f]) consider(g);
     if (best == none || score < -1e-6) {
-      ++out_.stats.unmapped;
+      ++unmapped;
+      out_.map[v] = {};
       continue;
     }
     bw = clamp_normalize(bw);
     const auto& pb = te.parent_bary[best];
     out_.map[v] = {te.parent[best], clamp_normalize(bw.x * pb[0] + bw.y * pb[1] + bw.z * pb[2])};
   }
+  // (A local re-solve keeps the other base faces' vertices, located before.)
+  out_.stats.unmapped = unmapped;
   // Inverse: every target vertex is a refined vertex with a layout in a region.
   const ParameterizationIndex& index = *source_index_;
   out_.inverse.resize(t_.positions.size());
   std::vector<char> done(t_.positions.size(), 0);
-  for (std::uint32_t g = 0; g < te.faces.size(); ++g)
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g) {
+    if (!wanted(te.region[g])) continue;
     for (int c = 0; c < 3; ++c) {
       const std::uint32_t v = te.faces[g][c];
       if (v >= done.size() || done[v]) continue;
       done[v] = 1;
       out_.inverse[v] = index.to_surface({te.region[g], clamp_normalize(te.layout[g][c])});
     }
+  }
   out_.stats.seconds_dense = seconds_since(t0);
 }
 
 void Builder::run() {
   check_topology();
+  const Correspondence* reuse = options_.reuse;
+  if (reuse && reuse->state && reuse->state->source == &s_ && reuse->state->target == &t_) {
+    reused_ = reuse->state.get();
+    source_param_ = reused_->source_param;
+    source_index_ = reused_->source_index;
+    closest_ = reused_->closest;
+    source_closest_ = reused_->source_closest;
+    target_sphere_ = reused_->target_sphere;
+  }
+  if (!(reused_ && options_.incremental && resolve_locally())) full_solve();
+  if (options_.keep_state) {
+    if (out_.stats.resolve != "unchanged") save_state();
+  } else {
+    out_.state.reset();
+  }
+}
+
+void Builder::full_solve() {
   auto t0 = std::chrono::steady_clock::now();
+  out_ = Correspondence{};
+  out_.pins = pins_;
   stage("maps");
   if (options_.reuse) {
     out_.source_param = options_.reuse->source_param;
@@ -1140,8 +1248,11 @@ void Builder::run() {
     out_.source_param = build_maps(s_, kept, options_.maps);
   }
   out_.stats.seconds_maps = seconds_since(t0);
-  source_index_ = std::make_unique<ParameterizationIndex>(s_, out_.source_param);
-  if (options_.align_interior) source_closest_ = std::make_unique<detail::ClosestPoint>(s_);
+  if (!source_index_) {
+    source_param_ = std::make_shared<const Parameterization>(out_.source_param);
+    source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);
+  }
+  if (options_.align_interior && !source_closest_) source_closest_ = std::make_shared<const detail::ClosestPoint>(s_);
   validate_features(t_, features_.target);
   align();
   g_ = base_graph(out_.source_param.base);
@@ -1151,6 +1262,11 @@ void Builder::run() {
   paths_.assign(g_.edges.size(), {});
   traced_.assign(g_.edges.size(), 0);
   blocked_.assign(r_->n_vertices(), 0);
+  near_.clear();
+  path_edges_.clear();
+  chains_.clear();
+  sphere_ = false;
+  sphere_image_.clear();
   // Chain vertices (feature lines, boundary loops) first: their paths are forced.
   build_chains();
   for (const Chain& c : chains_) place_chain(c);
@@ -1162,7 +1278,13 @@ void Builder::run() {
     split_chords(all);
   }
   trace_all();
-  // The refined mesh is final: copy it out.
+  copy_refined_out();
+  embed();
+  dense_map();
+}
+
+// The refined mesh is final: copy it out.
+void Builder::copy_refined_out() {
   auto& te = out_.target;
   te.position.resize(r_->n_vertices());
   for (std::uint32_t v = 0; v < r_->n_vertices(); ++v) te.position[v] = r_->position(v);
@@ -1175,8 +1297,182 @@ void Builder::run() {
   te.paths = paths_;
   out_.stats.refined_vertices = r_->n_vertices();
   out_.stats.refined_faces = r_->n_faces();
-  embed();
-  dense_map();
+}
+
+void Builder::save_state() {
+  auto st = std::make_shared<detail::CorrespondState>();
+  st->source = &s_;
+  st->target = &t_;
+  st->source_param = source_param_;
+  st->source_index = source_index_;
+  st->closest = closest_;
+  st->source_closest = source_closest_;
+  st->target_sphere = target_sphere_;
+  st->sphere = sphere_;
+  st->sphere_image = std::move(sphere_image_);
+  st->refined = std::move(r_);
+  st->blocked = std::move(blocked_);
+  st->near = std::move(near_);
+  st->path_edges = std::move(path_edges_);
+  st->first_steps = std::move(first_steps_);
+  st->fixed = std::move(fixed_);
+  st->guided = std::move(guided_);
+  out_.state = std::move(st);
+}
+
+// The editor's re-solve (CorrespondOptions::incremental): the earlier result with only the star of
+// each added or moved pin solved again. False when that cannot be done here; full_solve() then
+// starts over (and reports whatever is wrong with the pins).
+bool Builder::resolve_locally() {
+  const Correspondence& old = *options_.reuse;
+  if (old.stats.flipped || old.stats.unmapped || !reused_->refined) return false;
+  const std::size_t nb = old.source_param.base.vertex.size();
+  for (const Pin& q : old.pins)
+    if (std::none_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == q.base_vertex; })) return false;  // removed
+  std::vector<Pin> moved;
+  std::vector<char> seen(nb, 0);
+  for (const Pin& p : pins_) {
+    if (p.base_vertex >= nb || seen[p.base_vertex]++ || reused_->fixed[p.base_vertex] || p.target.face >= t_.topology.n_faces()) return false;
+    const auto q = std::find_if(old.pins.begin(), old.pins.end(), [&](const Pin& o) { return o.base_vertex == p.base_vertex; });
+    if (q != old.pins.end() && q->target.face == p.target.face && q->target.bary == p.target.bary) continue;
+    moved.push_back(p);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  if (moved.empty()) {
+    out_ = old;
+  } else {  // (what the re-solve makes anew is not copied)
+    out_.source_param = old.source_param;
+    out_.target.layout = old.target.layout;
+    out_.map = old.map;
+    out_.inverse = old.inverse;
+    out_.alignment = old.alignment;
+    out_.stats = old.stats;
+  }
+  out_.pins = pins_;
+  auto& st = out_.stats;
+  st.reused = true;
+  st.seconds_maps = st.seconds_align = st.seconds_trace = st.seconds_embed = st.seconds_dense = 0;
+  st.icp_iterations = 0;
+  st.resolved_regions = 0;
+  if (moved.empty()) {
+    st.resolve = "unchanged";
+    return true;
+  }
+  stage("trace");
+  // The state the earlier solve left, copied: it stays valid for its own result.
+  sphere_ = reused_->sphere;
+  sphere_image_ = reused_->sphere_image;
+  r_ = std::make_unique<RefinedMesh>(*reused_->refined);
+  blocked_ = reused_->blocked;
+  near_ = reused_->near;
+  path_edges_ = reused_->path_edges;
+  first_steps_ = reused_->first_steps;
+  fixed_ = reused_->fixed;
+  guided_ = reused_->guided;
+  g_ = base_graph(out_.source_param.base);
+  image_ = old.target.base_image;
+  paths_ = old.target.paths;
+  traced_.assign(g_.edges.size(), 1);
+  guide_.assign(g_.edges.size(), {});
+  region_ = old.target.region;
+  const std::size_t old_faces = r_->n_faces();
+  std::vector<char> dirty(out_.source_param.base.faces.size(), 0);
+  try {
+    for (const Pin& p : moved) {
+      if (!move_image(p, dirty)) return false;
+      region_ = assign_regions();
+    }
+  } catch (const SolverError&) {
+    return false;
+  }
+  st.seconds_trace = seconds_since(t0);
+  const auto t1 = std::chrono::steady_clock::now();
+  stage("embed");
+  // Also the regions whose faces changed (a split beside a path end that needed room).
+  for (std::uint32_t f = 0; f < r_->n_faces(); ++f)
+    if (f >= old_faces) dirty[region_[f]] = 1;
+    else if (r_->face(f) != old.target.faces[f] || region_[f] != old.target.region[f]) dirty[old.target.region[f]] = dirty[region_[f]] = 1;
+  copy_refined_out();
+  auto& te = out_.target;
+  te.layout.resize(r_->n_faces());
+  std::vector<std::vector<std::uint32_t>> faces_of(dirty.size());
+  for (std::uint32_t f = 0; f < region_.size(); ++f)
+    if (dirty[region_[f]]) faces_of[region_[f]].push_back(f);
+  try {
+    embed_regions(faces_of, &dirty);
+  } catch (const SolverError&) {
+    return false;
+  }
+  te.region = region_;
+  count_flipped();
+  if (st.flipped) return false;
+  st.resolved_regions = static_cast<std::size_t>(std::count(dirty.begin(), dirty.end(), 1));
+  st.seconds_embed = seconds_since(t1);
+  dense_map(&dirty);
+  if (st.unmapped) return false;
+  st.resolve = "local";
+  return true;
+}
+
+// Moves base vertex b's image to the pin, when the pin lies in one of the regions around it: the
+// paths from b are removed, the new image inserted, and the paths traced again inside the star,
+// which the paths of b's link enclose. Marks the star's base faces dirty.
+bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
+  const std::uint32_t b = pin.base_vertex;
+  const auto& base = out_.source_param.base;
+  std::vector<char> star(base.faces.size(), 0);
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
+    star[f] = base.faces[f][0] == b || base.faces[f][1] == b || base.faces[f][2] == b;
+  if (!star[region_[locate(pin.target)]]) return false;
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) dirty[f] |= star[f];
+  for (std::uint32_t n : g_.rotation[b]) {
+    const std::uint32_t e = g_.edge(b, n);
+    auto& path = paths_[e];
+    for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 0;
+    for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.erase(edge_key(path[i], path[i + 1]));
+    auto& steps = first_steps_[n];
+    steps.erase(std::remove_if(steps.begin(), steps.end(), [&](const auto& s) { return s.second == b; }), steps.end());
+    path.clear();
+    traced_[e] = 0;
+  }
+  first_steps_[b].clear();
+  blocked_[image_[b]] = 0;
+  image_[b] = none;
+  // Next-to-a-path marks inside the star: from the paths that bound it only.
+  std::vector<std::uint32_t> ring;
+  for (std::uint32_t g = 0; g < region_.size(); ++g)
+    if (star[region_[g]])
+      for (std::uint32_t v : r_->face(g)) near_[v] = 0;
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
+    if (!star[f]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t x = base.faces[f][k], y = base.faces[f][(k + 1) % 3];
+      if (x == b || y == b) continue;
+      for (std::uint32_t p : paths_[g_.edge(x, y)]) {
+        r_->ring(p, ring);
+        for (std::uint32_t w : ring) near_[w] = 1;
+      }
+    }
+  }
+  const std::uint32_t v = insert_point(pin.target, true);
+  blocked_.resize(r_->n_vertices(), 0);
+  image_[b] = v;
+  blocked_[v] = 1;
+  if (sphere_) sphere_image_[b] = sphere_direction(pin.target);
+  ensure_room(b);
+  split_chords({v});
+  near_.resize(r_->n_vertices(), 0);
+  std::vector<std::uint32_t> spokes;
+  std::vector<double> len;
+  for (std::uint32_t n : g_.rotation[b]) spokes.push_back(g_.edge(b, n));
+  for (std::uint32_t e : spokes) len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
+  std::vector<std::size_t> order(spokes.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return len[i] < len[j]; });
+  for (std::uint32_t e : spokes) build_guide(e);
+  for (std::size_t i : order)
+    if (!trace_or_refine(spokes[i])) return false;
+  return true;
 }
 
 }  // namespace

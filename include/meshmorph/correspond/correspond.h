@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,6 +31,9 @@ struct Pin {
 };
 
 struct Correspondence;
+namespace detail {
+struct CorrespondState;
+}
 
 struct CorrespondOptions {
   MapsOptions maps;        // for the source's MAPS
@@ -45,8 +49,20 @@ struct CorrespondOptions {
   bool align_interior = true;  // blend each region's Tutte embedding toward the aligned closest-point map where it stays bijective
   std::function<void(std::string_view stage)> on_stage;  // progress: called when a stage starts
   /// An earlier correspond() of the same meshes, features and MAPS options: its source MAPS and its
-  /// alignment are reused, and only M0 is recomputed (the editor's re-solve after a pin).
+  /// alignment are reused, and only M0 is recomputed (the editor's re-solve after a pin). When it
+  /// kept its state (keep_state) and was made from the same Mesh objects (still alive), its
+  /// closest-point trees and indices are reused too.
   const Correspondence* reuse = nullptr;
+  /// Keep in the result what a later `reuse` needs to be fast: the search structures, and the
+  /// refined target with its traced paths as this solve left them (memory: about the refined target).
+  bool keep_state = false;
+  /// With a `reuse` that kept its state: pins added or moved, each within the star of its base
+  /// vertex (the regions around its image), are re-solved there only: the paths from that vertex
+  /// are traced again and the regions they bound embedded again; the rest of the map is kept. The
+  /// result then depends on the order of the edits, not only on the pins. Unchanged pins give the
+  /// earlier map. A pin removed or moved out of its star, or a local trace that fails: M0 is
+  /// recomputed as without `incremental`. CorrespondStats::resolve says which.
+  bool incremental = false;
 };
 
 struct CorrespondStats {
@@ -66,6 +82,8 @@ struct CorrespondStats {
   std::size_t unmapped = 0;          // source vertices whose image could not be located (0 required)
   bool target_reversed = false;      // the target's orientation was opposite the source's and was flipped
   bool reused = false;               // MAPS and the alignment came from CorrespondOptions::reuse
+  std::string resolve = "full";      // "full" (M0 from the start), "local" (around moved pins only) or "unchanged" (the same pins)
+  std::size_t resolved_regions = 0;  // "local": the regions embedded again (the rest kept)
 };
 
 /// The target surface cut into one region per source base face, each embedded in that face.
@@ -88,6 +106,8 @@ struct Correspondence {
   std::vector<SurfacePoint> inverse;  // #V_t: M^-1(t) on the source
   Similarity alignment;               // source -> target frame
   CorrespondStats stats;
+  std::vector<Pin> pins;              // the pins it was solved with (CorrespondOptions::incremental compares them)
+  std::shared_ptr<const detail::CorrespondState> state;  // CorrespondOptions::keep_state, else null
 };
 
 /// Computes M. Throws InputError for contradictory features, TopologyError for meshes that cannot
