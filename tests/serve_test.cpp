@@ -338,6 +338,7 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
   ASSERT_EQ(j["job"]["state"], "done") << j.dump();
   EXPECT_EQ(j["result"]["report"]["pins"], 1);
   EXPECT_EQ(j["result"]["report"]["correspondence"]["reused_maps_and_alignment"], true) << "a re-solve reuses MAPS and the alignment";
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["resolve"], "local") << "a small move re-solves the pinned vertex's star only";
   const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));
   const Vec3 want = surface_position(cow.mesh, SurfacePoint{face, w});
   const json img = s.get("/api/result/base")["target_images"];
@@ -348,6 +349,7 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
   j = s.wait_for_job();
   ASSERT_EQ(j["job"]["state"], "done") << j.dump();
   EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["resolve"], "unchanged") << "the morph uses the map just shown";
 
   for (const std::string bad : {R"({"pins": [{"base_vertex": 100000, "face": 1, "bary": [1, 0, 0]}]})",
                                 R"({"pins": [{"base_vertex": 1, "face": 99999, "bary": [1, 0, 0]}]})",

@@ -614,16 +614,18 @@ async function startJob(extra) {
   $('compute').disabled = true;
   $('cancel').disabled = false;
   say(body.kind === 'map' ? 'computing the map…' : 'computing the morph…');
-  poll();
+  poll(25);
 }
 
-async function poll() {
+// The job's state, again after `delay` ms while it runs (doubling up to 200 ms: a re-solve after a
+// pin takes well under 100 ms and shows at once).
+async function poll(delay = 200) {
   let r;
   try { r = await api('GET', '/api/job'); } catch (e) { say(e.message, true); setTimeout(poll, 1000); return; }
   state.job = r.job;
   $('progress').value = r.job.fraction;
   $('stage').textContent = r.job.state === 'running' ? `${r.job.stage} (${r.job.seconds.toFixed(1)} s)` : r.job.state;
-  if (r.job.state === 'running') { setTimeout(poll, 200); return; }
+  if (r.job.state === 'running') { setTimeout(() => poll(Math.min(200, 2 * delay)), delay); return; }
   $('cancel').disabled = true;
   $('compute').disabled = !(state.server && state.server.morphable.ok);
   if (r.job.state === 'done') say(`${r.result && r.result.kind === 'map' ? 'map' : 'morph'} computed in ${r.job.seconds.toFixed(2)} s`);

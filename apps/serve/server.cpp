@@ -485,6 +485,8 @@ struct Server::Impl {
       ro.pins = in.pins;
       ro.correspondence_only = in.kind == "map";
       ro.reuse = in.previous ? in.previous->correspondence.get() : nullptr;
+      ro.keep_state = true;   // the next job of these inputs reuses this one
+      ro.incremental = true;  // a pin moved within its star re-solves there only
       ro.cancel = &cancel;
       std::string last;
       ro.on_progress = [&](std::string_view stage, double f) {
@@ -494,6 +496,12 @@ struct Server::Impl {
         if (job.stage != last) log(in.kind + " " + std::to_string(id) + ": " + (last = job.stage));
       };
       MorphRun run = run_morph(s->loaded.mesh, t->loaded.mesh, features, ro);
+      {
+        char line[160];
+        std::snprintf(line, sizeof line, ": correspondence in %.3f s (%s M0)", run.seconds_correspond, run.correspondence.stats.resolve.c_str());
+        std::lock_guard lock(mutex);
+        log(in.kind + " " + std::to_string(id) + line);
+      }
       r = std::make_shared<Result>();
       r->job = id;
       r->kind = in.kind;
@@ -511,6 +519,8 @@ struct Server::Impl {
                    {"spatial", bool(spatial)}};
       add_run_to_report(run, r->report);
       r->correspondence = std::make_shared<const Correspondence>(std::move(run.correspondence));
+      r->source = s;  // (the correspondence's kept state refers to these meshes)
+      r->target = t;
       if (in.kind == "map") {
         r->report.erase("metamesh");
         r->report.erase("certificate");
@@ -521,8 +531,6 @@ struct Server::Impl {
         std::lock_guard lock(mutex);
         job.stage = "write";
       }
-      r->source = s;
-      r->target = t;
       r->schedule = schedule;
       r->spatial = spatial;
       const fs::path dir = work_dir / ("job-" + std::to_string(id));

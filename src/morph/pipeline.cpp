@@ -36,6 +36,8 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   CorrespondOptions copts;
   copts.maps.base_size = options.base_size;
   copts.reuse = options.reuse;
+  copts.keep_state = options.keep_state;
+  copts.incremental = options.incremental;
   copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
   copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
   auto t0 = std::chrono::steady_clock::now();
@@ -92,7 +94,8 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
                    {"coincident", ms.coincident},          {"welded", ms.welded},           {"flaps_removed", ms.flaps_removed}, {"redone_overlays", ms.redone_faces}, {"needles_flipped", ms.needles_flipped},
                    {"exact_base_faces", ms.exact_faces},   {"estimate_faces", ms.estimate_faces}};
   r["correspondence"] = {{"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"paths", st.paths},
-                         {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused}};
+                         {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused},
+                         {"resolve", st.resolve}, {"resolved_regions", st.resolved_regions}};
   r["certificate"] = certificate_json(run.certificate);
   if (!m.faces.empty()) {
     const Distortion d = map_distortion(m);

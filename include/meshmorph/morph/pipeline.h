@@ -27,6 +27,8 @@ struct MorphRunOptions {
   std::vector<Pin> pins;      // user pins of source base vertices (see correspond())
   bool correspondence_only = false;  // stop after the correspondence (the editor's map preview)
   const Correspondence* reuse = nullptr;  // an earlier run's correspondence of the same inputs (CorrespondOptions::reuse)
+  bool keep_state = false;   // CorrespondOptions::keep_state (the editor: its next run reuses this one)
+  bool incremental = false;  // CorrespondOptions::incremental (the editor's re-solve after a pin)
   /// Progress: the stage running ("maps", "align", "trace", "embed", "dense map", "metamesh",
   /// "certificate") and the share of the whole run done, in [0, 1]. Called from the running thread.
   std::function<void(std::string_view stage, double fraction)> on_progress;
