@@ -6,6 +6,7 @@
 #include <CGAL/Simple_cartesian.h>
 
 #include <algorithm>
+#include <iterator>
 #include <vector>
 
 namespace meshmorph::detail {
@@ -31,6 +32,7 @@ ClosestPoint::ClosestPoint(const Mesh& mesh) : mesh_(mesh), tree_(std::make_uniq
   }
   tree_->tree.insert(tree_->triangles.cbegin(), tree_->triangles.cend());
   tree_->tree.accelerate_distance_queries();
+  size_ = mesh.bounding_box().diagonal();
 }
 
 ClosestPoint::~ClosestPoint() = default;
@@ -43,6 +45,43 @@ SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position) const {
   const Vec3 w = closest_weights(hp, mesh_.positions[c[0].idx], mesh_.positions[c[1].idx], mesh_.positions[c[2].idx]);
   if (position) *position = w.x * mesh_.positions[c[0].idx] + w.y * mesh_.positions[c[1].idx] + w.z * mesh_.positions[c[2].idx];
   return {face, w};
+}
+
+SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) const {
+  Vec3 x;
+  const SurfacePoint p = closest(q, &x);
+  auto facing = [&](std::uint32_t f) { return dot(mesh_.face_vector_area(Face(f)), normal) > 0; };
+  if (facing(p.face) || !(squared_norm(normal) > 0)) {
+    if (position) *position = x;
+    return p;
+  }
+  // Within a box of half size r every point nearer than r is found: grow r until one faces, up to
+  // 2% of the mesh's size (a thin part's thickness; beyond, a facing point is not the same part:
+  // on mannequin-devil ↔ remesh an unbounded search made the map worse, 0.61% -> 0.78% mean error).
+  std::vector<Primitive::Id> hits;
+  for (double r = std::max(2 * norm(x - q), 1e-3 * size_); r <= 0.02 * size_; r *= 2) {
+    hits.clear();
+    tree_->tree.all_intersected_primitives(Kernel::Iso_cuboid_3(q.x - r, q.y - r, q.z - r, q.x + r, q.y + r, q.z + r), std::back_inserter(hits));
+    double best = r;
+    SurfacePoint found{~0u, {}};
+    Vec3 at;
+    for (const auto id : hits) {
+      const auto f = static_cast<std::uint32_t>(id - tree_->triangles.cbegin());
+      if (!facing(f)) continue;
+      const auto c = mesh_.topology.face_vertices(Face(f));
+      const Vec3 a = mesh_.positions[c[0].idx], b = mesh_.positions[c[1].idx], d = mesh_.positions[c[2].idx];
+      const Vec3 w = closest_weights(q, a, b, d);
+      const Vec3 y = w.x * a + w.y * b + w.z * d;
+      const double dist = norm(y - q);
+      if (dist < best || (dist == best && f < found.face)) best = dist, found = {f, w}, at = y;
+    }
+    if (found.face != ~0u) {
+      if (position) *position = at;
+      return found;
+    }
+  }
+  if (position) *position = x;
+  return p;
 }
 
 Vec3 closest_weights(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {

@@ -17,11 +17,16 @@ class ClosestPoint {
 
   /// The surface point of the mesh nearest to q, and its position.
   SurfacePoint closest(Vec3 q, Vec3* position = nullptr) const;
+  /// The nearest surface point whose face faces `normal` (unit normals' dot product > 0): on a thin
+  /// part (a tail, an ear) the nearest point may lie on the other side of the sheet. Searched within
+  /// growing boxes up to 2% of the mesh's size; the plain nearest point when no face there faces it.
+  SurfacePoint closest_facing(Vec3 q, Vec3 normal, Vec3* position = nullptr) const;
 
  private:
   struct Tree;
   const Mesh& mesh_;
   std::unique_ptr<Tree> tree_;
+  double size_ = 0;  // the bounding box diagonal
 };
 
 /// Barycentric weights of the point of triangle (a, b, c) nearest to p (clamped to the triangle).

@@ -28,6 +28,16 @@ namespace {
 using detail::RefinedMesh;
 constexpr std::uint32_t none = RefinedMesh::none;
 
+// Area-weighted vertex normals (not normalized).
+std::vector<Vec3> vertex_normals(const Mesh& m) {
+  std::vector<Vec3> n(m.positions.size());
+  for (Face f : m.topology.faces()) {
+    const Vec3 a = m.face_vector_area(f);
+    for (Vertex v : m.topology.face_vertices(f)) n[v.idx] += a;
+  }
+  return n;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
@@ -189,6 +199,16 @@ class Builder {
   std::shared_ptr<const Parameterization> source_param_;     // a copy of out_.source_param that source_index_ refers to
   std::shared_ptr<const ParameterizationIndex> source_index_;
   std::shared_ptr<const detail::ClosestPoint> source_closest_;
+  std::vector<Vec3> source_normal_, target_normal_;  // per vertex (area weighted)
+  // A source direction in the target's frame, facing the way the target's faces do; and back.
+  Vec3 to_target_normal(Vec3 n) const {
+    const Vec3 d = detail::apply(out_.alignment, n) - detail::apply(out_.alignment, Vec3{});
+    return out_.stats.target_reversed ? -1.0 * d : d;
+  }
+  Vec3 to_source_normal(Vec3 n) const {
+    const Vec3 d = detail::apply_inverse(out_.alignment, n + out_.alignment.translation);
+    return out_.stats.target_reversed ? -1.0 * d : d;
+  }
   std::vector<std::vector<Vec3>> guide_;  // per base edge: the source base edge projected onto the target
   // The initial M0 through spherical charts of both base domains (closed genus 0 shapes that ICP
   // cannot bring together): the target's MAPS, its chart, and each source base vertex's direction.
@@ -545,7 +565,8 @@ void Builder::place_images() {
       continue;
     }
     free[b] = 1;
-    at[b] = closest_->closest(detail::apply(out_.alignment, s_.positions[base.vertex[b]]), &x[b]);
+    // (Facing the source's normal: on a thin part the nearest point may be on the far side.)
+    at[b] = closest_->closest_facing(detail::apply(out_.alignment, s_.positions[base.vertex[b]]), to_target_normal(source_normal_[base.vertex[b]]), &x[b]);
   }
   // Shapes that ICP cannot bring together (a residual above sphere_when_residual of the
   // diagonal) make the closest-point guess fold: start from the base domains' spherical charts.
@@ -815,7 +836,9 @@ void Builder::build_guide(std::uint32_t e) {
     w[ia] = 1 - u, w[ib] = u;
     const SurfacePoint sp = source_index_->to_surface({f, w});
     Vec3 q;
-    closest_->closest(detail::apply(out_.alignment, surface_position(s_, sp)), &q);
+    const auto c = s_.topology.face_vertices(Face(sp.face));
+    const Vec3 n = sp.bary.x * source_normal_[c[0].idx] + sp.bary.y * source_normal_[c[1].idx] + sp.bary.z * source_normal_[c[2].idx];
+    closest_->closest_facing(detail::apply(out_.alignment, surface_position(s_, sp)), to_target_normal(n), &q);
     g.push_back(q);
   }
   g.push_back(r_->position(image_[b]));
@@ -1065,9 +1088,12 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
     }
     // Interior vertices: those of the region's faces not on its boundary.
     std::vector<std::uint32_t> inner;
+    std::vector<std::pair<std::uint32_t, int>> first_face;  // per interior vertex: a face and corner it is at
     for (std::uint32_t g : faces_of[f])
-      for (std::uint32_t v : r_->face(g))
-        if (!on_boundary[v] && local[v] < 0) local[v] = static_cast<std::int32_t>(inner.size()), inner.push_back(v);
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t v = r_->face(g)[k];
+        if (!on_boundary[v] && local[v] < 0) local[v] = static_cast<std::int32_t>(inner.size()), inner.push_back(v), first_face.push_back({g, k});
+      }
     if (!inner.empty()) {
       std::vector<Eigen::Triplet<double>> trip;
       Eigen::VectorXd bx = Eigen::VectorXd::Zero(inner.size()), by = Eigen::VectorXd::Zero(inner.size());
@@ -1110,7 +1136,11 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
       std::vector<Vec2> goal(inner.size());
       std::vector<char> has(inner.size(), 0);
       for (std::size_t i = 0; i < inner.size(); ++i) {
-        const SurfacePoint sp = source_closest_->closest(detail::apply_inverse(out_.alignment, r_->position(inner[i])));
+        const auto [g, k] = first_face[i];
+        const auto& pb = r_->parent_bary(g)[k];
+        const auto pc = t_.topology.face_vertices(Face(r_->parent(g)));
+        const Vec3 n = pb.x * target_normal_[pc[0].idx] + pb.y * target_normal_[pc[1].idx] + pb.z * target_normal_[pc[2].idx];
+        const SurfacePoint sp = source_closest_->closest_facing(detail::apply_inverse(out_.alignment, r_->position(inner[i])), to_source_normal(n));
         const BasePoint bp = source_index_->to_base(sp);
         if (bp.face != f) continue;
         goal[i] = {bp.bary.y, bp.bary.z};
@@ -1215,6 +1245,8 @@ void Builder::dense_map(const std::vector<char>* only) {
 
 void Builder::run() {
   check_topology();
+  source_normal_ = vertex_normals(s_);
+  target_normal_ = vertex_normals(t_);
   const Correspondence* reuse = options_.reuse;
   if (reuse && reuse->state && reuse->state->source == &s_ && reuse->state->target == &t_) {
     reused_ = reuse->state.get();

@@ -140,6 +140,8 @@ try {
     const pinned = await page.evaluate(() => ({ pins: window.meshmorph.pins, job: window.meshmorph.job, kind: window.meshmorph.result.kind }));
     check(pinned.pins.length === 1 && pinned.pins[0].base_vertex === dot.i, `the dragged base vertex is pinned (${JSON.stringify(pinned.pins)})`);
     check(pinned.job.state === 'done' && pinned.kind === 'map', `the map was recomputed with the pin (${pinned.job.state} ${pinned.job.error})`);
+    const resolve = await page.evaluate(() => window.meshmorph.result.report.correspondence.resolve);
+    check(resolve === 'local', `a small drag re-solves the pinned vertex's star only (resolve: ${resolve})`);
   }
 
   // A feature line: two clicks on each side (the path follows mesh edges), Finish after each side; then delete it.
