@@ -105,6 +105,15 @@ TEST(Correspond, Genus1KnotAgainstItsRemeshMeetsTheAccuracyTargets) {
   EXPECT_LE(a.p95, 0.015);
 }
 
+// A thin part (the cow's tail): the nearest target point to the source's tail is often on the far
+// side of the target's; images and guides that took it wound the paths around the tail and mapped
+// the rump 10-28% of the diagonal away (mean 1.65%, p95 9.0%). Facing points: 0.65% / 1.92%.
+TEST(Correspond, ThinPartsMapOntoTheirOwnSide) {
+  const Accuracy a = against_remesh("cow.off");
+  EXPECT_LE(a.mean, 0.008);
+  EXPECT_LE(a.p95, 0.025);
+}
+
 // §3.2's relaxation must not drag a correct correspondence away from the truth: a similarity is
 // its fixed point. (Measured with 30 steps: knot 0.387% / 1.186%, against 0.369% / 1.061% without;
 // the disk improves from 0.625% / 2.481% to 0.551% / 1.992%. Not a clear win, so off by default.)
@@ -217,8 +226,9 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
   expect_valid(s, t, m);
   EXPECT_EQ(m.stats.alignment, "procrustes+icp");
   EXPECT_NEAR(m.alignment.scale, 1.5, 0.03);  // the feature targets are the nearest remesh vertices, not exact
-  // The cow's coarse base domain has slivers where paths detour: measured 1.6% mean (see docs/correspond.md).
-  EXPECT_LE(accuracy(s, t, m, motion).mean, 0.03);
+  // Relative to the source's diagonal (the target's is 1.5 times it): measured 1.72% (2.8% before
+  // facing closest points); the tail's paths still detour (docs/correspond.md).
+  EXPECT_LE(accuracy(s, t, m, motion).mean, 0.021);
   for (std::size_t i = 0; i < f.source.points.size(); ++i)
     EXPECT_LT(norm(surface_position(t, m.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 1e-12);
 }
