@@ -129,11 +129,26 @@ TEST(Correspond, RelaxationKeepsTheTruth) {
   EXPECT_LE(a.p95, 0.015);
 }
 
-TEST(Correspond, Genus3ElephantAgainstItsRemesh) {
-  // Measured 0.50% / 1.51%: at the targets (0.5% / 1.5%) but not yet safely under them.
+// Measured 0.44% / 1.46% (0.50% / 1.51% with one blend per region instead of per-vertex untangling).
+TEST(Correspond, Genus3ElephantAgainstItsRemeshMeetsTheAccuracyTargets) {
   const Accuracy a = against_remesh("elephant.off");
-  EXPECT_LE(a.mean, 0.006);
-  EXPECT_LE(a.p95, 0.02);
+  EXPECT_LE(a.mean, 0.005);
+  EXPECT_LE(a.p95, 0.015);
+}
+
+// The interior layout per vertex (only the vertices around a fold laid out by Tutte) against one
+// blend per region: every region follows its goals, and the map is closer to the truth.
+TEST(Correspond, UntanglingPerVertexBeatsOneBlendPerRegion) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  CorrespondOptions per_region;
+  per_region.untangle = false;
+  const Correspondence a = correspond(s, t, {}, {}, per_region), b = correspond(s, t);
+  expect_valid(s, t, a);
+  expect_valid(s, t, b);
+  EXPECT_EQ(b.stats.guided_regions, b.source_param.base.faces.size());
+  EXPECT_GT(b.stats.guided_regions, a.stats.guided_regions);
+  const auto identity = [](Vec3 x) { return x; };
+  EXPECT_LT(accuracy(s, t, b, identity).mean, 0.95 * accuracy(s, t, a, identity).mean);
 }
 
 TEST(Correspond, RealPairElephantAndRefinedElephant) {

@@ -1094,43 +1094,69 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
         const std::uint32_t v = r_->face(g)[k];
         if (!on_boundary[v] && local[v] < 0) local[v] = static_cast<std::int32_t>(inner.size()), inner.push_back(v), first_face.push_back({g, k});
       }
-    if (!inner.empty()) {
-      std::vector<Eigen::Triplet<double>> trip;
-      Eigen::VectorXd bx = Eigen::VectorXd::Zero(inner.size()), by = Eigen::VectorXd::Zero(inner.size());
-      for (std::size_t i = 0; i < inner.size(); ++i) {
-        const std::uint32_t v = inner[i];
-        const bool closed = r_->ring(v, ring);
-        MM_ASSERT(closed, "an interior region vertex on the mesh boundary");
-        const std::size_t m = ring.size();
-        const Vec3 pv = r_->position(v);
-        std::vector<double> tan_half(m);
-        for (std::size_t j = 0; j < m; ++j) {
-          const Vec3 a = r_->position(ring[j]) - pv, c = r_->position(ring[(j + 1) % m]) - pv;
-          const double angle = std::atan2(norm(cross(a, c)), dot(a, c));
-          tan_half[j] = std::tan(angle / 2);
-        }
-        double sum = 0;
-        for (std::size_t j = 0; j < m; ++j) {
-          const double len = std::max(norm(r_->position(ring[j]) - pv), 1e-300);
-          const double w = (tan_half[(j + m - 1) % m] + tan_half[j]) / len;
-          sum += w;
-          const std::uint32_t u = ring[j];
-          if (local[u] >= 0 && !on_boundary[u]) trip.emplace_back(static_cast<int>(i), local[u], -w);
-          else bx[static_cast<int>(i)] += w * xy[u].x, by[static_cast<int>(i)] += w * xy[u].y;
-        }
-        trip.emplace_back(static_cast<int>(i), static_cast<int>(i), sum);
+    // Mean value weights of each interior vertex's ring (3D angles), and the Tutte layout: every
+    // interior vertex the weighted mean of its neighbours, the boundary fixed on the base face's
+    // edges (convex), so that the layout is an embedding (Floater).
+    std::vector<std::vector<std::pair<std::uint32_t, double>>> weights(inner.size());
+    for (std::size_t i = 0; i < inner.size(); ++i) {
+      const std::uint32_t v = inner[i];
+      const bool closed = r_->ring(v, ring);
+      MM_ASSERT(closed, "an interior region vertex on the mesh boundary");
+      const std::size_t m = ring.size();
+      const Vec3 pv = r_->position(v);
+      std::vector<double> tan_half(m);
+      for (std::size_t j = 0; j < m; ++j) {
+        const Vec3 a = r_->position(ring[j]) - pv, c = r_->position(ring[(j + 1) % m]) - pv;
+        const double angle = std::atan2(norm(cross(a, c)), dot(a, c));
+        tan_half[j] = std::tan(angle / 2);
       }
-      Eigen::SparseMatrix<double> a(static_cast<int>(inner.size()), static_cast<int>(inner.size()));
+      for (std::size_t j = 0; j < m; ++j) {
+        const double len = std::max(norm(r_->position(ring[j]) - pv), 1e-300);
+        weights[i].push_back({ring[j], (tan_half[(j + m - 1) % m] + tan_half[j]) / len});
+      }
+    }
+    // Solves for the vertices `solve` marks (all when null), the others staying where xy has them.
+    auto solve_layout = [&](const std::vector<char>* solve) {
+      std::vector<std::int32_t> row(inner.size(), -1);
+      std::vector<std::size_t> rows;
+      for (std::size_t i = 0; i < inner.size(); ++i)
+        if (!solve || (*solve)[i]) row[i] = static_cast<std::int32_t>(rows.size()), rows.push_back(i);
+      if (rows.empty()) return;
+      std::vector<Eigen::Triplet<double>> trip;
+      Eigen::VectorXd bx = Eigen::VectorXd::Zero(rows.size()), by = Eigen::VectorXd::Zero(rows.size());
+      for (std::size_t r = 0; r < rows.size(); ++r) {
+        const int ri = static_cast<int>(r);
+        double sum = 0;
+        for (const auto& [u, w] : weights[rows[r]]) {
+          sum += w;
+          const std::int32_t lu = on_boundary[u] ? -1 : local[u];
+          if (lu >= 0 && row[lu] >= 0) trip.emplace_back(ri, row[lu], -w);
+          else bx[ri] += w * xy[u].x, by[ri] += w * xy[u].y;
+        }
+        trip.emplace_back(ri, ri, sum);
+      }
+      Eigen::SparseMatrix<double> a(static_cast<int>(rows.size()), static_cast<int>(rows.size()));
       a.setFromTriplets(trip.begin(), trip.end());
       Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
       lu.compute(a);
       if (lu.info() != Eigen::Success) throw SolverError("correspondence: the region embedding system is singular");
       const Eigen::VectorXd x = lu.solve(bx), y = lu.solve(by);
-      for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = {x[static_cast<int>(i)], y[static_cast<int>(i)]};
-    }
+      for (std::size_t r = 0; r < rows.size(); ++r) xy[inner[rows[r]]] = {x[static_cast<int>(r)], y[static_cast<int>(r)]};
+    };
+    auto positive = [&] {
+      for (std::uint32_t g : faces_of[f]) {
+        const auto& c = r_->face(g);
+        if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) <= 0) return false;
+      }
+      return true;
+    };
+    solve_layout(nullptr);
     // Projection guide: where the aligned closest source point of each interior vertex says it
-    // belongs in this base face. Blend the Tutte layout toward it as far as every face stays
-    // positive (λ = 1, 1/2, 1/4, 1/8, else 0): the Tutte embedding is the certified fallback.
+    // belongs in this base face. Every vertex that has one goes there, except around the faces that
+    // would fold: those vertices, and rings around them growing until no face folds, are laid out
+    // by the mean value weights with the rest held (checked exactly). When that does not come
+    // right, the Tutte layout is blended toward the goals as far as every face stays positive
+    // (λ = 1, 1/2, 1/4, 1/8, else 0): the Tutte embedding is the certified fallback.
     guided_[f] = 0;
     if (!inner.empty() && options_.align_interior && !sphere_) {
       std::vector<Vec2> goal(inner.size());
@@ -1148,15 +1174,50 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
       }
       std::vector<Vec2> tutte(inner.size());
       for (std::size_t i = 0; i < inner.size(); ++i) tutte[i] = xy[inner[i]];
+      if (options_.untangle) {
+        std::vector<char> solve(inner.size());
+        for (std::size_t i = 0; i < inner.size(); ++i) solve[i] = !has[i];
+        for (int round = 0; round < 8 && !guided_[f]; ++round) {
+          for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = solve[i] ? tutte[i] : goal[i];
+          solve_layout(&solve);
+          std::size_t held = 0;
+          for (char c : solve) held += !c;
+          if (positive()) {
+            guided_[f] = 1;
+            break;
+          }
+          if (!held) break;
+          // Free the corners of every folded face, then `round` rings around them.
+          for (std::uint32_t g : faces_of[f]) {
+            const auto& c = r_->face(g);
+            if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) > 0) continue;
+            for (std::uint32_t v : c)
+              if (!on_boundary[v]) solve[static_cast<std::size_t>(local[v])] = 1;
+          }
+          for (int ring_step = 0; ring_step < round; ++ring_step) {
+            std::vector<char> grown = solve;
+            for (std::uint32_t g : faces_of[f]) {
+              const auto& c = r_->face(g);
+              bool any = false;
+              for (std::uint32_t v : c) any = any || (!on_boundary[v] && solve[static_cast<std::size_t>(local[v])]);
+              if (!any) continue;
+              for (std::uint32_t v : c)
+                if (!on_boundary[v]) grown[static_cast<std::size_t>(local[v])] = 1;
+            }
+            solve = std::move(grown);
+          }
+        }
+        if (!guided_[f])
+          for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = tutte[i];
+      }
       for (double lambda : {1.0, 0.5, 0.25, 0.125}) {
+        if (guided_[f]) break;
         for (std::size_t i = 0; i < inner.size(); ++i)
           xy[inner[i]] = has[i] ? (1 - lambda) * tutte[i] + lambda * goal[i] : tutte[i];
-        bool ok = true;
-        for (std::uint32_t g : faces_of[f]) {
-          const auto& c = r_->face(g);
-          if (orient2d(xy[c[0]], xy[c[1]], xy[c[2]]) <= 0) { ok = false; break; }
+        if (positive()) {
+          guided_[f] = 1;
+          break;
         }
-        if (ok) { guided_[f] = 1; break; }
         for (std::size_t i = 0; i < inner.size(); ++i) xy[inner[i]] = tutte[i];
       }
     }

@@ -46,7 +46,8 @@ struct CorrespondOptions {
   /// target's, at least 500k) the base-domain map is too distorted for these shapes and correspond()
   /// stops with a SolverError that asks for feature points, instead of running out of time or memory.
   std::size_t max_refined_vertices = 0;
-  bool align_interior = true;  // blend each region's Tutte embedding toward the aligned closest-point map where it stays bijective
+  bool align_interior = true;  // lay each region's interior out where the aligned closest-point map puts it, where that stays bijective
+  bool untangle = true;        // align_interior per vertex: only the vertices around folds (and growing rings) are laid out by Tutte; false: one blend per region
   std::function<void(std::string_view stage)> on_stage;  // progress: called when a stage starts
   /// An earlier correspond() of the same meshes, features and MAPS options: its source MAPS and its
   /// alignment are reused, and only M0 is recomputed (the editor's re-solve after a pin). When it
