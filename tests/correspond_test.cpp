@@ -461,6 +461,23 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
   expect_valid(s, t, moved_far);
 }
 
+// The editor's display of a fold: the regions with a non-positive refined triangle (none in a valid
+// map; one where a layout is broken on purpose), and the refined vertices as target surface points.
+TEST(Correspond, FlippedRegionsNameWhereTheMapFolds) {
+  const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
+  const Correspondence c = correspond(s, t);
+  EXPECT_TRUE(flipped_regions(c).empty());
+  Correspondence bad = c;
+  const std::size_t g = bad.target.faces.size() / 2;
+  std::swap(bad.target.layout[g][1], bad.target.layout[g][2]);
+  EXPECT_EQ(flipped_regions(bad), std::vector<std::uint32_t>{bad.target.region[g]});
+  const auto points = refined_vertex_points(c.target);
+  ASSERT_EQ(points.size(), c.target.position.size());
+  double worst = 0;
+  for (std::size_t v = 0; v < points.size(); ++v) worst = std::max(worst, norm(surface_position(t, points[v]) - c.target.position[v]));
+  EXPECT_LT(worst, 1e-12 * t.bounding_box().diagonal());
+}
+
 TEST(Correspond, DifferentTopologyIsRefused) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("knot1.off"));
   EXPECT_THROW(correspond(s, t), TopologyError);

@@ -291,6 +291,40 @@ TEST(Serve, MorphJobResultsCertifyAndDownload) {
   EXPECT_EQ(base["flipped"], 0);
   EXPECT_EQ(base["source_base"]["faces"].size() % 3, 0u);
   EXPECT_EQ(base["target_paths"].size(), base["source_base"]["faces"].size() / 2);  // E = 3F/2 on a closed surface
+  // The same paths on the target's own base domain (Fig. 9, right), point for point; no fold.
+  ASSERT_EQ(base["target_paths_on_base"].size(), base["target_paths"].size());
+  for (std::size_t e = 0; e < base["target_paths"].size(); ++e) ASSERT_EQ(base["target_paths_on_base"][e].size(), base["target_paths"][e].size());
+  {
+    // Each point lies on a triangle of the target's base domain (in its plane, inside it).
+    const json& tbp = base["target_base"]["positions"];
+    const json& tbf = base["target_base"]["faces"];
+    auto corner = [&](std::size_t f, int k) {
+      const std::size_t v = tbf[3 * f + std::size_t(k)];
+      return Vec3{tbp[3 * v], tbp[3 * v + 1], tbp[3 * v + 2]};
+    };
+    std::size_t off = 0, checked = 0;
+    for (std::size_t e = 0; e < base["target_paths_on_base"].size(); e += 7) {
+      const json& line = base["target_paths_on_base"][e];
+      for (std::size_t i = 0; i < line.size(); i += 3) {
+        const Vec3 p{line[i], line[i + 1], line[i + 2]};
+        bool on = false;
+        for (std::size_t f = 0; f < tbf.size() / 3 && !on; ++f) {
+          const Vec3 a = corner(f, 0), b = corner(f, 1), c = corner(f, 2);
+          const Vec3 n = cross(b - a, c - a);
+          if (std::abs(dot(p - a, n)) > 1e-9 * norm(n) * norm(b - a)) continue;
+          on = dot(cross(b - a, p - a), n) >= -1e-12 * dot(n, n) && dot(cross(c - b, p - b), n) >= -1e-12 * dot(n, n) &&
+               dot(cross(a - c, p - c), n) >= -1e-12 * dot(n, n);
+        }
+        off += !on;
+        ++checked;
+      }
+    }
+    EXPECT_GT(checked, 100u);
+    EXPECT_EQ(off, 0u) << "points of the source base edges drawn off the target's base domain";
+  }
+  EXPECT_TRUE(base["flipped_regions"].empty());
+  EXPECT_TRUE(base["flipped_paths"].empty());
+  EXPECT_TRUE(base["flipped_triangles"].empty());
   // The target's own coarsest level: a genus-0 base domain (F = 2V - 4) that keeps the feature points.
   const json& tb = base["target_base"];
   const std::size_t tv = tb["positions"].size() / 3, tf = tb["faces"].size() / 3;

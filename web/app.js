@@ -212,7 +212,11 @@ function describe(side) {
   if (!s) return 'not loaded';
   const d = s.diagnosis;
   const genus = d.genus === null || d.genus === undefined ? '?' : d.genus;
-  return `${s.name}: ${s.vertices} vertices, ${s.faces} faces, genus ${genus}, ${d.boundary_loops} boundary loops`;
+  const plural = (n, word) => `${n} ${word}${n === 1 ? '' : 's'}`;
+  const shape = [d.manifold ? 'manifold' : 'not manifold', d.orientable ? 'orientable' : 'not orientable'];
+  if (d.faces_reoriented) shape.push(`${plural(d.faces_reoriented, 'face')} reoriented`);
+  return `${s.name}: ${s.vertices} vertices, ${s.faces} faces, ${plural(d.components, 'component')}, genus ${genus}, ` +
+    `${plural(d.boundary_loops, 'boundary loop')}, ${shape.join(', ')}`;
 }
 
 function showServerState() {
@@ -574,12 +578,32 @@ $('load-features').addEventListener('change', async (e) => {
   if (!f) return;
   try {
     const json = JSON.parse(await f.text());
-    state.features = { points: json.points || [], lines: json.lines || [] };
+    // Points, lines and the file's pins (the server applies them; dragged pins are cleared).
+    state.features = normalized(json);
     await saveFeatures();
   } catch (err) { say(`${f.name}: ${err.message}`, true); }
 });
+// The features file: points, lines and pins. A dragged pin is written as the file's pins are: the
+// source vertex its base vertex is, and the pinned target point's position.
+function featuresFile() {
+  const out = { ...state.features, pins: [...(state.features.pins || [])] };
+  const g = geometry.target, ids = state.base ? state.base.source_base.vertex_ids : null;
+  for (const p of state.pins) {
+    if (!g || !ids) break;
+    const xyz = [0, 0, 0];  // (from the page's float mesh: a dragged point, to 1e-7 of the size)
+    for (let k = 0; k < 3; ++k) {
+      const v = g.faces[3 * p.face + k];
+      for (let c = 0; c < 3; ++c) xyz[c] += p.bary[k] * g.positions[3 * v + c];
+    }
+    out.pins.push({ name: `dragged ${p.base_vertex}`, source: ids[p.base_vertex], target_xyz: xyz });
+  }
+  if (!out.pins.length) delete out.pins;
+  return out;
+}
+window.meshmorph.featuresFile = featuresFile;
+
 $('save-features').addEventListener('click', () => {
-  const blob = new Blob([JSON.stringify(state.features, null, 2) + '\n'], { type: 'application/json' });
+  const blob = new Blob([JSON.stringify(featuresFile(), null, 2) + '\n'], { type: 'application/json' });
   const a = document.createElement('a');
   a.href = URL.createObjectURL(blob);
   a.download = 'features.json';
@@ -728,6 +752,7 @@ function baseEdges(base, color) {
 
 async function showBase() {
   for (const side of sides) views[side].base.clear();
+  if (views.target.mesh) views.target.mesh.visible = true;
   if (!$('show-base').checked || !state.result) return;
   const b = await api('GET', '/api/result/base');
   state.base = b;
@@ -736,12 +761,29 @@ async function showBase() {
   views.source.base.add(baseEdges(b.source_base, 0x40c0ff));
   // The target's own coarsest level (MAPS on the target alone), in green.
   if (b.target_base) views.target.base.add(baseEdges(b.target_base, 0x50e070));
-  // Target: the source base edges as traced on the target (the paper's Fig. 9, right).
-  const color = b.flipped ? 0xff3030 : 0x40c0ff;
-  for (const path of b.target_paths) {
+  // Target: the source base edges as traced on the target, or drawn on the target's own base
+  // domain (the paper's Fig. 9, right); red around the regions where the map folds.
+  const onBase = $('paths-on-base').checked && b.target_paths_on_base;
+  if (views.target.mesh) views.target.mesh.visible = !onBase;  // (the flat base domain in its place)
+  const folded = new Set(b.flipped_paths || []);
+  (onBase ? b.target_paths_on_base : b.target_paths).forEach((path, e) => {
     const lg = new THREE.BufferGeometry();
     lg.setAttribute('position', new THREE.Float32BufferAttribute(path, 3));
-    views.target.base.add(new THREE.Line(lg, new THREE.LineBasicMaterial({ color })));
+    views.target.base.add(new THREE.Line(lg, new THREE.LineBasicMaterial({ color: folded.has(e) ? 0xff3030 : 0x40c0ff })));
+  });
+  if (onBase) {  // the flat base triangles themselves, to draw on
+    const tg = new THREE.BufferGeometry();
+    tg.setAttribute('position', new THREE.Float32BufferAttribute(b.target_base.positions, 3));
+    tg.setIndex(b.target_base.faces);
+    const flat = new THREE.Mesh(tg, new THREE.MeshBasicMaterial({ color: 0xd8f0d8, side: THREE.DoubleSide, polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1 }));
+    views.target.base.add(flat);
+  }
+  if (b.flipped_triangles && b.flipped_triangles.length) {
+    const fg = new THREE.BufferGeometry();
+    fg.setAttribute('position', new THREE.Float32BufferAttribute(b.flipped_triangles, 3));
+    const red = new THREE.Mesh(fg, new THREE.MeshBasicMaterial({ color: 0xff2020, side: THREE.DoubleSide, depthTest: false }));
+    red.renderOrder = 2;
+    views.target.base.add(red);
   }
   // M0 of every base vertex: a dot on the target (orange: pinned; red: a feature, not draggable).
   const fixed = new Set(state.features.points.map((p) => p.source));
@@ -767,6 +809,10 @@ $('time').addEventListener('input', (e) => { player.pause(); player.set(Number(e
 $('play').addEventListener('click', () => (player.playing ? player.pause() : player.play()));
 $('wireframe').addEventListener('change', (e) => { if (state.morph.loaded) morphMesh().material.wireframe = e.target.checked; });
 $('show-base').addEventListener('change', () => showBase().catch((e) => say(e.message, true)));
+$('paths-on-base').addEventListener('change', () => {
+  if (!$('show-base').checked) $('show-base').checked = true;
+  showBase().catch((e) => say(e.message, true));
+});
 
 // ---- start --------------------------------------------------------------------------------------
 

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -22,6 +23,7 @@
 
 #include "assets.h"
 #include "meshmorph/errors.h"
+#include "meshmorph/geometry/predicates.h"
 #include "meshmorph/io/file.h"
 #include "meshmorph/io/gltf.h"
 #include "meshmorph/io/json.h"
@@ -51,6 +53,13 @@ struct SideMesh {
   std::vector<std::int64_t> mesh_id;  // file vertex id -> Mesh vertex (-1: unused)
 };
 
+// The target's own MAPS (for display: its coarsest level, and the source base edges drawn on it).
+struct TargetBase {
+  Parameterization param;
+  std::unique_ptr<ParameterizationIndex> index;  // over `param` (built in place: never moved)
+  json base;                                     // {"positions", "faces"}: the coarsest level
+};
+
 struct Result {
   std::uint64_t job = 0;
   std::string kind = "morph";     // "morph", or "map": the correspondence only (no metamesh, no downloads)
@@ -65,6 +74,7 @@ struct Result {
   fs::path glb, ply;
   json report;
   json base;  // the source base domain and its edges traced on the target (GET /api/result/base)
+  std::shared_ptr<const TargetBase> target_base;
 };
 
 struct JobState {
@@ -508,9 +518,8 @@ struct Server::Impl {
       r->inputs = in.inputs;
       r->base_vertices = run.correspondence.source_param.base.vertex.size();
       r->base_size = in.base_size;
-      r->base = base_json(run.correspondence, *s);
-      if (in.previous && in.previous->base.contains("target_base")) r->base["target_base"] = in.previous->base["target_base"];
-      else r->base["target_base"] = target_base_json(*t, features);
+      r->target_base = in.previous && in.previous->target_base ? in.previous->target_base : target_base(*t, features);
+      r->base = base_json(run.correspondence, *s, *t, *r->target_base);
       r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},
                    {"target", {{"name", t->name}, {"vertices", t->loaded.mesh.positions.size()}, {"faces", t->loaded.mesh.topology.n_faces()}}},
                    {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()}}},
@@ -576,7 +585,7 @@ struct Server::Impl {
 
   // The target's own coarsest level, for display (meshmorph maps the target through the source's
   // base domain; this is the base domain MAPS gives the target on its own, features kept).
-  json target_base_json(const SideMesh& t, const FeaturePairs& features) {
+  std::shared_ptr<const TargetBase> target_base(const SideMesh& t, const FeaturePairs& features) {
     {
       std::lock_guard lock(mutex);
       job.stage = "target base domain";
@@ -585,19 +594,22 @@ struct Server::Impl {
     mo.on_level = [&](std::size_t, std::size_t) {
       if (cancel.load(std::memory_order_relaxed)) throw Cancelled();
     };
-    const Parameterization tp = build_maps(t.loaded.mesh, features.target, mo);
+    auto tb = std::make_shared<TargetBase>();
+    tb->param = build_maps(t.loaded.mesh, features.target, mo);
+    tb->index = std::make_unique<ParameterizationIndex>(t.loaded.mesh, tb->param);
     json tpos = json::array(), tfaces = json::array();
-    for (std::uint32_t v : tp.base.vertex) {
+    for (std::uint32_t v : tb->param.base.vertex) {
       const Vec3 q = t.loaded.mesh.positions[v];
       tpos.insert(tpos.end(), {q.x, q.y, q.z});
     }
-    for (const auto& f : tp.base.faces) tfaces.insert(tfaces.end(), {f[0], f[1], f[2]});
-    return {{"positions", tpos}, {"faces", tfaces}};
+    for (const auto& f : tb->param.base.faces) tfaces.insert(tfaces.end(), {f[0], f[1], f[2]});
+    tb->base = {{"positions", tpos}, {"faces", tfaces}};
+    return tb;
   }
 
   // The source base domain (coarsest level: flat triangles on the base vertices) and the source base
   // edges as traced on the target (the paper's Fig. 9, right).
-  static json base_json(const Correspondence& c, const SideMesh& s) {
+  static json base_json(const Correspondence& c, const SideMesh& s, const SideMesh& t, const TargetBase& tb) {
     json positions = json::array(), faces = json::array(), ids = json::array();
     for (std::uint32_t v : c.source_param.base.vertex) {
       const Vec3 p = s.loaded.mesh.positions[v];
@@ -614,20 +626,63 @@ struct Server::Impl {
       const SurfacePoint& p = c.map[v];
       image_points.push_back({{"face", p.face}, {"bary", {p.bary.x, p.bary.y, p.bary.z}}});
     }
-    json paths = json::array();
+    // The traced paths on the target, and the same paths on the target's own base domain (Π_t of
+    // each path vertex on its flat base triangle: the paper's Fig. 9, right).
+    const std::vector<SurfacePoint> at = refined_vertex_points(c.target);
+    const Mesh& tm = t.loaded.mesh;
+    json paths = json::array(), on_base = json::array();
     for (const auto& path : c.target.paths) {
-      json line = json::array();
+      json line = json::array(), base_line = json::array();
       for (std::uint32_t r : path) {
         const Vec3 p = c.target.position[r];
         line.insert(line.end(), {p.x, p.y, p.z});
+        const BasePoint bp = tb.index->to_base(at[r]);
+        const auto& bf = tb.param.base.faces[bp.face];
+        const Vec3 q = bp.bary.x * tm.positions[tb.param.base.vertex[bf[0]]] + bp.bary.y * tm.positions[tb.param.base.vertex[bf[1]]] +
+                       bp.bary.z * tm.positions[tb.param.base.vertex[bf[2]]];
+        base_line.insert(base_line.end(), {q.x, q.y, q.z});
       }
       paths.push_back(std::move(line));
+      on_base.push_back(std::move(base_line));
+    }
+    // Where the map folds: the regions with a non-positive refined triangle, the paths around them
+    // and those triangles (on the target).
+    const std::vector<std::uint32_t> folded = flipped_regions(c);
+    std::vector<char> fold(c.source_param.base.faces.size(), 0);
+    for (std::uint32_t f : folded) fold[f] = 1;
+    json flipped_paths = json::array(), flipped_triangles = json::array();
+    if (!folded.empty()) {
+      std::map<std::pair<std::uint32_t, std::uint32_t>, std::size_t> edge_of;
+      for (std::size_t e = 0; e < c.target.base_edges.size(); ++e) {
+        const auto [a, b] = c.target.base_edges[e];
+        edge_of[{std::min(a, b), std::max(a, b)}] = e;
+      }
+      std::vector<char> marked(c.target.base_edges.size(), 0);
+      for (std::uint32_t f : folded)
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t a = c.source_param.base.faces[f][k], b = c.source_param.base.faces[f][(k + 1) % 3];
+          const std::size_t e = edge_of.at({std::min(a, b), std::max(a, b)});
+          if (!marked[e]) marked[e] = 1, flipped_paths.push_back(e);
+        }
+      for (std::size_t g = 0; g < c.target.faces.size(); ++g) {
+        const auto& l = c.target.layout[g];
+        if (!fold[c.target.region[g]] || orient2d(Vec2{l[0].y, l[0].z}, Vec2{l[1].y, l[1].z}, Vec2{l[2].y, l[2].z}) > 0) continue;
+        for (std::uint32_t v : c.target.faces[g]) {
+          const Vec3 p = c.target.position[v];
+          flipped_triangles.insert(flipped_triangles.end(), {p.x, p.y, p.z});
+        }
+      }
     }
     return {{"source_base", {{"positions", positions}, {"faces", faces}, {"vertex_ids", ids}}},
+            {"target_base", tb.base},
             {"target_images", images},
             {"target_image_points", image_points},
             {"target_paths", paths},
-            {"flipped", c.stats.flipped}};
+            {"target_paths_on_base", on_base},
+            {"flipped", c.stats.flipped},
+            {"flipped_regions", folded},
+            {"flipped_paths", flipped_paths},
+            {"flipped_triangles", flipped_triangles}};
   }
 
   void cancel_job(httplib::Response& res) {

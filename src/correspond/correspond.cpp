@@ -1575,6 +1575,32 @@ Vec3 surface_position(const Mesh& mesh, SurfacePoint p) {
   return p.bary.x * mesh.positions[c[0].idx] + p.bary.y * mesh.positions[c[1].idx] + p.bary.z * mesh.positions[c[2].idx];
 }
 
+std::vector<std::uint32_t> flipped_regions(const Correspondence& c) {
+  const auto& te = c.target;
+  std::vector<char> flipped(c.source_param.base.faces.size(), 0);
+  for (std::size_t g = 0; g < te.layout.size(); ++g) {
+    const auto& l = te.layout[g];
+    if (orient2d(Vec2{l[0].y, l[0].z}, Vec2{l[1].y, l[1].z}, Vec2{l[2].y, l[2].z}) <= 0) flipped[te.region[g]] = 1;
+  }
+  std::vector<std::uint32_t> out;
+  for (std::uint32_t f = 0; f < flipped.size(); ++f)
+    if (flipped[f]) out.push_back(f);
+  return out;
+}
+
+std::vector<SurfacePoint> refined_vertex_points(const TargetEmbedding& te) {
+  std::vector<SurfacePoint> out(te.position.size());
+  std::vector<char> done(te.position.size(), 0);
+  for (std::size_t g = 0; g < te.faces.size(); ++g)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = te.faces[g][k];
+      if (done[v]) continue;
+      done[v] = 1;
+      out[v] = {te.parent[g], te.parent_bary[g][k]};
+    }
+  return out;
+}
+
 Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,
                           const CorrespondOptions& options) {
   Correspondence out;

@@ -119,4 +119,11 @@ Correspondence correspond(const Mesh& source, const Mesh& target, const FeatureP
 /// The position of a target surface point.
 Vec3 surface_position(const Mesh& mesh, SurfacePoint p);
 
+/// The regions (source base faces) holding a refined target triangle that is not positive in its
+/// layout: where the map folds (none when CorrespondStats::flipped is 0). Sorted.
+std::vector<std::uint32_t> flipped_regions(const Correspondence& c);
+
+/// Each refined target vertex as a point of the target surface (its target face and weights).
+std::vector<SurfacePoint> refined_vertex_points(const TargetEmbedding& te);
+
 }  // namespace meshmorph
