@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include <signal.h>
+
 #include <atomic>
 #include <chrono>
 #include <fstream>
@@ -401,6 +403,32 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
   EXPECT_EQ(s.get("/api/job")["result"]["current"], false);
 }
 
+// A job that fails (bull -> cow without features: the base-domain map is too distorted, the
+// correspondence stops at its refinement budget) ends "failed" with one clear line; the server
+// keeps its state and runs the next job (sphere -> cow, uploaded after).
+TEST(Serve, AFailedJobSaysWhyAndTheServerGoesOn) {
+  serve::ServerOptions o;
+  o.source = test::data_mesh("bull.off").string();
+  o.target = test::data_mesh("cow.off").string();
+  Running s(o);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  json j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "failed") << j.dump();
+  const std::string error = j["job"]["error"];
+  EXPECT_NE(error.find("feature points"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << "one line: " << error;
+  EXPECT_TRUE(j["result"].is_null()) << "a failed job leaves no result";
+  EXPECT_EQ(s.get("/api/state")["source"]["name"], "bull.off");
+  const std::string sphere = slurp(test::data_mesh("sphere.off"));
+  auto r = s.client().Put("/api/mesh/source?name=sphere.off", sphere, "application/octet-stream");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  EXPECT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["kind"], "map");
+}
+
 TEST(Serve, BadMorphRequests) {
   Running s(sphere_cow());
   for (const char* body : {R"({"schedule": "bouncy"})", R"({"duration": -1})", R"({"base_size": -4})", R"({"spatial": {"vertices": [1, 2], "weights": [1]}})",
@@ -480,6 +508,42 @@ TEST(ServeCli, BadArgumentsAreOneLineAndExitCode2) {
     EXPECT_EQ(r.exit_code, 2) << args.back() << ": " << r.err;
     EXPECT_EQ(r.err_lines().size(), 1u) << r.err;
   }
+}
+
+// The CLI as a user starts it: a host name (resolved), any free port; it prints the URL, serves the
+// page there and stops cleanly on Ctrl-C (SIGINT).
+TEST(ServeCli, StartsOnAHostNamePrintsTheUrlAndStopsOnSigint) {
+  int out[2];
+  ASSERT_EQ(::pipe(out), 0);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, out[1], 1);
+  posix_spawn_file_actions_addclose(&fa, out[0]);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  std::vector<std::string> args = {MESHMORPH_CLI, "serve", "--host", "localhost", "--port", "0"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&fa);
+  ::close(out[1]);
+  std::string line;
+  for (char c; ::read(out[0], &c, 1) == 1 && c != '\n';) line += c;
+  ::close(out[0]);
+  // "meshmorph serve: open http://localhost:PORT/ in a browser (Ctrl-C stops)"
+  const auto at = line.find("http://localhost:");
+  ASSERT_NE(at, std::string::npos) << line;
+  const int port = std::stoi(line.substr(at + 17));
+  httplib::Client c("localhost", port);
+  const auto r = c.Get("/");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_NE(r->body.find("<canvas"), std::string::npos);
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
 }
 
 }  // namespace

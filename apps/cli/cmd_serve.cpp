@@ -1,5 +1,7 @@
 // meshmorph serve [SOURCE TARGET] [--features F] [--host H] [--port P] [--open]
+#include <netdb.h>
 #include <signal.h>
+#include <sys/socket.h>
 
 #include <cstdlib>
 #include <iostream>
@@ -10,6 +12,30 @@
 #include "meshmorph/errors.h"
 
 namespace meshmorph::cli {
+namespace {
+
+// The host as a listening address: a numeric address or a name that resolves (else an InputError
+// with the resolver's reason).
+void check_host(const std::string& host) {
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_STREAM;
+  hints.ai_flags = AI_PASSIVE;
+  addrinfo* found = nullptr;
+  const int rc = host.empty() ? EAI_NONAME : getaddrinfo(host.c_str(), nullptr, &hints, &found);
+  if (found) freeaddrinfo(found);
+  if (rc != 0) throw InputError("serve: --host '" + host + "' is not an address this machine can listen on (" + gai_strerror(rc) + ")");
+}
+
+// The address to put in the printed URL: the loopback for a wildcard, IPv6 in brackets.
+std::string url_host(const std::string& host) {
+  if (host == "0.0.0.0") return "127.0.0.1";
+  if (host == "::") return "[::1]";
+  if (host.find(':') != std::string::npos && host.front() != '[') return "[" + host + "]";
+  return host;
+}
+
+}  // namespace
 
 Command add_serve(CLI::App& app, const GlobalOptions& global) {
   struct Opts {
@@ -29,8 +55,7 @@ Command add_serve(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--max-faces", o->max_faces, "Refuse meshes with more faces")->check(CLI::PositiveNumber);
   sub->add_option("--max-upload-mb", o->max_upload_mb, "Refuse uploads above this size, MB")->check(CLI::PositiveNumber);
   return {sub, [o, &global] {
-            if (o->host.empty() || o->host.find_first_not_of("0123456789abcdefABCDEF.:-[]localhost") != std::string::npos)
-              throw InputError("serve: --host " + o->host + " is not an address");
+            check_host(o->host);
             // SIGINT/SIGTERM are taken by a thread that stops the server (pool threads inherit the mask).
             sigset_t signals;
             sigemptyset(&signals);
@@ -49,11 +74,13 @@ Command add_serve(CLI::App& app, const GlobalOptions& global) {
             so.quiet = global.quiet;
             serve::Server server(so);
             const int port = server.bind();
-            const std::string host = o->host == "0.0.0.0" ? "127.0.0.1" : o->host;
-            const std::string url = "http://" + host + ":" + std::to_string(port) + "/";
+            const std::string url = "http://" + url_host(o->host) + ":" + std::to_string(port) + "/";
             std::cout << "meshmorph serve: open " << url << " in a browser (Ctrl-C stops)" << std::endl;
-            if (o->open && std::system(("xdg-open '" + url + "' >/dev/null 2>&1 &").c_str()) != 0)
-              warn(global, "could not start a browser; open " + url + " yourself");
+            if (o->open) {
+              // (xdg-open runs in the background: only its absence can be told here.)
+              if (std::system("command -v xdg-open >/dev/null 2>&1") != 0) warn(global, "--open: xdg-open is not installed; open " + url + " yourself");
+              else if (std::system(("xdg-open '" + url + "' >/dev/null 2>&1 &").c_str()) != 0) warn(global, "--open: could not start a browser; open " + url + " yourself");
+            }
             std::thread waiter([&server, signals] {
               int sig = 0;
               sigwait(&signals, &sig);
