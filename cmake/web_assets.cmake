@@ -5,6 +5,19 @@
 function(meshmorph_web_assets out_sources)
   set(web ${CMAKE_SOURCE_DIR}/web)
   set(three ${web}/node_modules/three)
+  # node_modules must be what the committed lock file pins (scripts/setup records its checksum).
+  if(EXISTS ${web}/node_modules)
+    file(SHA256 ${web}/package-lock.json lock_sum)
+    set(stamp ${web}/node_modules/.meshmorph-lock)
+    set(installed "")
+    if(EXISTS ${stamp})
+      file(STRINGS ${stamp} installed LIMIT_COUNT 1)
+    endif()
+    if(NOT installed STREQUAL lock_sum)
+      message(FATAL_ERROR "web/node_modules does not match web/package-lock.json: run scripts/setup (it runs `npm ci` in web/)")
+    endif()
+  endif()
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${web}/package-lock.json)
   # url | file | kind (html, js, css, txt)
   set(assets
     "/|${web}/index.html|html"
