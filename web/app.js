@@ -808,6 +808,11 @@ $('cancel').addEventListener('click', () => api('POST', '/api/job/cancel').catch
 $('time').addEventListener('input', (e) => { player.pause(); player.set(Number(e.target.value)); });
 $('play').addEventListener('click', () => (player.playing ? player.pause() : player.play()));
 $('wireframe').addEventListener('change', (e) => { if (state.morph.loaded) morphMesh().material.wireframe = e.target.checked; });
+// For tests and the console: what the views show.
+state.inspect = {
+  camera: (side) => views[side].camera.position.toArray(),
+  wireframe: () => Boolean(state.morph.loaded && morphMesh().material.wireframe),
+};
 $('show-base').addEventListener('change', () => showBase().catch((e) => say(e.message, true)));
 $('paths-on-base').addEventListener('change', () => {
   if (!$('show-base').checked) $('show-base').checked = true;

@@ -828,6 +828,11 @@ struct Server::Impl {
 
   void routes() {
     http.set_payload_max_length(options.max_upload_bytes);
+    // An idle keep-alive connection holds a worker thread until it times out: a browser keeps up to
+    // six, and with cpp-httplib's default of 8 workers and 5 s a request on a new connection (a
+    // Cancel) could wait seconds behind idle ones. More workers, shorter idle time.
+    http.new_task_queue = [] { return new httplib::ThreadPool(32); };
+    http.set_keep_alive_timeout(1);
     http.Get("/favicon.ico", [](const httplib::Request&, httplib::Response& res) { res.status = 204; });
     for (const Asset& a : web_assets()) {
       const std::string type = std::string(a.content_type) + "; charset=utf-8";

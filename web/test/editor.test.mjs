@@ -40,7 +40,7 @@ const url = await new Promise((resolve, reject) => {
 
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', headless: true });
 try {
-  const page = await browser.newPage({ viewport: { width: 1500, height: 800 } });
+  const page = await browser.newPage({ viewport: { width: 1500, height: 800 }, acceptDownloads: true });
   const pageErrors = [];
   page.on('pageerror', (e) => pageErrors.push(e.message));
   page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
@@ -53,6 +53,8 @@ try {
   await page.setInputFiles('#upload-target', args.target);
   await page.waitForFunction(() => window.meshmorph.server && window.meshmorph.server.target && window.meshmorph.server.morphable.ok, null, { timeout: 20000 });
   check(await page.textContent('#morphable') === 'morphable', 'the page says the pair can be morphed');
+  const diagnosis = await page.textContent('#diagnosis');
+  check(/1 component, genus 0, 0 boundary loops, manifold, orientable/.test(diagnosis), `the diagnosis is shown (${diagnosis.replace(/\n/g, ' | ')})`);
 
   // Features from a file, then one more pair by clicking: point mode, the source canvas, then the target's.
   await page.setInputFiles('#load-features', args.features);
@@ -72,6 +74,17 @@ try {
     .waitForFunction((n) => document.querySelectorAll('#view-source .labels span.point').length === n, fileFeatures.points.length + 1, { timeout: 5000 })
     .then(() => true, () => false);
   check(labelled, 'every feature point is labelled on the source');
+  // Move: select the new point in the list, then click elsewhere on the source in move mode.
+  await page.locator('#feature-list li').last().locator('input').focus();
+  await page.check('input[name=mode][value=move]');
+  await page.click('#view-source canvas', { position: await canvasPoint(page, 'source', 0.56, 0.47) });
+  const movedTo = await page
+    .waitForFunction((src) => { const p = window.meshmorph.features.points.at(-1); return p.source !== src ? p : null; }, added.source, { timeout: 10000 })
+    .then((h) => h.jsonValue(), () => null);
+  const movedOnServer = (await (await fetch(`${url}api/features`)).json()).features.points.at(-1);
+  check(movedTo && movedTo.target === added.target && movedOnServer.source === movedTo.source,
+    `moving the selected point changes its source vertex only (${added.source} -> ${movedTo && movedTo.source}, on the server ${movedOnServer.source})`);
+  await page.check('input[name=mode][value=point]');
 
   // Compute; wait for the preview.
   await page.click('#compute');
@@ -98,11 +111,28 @@ try {
   await page.waitForFunction(() => document.getElementById('message').textContent.startsWith('base domain'), null, { timeout: 10000 });
   if (args.screenshot) await page.screenshot({ path: args.screenshot });
 
-  // Downloads: the .glb passes the validator, the metamesh passes `meshmorph verify`.
+  await page.check('#paths-on-base');
+  const onBase = await page.evaluate(() => window.meshmorph.base && window.meshmorph.base.target_paths_on_base.length === window.meshmorph.base.target_paths.length);
+  check(onBase, 'the source base edges can be drawn on the target\'s own base domain');
+  await page.uncheck('#paths-on-base');
+  await page.check('#wireframe');
+  check(await page.evaluate(() => window.meshmorph.inspect.wireframe()), 'the metamesh wireframe toggles on');
+  await page.uncheck('#wireframe');
+
+  // Downloads, clicked as a user does: the .glb passes the validator, the metamesh passes
+  // `meshmorph verify`, the frames are a tar of OBJ files, the saved features are the server's.
   const glb = path.join(args.out, 'editor.glb'), ply = path.join(args.out, 'editor-metamesh.ply'), feat = path.join(args.out, 'editor-features.json');
-  fs.writeFileSync(glb, Buffer.from(await (await fetch(url + (await page.getAttribute('#dl-glb', 'href')).slice(1))).arrayBuffer()));
-  fs.writeFileSync(ply, Buffer.from(await (await fetch(url + (await page.getAttribute('#dl-ply', 'href')).slice(1))).arrayBuffer()));
-  fs.writeFileSync(feat, JSON.stringify(onServer.features));
+  const frames = path.join(args.out, 'editor-frames.tar');
+  await download(page, '#dl-glb', glb);
+  await download(page, '#dl-ply', ply);
+  await download(page, '#save-features', feat);
+  await download(page, '#dl-frames', frames);
+  const saved = JSON.parse(fs.readFileSync(feat, 'utf8'));
+  const serverFeatures = (await (await fetch(`${url}api/features`)).json()).features;
+  check(JSON.stringify(saved.points) === JSON.stringify(serverFeatures.points) && saved.points.length === fileFeatures.points.length + 1,
+    `Save writes the ${saved.points.length} feature points the server has`);
+  const tar = tarEntries(fs.readFileSync(frames));
+  check(tar.length === 30 && tar.every((e) => e.name.endsWith('.obj') && e.size > 0), `the frames download is a tar of 30 OBJ frames (${tar.length})`);
   let valid = false;
   try { execFileSync('node', [args.validator, glb], { stdio: 'pipe' }); valid = true; } catch (e) { console.log(String(e.stdout)); }
   check(valid, 'the downloaded .glb has no glTF validator errors or warnings');
@@ -142,6 +172,12 @@ try {
     check(pinned.job.state === 'done' && pinned.kind === 'map', `the map was recomputed with the pin (${pinned.job.state} ${pinned.job.error})`);
     const resolve = await page.evaluate(() => window.meshmorph.result.report.correspondence.resolve);
     check(resolve === 'local', `a small drag re-solves the pinned vertex's star only (resolve: ${resolve})`);
+    // Save now writes the dragged pin as a file pin: its base vertex's source vertex and the point.
+    const withPin = path.join(args.out, 'editor-features-pinned.json');
+    await download(page, '#save-features', withPin);
+    const filePins = JSON.parse(fs.readFileSync(withPin, 'utf8')).pins || [];
+    const pinSource = await page.evaluate((i) => window.meshmorph.base.source_base.vertex_ids[i], dot.i);
+    check(filePins.length === 1 && filePins[0].source === pinSource && filePins[0].target_xyz.length === 3, `Save writes the dragged pin (${JSON.stringify(filePins)})`);
   }
 
   // A feature line: two clicks on each side (the path follows mesh edges), Finish after each side; then delete it.
@@ -190,6 +226,45 @@ try {
   await page.waitForFunction(() => window.meshmorph.morph.time >= 1, null, { timeout: 20000 });
   check(await page.textContent('#play') === 'Play', 'Play runs the animation to its end and stops');
 
+  // Cameras: linked, an orbit of one view turns the other; unlinked, it does not.
+  const drag = async (side) => {
+    const b = await page.locator(`#view-${side} canvas`).boundingBox();
+    await page.mouse.move(b.x + b.width / 2, b.y + b.height / 2);
+    await page.mouse.down();
+    await page.mouse.move(b.x + b.width / 2 + 60, b.y + b.height / 2, { steps: 4 });
+    await page.mouse.up();
+  };
+  await page.check('input[name=mode][value=view]');
+  const cam = () => page.evaluate(() => ({ s: window.meshmorph.inspect.camera('source'), t: window.meshmorph.inspect.camera('target') }));
+  const moved = (a, b) => a.some((x, i) => Math.abs(x - b[i]) > 1e-6);
+  let c0 = await cam();
+  await drag('source');
+  let c1 = await cam();
+  check(moved(c0.s, c1.s) && moved(c0.t, c1.t), 'linked cameras: orbiting the source turns the target too');
+  await page.uncheck('#link-cameras');
+  c0 = await cam();
+  await drag('source');
+  c1 = await cam();
+  check(moved(c0.s, c1.s) && !moved(c0.t, c1.t), 'independent cameras: orbiting the source leaves the target');
+  await page.check('#link-cameras');
+
+  // Cancel: a compute stopped at once ends "cancelled", and the server takes the next request.
+  // (A larger source, armadillo, makes a job of seconds: a page and a server on two cores cannot
+  // promise to cancel a 0.3 s one in time. Cancel is clicked the moment it is enabled.)
+  await page.setInputFiles('#upload-source', path.join(path.dirname(args.source), 'armadillo.off'));
+  await page.waitForFunction(() => window.meshmorph.server && window.meshmorph.server.source && window.meshmorph.server.source.name === 'armadillo.off' &&
+    window.meshmorph.server.morphable.ok, null, { timeout: 30000 });
+  await page.evaluate(() => {
+    const cancel = document.getElementById('cancel');
+    new MutationObserver((_, obs) => { if (!cancel.disabled) { obs.disconnect(); cancel.click(); } }).observe(cancel, { attributes: true });
+  });
+  const lastJob = await page.evaluate(() => window.meshmorph.job.id);
+  await page.click('#compute');
+  await page.waitForFunction((id) => window.meshmorph.job && window.meshmorph.job.id > id && window.meshmorph.job.state !== 'running', lastJob, { timeout: 60000 });
+  const cancelled = await page.evaluate(() => window.meshmorph.job.state);
+  check(cancelled === 'cancelled', `Cancel stops the compute (${cancelled})`);
+  check((await fetch(`${url}api/state`)).ok, 'the server answers after a cancel');
+
   check(pageErrors.length === 0, `no errors in the page (${pageErrors.join(' | ')})`);
 } finally {
   await browser.close();
@@ -199,6 +274,26 @@ const code = await new Promise((resolve) => server.on('exit', (c, sig) => resolv
 check(code === 0, `meshmorph serve stopped cleanly on SIGINT (${code})`);
 if (failures) console.log(serverLog);
 process.exit(failures ? 1 : 0);
+
+// Clicks a download link or button and saves what the browser downloads.
+async function download(page, selector, file) {
+  const [dl] = await Promise.all([page.waitForEvent('download', { timeout: 60000 }), page.click(selector)]);
+  await dl.saveAs(file);
+}
+
+// The entries (name, size) of a ustar archive.
+function tarEntries(buf) {
+  const out = [];
+  for (let at = 0; at + 512 <= buf.length;) {
+    const name = buf.toString('utf8', at, at + 100).replace(/\0.*$/s, '');
+    if (!name) break;
+    if (buf.toString('utf8', at + 257, at + 262) !== 'ustar') break;
+    const size = parseInt(buf.toString('utf8', at + 124, at + 136).replace(/\0.*$/s, '').trim(), 8);
+    out.push({ name, size });
+    at += 512 + Math.ceil(size / 512) * 512;
+  }
+  return out;
+}
 
 // A point on a view's canvas, as a share of its size.
 async function canvasPoint(page, view, fx, fy) {
