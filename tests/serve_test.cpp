@@ -479,10 +479,23 @@ TEST(Serve, CancelAConflictAndConcurrentRequestsLeaveAWorkingServer) {
   EXPECT_LT(seconds, 10.0) << "a cancel takes effect within a stage (a few tenths of a second here; sanitizer builds are slower)";
   EXPECT_TRUE(j["result"].is_null());
   EXPECT_EQ(s.get("/api/features")["features"]["points"].size(), 1u);
-  // The server still works: a new job can start (and be cancelled again).
+  // The server still works: a new job can start (and be cancelled again). An upload while it runs
+  // replaces the target for the next job (the running one keeps its own copy of the inputs).
   s.send("POST", "/api/morph", "{}", 202);
+  const std::string cow = slurp(test::data_mesh("cow.off"));
+  std::thread uploader([&] {
+    httplib::Client c("127.0.0.1", s.port());
+    const auto r = c.Put("/api/mesh/target?name=cow.off", cow, "application/octet-stream");
+    if (!r || r->status != 200) ++failures;
+  });
+  for (int i = 0; i < 10; ++i) s.get("/api/state");
+  uploader.join();
+  EXPECT_EQ(failures, 0);
+  EXPECT_EQ(s.get("/api/state")["target"]["name"], "cow.off");
   s.send("POST", "/api/job/cancel", "", 200);
-  EXPECT_EQ(s.wait_for_job(30)["job"]["state"], "cancelled");
+  const json last = s.wait_for_job(30);
+  EXPECT_EQ(last["job"]["state"], "cancelled");
+  EXPECT_TRUE(last["result"].is_null());
 }
 
 TEST(Serve, BadCommandLineInputIsAnInputError) {
