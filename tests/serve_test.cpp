@@ -295,6 +295,7 @@ TEST(Serve, MorphJobResultsCertifyAndDownload) {
   EXPECT_EQ(base["target_paths"].size(), base["source_base"]["faces"].size() / 2);  // E = 3F/2 on a closed surface
   // The same paths on the target's own base domain (Fig. 9, right), point for point; no fold.
   ASSERT_EQ(base["target_paths_on_base"].size(), base["target_paths"].size());
+  ASSERT_EQ(base["target_images_on_base"].size(), base["target_images"].size());
   for (std::size_t e = 0; e < base["target_paths"].size(); ++e) ASSERT_EQ(base["target_paths_on_base"][e].size(), base["target_paths"][e].size());
   {
     // Each point lies on a triangle of the target's base domain (in its plane, inside it).

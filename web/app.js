@@ -12,6 +12,7 @@ const state = {
   features: { points: [], lines: [] },
   pending: { source: null, target: null },        // point mode: the half of a pair picked so far
   pendingLine: { source: [], target: [], done: { source: false, target: false } },
+  redraw: null,                       // move mode, a line selected: { index, side, path } drawn again
   selected: null,                     // { kind: 'points'|'lines', index }
   paint: new Map(),                   // source file vertex id -> weight in (0, 1]
   job: null,
@@ -320,7 +321,7 @@ function drawFeatures() {
     });
     const pend = state.pending[side];
     if (pend !== null) marker(view, vertexPosition(side, pend), 0xffa000, 0.01);
-    const pl = state.pendingLine[side];
+    const pl = state.redraw && state.redraw.side === side ? state.redraw.path : state.pendingLine[side];
     if (pl.length) {
       const pts = pl.map((id) => vertexPosition(side, id));
       polyline(view, pts, 0xffa000);
@@ -333,7 +334,8 @@ function drawFeatures() {
     p.source !== null ? `point: source ${p.source} picked; click its partner on the target` :
     p.target !== null ? `point: target ${p.target} picked; click its partner on the source` :
     pl.source.length || pl.target.length ? `line: source ${pl.source.length} vertices${pl.done.source ? ' (done)' : ''}, target ${pl.target.length}${pl.done.target ? ' (done)' : ''}` : '';
-  $('finish-line').disabled = !(mode() === 'line' && (pl.source.length >= 2 && !pl.done.source || pl.target.length >= 2 && !pl.done.target));
+  $('finish-line').disabled = !(mode() === 'line' && (pl.source.length >= 2 && !pl.done.source || pl.target.length >= 2 && !pl.done.target) ||
+    mode() === 'move' && state.redraw && state.redraw.path.length >= 2);
 }
 
 function drawFeatureList() {
@@ -402,13 +404,35 @@ async function onPick(side, hit) {
     }
     drawFeatures();
   } else if (m === 'move') {
-    if (!state.selected || state.selected.kind !== 'points') { say('select a feature point in the list first'); return; }
-    state.features.points[state.selected.index][side] = id;
-    await saveFeatures();
+    if (!state.selected) { say('select a feature in the list first'); return; }
+    if (state.selected.kind === 'points') {
+      state.features.points[state.selected.index][side] = id;
+      await saveFeatures();
+      return;
+    }
+    // A line: its side is drawn again by clicks (the path follows mesh edges); Finish replaces it.
+    const r = state.redraw && state.redraw.index === state.selected.index && state.redraw.side === side ? state.redraw : (state.redraw = { index: state.selected.index, side, path: [] });
+    if (!r.path.length) r.path.push(id);
+    else if (r.path[r.path.length - 1] !== id) {
+      try {
+        const q = await api('POST', '/api/path', { side, from: r.path[r.path.length - 1], to: id });
+        r.path.push(...q.path.slice(1));
+      } catch (e) { say(e.message, true); }
+    }
+    say(`redrawing the ${side} side of ${state.features.lines[r.index].name || featureName('lines', r.index)}: ${r.path.length} vertices; Finish replaces it`);
+    drawFeatures();
   }
 }
 
 async function finishLineSide() {
+  const r = state.redraw;
+  if (mode() === 'move' && r) {
+    state.redraw = null;
+    if (r.path.length < 2) { say('a line needs two vertices or more'); return; }
+    state.features.lines[r.index][r.side] = r.path;
+    await saveFeatures();
+    return;
+  }
   const pl = state.pendingLine;
   for (const side of sides) if (pl[side].length >= 2 && !pl.done[side]) { pl.done[side] = true; break; }
   if (pl.done.source && pl.done.target) {
@@ -558,6 +582,7 @@ document.querySelectorAll('input[name=mode]').forEach((r) => r.addEventListener(
   views.source.controls.enabled = mode() !== 'paint';
   if (mode() === 'pin' && (await ensureMap())) {
     $('show-base').checked = true;
+    $('paths-on-base').checked = false;  // pins are dropped on the target mesh: show it
     await showBase();
   }
   state.pending = { source: null, target: null };
@@ -613,10 +638,11 @@ $('save-features').addEventListener('click', () => {
 $('clear-paint').addEventListener('click', () => { state.paint.clear(); paintColors(); });
 $('clear-pins').addEventListener('click', () => setPins([]));
 window.addEventListener('keydown', (e) => {
-  if (e.key === 'Enter' && mode() === 'line') finishLineSide();
+  if (e.key === 'Enter' && (mode() === 'line' || mode() === 'move')) finishLineSide();
   if (e.key === 'Escape') {
     state.pending = { source: null, target: null };
     state.pendingLine = { source: [], target: [], done: { source: false, target: false } };
+    state.redraw = null;
     drawFeatures();
   }
 });
@@ -794,7 +820,7 @@ async function showBase() {
     colors.push(...c);
   });
   const dg = new THREE.BufferGeometry();
-  dg.setAttribute('position', new THREE.Float32BufferAttribute(b.target_images, 3));
+  dg.setAttribute('position', new THREE.Float32BufferAttribute(onBase ? b.target_images_on_base : b.target_images, 3));
   dg.setAttribute('color', new THREE.Float32BufferAttribute(colors, 3));
   const dots = new THREE.Points(dg, new THREE.PointsMaterial({ size: 7, sizeAttenuation: false, vertexColors: true, depthTest: false }));
   dots.renderOrder = 3;

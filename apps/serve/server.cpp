@@ -630,20 +630,27 @@ struct Server::Impl {
     // each path vertex on its flat base triangle: the paper's Fig. 9, right).
     const std::vector<SurfacePoint> at = refined_vertex_points(c.target);
     const Mesh& tm = t.loaded.mesh;
-    json paths = json::array(), on_base = json::array();
+    auto on_target_base = [&](std::uint32_t r) {
+      const BasePoint bp = tb.index->to_base(at[r]);
+      const auto& bf = tb.param.base.faces[bp.face];
+      return bp.bary.x * tm.positions[tb.param.base.vertex[bf[0]]] + bp.bary.y * tm.positions[tb.param.base.vertex[bf[1]]] +
+             bp.bary.z * tm.positions[tb.param.base.vertex[bf[2]]];
+    };
+    json paths = json::array(), on_base = json::array(), images_on_base = json::array();
     for (const auto& path : c.target.paths) {
       json line = json::array(), base_line = json::array();
       for (std::uint32_t r : path) {
         const Vec3 p = c.target.position[r];
         line.insert(line.end(), {p.x, p.y, p.z});
-        const BasePoint bp = tb.index->to_base(at[r]);
-        const auto& bf = tb.param.base.faces[bp.face];
-        const Vec3 q = bp.bary.x * tm.positions[tb.param.base.vertex[bf[0]]] + bp.bary.y * tm.positions[tb.param.base.vertex[bf[1]]] +
-                       bp.bary.z * tm.positions[tb.param.base.vertex[bf[2]]];
+        const Vec3 q = on_target_base(r);
         base_line.insert(base_line.end(), {q.x, q.y, q.z});
       }
       paths.push_back(std::move(line));
       on_base.push_back(std::move(base_line));
+    }
+    for (std::uint32_t r : c.target.base_image) {
+      const Vec3 q = on_target_base(r);
+      images_on_base.insert(images_on_base.end(), {q.x, q.y, q.z});
     }
     // Where the map folds: the regions with a non-positive refined triangle, the paths around them
     // and those triangles (on the target).
@@ -679,6 +686,7 @@ struct Server::Impl {
             {"target_image_points", image_points},
             {"target_paths", paths},
             {"target_paths_on_base", on_base},
+            {"target_images_on_base", images_on_base},
             {"flipped", c.stats.flipped},
             {"flipped_regions", folded},
             {"flipped_paths", flipped_paths},

@@ -114,6 +114,10 @@ try {
   await page.check('#paths-on-base');
   const onBase = await page.evaluate(() => window.meshmorph.base && window.meshmorph.base.target_paths_on_base.length === window.meshmorph.base.target_paths.length);
   check(onBase, 'the source base edges can be drawn on the target\'s own base domain');
+  if (args.screenshot) {
+    await page.waitForFunction(() => document.getElementById('message').textContent.startsWith('base domain'), null, { timeout: 10000 });
+    await page.screenshot({ path: args.screenshot.replace(/\.png$/, '-target-base.png') });
+  }
   await page.uncheck('#paths-on-base');
   await page.check('#wireframe');
   check(await page.evaluate(() => window.meshmorph.inspect.wireframe()), 'the metamesh wireframe toggles on');
@@ -196,6 +200,18 @@ try {
   check(line.source.length >= 2 && line.target.length >= 2, `a feature line was drawn (${line.source.length} and ${line.target.length} vertices)`);
   const withLine = await (await fetch(`${url}api/features`)).json();
   check(withLine.features.lines.length === 1, 'the server has the line');
+  // Move the line's target side: select it, mode move, draw that side again, Finish.
+  await page.locator('#feature-list li').last().locator('input').focus();
+  await page.check('input[name=mode][value=move]');
+  await page.click('#view-target canvas', { position: await canvasPoint(page, 'target', 0.45, 0.55) });
+  await page.click('#view-target canvas', { position: await canvasPoint(page, 'target', 0.55, 0.56) });
+  await page.waitForFunction(() => window.meshmorph.redraw && window.meshmorph.redraw.path.length >= 2, null, { timeout: 10000 });
+  const redrawn = await page.evaluate(() => window.meshmorph.redraw.path.slice());
+  await page.click('#finish-line');
+  await page.waitForFunction((p) => JSON.stringify(window.meshmorph.features.lines[0].target) === JSON.stringify(p), redrawn, { timeout: 10000 });
+  const movedLine = (await (await fetch(`${url}api/features`)).json()).features.lines[0];
+  check(JSON.stringify(movedLine.target) === JSON.stringify(redrawn) && JSON.stringify(movedLine.source) === JSON.stringify(line.source),
+    `redrawing the selected line's target side replaces it on the server (${line.target.length} -> ${movedLine.target.length} vertices), its source side kept`);
   await page.locator('#feature-list li').last().locator('button').click();
   await page.waitForFunction(() => window.meshmorph.features.lines.length === 0, null, { timeout: 10000 });
   check((await (await fetch(`${url}api/features`)).json()).features.lines.length === 0, 'deleting the line in the list deletes it on the server');
