@@ -107,11 +107,12 @@ TEST(Correspond, Genus1KnotAgainstItsRemeshMeetsTheAccuracyTargets) {
 
 // A thin part (the cow's tail): the nearest target point to the source's tail is often on the far
 // side of the target's; images and guides that took it wound the paths around the tail and mapped
-// the rump 10-28% of the diagonal away (mean 1.65%, p95 9.0%). Facing points: 0.65% / 1.92%.
-TEST(Correspond, ThinPartsMapOntoTheirOwnSide) {
+// the rump 10-28% of the diagonal away (mean 1.65%, p95 9.0%). Facing points: 0.65% / 1.92%; with
+// per-vertex untangling and path parameters from the guides, 0.42% / 1.45%: the targets.
+TEST(Correspond, ThinPartsMapOntoTheirOwnSideAndTheCowMeetsTheAccuracyTargets) {
   const Accuracy a = against_remesh("cow.off");
-  EXPECT_LE(a.mean, 0.008);
-  EXPECT_LE(a.p95, 0.025);
+  EXPECT_LE(a.mean, 0.005);
+  EXPECT_LE(a.p95, 0.015);
 }
 
 // §3.2's relaxation must not drag a correct correspondence away from the truth: a similarity is
@@ -215,7 +216,17 @@ TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {
   EXPECT_GT(total, 0u);
   EXPECT_EQ(off, 0u);
   const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
-  EXPECT_LE(a.mean, 0.01);
+  EXPECT_LE(a.mean, 0.005);  // measured 0.41% (p95 1.82%)
+  EXPECT_LE(a.p95, 0.02);
+  // Along the boundary the remesh keeps the curve, so the boundary vertices map close to
+  // themselves: the boundary paths take their parameters from Π_s, not from arc length (2.15%
+  // mean error before, 0.23% now).
+  const auto bb = s.bounding_box();
+  double sum = 0;
+  std::size_t n = 0;
+  for (Vertex v : s.topology.vertices())
+    if (s.topology.is_boundary(v)) sum += norm(surface_position(t, c.map[v.idx]) - s.positions[v.idx]) / bb.diagonal(), ++n;
+  EXPECT_LE(sum / double(n), 0.005);
 }
 
 TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
@@ -241,9 +252,9 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
   expect_valid(s, t, m);
   EXPECT_EQ(m.stats.alignment, "procrustes+icp");
   EXPECT_NEAR(m.alignment.scale, 1.5, 0.03);  // the feature targets are the nearest remesh vertices, not exact
-  // Relative to the source's diagonal (the target's is 1.5 times it): measured 1.72% (2.8% before
-  // facing closest points); the tail's paths still detour (docs/correspond.md).
-  EXPECT_LE(accuracy(s, t, m, motion).mean, 0.021);
+  // Relative to the source's diagonal (the target's is 1.5 times it): measured 1.01% (2.8% before
+  // facing closest points, untangling and guide parameters); the tail's paths still detour.
+  EXPECT_LE(accuracy(s, t, m, motion).mean, 0.013);
   for (std::size_t i = 0; i < f.source.points.size(); ++i)
     EXPECT_LT(norm(surface_position(t, m.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 1e-12);
 }

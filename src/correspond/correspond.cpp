@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <cstdlib>
 #include <cmath>
 #include <numeric>
 #include <optional>
@@ -181,7 +182,7 @@ class Builder {
   void record_path(std::uint32_t e, std::vector<std::uint32_t> path);
   bool trace_or_refine(std::uint32_t e);
   void trace_all();
-  std::vector<std::vector<double>> edge_parameters() const;
+  std::vector<double> edge_parameter(std::uint32_t e) const;
   std::vector<std::uint32_t> assign_regions() const;
   void embed();
   void embed_regions(const std::vector<std::vector<std::uint32_t>>& faces_of, const std::vector<char>* only);
@@ -232,6 +233,8 @@ class Builder {
   std::vector<char> fixed_;            // per base vertex: placed by a feature, a chain or a features-file pin
   std::vector<char> guided_;           // per region: embedded toward the closest-point guide
   std::vector<std::uint32_t> region_;  // per refined face: its region (after embedding, or as the reused result left it)
+  std::vector<std::vector<double>> edge_t_;  // per base edge: edge_parameter() of its path
+  std::vector<std::vector<double>> forced_t_;  // per base edge along a chain: its path's parameters from Π_s (else empty)
   // Dijkstra scratch
   std::vector<double> dist_;
   std::vector<std::uint32_t> prev_, stamp_;
@@ -377,9 +380,11 @@ void Builder::place_chain(const Chain& c) {
   // Inserted refined vertices per target segment, by segment parameter.
   std::vector<std::vector<std::pair<double, std::uint32_t>>> on(nseg);
   std::vector<std::pair<std::uint32_t, std::pair<std::size_t, double>>> placed;  // base vertex, (segment, u)
+  std::vector<std::size_t> placed_source;  // its index in c.source
   for (std::size_t i = 0; i < c.source.size(); ++i) {
     const std::int32_t b = out_.source_param.base_vertex_of[c.source[i]];
     if (b < 0) continue;
+    placed_source.push_back(i);
     double tarc = map_arc(c, as[i], ls, lt);
     if (!c.closed && i == 0) tarc = 0;
     if (!c.closed && i + 1 == c.source.size()) tarc = lt;
@@ -436,6 +441,63 @@ void Builder::place_chain(const Chain& c) {
       path.push_back(seq[i]);
       if (i == i1 && path.size() > 1) break;
       if (path.size() > seq.size() + 1) throw InvariantError("chain \"" + c.name + "\": path does not close");
+    }
+    // Each path vertex's parameter along the base edge: its target arc, carried back to the source
+    // loop (linearly between the two base vertices' arcs) and read off Π_s there, so that a source
+    // vertex at parameter u lands where the source's u is on the target (arc length would not:
+    // MAPS' flattenings space a boundary edge's vertices otherwise).
+    {
+      const std::size_t n = c.source.size();
+      auto target_arc = [&](std::size_t i) { const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(pos[i]), nseg - 1); return at[k] + (pos[i] - double(k)) * (at[k + 1] - at[k]); };
+      const double t0 = target_arc(i0);
+      double t1 = target_arc(i1);
+      if (t1 <= t0) t1 += lt;
+      const std::size_t s0 = placed_source[j], s1 = placed_source[(j + 1) % np];
+      const double a0 = as[s0];
+      double a1 = as[s1];
+      if (a1 <= a0) a1 += ls;
+      // Π_s parameter of a source vertex along base edge b0 -> b1 (none when it is not on it).
+      const auto& base = out_.source_param.base;
+      auto along = [&](std::uint32_t v) -> double {
+        if (out_.source_param.base_vertex_of[v] == std::int32_t(b0)) return 0.0;
+        if (out_.source_param.base_vertex_of[v] == std::int32_t(b1)) return 1.0;
+        const BasePoint& bp = out_.source_param.point[v];
+        double w0 = -1, w1 = -1;
+        for (int k = 0; k < 3; ++k) {
+          if (base.faces[bp.face][k] == b0) w0 = bp.bary[k];
+          if (base.faces[bp.face][k] == b1) w1 = bp.bary[k];
+        }
+        return w0 >= 0 && w1 >= 0 && w0 + w1 > 0 ? w1 / (w0 + w1) : -1.0;
+      };
+      std::vector<double> param(path.size());
+      bool ok = true;
+      double run = 0;
+      std::size_t m = 0;  // source polyline step: c.source[(s0 + m) % n] .. [(s0 + m + 1) % n]
+      auto src_arc = [&](std::size_t mm) { double x = as[(s0 + mm) % n] + ((s0 + mm) % n < s0 ? ls : 0.0); if (mm > 0 && (s0 + mm) % n == s0) x += ls; return x; };
+      for (std::size_t q = 0; q < path.size() && ok; ++q) {
+        const std::size_t i = (i0 + q) % seq.size();
+        double t = target_arc(i);
+        if (t < t0) t += lt;
+        const double f = t1 > t0 ? std::clamp((t - t0) / (t1 - t0), 0.0, 1.0) : 0.0;
+        const double sa = a0 + f * (a1 - a0);
+        while (m + 1 < n && src_arc(m + 1) < sa) ++m;
+        const double x0 = src_arc(m), x1 = src_arc(m + 1);
+        const double u = x1 > x0 ? std::clamp((sa - x0) / (x1 - x0), 0.0, 1.0) : 0.0;
+        const double p0 = along(c.source[(s0 + m) % n]), p1 = along(c.source[(s0 + m + 1) % n]);
+        if (p0 < 0 || p1 < 0) ok = false;
+        run = std::max(run, (1 - u) * p0 + u * p1);
+        param[q] = run;
+      }
+      if (ok) {
+        std::vector<double> arc(path.size(), 0.0);
+        for (std::size_t q = 1; q < path.size(); ++q) arc[q] = arc[q - 1] + norm(r_->position(path[q]) - r_->position(path[q - 1]));
+        for (std::size_t q = 0; q < path.size(); ++q) param[q] = 0.9 * param[q] + 0.1 * (arc.back() > 0 ? arc[q] / arc.back() : 0.0);
+        if (g_.edges[e][0] != b0) {
+          std::reverse(param.begin(), param.end());
+          for (double& x : param) x = 1 - x;
+        }
+        forced_t_[e] = std::move(param);
+      }
     }
     if (g_.edges[e][0] != b0) std::reverse(path.begin(), path.end());
     record_path(e, std::move(path));
@@ -995,16 +1057,45 @@ void Builder::trace_all() {
   out_.stats.seconds_trace = seconds_since(t0);
 }
 
-// Per base edge, the canonical parameter of each path vertex (arc length from edges[e][0], as a
-// multiple of 2^-53 so that 1 - t is exact): 0 at the first, 1 at the last.
-std::vector<std::vector<double>> Builder::edge_parameters() const {
-  std::vector<std::vector<double>> t(paths_.size());
-  for (std::size_t e = 0; e < paths_.size(); ++e) {
-    const auto& p = paths_[e];
-    std::vector<double> s(p.size(), 0);
-    for (std::size_t i = 1; i < p.size(); ++i) s[i] = s[i - 1] + norm(r_->position(p[i]) - r_->position(p[i - 1]));
-    t[e].resize(p.size());
-    for (std::size_t i = 0; i < p.size(); ++i) t[e][i] = i + 1 == p.size() ? 1.0 : quantize_edge_parameter(s.back() > 0 ? s[i] / s.back() : 0);
+// The canonical parameter of each vertex of e's path along the base edge (from edges[e][0]; a
+// multiple of 2^-53 so that 1 - t is exact): 0 at the first, 1 at the last. Where the path has a
+// guide — Π_s⁻¹ of the straight base edge, sampled at even parameters and carried onto the target —
+// a path vertex takes mostly the parameter of its nearest guide point (9/10; the rest its arc
+// length, which keeps the parameters strictly increasing): a source point at parameter u of the
+// base edge then maps to where the guide says u is, not to the same share of the path's length
+// (on cow <-> remesh 0.59% -> 0.42% mean error). Forced paths (feature lines, boundaries) by arc length.
+std::vector<double> Builder::edge_parameter(std::uint32_t e) const {
+  const auto& p = paths_[e];
+  if (e < forced_t_.size() && forced_t_[e].size() == p.size()) {
+    std::vector<double> t(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) t[i] = i + 1 == p.size() ? 1.0 : i == 0 ? 0.0 : quantize_edge_parameter(forced_t_[e][i]);
+    return t;
+  }
+  std::vector<double> s(p.size(), 0);
+  for (std::size_t i = 1; i < p.size(); ++i) s[i] = s[i - 1] + norm(r_->position(p[i]) - r_->position(p[i - 1]));
+  const std::vector<Vec3>* guide = e < guide_.size() && guide_[e].size() >= 2 ? &guide_[e] : nullptr;
+  std::vector<double> g(p.size(), 0.0);
+  if (guide) {
+    const double n = double(guide->size() - 1);
+    double run = 0;  // (non-decreasing along the path)
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec3 x = r_->position(p[i]);
+      double best = 1e300, u = 0;
+      for (std::size_t k = 0; k + 1 < guide->size(); ++k) {
+        const Vec3 a = (*guide)[k], d = (*guide)[k + 1] - (*guide)[k];
+        const double l2 = squared_norm(d);
+        const double f = l2 > 0 ? std::clamp(dot(x - a, d) / l2, 0.0, 1.0) : 0;
+        const double dist = squared_norm(a + f * d - x);
+        if (dist < best) best = dist, u = (double(k) + f) / n;
+      }
+      run = std::max(run, u);
+      g[i] = run;
+    }
+  }
+  std::vector<double> t(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double arc = s.back() > 0 ? s[i] / s.back() : 0;
+    t[i] = i + 1 == p.size() ? 1.0 : i == 0 ? 0.0 : quantize_edge_parameter(guide ? 0.9 * g[i] + 0.1 * arc : arc);
   }
   return t;
 }
@@ -1049,6 +1140,8 @@ void Builder::embed() {
   const auto t0 = std::chrono::steady_clock::now();
   stage("embed");
   region_ = assign_regions();
+  edge_t_.resize(paths_.size());
+  for (std::uint32_t e = 0; e < paths_.size(); ++e) edge_t_[e] = edge_parameter(e);
   std::vector<std::vector<std::uint32_t>> faces_of(out_.source_param.base.faces.size());
   for (std::uint32_t f = 0; f < region_.size(); ++f) faces_of[region_[f]].push_back(f);
   out_.target.layout.assign(r_->n_faces(), {});
@@ -1080,7 +1173,7 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
   std::vector<Vec2> xy(nv);
   std::vector<char> on_boundary(nv, 0);
   std::vector<std::uint32_t> ring;
-  const auto edge_t = edge_parameters();
+  const auto& edge_t = edge_t_;
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
     if (only && !(*only)[f]) continue;
     const auto& bf = base.faces[f];
@@ -1368,6 +1461,7 @@ void Builder::full_solve() {
   first_steps_.assign(nb, {});
   paths_.assign(g_.edges.size(), {});
   traced_.assign(g_.edges.size(), 0);
+  forced_t_.assign(g_.edges.size(), {});
   blocked_.assign(r_->n_vertices(), 0);
   near_.clear();
   path_edges_.clear();
@@ -1424,6 +1518,7 @@ void Builder::save_state() {
   st->first_steps = std::move(first_steps_);
   st->fixed = std::move(fixed_);
   st->guided = std::move(guided_);
+  st->edge_t = std::move(edge_t_);
   out_.state = std::move(st);
 }
 
@@ -1476,6 +1571,7 @@ bool Builder::resolve_locally() {
   first_steps_ = reused_->first_steps;
   fixed_ = reused_->fixed;
   guided_ = reused_->guided;
+  edge_t_ = reused_->edge_t;  // (the regions kept were laid out with these)
   g_ = base_graph(out_.source_param.base);
   image_ = old.target.base_image;
   paths_ = old.target.paths;
@@ -1579,6 +1675,7 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
   for (std::uint32_t e : spokes) build_guide(e);
   for (std::size_t i : order)
     if (!trace_or_refine(spokes[i])) return false;
+  for (std::uint32_t e : spokes) edge_t_[e] = edge_parameter(e);
   return true;
 }
 

@@ -43,6 +43,7 @@ struct CorrespondState {
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> first_steps;
   std::vector<char> fixed;   // per base vertex: placed by a feature, a chain or a features-file pin (not an editor pin)
   std::vector<char> guided;  // per region: embedded toward the closest-point guide
+  std::vector<std::vector<double>> edge_t;  // per base edge: its path vertices' parameters along it
 };
 
 }  // namespace meshmorph::detail
