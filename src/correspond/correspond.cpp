@@ -5,8 +5,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
-#include <cstdlib>
 #include <cmath>
 #include <numeric>
 #include <optional>
@@ -727,19 +725,6 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
       if (free[b]) fit_from.push_back(y[b]), fit_to.push_back(y[b]), fit_w.push_back(0.05 / double(n_free));
     const detail::SphereMobius t = detail::fit_mobius(fit_from, fit_to, fit_w);
     for (std::uint32_t b = 0; b < nb; ++b) y[b] = free[b] ? t(y[b]) : goal[b];
-    if (const char* it = std::getenv("MM_SPHRELAX")) {
-      const int n = std::atoi(it);
-      std::vector<Vec3> next = y;
-      for (int k = 0; k < n; ++k) {
-        for (std::uint32_t b = 0; b < nb; ++b) {
-          if (!free[b]) continue;
-          Vec3 m;
-          for (std::uint32_t j : g_.rotation[b]) m += y[j];
-          if (norm(m) > 1e-12) next[b] = normalized(m);
-        }
-        y = next;
-      }
-    }
   }
   for (std::uint32_t b = 0; b < nb; ++b)
     if (free[b]) at[b] = from_sphere(y[b]), x[b] = surface_position(t_, at[b]);
