@@ -1258,7 +1258,11 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
         const auto& pb = r_->parent_bary(g)[k];
         const auto pc = t_.topology.face_vertices(Face(r_->parent(g)));
         const Vec3 n = pb.x * target_normal_[pc[0].idx] + pb.y * target_normal_[pc[1].idx] + pb.z * target_normal_[pc[2].idx];
-        const SurfacePoint sp = source_closest_->closest_facing(detail::apply_inverse(out_.alignment, r_->position(inner[i])), to_source_normal(n));
+        SurfacePoint sp = source_closest_->closest_facing(detail::apply_inverse(out_.alignment, r_->position(inner[i])), to_source_normal(n));
+        // A nearest point is often on a source edge or vertex (outside a convex crease every target
+        // vertex projects onto the crease): goals exactly on a source edge make target edges run
+        // along it and the metamesh grow faces of zero source area. A thousandth inside the face.
+        if (min_weight(sp.bary) < 1e-3) sp.bary = 0.999 * sp.bary + Vec3{1e-3 / 3, 1e-3 / 3, 1e-3 / 3};
         const BasePoint bp = source_index_->to_base(sp);
         if (bp.face != f) continue;
         goal[i] = {bp.bary.y, bp.bary.z};
