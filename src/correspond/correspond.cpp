@@ -28,6 +28,23 @@ namespace {
 using detail::RefinedMesh;
 constexpr std::uint32_t none = RefinedMesh::none;
 
+// The point of a polyline nearest to x: its squared distance, and where it is (k + f: a share f
+// of the way along segment k).
+struct PolylinePoint {
+  double d2 = 1e300, at = 0;
+};
+PolylinePoint nearest_on_polyline(const std::vector<Vec3>& line, Vec3 x) {
+  PolylinePoint out;
+  for (std::size_t k = 0; k + 1 < line.size(); ++k) {
+    const Vec3 a = line[k], d = line[k + 1] - a;
+    const double l2 = squared_norm(d);
+    const double f = l2 > 0 ? std::clamp(dot(x - a, d) / l2, 0.0, 1.0) : 0;
+    const double dist = squared_norm(a + f * d - x);
+    if (dist < out.d2) out.d2 = dist, out.at = double(k) + f;
+  }
+  return out;
+}
+
 // Area-weighted vertex normals (not normalized).
 std::vector<Vec3> vertex_normals(const Mesh& m) {
   std::vector<Vec3> n(m.positions.size());
@@ -521,20 +538,15 @@ std::uint32_t Builder::locate(SurfacePoint p) {
 }
 
 std::uint32_t Builder::locate(SurfacePoint p, Vec3& bw) {
-  std::uint32_t best = none;
-  double score = -1e300;
+  BestTriangle best;
+  const Vec2 x{p.bary.y, p.bary.z};  // (all in the parent's barycentric plane)
   for (std::uint32_t f : r_->children(p.face)) {
     const auto& c = r_->parent_bary(f);
-    // weights of p.bary in the triangle c0 c1 c2 (all in the parent's barycentric plane)
-    const Vec2 x{p.bary.y, p.bary.z}, a{c[0].y, c[0].z}, b{c[1].y, c[1].z}, d{c[2].y, c[2].z};
-    if (cross(b - a, d - a) == 0) continue;
-    const Vec3 w = barycentric_weights(x, a, b, d);
-    const double m = min_weight(w);
-    if (m > score) score = m, best = f, bw = w;
+    best.consider(f, x, {c[0].y, c[0].z}, {c[1].y, c[1].z}, {c[2].y, c[2].z});
   }
-  MM_ASSERT(best != none, "point location in the refined target");
-  bw = clamp_normalize(bw);
-  return best;
+  MM_ASSERT(best.id != none, "point location in the refined target");
+  bw = clamp_normalize(best.weights);
+  return best.id;
 }
 
 // Inserts a target surface point as a refined vertex (snapping to a free vertex very close to it).
@@ -930,16 +942,7 @@ bool Builder::trace(std::uint32_t e) {
   double glen = 0;
   for (std::size_t i = 1; i < guide.size(); ++i) glen += norm(guide[i] - guide[i - 1]);
   const double rho2 = std::pow(0.03 * std::max(glen, 1e-300), 2);
-  auto penalty = [&](Vec3 x) {
-    double d2 = 1e300;
-    for (std::size_t i = 1; i < guide.size(); ++i) {
-      const Vec3 p = guide[i - 1], q = guide[i], pq = q - p;
-      const double l2 = squared_norm(pq);
-      const double u = l2 > 0 ? std::clamp(dot(x - p, pq) / l2, 0.0, 1.0) : 0;
-      d2 = std::min(d2, squared_norm(p + u * pq - x));
-    }
-    return 1 + d2 / rho2;
-  };
+  auto penalty = [&](Vec3 x) { return 1 + nearest_on_polyline(guide, x).d2 / rho2; };
   std::vector<std::uint32_t> ring;
   double best = direct ? norm(goal - r_->position(va)) : 1e300;
   std::uint32_t best_last = direct ? va : none;
@@ -1064,16 +1067,7 @@ std::vector<double> Builder::edge_parameter(std::uint32_t e) const {
     const double n = double(guide->size() - 1);
     double run = 0;  // (non-decreasing along the path)
     for (std::size_t i = 0; i < p.size(); ++i) {
-      const Vec3 x = r_->position(p[i]);
-      double best = 1e300, u = 0;
-      for (std::size_t k = 0; k + 1 < guide->size(); ++k) {
-        const Vec3 a = (*guide)[k], d = (*guide)[k + 1] - (*guide)[k];
-        const double l2 = squared_norm(d);
-        const double f = l2 > 0 ? std::clamp(dot(x - a, d) / l2, 0.0, 1.0) : 0;
-        const double dist = squared_norm(a + f * d - x);
-        if (dist < best) best = dist, u = (double(k) + f) / n;
-      }
-      run = std::max(run, u);
+      run = std::max(run, nearest_on_polyline(*guide, r_->position(p[i])).at / n);
       g[i] = run;
     }
   }
@@ -1360,27 +1354,19 @@ void Builder::dense_map(const std::vector<char>* only) {
     if (!wanted(f)) continue;
     const Vec2 x{bp.bary.y, bp.bary.z};
     const auto cell = [&](double c) { return std::min<std::uint32_t>(k[f] - 1, static_cast<std::uint32_t>(std::clamp(c, 0.0, 1.0) * k[f])); };
-    std::uint32_t best = none;
-    Vec3 bw;
-    double score = -1e300;
-    auto consider = [&](std::uint32_t g) {
-      const Vec2 a = uv(g, 0), b = uv(g, 1), c = uv(g, 2);
-      if (cross(b - a, c - a) == 0) return;
-      const Vec3 w = barycentric_weights(x, a, b, c);
-      const double m = min_weight(w);
-      if (m > score) score = m, best = g, bw = w;
-    };
+    BestTriangle best;
+    auto consider = [&](std::uint32_t g) { best.consider(g, x, uv(g, 0), uv(g, 1), uv(g, 2)); };
     for (std::uint32_t g : grid[f][cell(x.y) * k[f] + cell(x.x)]) consider(g);
-    if (score < -1e-9)
+    if (best.score < -1e-9)
       for (std::uint32_t g : faces_of[f]) consider(g);
-    if (best == none || score < -1e-6) {
+    if (best.id == none || best.score < -1e-6) {
       ++unmapped;
       out_.map[v] = {};
       continue;
     }
-    bw = clamp_normalize(bw);
-    const auto& pb = te.parent_bary[best];
-    out_.map[v] = {te.parent[best], clamp_normalize(bw.x * pb[0] + bw.y * pb[1] + bw.z * pb[2])};
+    const Vec3 bw = clamp_normalize(best.weights);
+    const auto& pb = te.parent_bary[best.id];
+    out_.map[v] = {te.parent[best.id], clamp_normalize(bw.x * pb[0] + bw.y * pb[1] + bw.z * pb[2])};
   }
   // (A local re-solve keeps the other base faces' vertices, located before.)
   out_.stats.unmapped = unmapped;

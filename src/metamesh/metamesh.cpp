@@ -449,16 +449,8 @@ void Overlay::target_pieces() {
 Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const {
   const auto it = cells_.find((std::uint64_t(f) << 32) | target_face);
   if (it == cells_.end()) throw InvariantError("metamesh: a target face label with no refined triangle in its base face");
-  double best = -1e300;
-  Vec3 bw;
-  std::uint32_t bg = it->second.front();
-  auto consider = [&](std::uint32_t g) {
-    const Vec2 a = target_xy(g, 0), b = target_xy(g, 1), c = target_xy(g, 2);
-    if (cross(b - a, c - a) == 0) return;
-    const Vec3 w = barycentric_weights(x, a, b, c);
-    const double m = min_weight(w);
-    if (m > best) best = m, bw = w, bg = g;
-  };
+  BestTriangle best;
+  auto consider = [&](std::uint32_t g) { best.consider(g, x, target_xy(g, 0), target_xy(g, 1), target_xy(g, 2)); };
   // Walk from the last triangle found toward x (across the edge whose weight is most negative),
   // then take the best of that triangle and its neighbours in the target face; the whole list of
   // the target face's refined triangles there when that fails.
@@ -486,10 +478,10 @@ Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x)
       for (const std::uint32_t q : l.across[j])
         if (q != none && te.parent[l.tri[q]] == target_face) consider(l.tri[q]);
     }
-  if (best < -1e-6)  // (rounded crossings lie up to about 1e-9 outside tiny triangles: that is found)
+  if (best.score < -1e-6)  // (rounded crossings lie up to about 1e-9 outside tiny triangles: that is found)
     for (const std::uint32_t g : it->second) consider(g);
-  const Vec3 b = clamp_normalize(bw);
-  const auto& pb = c_.target.parent_bary[bg];
+  const Vec3 b = clamp_normalize(best.weights);
+  const auto& pb = c_.target.parent_bary[best.id != BestTriangle::none ? best.id : it->second.front()];
   return clamp_normalize(b.x * pb[0] + b.y * pb[1] + b.z * pb[2]);
 }
 
