@@ -5,6 +5,8 @@
 // boundaries map onto boundaries, and M is close to the truth.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -264,9 +266,11 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
 // on a feature point, on a boundary, pinned twice or out of range is refused naming the pin.
 TEST(Correspond, PinsFromTheFeaturesFileLandExactly) {
   const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
-  const Vec3 off_vertex = 0.5 * (t.positions[100] + t.positions[t.topology.to_vertex(t.topology.halfedge(Vertex(100))).idx]);
+  // The pins move their vertices a little from where the map puts them (the sphere's +x end is
+  // the cow's nose): 40 to cow vertex 1570, 80 to the midpoint of an edge at cow vertex 1707.
+  const Vec3 off_vertex = 0.5 * (t.positions[1707] + t.positions[t.topology.to_vertex(t.topology.halfedge(Vertex(1707))).idx]);
   const std::string text = R"({"points": [{"source": 117, "target": 1156, "name": "nose"}, {"source": 138, "target": 2334}],
-    "pins": [{"source": 40, "target": 500, "name": "back"},
+    "pins": [{"source": 40, "target": 1570, "name": "back"},
              {"source": 80, "target_xyz": [)" + std::to_string(off_vertex.x) + "," + std::to_string(off_vertex.y) + "," +
                            std::to_string(off_vertex.z) + "], \"name\": \"flank\"}]}";
   const FeaturePairs f = feature_pairs(parse_feature_file(text, "pins.json"), s, t);
@@ -276,7 +280,7 @@ TEST(Correspond, PinsFromTheFeaturesFileLandExactly) {
   const auto bb = t.bounding_box();
   const double diag = norm(bb.max - bb.min);
   EXPECT_GE(c.source_param.base_vertex_of[40], 0);  // sphere.off: file ids are Mesh ids
-  EXPECT_LT(norm(surface_position(t, c.map[40]) - t.positions[500]) / diag, 1e-9);
+  EXPECT_LT(norm(surface_position(t, c.map[40]) - t.positions[1570]) / diag, 1e-9);
   // The position is on a target edge's midpoint (rounded by the text): M lands on the surface there.
   EXPECT_LT(norm(surface_position(t, c.map[80]) - off_vertex) / diag, 1e-6);
   for (std::uint32_t w = 0; w < t.positions.size(); ++w) EXPECT_GT(norm(surface_position(t, c.map[80]) - t.positions[w]) / diag, 1e-4);
@@ -535,6 +539,23 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_NE(untraceable.err.find("add feature points"), std::string::npos) << untraceable.err;
   EXPECT_EQ(std::count(untraceable.err.begin(), untraceable.err.end(), '\n'), 1) << untraceable.err;
   EXPECT_FALSE(fs::exists(temp_dir() / "elk.ply"));
+
+  // bull -> cow without features: the map folds. Exit 3 with one line that says so and what to
+  // add; the picture (folds in red) and the report are written, the map is not.
+  const fs::path folded = temp_dir() / "folded.ply", folded_viz = temp_dir() / "folded-viz.ply", folded_report = temp_dir() / "folded.json";
+  const auto folds = test::run_cli({"correspond", test::data_mesh("bull.off").string(), test::data_mesh("cow.off").string(), "--map",
+                                    folded.string(), "--viz", folded_viz.string(), "--report", folded_report.string(), "-q"});
+  EXPECT_EQ(folds.exit_code, 3) << folds.err;
+  EXPECT_NE(folds.err.find("the map is not a bijection"), std::string::npos) << folds.err;
+  EXPECT_NE(folds.err.find("add feature points"), std::string::npos) << folds.err;
+  EXPECT_EQ(std::count(folds.err.begin(), folds.err.end(), '\n'), 1) << folds.err;
+  EXPECT_FALSE(fs::exists(folded));
+  ASSERT_TRUE(fs::exists(folded_report));
+  std::ifstream in(folded_report);
+  EXPECT_GT(nlohmann::json::parse(in)["flipped_triangles"].get<int>(), 0);
+  const PolygonSoup picture = read_soup(folded_viz);
+  EXPECT_GT(std::count_if(picture.colors.begin(), picture.colors.end(), [](const Color& c) { return c.r == 1 && c.g == 0 && c.b == 0; }), 0)
+      << "folds drawn red";
 }
 
 }  // namespace

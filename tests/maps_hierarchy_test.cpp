@@ -329,5 +329,36 @@ TEST(Maps, SmoothingLowersDistortionAndKeepsTheProof) {
   }
 }
 
+// Vertices whose 1-ring spans several base faces are smoothed too, in the unfolding of a base
+// vertex's fan: they move into other base faces, the distortion drops well below what smoothing
+// inside the faces gives, the worst triangle gets no worse, and every check of the proof holds,
+// with a feature line and on a mesh with a boundary.
+TEST(Maps, SmoothingAcrossBaseEdgesMovesPointsIntoOtherFacesAndKeepsTheProof) {
+  struct Case {
+    const char* file;
+    bool with_line;
+  };
+  for (const Case c : {Case{"mannequin-devil.off", false}, Case{"knot1.off", false}, Case{"homer.off", false}, Case{"cow.off", true}}) {
+    SCOPED_TRACE(c.file);
+    const LoadedMesh lm = load_mesh(data_mesh(c.file));
+    Features f;
+    if (c.with_line) f.lines.push_back(walk_line(lm.mesh, 10, {1, 0, 0}, 15, "l"));
+    MapsOptions within;
+    within.smooth_across_base_edges = false;
+    const Parameterization a = build_maps(lm.mesh, f, within);
+    const Parameterization b = build_maps(lm.mesh, f);
+    ASSERT_EQ(a.base.faces, b.base.faces) << "smoothing moves parameter points only";
+    std::size_t other_face = 0;
+    for (std::size_t v = 0; v < a.point.size(); ++v) other_face += a.point[v].face != b.point[v].face;
+    EXPECT_GT(other_face, a.point.size() / 50) << "points move across base edges";
+    const Distortion da = measure_distortion(lm.mesh, a), db = measure_distortion(lm.mesh, b);
+    EXPECT_LT(db.angle_mean - 1, 0.9 * (da.angle_mean - 1));
+    EXPECT_LT(db.area_mean, da.area_mean);
+    EXPECT_LE(db.angle_max, da.angle_max * 1.001);
+    expect_valid_maps(lm.mesh, lm.diagnosis, f, b);
+    expect_round_trips(lm.mesh, b);
+  }
+}
+
 }  // namespace
 }  // namespace meshmorph

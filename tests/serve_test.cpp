@@ -404,15 +404,15 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
   EXPECT_EQ(s.get("/api/job")["result"]["current"], false);
 }
 
-// A job that fails (bull -> cow without features: the base-domain map is too distorted, the
-// correspondence stops at its refinement budget) ends "failed" with one clear line; the server
-// keeps its state and runs the next job (sphere -> cow, uploaded after).
+// A job that fails (a morph of bull -> cow without features: the base-domain map is too
+// distorted, the map folds, and no metamesh is built on it) ends "failed" with one clear line; the
+// server keeps its state and runs the next job (sphere -> cow, uploaded after).
 TEST(Serve, AFailedJobSaysWhyAndTheServerGoesOn) {
   serve::ServerOptions o;
   o.source = test::data_mesh("bull.off").string();
   o.target = test::data_mesh("cow.off").string();
   Running s(o);
-  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  s.send("POST", "/api/morph", R"({"kind": "morph"})", 202);
   json j = s.wait_for_job();
   ASSERT_EQ(j["job"]["state"], "failed") << j.dump();
   const std::string error = j["job"]["error"];

@@ -125,8 +125,12 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             const Correspondence c = correspond(ls.mesh, lt.mesh, features, {}, opts);
             const double t_total = seconds_since(t0);
 
-            const PlyData ply = map_ply(ls.mesh, lt.mesh, c);
-            write_atomically(o->map, [&](std::ostream& out) { write_ply(ply, out); });
+            // A map that folds is not written; the picture and the report show where it folds.
+            const bool bijective = !c.stats.flipped && !c.stats.unmapped;
+            if (bijective) {
+              const PlyData ply = map_ply(ls.mesh, lt.mesh, c);
+              write_atomically(o->map, [&](std::ostream& out) { write_ply(ply, out); });
+            }
             if (!o->viz.empty()) {
               const PolygonSoup picture = regions_picture(c);
               if (viz_glb) write_glb(picture, o->viz);
@@ -169,10 +173,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
               };
               write_atomically(o->report, [&](std::ostream& out) { out << r.dump(2) << '\n'; });
             }
-            if (st.flipped || st.unmapped) {
-              std::cerr << "meshmorph: internal error: the map is not a bijection (" << st.flipped << " flipped, " << st.unmapped << " unmapped)\n";
-              return 1;
-            }
+            require_bijection(c);
             return 0;
           }};
 }

@@ -1200,6 +1200,13 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
         const double len = std::max(norm(r_->position(ring[j]) - pv), 1e-300);
         weights[i].push_back({ring[j], (tan_half[(j + m - 1) % m] + tan_half[j]) / len});
       }
+      // A degenerate refined triangle (a zero or straight angle at v, coincident points) gives no
+      // usable mean-value weights: that vertex takes Tutte's uniform ones, which keep the system
+      // an M-matrix.
+      bool usable = true;
+      for (const auto& [u, w] : weights[i]) usable = usable && std::isfinite(w) && w > 0;
+      if (!usable)
+        for (auto& e : weights[i]) e.second = 1;
     }
     // Solves for the vertices `solve` marks (all when null), the others staying where xy has them.
     auto solve_layout = [&](const std::vector<char>* solve) {
@@ -1672,6 +1679,16 @@ std::vector<std::uint32_t> flipped_regions(const Correspondence& c) {
   for (std::uint32_t f = 0; f < flipped.size(); ++f)
     if (flipped[f]) out.push_back(f);
   return out;
+}
+
+void require_bijection(const Correspondence& c) {
+  const CorrespondStats& st = c.stats;
+  if (!st.flipped && !st.unmapped) return;
+  std::string what = "correspondence: the map is not a bijection (";
+  if (st.flipped) what += std::to_string(st.flipped) + " target triangles folded in " + std::to_string(flipped_regions(c).size()) + " base regions";
+  if (st.flipped && st.unmapped) what += ", ";
+  if (st.unmapped) what += std::to_string(st.unmapped) + " source vertices unmapped";
+  throw SolverError(what + "): the base-domain map is too distorted for these shapes; add feature points pairing their extremities (docs/correspond.md)");
 }
 
 std::vector<SurfacePoint> refined_vertex_points(const TargetEmbedding& te) {

@@ -298,6 +298,134 @@ std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
   return {Vec2{0, 0}, Vec2{l01, 0}, Vec2{x, std::sqrt(std::max(0.0, l02 * l02 - x * x))}};
 }
 
+[[gnu::always_inline]] inline bool LevelMesh::fan_coordinates(const Fan& fan, std::uint32_t w, std::uint32_t x, int& ray, double& w0, double& w1) const {
+  const std::size_t n = fan.ring.size();
+  if (alive_[x]) {
+    if (x == w) {
+      ray = -1, w0 = w1 = 0;
+      return true;
+    }
+    const auto it = std::find(fan.ring.begin(), fan.ring.end(), x);
+    if (it == fan.ring.end()) return false;
+    ray = static_cast<int>(it - fan.ring.begin());
+    w0 = 1, w1 = 0;
+    return true;
+  }
+  const std::uint32_t g = point_face_[x];
+  const auto it = std::find(fan.faces.begin(), fan.faces.end(), g);
+  if (it == fan.faces.end()) return false;
+  const auto i = static_cast<std::size_t>(it - fan.faces.begin());
+  const Vec3 b = point_bary_[x];
+  const auto& tri = faces_[g];
+  auto weight = [&](std::uint32_t v) { return tri[0] == v ? b.x : tri[1] == v ? b.y : b.z; };
+  ray = static_cast<int>(i);
+  w0 = weight(fan.ring[i]);
+  w1 = weight(fan.ring[(i + 1) % n]);
+  return true;
+}
+
+// The arc: the faces from `start` on, as few as hold every point (a point at ray r with width 1
+// lies in face r, with width 0 on ray r; ray -1 is the centre). For a closed fan the start is the
+// point ray that makes the arc shortest; a boundary fan has one way only.
+[[gnu::always_inline]] inline void LevelMesh::shortest_arc(const int* ray, const std::uint8_t* width, std::size_t count, std::size_t n, bool boundary, std::size_t& start,
+                             std::size_t& span) {
+  auto span_from = [&](std::size_t st) {
+    std::size_t s = 0;
+    for (std::size_t k = 0; k < count; ++k) {
+      if (ray[k] < 0) continue;
+      const std::size_t rel = (static_cast<std::size_t>(ray[k]) + n - st) % n;
+      s = std::max(s, rel + width[k]);
+    }
+    return s;
+  };
+  start = n, span = n + 2;
+  for (std::size_t sk = 0; sk < count; ++sk) {
+    if (ray[sk] < 0) continue;
+    const auto st = static_cast<std::size_t>(ray[sk]);
+    if (boundary) {
+      if (start == n || st < start) start = st;
+      span = span_from(start);
+    } else if (span_from(st) < span) {
+      span = span_from(st), start = st;
+    }
+  }
+}
+
+[[gnu::always_inline]] inline Vec2 LevelMesh::fan_ray_point(const Fan& fan, std::size_t ray, bool wrapped) {
+  return fan.radius[ray % fan.ring.size()] * (wrapped ? fan.dir_wrapped[ray] : fan.dir[ray]);
+}
+
+[[gnu::always_inline]] inline Vec2 LevelMesh::fan_point(const Fan& fan, std::size_t start, int ray, double w0, double w1) {
+  if (ray < 0) return {0, 0};
+  const auto i = static_cast<std::size_t>(ray);
+  const bool wrapped = !fan.boundary && i < start;
+  Vec2 q = w0 * fan_ray_point(fan, i, wrapped);
+  if (w1 != 0) q = q + w1 * fan_ray_point(fan, i + 1, wrapped);
+  return q;
+}
+
+bool LevelMesh::unfold(std::uint32_t w, const std::vector<std::uint32_t>& points, Unfolding& u, std::vector<Vec2>& xy) {
+  if (!alive_[w]) return false;
+  const Fan& fan_w = fan_with_directions(w);
+  const std::size_t n = fan_w.ring.size();
+  if (n == 0) return false;
+  rays_.resize(points.size());
+  widths_.resize(points.size());
+  weights_.resize(points.size());
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    if (!fan_coordinates(fan_w, w, points[k], rays_[k], weights_[k].x, weights_[k].y)) return false;
+    widths_[k] = alive_[points[k]] ? 0 : 1;
+  }
+  std::size_t start = n, span = n + 2;
+  shortest_arc(rays_.data(), widths_.data(), points.size(), n, fan_w.boundary, start, span);
+  if (start == n || span > fan_w.faces.size() || (!fan_w.boundary && span >= n)) return false;
+  // The arc must turn less than a full circle, or its faces would overlap in the plane.
+  double turn = 0;
+  for (std::size_t d = 0; d < span; ++d) {
+    const std::size_t i = (start + d) % n;
+    turn += fan_w.angle[i + 1] - fan_w.angle[i];
+  }
+  if (!(turn < 2 * std::numbers::pi - 1e-6)) return false;
+  u = {w, start, span};
+  xy.resize(points.size());
+  for (std::size_t k = 0; k < points.size(); ++k) xy[k] = fan_point(fan_w, start, rays_[k], weights_[k].x, weights_[k].y);
+  return true;
+}
+
+bool LevelMesh::locate(const Unfolding& u, Vec2 z, std::uint32_t& face, Vec3& bary) {
+  const Fan& fan_w = fan_with_directions(u.center);
+  const std::size_t n = fan_w.ring.size();
+  double best = -1e300;
+  for (std::size_t d = 0; d < u.span; ++d) {
+    const std::size_t i = (u.start + d) % n;
+    const bool wrapped = !fan_w.boundary && i < u.start;
+    const std::uint32_t g = fan_w.faces[i];
+    Vec2 c[3];
+    for (int s = 0; s < 3; ++s) {
+      const std::uint32_t x = faces_[g][s];
+      c[s] = x == u.center ? Vec2{0, 0} : x == fan_w.ring[i] ? fan_ray_point(fan_w, i, wrapped) : fan_ray_point(fan_w, i + 1, wrapped);
+    }
+    const double area = cross(c[1] - c[0], c[2] - c[0]);
+    if (!(area > 0)) continue;
+    const Vec3 b{cross(c[1] - z, c[2] - z) / area, cross(c[2] - z, c[0] - z) / area, cross(c[0] - z, c[1] - z) / area};
+    const double m = std::min({b.x, b.y, b.z});
+    if (m > best) best = m, face = g, bary = b;
+  }
+  if (!(best > 0)) return false;  // strictly inside a face: a point on a base edge stays off it
+  bary = bary / (bary.x + bary.y + bary.z);
+  return true;
+}
+
+void LevelMesh::move_point(std::uint32_t p, std::uint32_t face, Vec3 bary) {
+  if (point_face_[p] != face) {
+    auto& old = face_points_[point_face_[p]];
+    old.erase(std::find(old.begin(), old.end(), p));
+    face_points_[face].push_back(p);
+  }
+  point_face_[p] = face;
+  point_bary_[p] = bary;
+}
+
 int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
   out.center = kNone;
   out.arc_size = 0;
@@ -375,70 +503,22 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     // rays i and i+1; a vertex corner is a ray (or the centre, first ray -1).
     int first_ray[3];
     double w0[3], w1[3];
+    std::uint8_t width[3];
     for (int k = 0; k < 3; ++k) {
-      if (is_vertex(k)) {
-        if (p[k] == w) {
-          first_ray[k] = -1, w0[k] = w1[k] = 0;
-          continue;
-        }
-        const auto it = std::find(fan_w.ring.begin(), fan_w.ring.end(), p[k]);
-        first_ray[k] = static_cast<int>(it - fan_w.ring.begin());
-        w0[k] = 1, w1[k] = 0;
-      } else {
-        const std::uint32_t g = point_face_[p[k]];
-        const auto it = std::find(fan_w.faces.begin(), fan_w.faces.end(), g);
-        if (it == fan_w.faces.end()) return 0;
-        const auto i = static_cast<std::size_t>(it - fan_w.faces.begin());
-        const Vec3 b = point_bary_[p[k]];
-        const auto& tri = faces_[g];
-        auto weight = [&](std::uint32_t v) { return tri[0] == v ? b.x : tri[1] == v ? b.y : b.z; };
-        first_ray[k] = static_cast<int>(i);
-        w0[k] = weight(fan_w.ring[i]);
-        w1[k] = weight(fan_w.ring[(i + 1) % n]);
-      }
+      if (!fan_coordinates(fan_w, w, p[k], first_ray[k], w0[k], w1[k])) return 0;
+      width[k] = is_vertex(k) ? 0 : 1;
     }
-    // The arc: the faces from `start` on, as few as hold every corner (for a closed fan the start
-    // is the corner ray that makes it shortest).
-    auto span_from = [&](std::size_t st) {
-      std::size_t span = 0;
-      for (int k = 0; k < 3; ++k) {
-        if (first_ray[k] < 0) continue;
-        const std::size_t rel = (static_cast<std::size_t>(first_ray[k]) + n - st) % n;
-        span = std::max(span, rel + (is_vertex(k) ? 0 : 1));
-      }
-      return span;
-    };
     std::size_t start = n, span = n + 2;
-    for (int sk = 0; sk < 3; ++sk) {
-      if (first_ray[sk] < 0) continue;
-      const auto st = static_cast<std::size_t>(first_ray[sk]);
-      if (fan_w.boundary) {
-        if (start == n || st < start) start = st;
-        span = span_from(start);
-      } else if (span_from(st) < span) {
-        span = span_from(st), start = st;
-      }
-    }
+    shortest_arc(first_ray, width, 3, n, fan_w.boundary, start, span);
     if (start == n || span > nf) return 0;
     out.center = w;
     out.arc_size = span;
     for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_w.faces[(start + d) % n];
     // Rays before the start lie past the cut: a full turn on. Orientation does not mind that the
     // unfolding is not rotated to start at angle 0.
-    auto ray_point = [&](std::size_t ray, bool wrapped) {
-      return fan_w.radius[ray % n] * (wrapped ? fan_w.dir_wrapped[ray] : fan_w.dir[ray]);
-    };
+    auto ray_point = [&](std::size_t ray, bool wrapped) { return fan_ray_point(fan_w, ray, wrapped); };
     Vec2 q[3];
-    for (int k = 0; k < 3; ++k) {
-      if (first_ray[k] < 0) {
-        q[k] = {0, 0};
-        continue;
-      }
-      const auto i = static_cast<std::size_t>(first_ray[k]);
-      const bool wrapped = !fan_w.boundary && i < start;
-      q[k] = w0[k] * ray_point(i, wrapped);
-      if (w1[k] != 0) q[k] = q[k] + w1[k] * ray_point(i + 1, wrapped);
-    }
+    for (int k = 0; k < 3; ++k) q[k] = fan_point(fan_w, start, first_ray[k], w0[k], w1[k]);
     for (int k = 0; k < 3; ++k) out.corner[k] = out.position[k] = q[k];
     set_angles(out, q);
     // Corners on one ray of the fan (or its centre) are collinear, whatever the rounding says.

@@ -80,6 +80,22 @@ class LevelMesh {
     std::vector<std::uint32_t> faces;
     std::vector<std::array<Vec2, 3>> face_corners;
   };
+  /// A planar chart for a set of fine vertices: the fan of level vertex `center` unfolded
+  /// isometrically along the shortest arc of its faces that holds them all (arc faces start..,
+  /// span of them), the same unfolding as a fan chart's.
+  struct Unfolding {
+    std::uint32_t center = kNone;
+    std::size_t start = 0, span = 0;
+  };
+  /// Unfolds w's fan for `points` (each a level vertex that is w or a neighbour of w, or a removed
+  /// vertex in a face at w) and gives their positions. False when some point is elsewhere or the
+  /// arc turns a full circle or more (it would overlap itself in the plane).
+  bool unfold(std::uint32_t w, const std::vector<std::uint32_t>& points, Unfolding& u, std::vector<Vec2>& xy);
+  /// The arc face strictly holding z in the unfolding, with z's barycentric weights in it.
+  bool locate(const Unfolding& u, Vec2 z, std::uint32_t& face, Vec3& bary);
+  /// Moves a removed vertex's parameter point, to another face or within its own.
+  void move_point(std::uint32_t p, std::uint32_t face, Vec3 bary);
+
   /// Returns the orientation of t in its chart: +1 positive, 0 degenerate or no valid chart (a
   /// base vertex inside it, no common centre), -1 inverted. `out` is filled when it is not 0.
   int chart(Face t, Chart& out, bool with_faces);
@@ -97,6 +113,12 @@ class LevelMesh {
   const Fan& fan(std::uint32_t w);
   const Fan& fan_with_directions(std::uint32_t w);
   std::array<Vec2, 3> compute_frame(std::uint32_t f) const;
+  bool fan_coordinates(const Fan& fan, std::uint32_t w, std::uint32_t x, int& ray, double& w0, double& w1) const;
+  static void shortest_arc(const int* ray, const std::uint8_t* width, std::size_t count, std::size_t n, bool boundary, std::size_t& start,
+                           std::size_t& span);
+  static Vec2 fan_ray_point(const Fan& fan, std::size_t ray, bool wrapped);
+  static Vec2 fan_point(const Fan& fan, std::size_t start, int ray, double w0, double w1);
+
   void touch(std::uint32_t v) { ++version_[v]; }
   void link(std::uint32_t f);
   void unlink(std::uint32_t f);
@@ -123,10 +145,15 @@ class LevelMesh {
   std::vector<Vec3> point_bary_;
   std::vector<std::uint32_t> version_;
   std::vector<Fan> fans_;
+  std::vector<int> rays_;  // scratch for unfold
+  std::vector<std::uint8_t> widths_;
+  std::vector<Vec2> weights_;
 };
 
 /// The distortion sample of a fine triangle (its corners, in face order) in its chart: the linear
 /// map from the triangle's isometric embedding onto the chart's isometric positions.
 DistortionSample chart_distortion(const Mesh& mesh, const std::array<std::uint32_t, 3>& corners, const LevelMesh::Chart& chart);
+/// σ1/σ2 of the sample's linear map (1: conformal; 1e300 when it is singular).
+double angle_distortion(const DistortionSample& j);
 
 }  // namespace meshmorph::detail

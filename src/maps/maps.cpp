@@ -122,12 +122,13 @@ class Hierarchy {
     }
   }
 
-  // MAPS' smoothing of the parameterization, where it is safe and lowers distortion: a fine vertex
-  // whose whole 1-ring lies in its own base face moves to the mean-value combination of its
-  // neighbours' parameter points (weights from the 3D ring, so that an affinely flattened ring
-  // would reproduce it). A move is kept only when every triangle at the vertex stays positive in
-  // the face's barycentric frame: orientation is linear along the move, so nothing folds on the
-  // way and every winding is kept. Returns the number of moves made.
+  // MAPS' smoothing of the parameterization, where it is safe and lowers distortion: every free
+  // fine vertex moves to the mean-value combination of its neighbours' parameter points (weights
+  // from the 3D ring, so that an affinely flattened ring would reproduce it). A vertex whose whole
+  // 1-ring lies in its own base face moves in the face's barycentric frame, and the move is kept
+  // only when every triangle at the vertex stays positive there: orientation is linear along the
+  // move, so nothing folds on the way and every winding is kept. Any other vertex moves across
+  // base edges (see move_across). Returns the number of moves made.
   std::size_t smooth(int iterations, std::vector<std::uint32_t>* moved = nullptr) {
     const HalfedgeMesh& t = mesh_.topology;
     std::size_t moves = 0;
@@ -135,13 +136,37 @@ class Hierarchy {
     std::vector<Vec3> coords;
     std::vector<double> weight;
     auto unit = [](int sl) { return Vec3{sl == 0 ? 1.0 : 0.0, sl == 1 ? 1.0 : 0.0, sl == 2 ? 1.0 : 0.0}; };
+    smooth_face_.assign(fine_faces_.size(), SmoothFace{});
+    std::vector<std::uint8_t> dirty(mesh_.positions.size(), 1);
+    auto moved_point = [&](std::uint32_t p) {
+      for (Vertex q : ring) dirty[q.idx] = 1;
+      if (moved) moved->push_back(p);
+      ++moves;
+    };
     for (int it = 0; it < iterations; ++it)
       for (std::uint32_t input = 0; input < mesh_.positions.size(); ++input) {  // in input order, as Gauss-Seidel goes
         const std::uint32_t p = local_id_[input];
         if (level_.alive(p) || role_[p] != Role::free) continue;
+        // A vertex is looked at again only when a neighbour moved: its target and checks depend
+        // on its ring's points only.
+        if (!dirty[p]) continue;
+        dirty[p] = 0;
+        t.ring(Vertex(p), ring);
+        // Mean value weights of p in its 3D ring: (tan(α_{j-1}/2) + tan(α_j/2)) / |q_j - p|.
+        const std::size_t k = ring.size();
+        const Vec3 x = mesh_.positions[p];
+        weight.assign(k, 0.0);
+        double total = 0;
+        for (std::size_t j = 0; j < k; ++j) {
+          const Vec3 a = mesh_.positions[ring[j].idx] - x, b = mesh_.positions[ring[(j + 1) % k].idx] - x;
+          const double half_tan = norm(cross(a, b)) / (norm(a) * norm(b) + dot(a, b));  // tan(θ/2)
+          weight[j] += half_tan / norm(a);
+          weight[(j + 1) % k] += half_tan / norm(b);
+        }
+        for (std::size_t j = 0; j < k; ++j) total += weight[j];
+        if (!(total > 0)) continue;
         const std::uint32_t face = level_.point_face(p);
         const auto& tri = level_.face(face);
-        t.ring(Vertex(p), ring);
         coords.clear();
         bool inside = true;
         for (Vertex q : ring) {
@@ -156,43 +181,115 @@ class Hierarchy {
           }
           if (!inside) break;
         }
-        if (!inside) continue;
-        // Mean value weights of p in its 3D ring: (tan(α_{j-1}/2) + tan(α_j/2)) / |q_j - p|.
-        const std::size_t k = ring.size();
-        const Vec3 x = mesh_.positions[p];
-        weight.assign(k, 0.0);
-        double total = 0;
-        for (std::size_t j = 0; j < k; ++j) {
-          const Vec3 a = mesh_.positions[ring[j].idx] - x, b = mesh_.positions[ring[(j + 1) % k].idx] - x;
-          const double half_tan = norm(cross(a, b)) / (norm(a) * norm(b) + dot(a, b));  // tan(θ/2)
-          weight[j] += half_tan / norm(a);
-          weight[(j + 1) % k] += half_tan / norm(b);
+        if (!inside) {
+          if (options_.smooth_across_base_edges && move_across(p, ring, weight, total)) moved_point(p);
+          continue;
         }
         Vec3 target;
-        for (std::size_t j = 0; j < k; ++j) target += weight[j] * coords[j], total += weight[j];
-        if (!(total > 0)) continue;
+        for (std::size_t j = 0; j < k; ++j) target += weight[j] * coords[j];
         target = target / total;
         if (!(std::min({target.x, target.y, target.z}) > 0)) continue;
         bool positive = true;
         for (std::size_t j = 0; j < k && positive; ++j) positive = orient_barycentric(target, coords[j], coords[(j + 1) % k]) > 0;
         if (!positive) continue;
         level_.restore_point(p, face, target);
-        if (moved) moved->push_back(p);
-        ++moves;
+        for (std::uint32_t i = vf_begin_[p]; i < vf_begin_[p + 1]; ++i) smooth_face_[vf_face_[i]].valid = false;
+        moved_point(p);
       }
     return moves;
   }
 
+  // The smoothing of a vertex whose ring spans several base faces: the ring is laid out in the
+  // unfolding of the fan of a base vertex common to all of them (the corners of p's face in the
+  // fan charts' order), p goes to the mean-value combination there and into the base face that
+  // holds it. The move is kept only when the checks of the proof still hold at p (see move_checked).
+  bool move_across(std::uint32_t p, const std::vector<Vertex>& ring, const std::vector<double>& weight, double total) {
+    unfold_points_.clear();
+    for (Vertex q : ring) unfold_points_.push_back(q.idx);
+    std::array<std::uint32_t, 3> cand = level_.face(level_.point_face(p));
+    std::sort(cand.begin(), cand.end(), [&](std::uint32_t a, std::uint32_t b) { return input_id_[a] < input_id_[b]; });
+    const std::size_t k = ring.size();
+    for (std::uint32_t w : cand) {
+      if (!level_.unfold(w, unfold_points_, unfolding_, unfold_xy_)) continue;
+      Vec2 z{0, 0};
+      for (std::size_t j = 0; j < k; ++j) z = z + (weight[j] / total) * unfold_xy_[j];
+      for (std::size_t j = 0; j < k; ++j)
+        if (orient2d(z, unfold_xy_[j], unfold_xy_[(j + 1) % k]) <= 0) return false;
+      std::uint32_t face = kNone;
+      Vec3 bary;
+      if (!level_.locate(unfolding_, z, face, bary)) return false;
+      return move_checked(p, face, bary);
+    }
+    return false;
+  }
+
+  // Moves p and keeps the move only when the proof's checks hold for what changed: every fine
+  // triangle at p is positive in its own chart (which then holds no base vertex), the angles at p
+  // add up to the base domain's angle there, and at each neighbour of p they add up to what they
+  // did (only the triangles at p changed there).
+  static constexpr double kWorstAngleDistortion = 1.5;
+  bool move_checked(std::uint32_t p, std::uint32_t face, Vec3 bary) {
+    const std::uint32_t old_face = level_.point_face(p);
+    const Vec3 old_bary = level_.point_bary(p);
+    // The triangles' angles and distortion before the move: kept from an earlier look while no
+    // corner moved.
+    double worst_before = 1;
+    for (std::uint32_t i = vf_begin_[p]; i < vf_begin_[p + 1]; ++i) {
+      const std::uint32_t f = vf_face_[i];
+      if (!smooth_face_[f].valid) {
+        if (level_.chart(Face(f), chart_, false) <= 0) return false;
+        smooth_face_[f] = {{chart_.angle[0], chart_.angle[1], chart_.angle[2]},
+                           detail::angle_distortion(detail::chart_distortion(mesh_, fine_faces_[f], chart_)), true};
+      }
+      worst_before = std::max(worst_before, smooth_face_[f].worst);
+    }
+    level_.move_point(p, face, bary);
+    angle_change_.clear();
+    after_.clear();
+    double at_p = 0, worst_after = 1;
+    bool ok = true;
+    for (std::uint32_t i = vf_begin_[p]; i < vf_begin_[p + 1] && ok; ++i) {
+      const std::uint32_t f = vf_face_[i];
+      if (level_.chart(Face(f), chart_, false) <= 0) {
+        ok = false;
+        break;
+      }
+      after_.push_back({{chart_.angle[0], chart_.angle[1], chart_.angle[2]},
+                        detail::angle_distortion(detail::chart_distortion(mesh_, fine_faces_[f], chart_)), true});
+      worst_after = std::max(worst_after, after_.back().worst);
+      const auto& before = smooth_face_[f].angle;
+      for (int c = 0; c < 3; ++c) {
+        if (c == vf_corner_[i]) {
+          at_p += chart_.angle[c];
+          continue;
+        }
+        const std::uint32_t x = fine_faces_[f][c];
+        const double d = chart_.angle[c] - before[c];
+        auto it = std::find_if(angle_change_.begin(), angle_change_.end(), [&](const auto& e) { return e.first == x; });
+        if (it == angle_change_.end()) angle_change_.push_back({x, d});
+        else it->second += d;
+      }
+    }
+    if (ok) ok = std::abs(at_p - level_.expected_angle(p)) <= 1e-6 && worst_after <= std::max(worst_before, kWorstAngleDistortion);
+    for (const auto& [x, d] : angle_change_) ok = ok && std::abs(d) <= 1e-6;
+    if (!ok) {
+      level_.move_point(p, old_face, old_bary);
+      return false;
+    }
+    for (std::uint32_t i = vf_begin_[p]; i < vf_begin_[p + 1]; ++i) smooth_face_[vf_face_[i]] = after_[i - vf_begin_[p]];
+    return true;
+  }
+
   // The parameter points of the removed vertices, to undo a smoothing that did not help.
-  std::vector<Vec3> parameter_points() const {
-    std::vector<Vec3> b(mesh_.positions.size());
+  std::vector<BasePoint> parameter_points() const {
+    std::vector<BasePoint> b(mesh_.positions.size());
     for (std::uint32_t p = 0; p < b.size(); ++p)
-      if (!level_.alive(p)) b[p] = level_.point_bary(p);
+      if (!level_.alive(p)) b[p] = {level_.point_face(p), level_.point_bary(p)};
     return b;
   }
-  void restore_parameter_points(const std::vector<Vec3>& b) {
+  void restore_parameter_points(const std::vector<BasePoint>& b) {
     for (std::uint32_t p = 0; p < b.size(); ++p)
-      if (!level_.alive(p)) level_.restore_point(p, level_.point_face(p), b[p]);
+      if (!level_.alive(p)) level_.move_point(p, b[p].face, b[p].bary);
   }
 
   // Π in the input mesh's numbering: base vertices in input order, point and base_vertex_of
@@ -681,6 +778,16 @@ class Hierarchy {
   std::vector<Vec3> positions_;
   std::vector<LocalTriangle> tris_;
   std::vector<Move> moved_;
+  std::vector<std::uint32_t> unfold_points_;  // smoothing scratch
+  detail::LevelMesh::Unfolding unfolding_;
+  std::vector<Vec2> unfold_xy_;
+  struct SmoothFace {
+    std::array<double, 3> angle{};  // at its corners, in its chart
+    double worst = 1;              // its angle distortion
+    bool valid = false;
+  };
+  std::vector<SmoothFace> smooth_face_, after_;  // #F fine: the smoothing's look at each triangle
+  std::vector<std::pair<std::uint32_t, double>> angle_change_;
 };
 
 }  // namespace
@@ -773,7 +880,7 @@ Parameterization build_maps(const Mesh& mesh, const Features& features, const Ma
     std::vector<DistortionSample> samples;
     h.distortion_samples(samples);
     const double before = mean_distortion(samples);
-    const std::vector<Vec3> saved = h.parameter_points();
+    const std::vector<BasePoint> saved = h.parameter_points();
     std::vector<std::uint32_t> moved;
     const std::size_t moves = h.smooth(o.smoothing_iterations, &moved);
     h.distortion_samples(samples, &moved);

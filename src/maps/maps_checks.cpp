@@ -93,12 +93,9 @@ Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bo
   double total = 0, weighted_det = 0;
   for (const DistortionSample& j : samples) {
     const double det = j.j00 * j.j11 - j.j01 * j.j10;
-    const double fro = j.j00 * j.j00 + j.j01 * j.j01 + j.j10 * j.j10 + j.j11 * j.j11;
-    const double disc = std::sqrt(std::max(0.0, fro * fro - 4 * det * det));
-    const double s1 = std::sqrt((fro + disc) / 2), s2 = std::sqrt(std::max(0.0, (fro - disc) / 2));
     total += j.weight;
     weighted_det += j.weight * det;
-    values.push_back({j.weight, s2 > 0 ? s1 / s2 : 1e300, det});
+    values.push_back({j.weight, detail::angle_distortion(j), det});
   }
   Distortion d;
   if (values.empty() || !(total > 0)) return d;
@@ -130,6 +127,14 @@ Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bo
   summarize([](const Value& v) { return v.angle; }, d.angle_mean, d.angle_p95, d.angle_max);
   summarize([&](const Value& v) { return std::abs(std::log(v.det / scale)); }, d.area_mean, d.area_p95, d.area_max);
   return d;
+}
+
+double detail::angle_distortion(const DistortionSample& j) {
+  const double det = j.j00 * j.j11 - j.j01 * j.j10;
+  const double fro = j.j00 * j.j00 + j.j01 * j.j01 + j.j10 * j.j10 + j.j11 * j.j11;
+  const double disc = std::sqrt(std::max(0.0, fro * fro - 4 * det * det));
+  const double s1 = std::sqrt((fro + disc) / 2), s2 = std::sqrt(std::max(0.0, (fro - disc) / 2));
+  return s2 > 0 ? s1 / s2 : 1e300;
 }
 
 DistortionSample detail::chart_distortion(const Mesh& mesh, const std::array<std::uint32_t, 3>& c, const LevelMesh::Chart& chart) {

@@ -49,6 +49,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     return run;
   }
 
+  require_bijection(run.correspondence);
   report("metamesh", stage_start("metamesh"));
   MetameshOptions mopts;
   const double m0 = stage_start("metamesh"), m1 = stage_start("certificate");

@@ -122,6 +122,10 @@ Vec3 surface_position(const Mesh& mesh, SurfacePoint p);
 /// The regions (source base faces) holding a refined target triangle that is not positive in its
 /// layout: where the map folds (none when CorrespondStats::flipped is 0). Sorted.
 std::vector<std::uint32_t> flipped_regions(const Correspondence& c);
+/// Throws SolverError, saying where and what to do, when the map folds or leaves source vertices
+/// unmapped (CorrespondStats::flipped or unmapped): such a map is no bijection, and nothing may be
+/// built on it.
+void require_bijection(const Correspondence& c);
 
 /// Each refined target vertex as a point of the target surface (its target face and weights).
 std::vector<SurfacePoint> refined_vertex_points(const TargetEmbedding& te);
