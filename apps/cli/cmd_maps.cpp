@@ -1,5 +1,5 @@
-// meshmorph maps MESH [--features F.json --side source|target] [--base-size N] -o BASE.obj
-//                     [--viz VIZ.ply] [--report R.json]
+// meshmorph maps MESH [--features F.json --side source|target] [--base-size N] [--smoothing across|within|none]
+//                     -o BASE.obj [--viz VIZ.ply] [--report R.json]
 #include <unistd.h>
 
 #include <algorithm>
@@ -62,7 +62,7 @@ PolygonSoup parameterization_picture(const Mesh& mesh, const Parameterization& p
 
 Command add_maps(CLI::App& app, const GlobalOptions& global) {
   struct Opts {
-    std::string mesh, features, side = "source", output, viz, report;
+    std::string mesh, features, side = "source", output, viz, report, smoothing = "across";
     std::size_t base_size = 0;
   };
   auto o = std::make_shared<Opts>();
@@ -71,6 +71,8 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--features", o->features, "Features file (JSON; see docs/formats.md)");
   sub->add_option("--side", o->side, "Which side of the features file applies to MESH")->check(CLI::IsMember({"source", "target"}));
   sub->add_option("--base-size", o->base_size, "Stop when the base domain has at most N vertices (default: 1/64 of the vertices, 100 to 2000; 1: as coarse as possible)");
+  sub->add_option("--smoothing", o->smoothing, "MAPS' smoothing of the parameterization: across base edges (default), within base faces only, or none")
+      ->check(CLI::IsMember({"across", "within", "none"}));
   sub->add_option("-o,--output", o->output, "Base domain mesh to write (.obj, .off, .ply, .stl)")->required();
   sub->add_option("--viz", o->viz, "Write the mesh coloured by base face, base vertices black (.glb, or .ply, .obj, .off with vertex colours)");
   sub->add_option("--report", o->report, "Write a JSON report: levels, sizes, validity, distortion, time per stage");
@@ -96,6 +98,8 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
 
             MapsOptions opts;
             opts.base_size = o->base_size;
+            if (o->smoothing == "none") opts.smoothing_iterations = 0;
+            opts.smooth_across_base_edges = o->smoothing == "across";
             const bool tty = ::isatty(2);
             if (!global.quiet)
               opts.on_level = [tty](std::size_t level, std::size_t vertices) {
@@ -141,6 +145,7 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
                   {"levels", p.stats.level_vertices},
                   {"features", {{"points", features.points.size()}, {"lines", features.lines.size()}}},
                   {"inverted_triangles", inverted},
+                  {"smoothing", o->smoothing},
                   {"smoothing_moves", p.stats.smoothing_moves},
                   {"refused", {{"valence", p.stats.refused_valence}, {"flatten", p.stats.refused_flatten},
                                {"retriangulation", p.stats.refused_retriangulation}, {"link", p.stats.refused_link},
