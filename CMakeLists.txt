@@ -37,6 +37,7 @@ add_library(meshmorph
   src/correspond/closest_point.cpp
   src/correspond/align.cpp
   src/correspond/sphere.cpp
+  src/correspond/geodesic.cpp
   src/correspond/correspond.cpp
   src/metamesh/metamesh.cpp
   src/metamesh/certificate.cpp

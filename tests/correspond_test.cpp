@@ -132,6 +132,27 @@ TEST(Correspond, RelaxationKeepsTheTruth) {
   EXPECT_LE(a.p95, 0.015);
 }
 
+// The paper's relaxation along shortest paths (Steiner points and Dijkstra on both surfaces,
+// moves along the target's): the truth of a remesh is nearly a fixed point. Measured 0.262% /
+// 0.744% after 30 steps (0.252% / 0.703% without relaxation).
+TEST(Correspond, RelaxationAlongShortestPathsKeepsTheTruth) {
+  const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off"));
+  CorrespondOptions o;
+  o.relax_iterations = 30;
+  o.relax_along_shortest_paths = true;
+  const Correspondence c = correspond(s, t, {}, {}, o);
+  expect_valid(s, t, c);
+  EXPECT_EQ(c.stats.relax_iterations, 30);
+  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
+  EXPECT_LE(a.mean, 0.005);
+  EXPECT_LE(a.p95, 0.015);
+  // It moved the images: the map differs from the unrelaxed one.
+  const Correspondence plain = correspond(s, t);
+  std::size_t moved = 0;
+  for (std::uint32_t b : c.source_param.base.vertex) moved += norm(surface_position(t, c.map[b]) - surface_position(t, plain.map[b])) > 1e-9;
+  EXPECT_GT(moved, c.source_param.base.vertex.size() / 2);
+}
+
 // Measured 0.44% / 1.46% (0.50% / 1.51% with one blend per region instead of per-vertex untangling).
 TEST(Correspond, Genus3ElephantAgainstItsRemeshMeetsTheAccuracyTargets) {
   const Accuracy a = against_remesh("elephant.off");

@@ -14,6 +14,7 @@
 
 #include "align.h"
 #include "closest_point.h"
+#include "geodesic.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/geometry/grid_cover.h"
@@ -188,6 +189,8 @@ class Builder {
   std::uint32_t insert_point(SurfacePoint p, bool exact = false);
   void place_images();
   void relax(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at);
+  void relax_on_surface(const std::vector<char>& free, const std::vector<std::vector<double>>& weight, std::vector<Vec3>& x,
+                        std::vector<SurfacePoint>& at);
   void ensure_room();
   void ensure_room(std::uint32_t b);
   void split_chords(const std::vector<std::uint32_t>& around);
@@ -784,6 +787,7 @@ void Builder::relax(const std::vector<char>& free, std::vector<Vec3>& x, std::ve
     for (std::size_t j = 0; j < k; ++j) mean += w[j] * s_.positions[base.vertex[ring[j]]];
     offset[b] = linear(c - mean);
   }
+  if (options_.relax_along_shortest_paths) return relax_on_surface(free, weight, x, at);
   std::vector<Vec3> next = x;
   for (int it = 0; it < iterations; ++it) {
     double moved = 0, scale = 0;
@@ -809,6 +813,79 @@ void Builder::relax(const std::vector<char>& free, std::vector<Vec3>& x, std::ve
     ++out_.stats.relax_iterations;
     if (moved <= 1e-4 * scale) break;
   }
+}
+
+// The paper's relaxation (§3.2) along shortest paths. Each free image moves along the target
+// surface so that the shortest-path lengths to its base neighbours' images take the shape of the
+// source's lengths from the base vertex to its neighbours (both by Lanthier's Steiner points and
+// Dijkstra; the source's scaled to the target's around each vertex): a gradient step of the
+// mean-value-weighted squared length differences, each path pulling or pushing along its tangent
+// vector (the discrete logarithm). At the truth of an isometry the differences vanish, so the
+// paths' quantized directions hardly move it. Under-relaxed, at most a third of the mean path
+// length per step; Jacobi steps until no image moves more than 1e-4 of that length.
+void Builder::relax_on_surface(const std::vector<char>& free, const std::vector<std::vector<double>>& weight, std::vector<Vec3>& x,
+                               std::vector<SurfacePoint>& at) {
+  const auto& base = out_.source_param.base;
+  const std::size_t nb = base.vertex.size();
+  detail::SteinerGraph graph(t_, options_.relax_steiner_points), source_graph(s_, options_.relax_steiner_points);
+  auto vertex_point = [&](const Mesh& m, std::uint32_t v) {
+    const HalfedgeMesh& t = m.topology;
+    Halfedge h = t.halfedge(Vertex(v));
+    if (t.is_boundary(h)) h = HalfedgeMesh::opposite(t.prev(HalfedgeMesh::opposite(h)));
+    const Face f = t.face(h);
+    const auto c = t.face_vertices(f);
+    return SurfacePoint{f.idx, {c[0].idx == v ? 1.0 : 0.0, c[1].idx == v ? 1.0 : 0.0, c[2].idx == v ? 1.0 : 0.0}};
+  };
+  const double source_diag = s_.bounding_box().diagonal(), diag = t_.bounding_box().diagonal();
+  // The source's path lengths (fixed: the source does not move).
+  std::vector<std::vector<double>> source_length(nb);
+  std::vector<SurfacePoint> ring_points;
+  std::vector<Vec3> log;
+  for (std::uint32_t b = 0; b < nb; ++b) {
+    if (!free[b]) continue;
+    ring_points.clear();
+    for (std::uint32_t n : g_.rotation[b]) ring_points.push_back(vertex_point(s_, base.vertex[n]));
+    if (!source_graph.log_map(vertex_point(s_, base.vertex[b]), ring_points, 0.5 * source_diag, log)) continue;
+    for (const Vec3& v : log) source_length[b].push_back(norm(v));
+  }
+  for (std::uint32_t b = 0; b < nb; ++b)
+    if (!free[b]) at[b] = closest_->closest(x[b]);
+  std::vector<SurfacePoint> next = at;
+  for (int it = 0; it < options_.relax_iterations; ++it) {
+    double moved = 0, scale = 0;
+    for (std::uint32_t b = 0; b < nb; ++b) {
+      if (!free[b] || source_length[b].empty()) continue;
+      const auto& ring = g_.rotation[b];
+      ring_points.clear();
+      for (std::uint32_t n : ring) ring_points.push_back(at[n]);
+      if (!graph.log_map(at[b], ring_points, 0.5 * diag, log)) continue;  // a neighbour across the shape: stay
+      // The source's lengths scaled to the target's around this vertex: only the shape of the
+      // ring's distances is matched (the discrete lengths' excess differs between meshes of
+      // different resolution, and would otherwise pull the images inward or outward).
+      double lt = 0, ls = 0;
+      for (std::size_t j = 0; j < ring.size(); ++j) lt += weight[b][j] * norm(log[j]), ls += weight[b][j] * source_length[b][j];
+      const double lambda = ls > 0 ? lt / ls : 1.0;
+      Vec3 goal;
+      double reach = 0;
+      for (std::size_t j = 0; j < ring.size(); ++j) {
+        const double l = norm(log[j]);
+        if (l > 0) goal += weight[b][j] * ((l - lambda * source_length[b][j]) / l) * log[j];
+        reach += l;
+      }
+      reach /= double(ring.size());
+      Vec3 step = options_.relax_factor * goal;
+      const double len = norm(step);
+      if (len > reach / 3) step = (reach / 3 / len) * step;
+      next[b] = detail::walk_on_surface(t_, at[b], step);
+      moved = std::max(moved, norm(step));
+      scale = std::max(scale, reach);
+    }
+    at = next;
+    ++out_.stats.relax_iterations;
+    if (moved <= 1e-4 * scale) break;
+  }
+  for (std::uint32_t b = 0; b < nb; ++b)
+    if (free[b]) x[b] = surface_position(t_, at[b]);
 }
 
 // Every image needs more free neighbours than base edges: split the edges of its link (each split

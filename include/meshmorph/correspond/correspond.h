@@ -41,6 +41,11 @@ struct CorrespondOptions {
   int icp_iterations = 30;
   int relax_iterations = 0;    // §3.2: relaxation of M0 on the base vertices (0: the closest-point guess)
   double relax_factor = 0.5;   // under-relaxation: the fraction of the way to the goal per step
+  /// The relaxation's measure: shortest paths on both surfaces (the paper's: Steiner points and
+  /// Dijkstra, moves along the target's surface), or straight 3D lines with a projection back
+  /// onto the target (docs/correspond.md compares them).
+  bool relax_along_shortest_paths = false;
+  int relax_steiner_points = 2;  // per target edge, for the shortest paths
   double sphere_when_residual = 0.01;  // closed genus 0: an ICP residual above this fraction of the diagonal starts M0 from spherical charts of both base domains
   /// The traced paths refine the target; when it would grow past this many vertices (0: 50 times the
   /// target's, at least 500k) the base-domain map is too distorted for these shapes and correspond()
