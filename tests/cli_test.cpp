@@ -339,9 +339,9 @@ TEST_F(MapsCliTest, WritesBaseDomainPictureAndReport) {
   EXPECT_EQ(static_cast<unsigned char>(header[19]), 64u);  // width, big endian
   EXPECT_EQ(static_cast<unsigned char>(header[23]), 48u);
   expect_bad_input({"render", viz, "-o", png, "--size", "big"}, "--size", 0, "--size must be WIDTHxHEIGHT");
-  // The smoothing: across base edges by default; within faces it moves fewer points and leaves
-  // more distortion; none moves nothing.
-  EXPECT_EQ(j["smoothing"], "across");
+  // The smoothing: within base faces by default; across base edges too it moves more points and
+  // leaves less distortion; none moves nothing.
+  EXPECT_EQ(j["smoothing"], "within");
   auto smoothed = [&](const std::string& mode) {
     const std::string r2 = (dir_ / ("r-" + mode + ".json")).string();
     const auto run = run_cli({"maps", data_mesh("cow.off").string(), "-o", base, "--smoothing", mode, "--report", r2});
@@ -349,11 +349,11 @@ TEST_F(MapsCliTest, WritesBaseDomainPictureAndReport) {
     std::ifstream in2(r2);
     return nlohmann::json::parse(in2);
   };
-  const auto none = smoothed("none"), within = smoothed("within");
+  const auto none = smoothed("none"), across = smoothed("across");
   EXPECT_EQ(none["smoothing_moves"], 0);
-  EXPECT_LT(within["smoothing_moves"].get<std::size_t>(), j["smoothing_moves"].get<std::size_t>());
-  EXPECT_LT(j["distortion"]["angle"]["mean"].get<double>(), within["distortion"]["angle"]["mean"].get<double>());
-  EXPECT_LT(within["distortion"]["angle"]["mean"].get<double>(), none["distortion"]["angle"]["mean"].get<double>());
+  EXPECT_LT(j["smoothing_moves"].get<std::size_t>(), across["smoothing_moves"].get<std::size_t>());
+  EXPECT_LT(across["distortion"]["angle"]["mean"].get<double>(), j["distortion"]["angle"]["mean"].get<double>());
+  EXPECT_LT(j["distortion"]["angle"]["mean"].get<double>(), none["distortion"]["angle"]["mean"].get<double>());
   const auto bad = run_cli({"maps", data_mesh("cow.off").string(), "-o", base, "--smoothing", "lots"});
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("--smoothing"), std::string::npos) << bad.err;

@@ -343,10 +343,10 @@ TEST(Maps, SmoothingAcrossBaseEdgesMovesPointsIntoOtherFacesAndKeepsTheProof) {
     const LoadedMesh lm = load_mesh(data_mesh(c.file));
     Features f;
     if (c.with_line) f.lines.push_back(walk_line(lm.mesh, 10, {1, 0, 0}, 15, "l"));
-    MapsOptions within;
-    within.smooth_across_base_edges = false;
-    const Parameterization a = build_maps(lm.mesh, f, within);
-    const Parameterization b = build_maps(lm.mesh, f);
+    MapsOptions across;
+    across.smooth_across_base_edges = true;
+    const Parameterization a = build_maps(lm.mesh, f);
+    const Parameterization b = build_maps(lm.mesh, f, across);
     ASSERT_EQ(a.base.faces, b.base.faces) << "smoothing moves parameter points only";
     std::size_t other_face = 0;
     for (std::size_t v = 0; v < a.point.size(); ++v) other_face += a.point[v].face != b.point[v].face;

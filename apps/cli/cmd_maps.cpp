@@ -62,7 +62,7 @@ PolygonSoup parameterization_picture(const Mesh& mesh, const Parameterization& p
 
 Command add_maps(CLI::App& app, const GlobalOptions& global) {
   struct Opts {
-    std::string mesh, features, side = "source", output, viz, report, smoothing = "across";
+    std::string mesh, features, side = "source", output, viz, report, smoothing = "within";
     std::size_t base_size = 0;
   };
   auto o = std::make_shared<Opts>();
@@ -71,7 +71,7 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--features", o->features, "Features file (JSON; see docs/formats.md)");
   sub->add_option("--side", o->side, "Which side of the features file applies to MESH")->check(CLI::IsMember({"source", "target"}));
   sub->add_option("--base-size", o->base_size, "Stop when the base domain has at most N vertices (default: 1/64 of the vertices, 100 to 2000; 1: as coarse as possible)");
-  sub->add_option("--smoothing", o->smoothing, "MAPS' smoothing of the parameterization: across base edges (default), within base faces only, or none")
+  sub->add_option("--smoothing", o->smoothing, "MAPS' smoothing of the parameterization: within base faces (default), across base edges too (lower distortion), or none")
       ->check(CLI::IsMember({"across", "within", "none"}));
   sub->add_option("-o,--output", o->output, "Base domain mesh to write (.obj, .off, .ply, .stl)")->required();
   sub->add_option("--viz", o->viz, "Write the mesh coloured by base face, base vertices black (.glb, or .ply, .obj, .off with vertex colours)");

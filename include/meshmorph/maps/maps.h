@@ -45,7 +45,9 @@ struct MapsOptions {
   double lambda = 0.5;           // priority weight of area against curvature (MAPS' λ)
   std::size_t max_valence = 16;  // vertices of higher valence are not removed at that level
   int smoothing_iterations = 3;  // MAPS' smoothing passes, kept only if they lower the distortion; 0: none
-  bool smooth_across_base_edges = true;  // smoothing moves vertices across base edges too (false: only within their base face)
+  /// The smoothing moves vertices across base edges too (lower distortion), not only within their
+  /// base face. Off by default: the morph's metameshes come out larger with it (docs/maps.md).
+  bool smooth_across_base_edges = false;
   std::function<void(std::size_t level, std::size_t vertices)> on_level;  // progress, after each level
 };
 
