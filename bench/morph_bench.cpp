@@ -118,8 +118,47 @@ void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_fa
                                          first.stats.seconds_dense;
 }
 
+// The editor's re-solve after one feature change (issue 4 point 5): a feature point's target moved
+// one edge over. Its source vertex stays, so MAPS and the trees are reused; incremental (Arg 1)
+// re-solves the star of its base vertex, Arg 0 solves M0 (and the alignment) from the start.
+void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
+  // One feature pair: a source vertex and the target vertex nearest to it (the same surface).
+  const std::uint32_t v = static_cast<std::uint32_t>(s.positions.size() / 3);
+  std::uint32_t w = 0;
+  for (std::uint32_t u = 0; u < t.positions.size(); ++u)
+    if (norm(t.positions[u] - s.positions[v]) < norm(t.positions[w] - s.positions[v])) w = u;
+  FeaturePairs f;
+  f.source.points = {v};
+  f.target.points = {w};
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  FeaturePairs moved = f;
+  moved.target.points[0] = t.topology.to_vertex(t.topology.halfedge(Vertex(w))).idx;
+  CorrespondOptions reuse;
+  reuse.reuse = &first;
+  reuse.keep_state = true;
+  reuse.incremental = state.range(0) != 0;
+  std::size_t flipped = 0;
+  std::string resolve;
+  for (auto _ : state) {
+    const Correspondence c = correspond(s, t, moved, {}, reuse);
+    flipped = c.stats.flipped;
+    resolve = c.stats.resolve;
+    state.counters["regions"] = double(c.stats.resolved_regions);
+    state.counters["maps_s"] = c.stats.seconds_maps;
+    state.counters["align_s"] = c.stats.seconds_align;
+    state.counters["trace_s"] = c.stats.seconds_trace;
+    state.counters["embed_s"] = c.stats.seconds_embed;
+  }
+  if (flipped) state.SkipWithError("the re-solved map has flipped triangles");
+  state.SetLabel(resolve);
+}
+
 // Arg 1: incremental (the editor's default), 0: M0 from the start with MAPS, alignment and trees reused.
 BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(40);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);

@@ -495,6 +495,77 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
   expect_valid(s, t, moved_far);
 }
 
+// A feature change the editor makes most: a feature point's target moved a little. MAPS stays (the
+// source features are the same) and the base vertex's star is re-solved like a pin's: local, the
+// feature exact at its new target, valid and certified, the rest of the map kept. A moved source
+// vertex needs MAPS anew (solved in full).
+TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
+  const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
+  FeaturePairs f;
+  f.source.points = {117, 138};
+  f.target.points = {1156, 2334};
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &first;
+  // The nose's target one edge over.
+  FeaturePairs moved = f;
+  moved.target.points[0] = t.topology.to_vertex(t.topology.halfedge(Vertex(1156))).idx;
+  const Correspondence one = correspond(s, t, moved, {}, inc);
+  EXPECT_EQ(one.stats.resolve, "local");
+  EXPECT_EQ(one.stats.seconds_maps, 0.0);
+  EXPECT_EQ(one.source_param.base.faces, first.source_param.base.faces);
+  expect_valid(s, t, one);
+  const double diag = t.bounding_box().diagonal();
+  EXPECT_LT(norm(surface_position(t, one.map[117]) - t.positions[moved.target.points[0]]) / diag, 1e-12);
+  EXPECT_LT(norm(surface_position(t, one.map[138]) - t.positions[2334]) / diag, 1e-12);
+  const std::uint32_t b = static_cast<std::uint32_t>(first.source_param.base_vertex_of[117]);
+  const auto star = star_of(first, b);
+  std::size_t kept = 0, outside = 0;
+  for (std::size_t v = 0; v < s.positions.size(); ++v) {
+    if (star[first.source_param.point[v].face]) continue;
+    ++outside;
+    kept += one.map[v].face == first.map[v].face && one.map[v].bary == first.map[v].bary;
+  }
+  EXPECT_GE(kept, outside * 9 / 10);
+  {
+    const Metamesh m = build_metamesh(s, t, one);
+    const Certificate cert = certify(s, t, m, &moved);
+    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+  }
+  // Chained: moved back, from that result: local again, and the map holds the old target.
+  CorrespondOptions again = inc;
+  again.reuse = &one;
+  const Correspondence back = correspond(s, t, f, {}, again);
+  EXPECT_EQ(back.stats.resolve, "local");
+  expect_valid(s, t, back);
+  EXPECT_LT(norm(surface_position(t, back.map[117]) - t.positions[1156]) / diag, 1e-12);
+  // Another source vertex: MAPS anew (a different base domain), solved in full.
+  FeaturePairs other = f;
+  other.source.points[0] = 116;
+  const Correspondence full = correspond(s, t, other, {}, inc);
+  EXPECT_EQ(full.stats.resolve, "full");
+  EXPECT_FALSE(full.stats.reused);
+  EXPECT_GE(full.source_param.base_vertex_of[116], 0);
+  expect_valid(s, t, full);
+  // The target moved far (the vertex nearest to 30% of the diagonal from the nose; on this
+  // distorted sphere -> cow map the nose's star still holds it, so the re-solve is local): valid
+  // and exact.
+  FeaturePairs far = f;
+  for (std::uint32_t w = 0; w < t.positions.size(); ++w)
+    if (std::abs(norm(t.positions[w] - t.positions[1156]) - 0.3 * diag) < std::abs(norm(t.positions[far.target.points[0]] - t.positions[1156]) - 0.3 * diag))
+      far.target.points[0] = w;
+  const Correspondence far_map = correspond(s, t, far, {}, inc);
+  expect_valid(s, t, far_map);
+  EXPECT_LT(norm(surface_position(t, far_map.map[117]) - t.positions[far.target.points[0]]) / diag, 1e-12);
+  {
+    const Metamesh m = build_metamesh(s, t, far_map);
+    EXPECT_TRUE(certify(s, t, m, &far).holds());
+  }
+}
+
 // The editor's display of a fold: the regions with a non-positive refined triangle (none in a valid
 // map; one where a layout is broken on purpose), and the refined vertices as target surface points.
 TEST(Correspond, FlippedRegionsNameWhereTheMapFolds) {

@@ -396,8 +396,29 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
                                 R"({"pin": []})"})
     s.send("PUT", "/api/pins", bad, 400);
   EXPECT_EQ(s.get("/api/pins")["pins"], pin["pins"]) << "a refusal changes nothing";
-  // New features: the base domain may change, so the pins go.
+  // A feature point's target dragged one edge over: the base domain stays, so do the pins, and
+  // the map re-solves the feature's star from the last one.
   json f = s.get("/api/features")["features"];
+  ASSERT_EQ(f["points"][0]["source"], 117);
+  const std::uint32_t nose = f["points"][0]["target"];
+  const std::uint32_t next = cow.mesh.topology.to_vertex(cow.mesh.topology.halfedge(Vertex(nose))).idx;
+  f["points"][0]["target"] = next;
+  s.send("PUT", "/api/features", f.dump(), 200);
+  EXPECT_EQ(s.get("/api/pins")["pins"], pin["pins"]) << "pins belong to the base domain, which a target move keeps";
+  EXPECT_EQ(s.get("/api/job")["result"]["current"], false);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["resolve"], "local") << "a feature target moved a little re-solves its star only";
+  {
+    const json moved = s.get("/api/result/base");
+    std::size_t fb = 0;
+    while (moved["source_base"]["vertex_ids"][fb] != 117) ++fb;
+    const json& im = moved["target_images"];
+    EXPECT_LT(norm(Vec3{im[3 * fb], im[3 * fb + 1], im[3 * fb + 2]} - cow.mesh.positions[next]), 1e-9 * cow.diagnosis.bounding_box.diagonal())
+        << "the feature lands on its new target";
+  }
+  // New features: the base domain may change, so the pins go.
   f["points"].erase(1);
   s.send("PUT", "/api/features", f.dump(), 200);
   EXPECT_TRUE(s.get("/api/pins")["pins"].empty());

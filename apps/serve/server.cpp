@@ -64,6 +64,7 @@ struct Result {
   std::uint64_t job = 0;
   std::string kind = "morph";     // "morph", or "map": the correspondence only (no metamesh, no downloads)
   std::uint64_t inputs = 0;       // Impl::inputs when the job started
+  std::uint64_t base_inputs = 0;  // Impl::base_inputs when the job started
   std::size_t base_vertices = 0;  // of the source base domain
   std::size_t base_size = 0;      // the job's option
   std::shared_ptr<const Correspondence> correspondence;  // reused by the next job of the same inputs
@@ -184,7 +185,8 @@ struct Server::Impl {
   std::shared_ptr<const SideMesh> sides[2];
   json features = json{{"points", json::array()}, {"lines", json::array()}};
   std::uint64_t uploads = 0;
-  std::uint64_t inputs = 1;  // changes with the meshes and the features; pins belong to one version
+  std::uint64_t inputs = 1;       // changes with the meshes and the features
+  std::uint64_t base_inputs = 1;  // changes with the meshes and the features' source side (the base domain); pins belong to one version
   std::vector<Pin> pins;
   json pins_json = json::array();
   JobState job;
@@ -244,13 +246,38 @@ struct Server::Impl {
 
   void set_features(const FeatureFile& file, const json& text) {
     check_features(file);
-    if (text != features) inputs_changed();
+    if (text != features) {
+      // Only targets moved (a feature point dragged on the target): the base domain, and so the
+      // pins, stay, and the next job re-solves from the last one.
+      if (source_side(text) == source_side(features)) ++inputs;
+      else inputs_changed();
+    }
     features = text;
   }
 
-  // New meshes or features: the base domain (and so every pin) may differ.
+  // What of a features file decides the source's base domain: the source side of every point,
+  // line and pin.
+  static json source_side(const json& f) {
+    json out = json::object();
+    for (const char* kind : {"points", "lines", "pins"}) {
+      json list = json::array();
+      if (f.contains(kind) && f[kind].is_array())
+        for (const json& e : f[kind]) {
+          json kept = json::object();
+          if (e.is_object())
+            for (const auto& [key, value] : e.items())
+              if (key.rfind("source", 0) == 0) kept[key] = value;
+          list.push_back(kept);
+        }
+      out[kind] = list;
+    }
+    return out;
+  }
+
+  // New meshes or source features: the base domain (and so every pin) may differ.
   void inputs_changed() {
     ++inputs;
+    ++base_inputs;
     pins.clear();
     pins_json = json::array();
   }
@@ -436,10 +463,11 @@ struct Server::Impl {
     job.state = "running";
     job.stage = "starting";
     job.started = std::chrono::steady_clock::now();
-    // Same meshes, features and base size as the last result: its MAPS and alignment are reused.
+    // Same meshes, source features and base size as the last result: its MAPS is reused, and the
+    // correspondence re-solves what changed (pins, feature targets) from it.
     std::shared_ptr<const Result> previous;
-    if (result && result->inputs == inputs && result->base_size == std::size_t(base_size)) previous = result;
-    JobInput in{job.id, kind, inputs, sides[0], sides[1], features, pins, schedule, spatial, duration, std::size_t(base_size), previous};
+    if (result && result->base_inputs == base_inputs && result->base_size == std::size_t(base_size)) previous = result;
+    JobInput in{job.id, kind, inputs, base_inputs, sides[0], sides[1], features, pins, schedule, spatial, duration, std::size_t(base_size), previous};
     worker = std::thread([this, in = std::move(in)] { run_job(in); });
     log(kind + " " + std::to_string(job.id) + " started: " + sides[0]->name + " -> " + sides[1]->name);
     res.status = 202;
@@ -469,7 +497,7 @@ struct Server::Impl {
   struct JobInput {
     std::uint64_t id;
     std::string kind;
-    std::uint64_t inputs;
+    std::uint64_t inputs, base_inputs;
     std::shared_ptr<const SideMesh> s, t;
     FeaturePairs features;
     std::vector<Pin> pins;
@@ -516,6 +544,7 @@ struct Server::Impl {
       r->job = id;
       r->kind = in.kind;
       r->inputs = in.inputs;
+      r->base_inputs = in.base_inputs;
       r->base_vertices = run.correspondence.source_param.base.vertex.size();
       r->base_size = in.base_size;
       r->target_base = in.previous && in.previous->target_base ? in.previous->target_base : target_base(*t, features);
@@ -716,8 +745,8 @@ struct Server::Impl {
     const json j = parse_body(req);
     if (!j.is_object() || !j.contains("pins") || !j["pins"].is_array()) throw HttpError(400, "expected {\"pins\": [{\"base_vertex\": b, \"face\": f, \"bary\": [u, v, w]}]}");
     std::lock_guard lock(mutex);
-    if (!j["pins"].empty() && (!result || result->inputs != inputs))
-      throw HttpError(409, "pins refer to the base domain of a computed map of the current meshes and features: compute first");
+    if (!j["pins"].empty() && (!result || result->base_inputs != base_inputs))
+      throw HttpError(409, "pins refer to the base domain of a computed map of the current meshes and source features: compute first");
     std::vector<Pin> out;
     std::vector<char> seen(result ? result->base_vertices : 0, 0);
     for (std::size_t i = 0; i < j["pins"].size(); ++i) {

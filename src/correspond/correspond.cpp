@@ -26,6 +26,23 @@
 namespace meshmorph {
 namespace {
 
+// The same feature points and lines on one side.
+bool same_side(const Features& a, const Features& b) {
+  if (a.points != b.points || a.lines.size() != b.lines.size()) return false;
+  for (std::size_t i = 0; i < a.lines.size(); ++i)
+    if (a.lines[i].vertices != b.lines[i].vertices) return false;
+  return true;
+}
+
+// The same source vertices pinned by the features file (MAPS keeps them as base vertices).
+bool same_pinned_vertices(const FeaturePairs& a, const FeaturePairs& b) {
+  if (a.pins.size() != b.pins.size()) return false;
+  for (std::size_t i = 0; i < a.pins.size(); ++i)
+    if (a.pins[i].source_vertex != b.pins[i].source_vertex) return false;
+  return true;
+}
+
+
 using detail::RefinedMesh;
 constexpr std::uint32_t none = RefinedMesh::none;
 
@@ -176,6 +193,8 @@ class Builder {
  private:
   void full_solve();
   bool resolve_locally();
+  bool feature_targets_moved(std::vector<Pin>& moved) const;
+  bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
   void save_state();
   void copy_refined_out();
@@ -281,7 +300,8 @@ void Builder::align() {
     to.push_back(t_.positions[features_.target.points[i]]);
   }
   Similarity start;
-  if (options_.reuse) {
+  // (A reused result of other feature targets is aligned anew: the features take part.)
+  if (options_.reuse && same_feature_targets()) {
     start = options_.reuse->alignment;
     out_.stats.alignment = options_.reuse->stats.alignment;
     out_.stats.icp_rms = options_.reuse->stats.icp_rms;
@@ -672,8 +692,11 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   const auto& sb = out_.source_param.base;
   const auto source_sphere = detail::SphereChart::build(sb.vertex.size(), sb.faces);
   if (!source_sphere) return false;
-  if (!target_sphere_) {  // (kept in the state: a re-solve of the same meshes reuses it)
+  // (Kept in the state: a re-solve of the same meshes and target features reuses it.)
+  if (target_sphere_ && !same_side(target_sphere_->features, features_.target)) target_sphere_.reset();
+  if (!target_sphere_) {
     auto ts = std::make_shared<detail::TargetSphere>();
+    ts->features = features_.target;
     ts->param = build_maps(t_, features_.target, options_.maps);
     ts->chart = detail::SphereChart::build(ts->param.base.vertex.size(), ts->param.base.faces);
     if (!ts->chart) return false;
@@ -1475,13 +1498,14 @@ void Builder::run() {
   source_normal_ = vertex_normals(s_);
   target_normal_ = vertex_normals(t_);
   const Correspondence* reuse = options_.reuse;
-  if (reuse && reuse->state && reuse->state->source == &s_ && reuse->state->target == &t_) {
+  if (reuse && reuse->state && reuse->state->source == &s_ && reuse->state->target == &t_ && same_side(reuse->state->features.source, features_.source) &&
+      same_pinned_vertices(reuse->state->features, features_)) {
     reused_ = reuse->state.get();
     source_param_ = reused_->source_param;
     source_index_ = reused_->source_index;
     closest_ = reused_->closest;
     source_closest_ = reused_->source_closest;
-    target_sphere_ = reused_->target_sphere;
+    target_sphere_ = reused_->target_sphere;  // (a full solve of other target features makes its own)
   }
   if (!(reused_ && options_.incremental && resolve_locally())) full_solve();
   if (options_.keep_state) {
@@ -1496,7 +1520,10 @@ void Builder::full_solve() {
   out_ = Correspondence{};
   out_.pins = pins_;
   stage("maps");
-  if (options_.reuse) {
+  // (A reused result with a kept state says what it was solved for: other source features need
+  // MAPS anew. Without a state the caller vouches for the same features.)
+  const auto* kept_state = options_.reuse ? options_.reuse->state.get() : nullptr;
+  if (options_.reuse && (!kept_state || (same_side(kept_state->features.source, features_.source) && same_pinned_vertices(kept_state->features, features_)))) {
     out_.source_param = options_.reuse->source_param;
     out_.stats.reused = true;
   } else {
@@ -1563,6 +1590,7 @@ void Builder::save_state() {
   auto st = std::make_shared<detail::CorrespondState>();
   st->source = &s_;
   st->target = &t_;
+  st->features = features_;
   st->source_param = source_param_;
   st->source_index = source_index_;
   st->closest = closest_;
@@ -1587,6 +1615,8 @@ void Builder::save_state() {
 bool Builder::resolve_locally() {
   const Correspondence& old = *options_.reuse;
   if (old.stats.flipped || old.stats.unmapped || !reused_->refined) return false;
+  std::vector<Pin> moved_features;
+  if (!feature_targets_moved(moved_features)) return false;
   const std::size_t nb = old.source_param.base.vertex.size();
   for (const Pin& q : old.pins)
     if (std::none_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == q.base_vertex; })) return false;  // removed
@@ -1598,6 +1628,7 @@ bool Builder::resolve_locally() {
     if (q != old.pins.end() && q->target.face == p.target.face && q->target.bary == p.target.bary) continue;
     moved.push_back(p);
   }
+  moved.insert(moved.end(), moved_features.begin(), moved_features.end());
   const auto t0 = std::chrono::steady_clock::now();
   if (moved.empty()) {
     out_ = old;
@@ -1673,6 +1704,48 @@ bool Builder::resolve_locally() {
   dense_map(&dirty);
   if (st.unmapped) return false;
   st.resolve = "local";
+  return true;
+}
+
+// Whether this solve's feature targets are the reused result's (true when that is not known: the
+// caller of `reuse` vouches for the same features).
+bool Builder::same_feature_targets() const {
+  if (!options_.reuse || !options_.reuse->state) return true;
+  std::vector<Pin> moved;
+  return feature_targets_moved(moved) && moved.empty();
+}
+
+// The feature points whose target moved since the reused solve, as pins of their base vertices;
+// false when anything else about the features changed (their source vertices, the lines, the
+// file's pins) or a moved point is not a lone one (a line's end, on a boundary: its chain moves
+// with it), which a local re-solve cannot follow.
+bool Builder::feature_targets_moved(std::vector<Pin>& moved) const {
+  const FeaturePairs& a = options_.reuse->state->features;
+  const FeaturePairs& f = features_;
+  if (!same_side(a.source, f.source) || a.target.points.size() != f.target.points.size() || a.target.lines.size() != f.target.lines.size()) return false;
+  for (std::size_t i = 0; i < f.target.lines.size(); ++i)
+    if (a.target.lines[i].vertices != f.target.lines[i].vertices) return false;
+  if (a.pins.size() != f.pins.size()) return false;
+  for (std::size_t i = 0; i < f.pins.size(); ++i)
+    if (a.pins[i].source_vertex != f.pins[i].source_vertex || a.pins[i].target_vertex != f.pins[i].target_vertex ||
+        a.pins[i].target_xyz.has_value() != f.pins[i].target_xyz.has_value() ||
+        (a.pins[i].target_xyz && !(*a.pins[i].target_xyz == *f.pins[i].target_xyz)))
+      return false;
+  moved.clear();
+  for (std::size_t i = 0; i < f.source.points.size(); ++i) {
+    const std::uint32_t w = f.target.points[i];
+    if (a.target.points[i] == w) continue;
+    const std::uint32_t v = f.source.points[i];
+    if (s_.topology.is_boundary(Vertex(v)) || t_.topology.is_boundary(Vertex(w))) return false;
+    for (const auto& line : f.source.lines)
+      if (std::find(line.vertices.begin(), line.vertices.end(), v) != line.vertices.end()) return false;
+    const std::int32_t b = options_.reuse->source_param.base_vertex_of[v];
+    if (b < 0) return false;
+    const Halfedge h = t_.topology.halfedge(Vertex(w));
+    const Face g = t_.topology.face(h);
+    const auto c = t_.topology.face_vertices(g);
+    moved.push_back({static_cast<std::uint32_t>(b), {g.idx, {c[0].idx == w ? 1.0 : 0.0, c[1].idx == w ? 1.0 : 0.0, c[2].idx == w ? 1.0 : 0.0}}});
+  }
   return true;
 }
 

@@ -20,6 +20,7 @@ namespace meshmorph::detail {
 
 /// The target's MAPS and its spherical chart (closed genus 0 shapes that ICP cannot align).
 struct TargetSphere {
+  Features features;  // the target features its MAPS keeps
   Parameterization param;
   std::unique_ptr<ParameterizationIndex> index;  // over `param`: the struct must not move once built
   std::optional<SphereChart> chart;
@@ -44,6 +45,7 @@ struct CorrespondState {
   std::vector<char> fixed;   // per base vertex: placed by a feature, a chain or a features-file pin (not an editor pin)
   std::vector<char> guided;  // per region: embedded toward the closest-point guide
   std::vector<std::vector<double>> edge_t;  // per base edge: its path vertices' parameters along it
+  FeaturePairs features;  // what it was solved for (a re-solve compares)
 };
 
 }  // namespace meshmorph::detail
