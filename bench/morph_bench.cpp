@@ -81,18 +81,10 @@ void BM_Morph(benchmark::State& state, const char* name, int source_faces, int t
   state.counters["peak_MB"] = double(peak_rss_mb());
 }
 
-// The editor's re-solve after one pin (issue 4 point 5, target <= 100 ms for 20k-face pairs): the
-// correspondence again with the MAPS and the alignment of the first run reused. The pin moves one
-// base vertex half way towards the centre of the target face its image lies in.
-void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_faces, int target_faces) {
-  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
-  CorrespondOptions keep;
-  keep.keep_state = true;
-  const Correspondence first = correspond(s, t, {}, {}, keep);
-  Pin pin;
-  pin.base_vertex = 0;
-  const SurfacePoint image = first.map[first.source_param.base.vertex[0]];
-  pin.target = {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}};
+// Times the re-solve of `features` and `pins` from `first` (kept state): incremental with Arg 1,
+// M0 from the start with Arg 0 (MAPS and trees reused).
+void time_resolves(benchmark::State& state, const Mesh& s, const Mesh& t, const Correspondence& first, const FeaturePairs& features,
+                   const std::vector<Pin>& pins) {
   CorrespondOptions reuse;
   reuse.reuse = &first;
   reuse.keep_state = true;
@@ -100,7 +92,7 @@ void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_fa
   std::size_t flipped = 0;
   std::string resolve;
   for (auto _ : state) {
-    const Correspondence c = correspond(s, t, {}, {pin}, reuse);
+    const Correspondence c = correspond(s, t, features, pins, reuse);
     flipped = c.stats.flipped;
     resolve = c.stats.resolve;
     state.counters["regions"] = double(c.stats.resolved_regions);
@@ -116,6 +108,21 @@ void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_fa
   state.counters["target_faces"] = double(t.topology.n_faces());
   state.counters["first_correspond_s"] = first.stats.seconds_maps + first.stats.seconds_align + first.stats.seconds_trace + first.stats.seconds_embed +
                                          first.stats.seconds_dense;
+}
+
+// The editor's re-solve after one pin (issue 4 point 5, target <= 100 ms for 20k-face pairs): the
+// correspondence again with the MAPS and the alignment of the first run reused. The pin moves one
+// base vertex half way towards the centre of the target face its image lies in.
+void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, {}, {}, keep);
+  Pin pin;
+  pin.base_vertex = 0;
+  const SurfacePoint image = first.map[first.source_param.base.vertex[0]];
+  pin.target = {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}};
+  time_resolves(state, s, t, first, {}, {pin});
 }
 
 // The editor's re-solve after one feature change (issue 4 point 5): a feature point's target moved
@@ -136,24 +143,7 @@ void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int s
   const Correspondence first = correspond(s, t, f, {}, keep);
   FeaturePairs moved = f;
   moved.target.points[0] = t.topology.to_vertex(t.topology.halfedge(Vertex(w))).idx;
-  CorrespondOptions reuse;
-  reuse.reuse = &first;
-  reuse.keep_state = true;
-  reuse.incremental = state.range(0) != 0;
-  std::size_t flipped = 0;
-  std::string resolve;
-  for (auto _ : state) {
-    const Correspondence c = correspond(s, t, moved, {}, reuse);
-    flipped = c.stats.flipped;
-    resolve = c.stats.resolve;
-    state.counters["regions"] = double(c.stats.resolved_regions);
-    state.counters["maps_s"] = c.stats.seconds_maps;
-    state.counters["align_s"] = c.stats.seconds_align;
-    state.counters["trace_s"] = c.stats.seconds_trace;
-    state.counters["embed_s"] = c.stats.seconds_embed;
-  }
-  if (flipped) state.SkipWithError("the re-solved map has flipped triangles");
-  state.SetLabel(resolve);
+  time_resolves(state, s, t, first, moved, {});
 }
 
 // Arg 1: incremental (the editor's default), 0: M0 from the start with MAPS, alignment and trees reused.

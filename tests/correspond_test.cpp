@@ -116,39 +116,29 @@ TEST(Correspond, ThinPartsMapOntoTheirOwnSideAndTheCowMeetsTheAccuracyTargets) {
 }
 
 // §3.2's relaxation must not drag a correct correspondence away from the truth: a similarity is
-// its fixed point. (Measured with 30 steps: knot 0.387% / 1.186%, against 0.369% / 1.061% without;
-// the disk improves from 0.625% / 2.481% to 0.551% / 1.992%. Not a clear win, so off by default.)
+// (nearly) its fixed point. In 3D and the paper's way along shortest paths (Steiner points and
+// Dijkstra on both surfaces, moves along the target's), 30 steps: measured 0.258% / 0.743% and
+// 0.262% / 0.744% (0.252% / 0.703% without relaxation; docs/correspond.md has the other pairs).
+// Not a clear win, so off by default.
 TEST(Correspond, RelaxationKeepsTheTruth) {
   const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off"));
-  CorrespondOptions o;
-  o.relax_iterations = 30;
-  const Correspondence c = correspond(s, t, {}, {}, o);
-  expect_valid(s, t, c);
-  EXPECT_GT(c.stats.relax_iterations, 0);
-  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
-  EXPECT_LE(a.mean, 0.005);
-  EXPECT_LE(a.p95, 0.015);
-}
-
-// The paper's relaxation along shortest paths (Steiner points and Dijkstra on both surfaces,
-// moves along the target's): the truth of a remesh is nearly a fixed point. Measured 0.262% /
-// 0.744% after 30 steps (0.252% / 0.703% without relaxation).
-TEST(Correspond, RelaxationAlongShortestPathsKeepsTheTruth) {
-  const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off"));
-  CorrespondOptions o;
-  o.relax_iterations = 30;
-  o.relax_along_shortest_paths = true;
-  const Correspondence c = correspond(s, t, {}, {}, o);
-  expect_valid(s, t, c);
-  EXPECT_EQ(c.stats.relax_iterations, 30);
-  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
-  EXPECT_LE(a.mean, 0.005);
-  EXPECT_LE(a.p95, 0.015);
-  // It moved the images: the map differs from the unrelaxed one.
   const Correspondence plain = correspond(s, t);
-  std::size_t moved = 0;
-  for (std::uint32_t b : c.source_param.base.vertex) moved += norm(surface_position(t, c.map[b]) - surface_position(t, plain.map[b])) > 1e-9;
-  EXPECT_GT(moved, c.source_param.base.vertex.size() / 2);
+  for (const bool shortest_paths : {false, true}) {
+    SCOPED_TRACE(shortest_paths ? "along shortest paths" : "in 3D");
+    CorrespondOptions o;
+    o.relax_iterations = 30;
+    o.relax_along_shortest_paths = shortest_paths;
+    const Correspondence c = correspond(s, t, {}, {}, o);
+    expect_valid(s, t, c);
+    EXPECT_GT(c.stats.relax_iterations, 0);
+    const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
+    EXPECT_LE(a.mean, 0.005);
+    EXPECT_LE(a.p95, 0.015);
+    // It moved the images: the map differs from the unrelaxed one.
+    std::size_t moved = 0;
+    for (std::uint32_t b : c.source_param.base.vertex) moved += norm(surface_position(t, c.map[b]) - surface_position(t, plain.map[b])) > 1e-9;
+    EXPECT_GT(moved, c.source_param.base.vertex.size() / 2);
+  }
 }
 
 // Measured 0.44% / 1.46% (0.50% / 1.51% with one blend per region instead of per-vertex untangling).
@@ -404,6 +394,14 @@ std::vector<char> star_of(const Correspondence& c, std::uint32_t b) {
 }
 
 // A pin half way from base vertex b's image to the centre of the target face the image lies in.
+// sphere.off -> cow.off's two feature points (the demo's nose and tail tip).
+FeaturePairs nose_and_tail() {
+  FeaturePairs f;
+  f.source.points = {117, 138};
+  f.target.points = {1156, 2334};
+  return f;
+}
+
 Pin pin_near_image(const Correspondence& c, std::uint32_t b) {
   const SurfacePoint image = c.map[c.source_param.base.vertex[b]];
   return {b, {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}}};
@@ -415,9 +413,7 @@ Pin pin_near_image(const Correspondence& c, std::uint32_t b) {
 // is solved from the start (the same map as from scratch).
 TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
   const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
-  FeaturePairs f;
-  f.source.points = {117, 138};
-  f.target.points = {1156, 2334};
+  const FeaturePairs f = nose_and_tail();
   CorrespondOptions keep;
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);
@@ -501,9 +497,7 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
 // vertex needs MAPS anew (solved in full).
 TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
-  FeaturePairs f;
-  f.source.points = {117, 138};
-  f.target.points = {1156, 2334};
+  const FeaturePairs f = nose_and_tail();
   CorrespondOptions keep;
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);
