@@ -529,6 +529,15 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
     const Certificate cert = certify(s, t, m, &moved);
     EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
   }
+  // The editor's re-solve keeps the alignment; without incremental, other feature targets are
+  // aligned anew (the features take part in it).
+  EXPECT_EQ(one.alignment.translation, first.alignment.translation);
+  CorrespondOptions reuse_only = keep;
+  reuse_only.reuse = &first;
+  const Correspondence aligned = correspond(s, t, moved, {}, reuse_only);
+  EXPECT_EQ(aligned.stats.resolve, "full");
+  EXPECT_GT(aligned.stats.icp_iterations, 0);
+  expect_valid(s, t, aligned);
   // Chained: moved back, from that result: local again, and the map holds the old target.
   CorrespondOptions again = inc;
   again.reuse = &one;

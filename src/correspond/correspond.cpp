@@ -300,8 +300,9 @@ void Builder::align() {
     to.push_back(t_.positions[features_.target.points[i]]);
   }
   Similarity start;
-  // (A reused result of other feature targets is aligned anew: the features take part.)
-  if (options_.reuse && same_feature_targets()) {
+  // (A reused result of other feature targets is aligned anew, the features take part — unless
+  // incremental, the editor's re-solve, which keeps what it can: a dragged target moves it little.)
+  if (options_.reuse && ((options_.incremental && reused_) || same_feature_targets())) {
     start = options_.reuse->alignment;
     out_.stats.alignment = options_.reuse->stats.alignment;
     out_.stats.icp_rms = options_.reuse->stats.icp_rms;
