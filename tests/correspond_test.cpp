@@ -529,6 +529,10 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
     const Certificate cert = certify(s, t, m, &moved);
     EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
   }
+  // A target moved onto the other feature's target is refused, as from scratch.
+  FeaturePairs twice = f;
+  twice.target.points[0] = 2334;
+  EXPECT_THROW(correspond(s, t, twice, {}, inc), InputError);
   // The editor's re-solve keeps the alignment; without incremental, other feature targets are
   // aligned anew (the features take part in it).
   EXPECT_EQ(one.alignment.translation, first.alignment.translation);

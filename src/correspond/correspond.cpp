@@ -1618,6 +1618,7 @@ bool Builder::resolve_locally() {
   if (old.stats.flipped || old.stats.unmapped || !reused_->refined) return false;
   std::vector<Pin> moved_features;
   if (!feature_targets_moved(moved_features)) return false;
+  if (!moved_features.empty()) validate_features(t_, features_.target);  // as a full solve checks them
   const std::size_t nb = old.source_param.base.vertex.size();
   for (const Pin& q : old.pins)
     if (std::none_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == q.base_vertex; })) return false;  // removed
