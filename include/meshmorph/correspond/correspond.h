@@ -45,7 +45,7 @@ struct CorrespondOptions {
   /// Dijkstra, moves along the target's surface), or straight 3D lines with a projection back
   /// onto the target (docs/correspond.md compares them).
   bool relax_along_shortest_paths = false;
-  int relax_steiner_points = 2;  // per target edge, for the shortest paths
+  int relax_steiner_points = 2;  // Steiner points per edge of both meshes, for the shortest paths
   double sphere_when_residual = 0.01;  // closed genus 0: an ICP residual above this fraction of the diagonal starts M0 from spherical charts of both base domains
   /// The traced paths refine the target; when it would grow past this many vertices (0: 50 times the
   /// target's, at least 500k) the base-domain map is too distorted for these shapes and correspond()
