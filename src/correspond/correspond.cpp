@@ -26,6 +26,15 @@
 namespace meshmorph {
 namespace {
 
+// Vertex v as a surface point: unit weight at v in a face around it.
+SurfacePoint vertex_point(const Mesh& m, std::uint32_t v) {
+  const HalfedgeMesh& t = m.topology;
+  const Halfedge h = t.halfedge(Vertex(v));
+  const Face f = t.face(t.is_boundary(h) ? HalfedgeMesh::opposite(h) : h);
+  const auto c = t.face_vertices(f);
+  return {f.idx, {c[0].idx == v ? 1.0 : 0.0, c[1].idx == v ? 1.0 : 0.0, c[2].idx == v ? 1.0 : 0.0}};
+}
+
 // The same feature points and lines on one side.
 bool same_side(const Features& a, const Features& b) {
   if (a.points != b.points || a.lines.size() != b.lines.size()) return false;
@@ -628,10 +637,7 @@ void Builder::place_images() {
     MM_ASSERT(b >= 0, "a pinned vertex is not a base vertex");
     Pin p{static_cast<std::uint32_t>(b), {}};
     if (vp.target_vertex) {
-      const Halfedge h = t_.topology.halfedge(Vertex(*vp.target_vertex));
-      const Face f = t_.topology.face(t_.topology.is_boundary(h) ? t_.topology.opposite(h) : h);
-      const auto c = t_.topology.face_vertices(f);
-      p.target = {f.idx, {c[0].idx == *vp.target_vertex ? 1.0 : 0.0, c[1].idx == *vp.target_vertex ? 1.0 : 0.0, c[2].idx == *vp.target_vertex ? 1.0 : 0.0}};
+      p.target = vertex_point(t_, *vp.target_vertex);
     } else {
       p.target = closest_->closest(*vp.target_xyz);
     }
@@ -852,14 +858,6 @@ void Builder::relax_on_surface(const std::vector<char>& free, const std::vector<
   const auto& base = out_.source_param.base;
   const std::size_t nb = base.vertex.size();
   detail::SteinerGraph graph(t_, options_.relax_steiner_points), source_graph(s_, options_.relax_steiner_points);
-  auto vertex_point = [&](const Mesh& m, std::uint32_t v) {
-    const HalfedgeMesh& t = m.topology;
-    Halfedge h = t.halfedge(Vertex(v));
-    if (t.is_boundary(h)) h = HalfedgeMesh::opposite(t.prev(HalfedgeMesh::opposite(h)));
-    const Face f = t.face(h);
-    const auto c = t.face_vertices(f);
-    return SurfacePoint{f.idx, {c[0].idx == v ? 1.0 : 0.0, c[1].idx == v ? 1.0 : 0.0, c[2].idx == v ? 1.0 : 0.0}};
-  };
   const double source_diag = s_.bounding_box().diagonal(), diag = t_.bounding_box().diagonal();
   // The source's path lengths (fixed: the source does not move).
   std::vector<std::vector<double>> source_length(nb);
@@ -1743,10 +1741,7 @@ bool Builder::feature_targets_moved(std::vector<Pin>& moved) const {
       if (std::find(line.vertices.begin(), line.vertices.end(), v) != line.vertices.end()) return false;
     const std::int32_t b = options_.reuse->source_param.base_vertex_of[v];
     if (b < 0) return false;
-    const Halfedge h = t_.topology.halfedge(Vertex(w));
-    const Face g = t_.topology.face(h);
-    const auto c = t_.topology.face_vertices(g);
-    moved.push_back({static_cast<std::uint32_t>(b), {g.idx, {c[0].idx == w ? 1.0 : 0.0, c[1].idx == w ? 1.0 : 0.0, c[2].idx == w ? 1.0 : 0.0}}});
+    moved.push_back({static_cast<std::uint32_t>(b), vertex_point(t_, w)});
   }
   return true;
 }
