@@ -262,10 +262,13 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
   const Correspondence m = correspond(s, t, f);
   expect_valid(s, t, m);
   EXPECT_EQ(m.stats.alignment, "procrustes+icp");
-  EXPECT_NEAR(m.alignment.scale, 1.5, 0.03);  // the feature targets are the nearest remesh vertices, not exact
-  // Relative to the source's diagonal (the target's is 1.5 times it): measured 1.01% (2.8% before
-  // facing closest points, untangling and guide parameters); the tail's paths still detour.
-  EXPECT_LE(accuracy(s, t, m, motion).mean, 0.013);
+  // The feature targets are the nearest remesh vertices, not exact: Procrustes' scale from them is
+  // a start; ICP fits the scale to the whole surface.
+  EXPECT_NEAR(m.alignment.scale, 1.5, 0.01);  // measured 1.4956 (Procrustes alone: 1.4863)
+  // Relative to the source's diagonal (the target's is 1.5 times it): measured 0.81% (1.01% with
+  // Procrustes' scale kept; 2.8% before facing closest points, untangling and guide parameters);
+  // the tail's paths still detour.
+  EXPECT_LE(accuracy(s, t, m, motion).mean, 0.01);
   for (std::size_t i = 0; i < f.source.points.size(); ++i)
     EXPECT_LT(norm(surface_position(t, m.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 1e-12);
 }
@@ -571,6 +574,33 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
     const Metamesh m = build_metamesh(s, t, far_map);
     EXPECT_TRUE(certify(s, t, m, &far).holds());
   }
+  // The target moved onto a vertex of a path that bounds the star (between two other base
+  // vertices): the star's re-solve cannot put the image there, so the solve is full, and exact.
+  constexpr std::uint32_t kNone = 0xffffffffu;
+  std::uint32_t on_path = kNone;
+  for (std::size_t e = 0; e < first.target.paths.size() && on_path == kNone; ++e) {
+    const auto [x, y] = first.target.base_edges[e];
+    if (x == b || y == b) continue;
+    bool bounds = false;  // an edge of a face of b's star
+    for (const auto& g : first.source_param.base.faces) {
+      auto has = [&](std::uint32_t v) { return g[0] == v || g[1] == v || g[2] == v; };
+      bounds = bounds || (has(b) && has(x) && has(y));
+    }
+    if (!bounds) continue;
+    const auto& path = first.target.paths[e];
+    for (std::size_t i = 1; i + 1 < path.size(); ++i)
+      if (path[i] < t.positions.size()) {
+        on_path = path[i];
+        break;
+      }
+  }
+  ASSERT_NE(on_path, kNone);
+  FeaturePairs onto = f;
+  onto.target.points[0] = on_path;
+  const Correspondence onto_map = correspond(s, t, onto, {}, inc);
+  EXPECT_EQ(onto_map.stats.resolve, "full");
+  expect_valid(s, t, onto_map);
+  EXPECT_LT(norm(surface_position(t, onto_map.map[117]) - t.positions[on_path]) / diag, 1e-12);
 }
 
 // The editor's display of a fold: the regions with a non-positive refined triangle (none in a valid

@@ -118,12 +118,12 @@ Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPo
 }
 
 IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closest, Similarity start,
-              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations) {
+              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations, bool fit_scale) {
   const std::vector<Vec3> pts = sample(source, 3000);
   IcpResult out{start, 0, 0};
   Eigen::Matrix3d r = to_eigen(start.rotation);
   Eigen::Vector3d t = ev(start.translation);
-  const double s = start.scale;
+  double s = start.scale;
   std::vector<double> dist(pts.size());
   std::vector<Vec3> q(pts.size()), n(pts.size()), x(pts.size());
   for (int it = 0; it < max_iterations; ++it) {
@@ -136,15 +136,16 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
     std::vector<double> sorted = dist;
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     const double cut = 3 * sorted[sorted.size() / 2] + 1e-300;
-    // Linearised rotation: minimise sum ((R x + t - q) . n)^2 over small (omega, dt).
-    Eigen::Matrix<double, 6, 6> a = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    // Linearised: minimise sum ((x + omega × x + sigma x + dt - q) . n)^2 over small (omega, dt,
+    // sigma), sigma (the relative change of scale) held at 0 for a rigid fit.
+    Eigen::Matrix<double, 7, 7> a = Eigen::Matrix<double, 7, 7>::Zero();
+    Eigen::Matrix<double, 7, 1> b = Eigen::Matrix<double, 7, 1>::Zero();
     double residual = 0;
     std::size_t kept = 0;
     auto add = [&](Vec3 xi, Vec3 qi, Vec3 ni, double w) {
       const Eigen::Vector3d xe = ev(xi), ne = ev(ni);
-      Eigen::Matrix<double, 6, 1> row;
-      row << xe.cross(ne), ne;
+      Eigen::Matrix<double, 7, 1> row;
+      row << xe.cross(ne), ne, fit_scale ? xe.dot(ne) : 0.0;
       const double d = (ev(qi) - xe).dot(ne);
       a += w * row * row.transpose();
       b += w * row * d;
@@ -165,13 +166,17 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
     }
     out.rms = kept ? std::sqrt(residual / double(kept)) : 0;
     out.iterations = it + 1;
-    const Eigen::Matrix<double, 6, 1> step = a.ldlt().solve(b);
-    const Eigen::Vector3d omega = step.head<3>(), dt = step.tail<3>();
+    if (!fit_scale) a(6, 6) = 1;  // sigma = 0
+    const Eigen::Matrix<double, 7, 1> step = a.ldlt().solve(b);
+    const Eigen::Vector3d omega = step.head<3>(), dt = step.segment<3>(3);
+    const double sigma = step(6);
     const double angle = omega.norm();
     const Eigen::Matrix3d dr = angle > 0 ? Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+    // y = (1 + sigma) dR (s R p + t) + dt
     r = dr * r;
-    t = dr * t + dt;
-    if (angle < 1e-7 && dt.norm() < 1e-9 * (1 + t.norm())) break;
+    s *= 1 + sigma;
+    t = (1 + sigma) * (dr * t) + dt;
+    if (angle < 1e-7 && std::abs(sigma) < 1e-9 && dt.norm() < 1e-9 * (1 + t.norm())) break;
   }
   out.transform.rotation = from_eigen(r);
   out.transform.translation = vv(t);

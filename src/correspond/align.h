@@ -27,9 +27,11 @@ struct IcpResult {
   double rms = 0;  // root mean square point-to-plane residual of the kept pairs, at the end
 };
 
-/// Chen–Medioni point-to-plane ICP from `start`, rigid (the scale of `start` is kept); pairs farther
-/// than 3 median distances are dropped each step; feature pairs, if any, are added with weight 10.
+/// Chen–Medioni point-to-plane ICP from `start`: rigid (the scale of `start` is kept), or with
+/// `fit_scale` a similarity; pairs farther than 3 median distances are dropped each step; feature
+/// pairs, if any, are added with weight 10.
 IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closest, Similarity start,
-              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations);
+              std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations,
+              bool fit_scale = false);
 
 }  // namespace meshmorph::detail

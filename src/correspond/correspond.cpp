@@ -334,7 +334,7 @@ void Builder::align() {
     }
     // (Coarse to fine — 800 points, then 3000 — is faster but lands elsewhere enough to change the
     // correspondence of sphere -> cow a lot: the traced paths are sensitive to the alignment.)
-    const auto r = detail::icp(s_, t_, *closest_, start, from, to, options_.icp_iterations);
+    const auto r = detail::icp(s_, t_, *closest_, start, from, to, options_.icp_iterations, from.size() >= 3);
     start = r.transform;
     out_.stats.icp_rms = r.rms;
     out_.stats.icp_iterations = r.iterations;
@@ -1787,6 +1787,9 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
     }
   }
   const std::uint32_t v = insert_point(pin.target, true);
+  // A target on a path that stays (the star's boundary) or at another image cannot be the image
+  // here: insert_point nudged it. The full solve places it first, exactly.
+  if (norm(r_->position(v) - surface_position(t_, pin.target)) > 1e-9 * t_.bounding_box().diagonal()) return false;
   blocked_.resize(r_->n_vertices(), 0);
   image_[b] = v;
   blocked_[v] = 1;
