@@ -240,6 +240,26 @@ TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {
   EXPECT_LE(sum / double(n), 0.005);
 }
 
+// Without features mannequin-devil's p95 misses the target (1.82%: the thin, twisted goatee and an
+// eye). Two landmarks there — the goatee's tip and an eye, the places where the featureless
+// map errs most, each paired with the remesh vertex nearest to it — meet both targets.
+TEST(Correspond, DiskWithTwoLandmarksMeetsTheAccuracyTargets) {
+  const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
+  FeaturePairs f;
+  for (std::uint32_t v : {3938u /* goatee tip */, 7030u /* an eye */}) {
+    std::uint32_t best = 0;
+    for (std::uint32_t w = 0; w < t.positions.size(); ++w)
+      if (norm(t.positions[w] - s.positions[v]) < norm(t.positions[best] - s.positions[v])) best = w;
+    f.source.points.push_back(v);
+    f.target.points.push_back(best);
+  }
+  const Correspondence c = correspond(s, t, f);
+  expect_valid(s, t, c);
+  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
+  EXPECT_LE(a.mean, 0.005);  // measured 0.343%
+  EXPECT_LE(a.p95, 0.015);   // measured 1.367%
+}
+
 TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
   // The target: a remesh of the cow, rotated 40 degrees about z, scaled 1.5 and moved.
   PolygonSoup soup = read_soup(remeshed("cow.off", 5000));
