@@ -121,6 +121,10 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
               std::span<const Vec3> feature_from, std::span<const Vec3> feature_to, int max_iterations, bool fit_scale) {
   const std::vector<Vec3> pts = sample(source, 3000);
   IcpResult out{start, 0, 0};
+  Vec3 lo = pts.front(), hi = pts.front();
+  for (const Vec3& p : pts)
+    for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
+  const double size = start.scale * norm(hi - lo);  // of the sample, in the target frame
   Eigen::Matrix3d r = to_eigen(start.rotation);
   Eigen::Vector3d t = ev(start.translation);
   double s = start.scale;
@@ -176,7 +180,9 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
     r = dr * r;
     s *= 1 + sigma;
     t = (1 + sigma) * (dr * t) + dt;
-    if (angle < 1e-7 && std::abs(sigma) < 1e-9 && dt.norm() < 1e-9 * (1 + t.norm())) break;
+    // Converged: the step is below what the changing set of kept pairs makes it jitter by (about
+    // 1e-6 of the size once the residual stops falling).
+    if (angle < 1e-5 && std::abs(sigma) < 1e-5 && dt.norm() < 1e-5 * size) break;
   }
   out.transform.rotation = from_eigen(r);
   out.transform.translation = vv(t);
