@@ -146,9 +146,33 @@ void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int s
   time_resolves(state, s, t, first, moved, {});
 }
 
+// The editor's re-solve after a feature point is removed (issue 4 point 5): two feature pairs, the
+// second dropped. The kept MAPS still has its vertex as a base vertex, so incremental (Arg 1)
+// re-solves that vertex's star from the closest-point guess; Arg 0 is the full solve, MAPS anew.
+void BM_ReSolveAfterFeatureRemoval(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
+  FeaturePairs f;
+  for (const std::size_t share : {3, 2}) {  // source vertices a third and half way through the file
+    const auto v = static_cast<std::uint32_t>(s.positions.size() / share);
+    std::uint32_t w = 0;
+    for (std::uint32_t u = 0; u < t.positions.size(); ++u)
+      if (norm(t.positions[u] - s.positions[v]) < norm(t.positions[w] - s.positions[v])) w = u;
+    f.source.points.push_back(v);
+    f.target.points.push_back(w);
+  }
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  FeaturePairs fewer = f;
+  fewer.source.points.pop_back();
+  fewer.target.points.pop_back();
+  time_resolves(state, s, t, first, fewer, {});
+}
+
 // Arg 1: incremental (the editor's default), 0: M0 from the start with MAPS, alignment and trees reused.
 BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureRemoval, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);

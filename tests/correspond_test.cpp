@@ -493,7 +493,9 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
   const Correspondence same = correspond(s, t, f, {p1, p2}, inc);
   EXPECT_EQ(same.stats.resolve, "unchanged");
   for (std::size_t v = 0; v < s.positions.size(); ++v) ASSERT_TRUE(same.map[v].face == two.map[v].face && same.map[v].bary == two.map[v].bary) << v;
-  // A pin removed: from the start, as from scratch.
+  // A pin removed: from the start, as from scratch (this map's images come from the spherical
+  // charts, which a local release does not redo; see RemovingAFeatureOrPinReleasesOnlyItsStar).
+  EXPECT_EQ(first.stats.initial, "sphere");
   const Correspondence removed = correspond(s, t, f, {p2}, inc);
   EXPECT_EQ(removed.stats.resolve, "full");
   const Correspondence scratch = correspond(s, t, f, {p2});
@@ -512,6 +514,92 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
   const Correspondence moved_far = correspond(s, t, f, {Pin{b, pin_near_image(first, far).target}}, inc);
   EXPECT_EQ(moved_far.stats.resolve, "full");
   expect_valid(s, t, moved_far);
+}
+
+// The editor removing a feature point or a pin (cow against its remesh, closest-point images): the
+// kept MAPS still has the vertex as a base vertex, so the re-solve is local — the vertex goes back
+// to the closest-point guess, its star is traced and embedded again, the rest of the map is kept,
+// valid and certified. Adding the feature back is local too (its vertex is a base vertex), exact.
+TEST(Correspond, RemovingAFeatureOrPinReleasesOnlyItsStar) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  const double diag = t.bounding_box().diagonal();
+  auto nearest = [&](Vec3 x) {
+    std::uint32_t best = 0;
+    for (std::uint32_t w = 0; w < t.positions.size(); ++w)
+      if (norm(t.positions[w] - x) < norm(t.positions[best] - x)) best = w;
+    return best;
+  };
+  // Two features: 700 paired with its own place; 2500 with a remesh vertex 2% of the diagonal off.
+  FeaturePairs f;
+  f.source.points = {700, 2500};
+  std::uint32_t off = nearest(s.positions[2500]);
+  for (std::uint32_t w = 0; w < t.positions.size(); ++w)
+    if (std::abs(norm(t.positions[w] - s.positions[2500]) - 0.02 * diag) < std::abs(norm(t.positions[off] - s.positions[2500]) - 0.02 * diag)) off = w;
+  f.target.points = {nearest(s.positions[700]), off};
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  ASSERT_EQ(first.stats.initial, "closest point");
+  const std::uint32_t b = static_cast<std::uint32_t>(first.source_param.base_vertex_of[2500]);
+  EXPECT_GT(norm(surface_position(t, first.map[2500]) - s.positions[2500]) / diag, 0.015);
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &first;
+  FeaturePairs fewer = f;
+  fewer.source.points.pop_back();
+  fewer.target.points.pop_back();
+  const Correspondence less = correspond(s, t, fewer, {}, inc);
+  EXPECT_EQ(less.stats.resolve, "local");
+  EXPECT_EQ(less.stats.seconds_maps, 0.0);
+  EXPECT_EQ(less.source_param.base.faces, first.source_param.base.faces);  // the kept MAPS
+  expect_valid(s, t, less);
+  // Released: back near its own place (the closest-point guess on the same surface).
+  EXPECT_LT(norm(surface_position(t, less.map[2500]) - s.positions[2500]) / diag, 0.005);
+  EXPECT_LT(norm(surface_position(t, less.map[700]) - t.positions[f.target.points[0]]) / diag, 1e-12);
+  const auto star = star_of(first, b);
+  std::size_t kept = 0, outside = 0;
+  for (std::size_t v = 0; v < s.positions.size(); ++v) {
+    if (star[first.source_param.point[v].face]) continue;
+    ++outside;
+    kept += less.map[v].face == first.map[v].face && less.map[v].bary == first.map[v].bary;
+  }
+  EXPECT_GE(kept, outside * 9 / 10);
+  {
+    const Metamesh m = build_metamesh(s, t, less);
+    const Certificate cert = certify(s, t, m, &fewer);
+    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+  }
+  // Added back, from that result: local, exact at its target again.
+  CorrespondOptions again = inc;
+  again.reuse = &less;
+  const Correspondence back = correspond(s, t, f, {}, again);
+  EXPECT_EQ(back.stats.resolve, "local");
+  expect_valid(s, t, back);
+  EXPECT_LT(norm(surface_position(t, back.map[2500]) - t.positions[off]) / diag, 1e-12);
+  // A feature added at a vertex that is no base vertex needs MAPS anew: full.
+  std::uint32_t fresh = 0;
+  while (first.source_param.base_vertex_of[fresh] >= 0 || s.topology.is_boundary(Vertex(fresh))) ++fresh;
+  FeaturePairs more = f;
+  more.source.points.push_back(fresh);
+  more.target.points.push_back(nearest(s.positions[fresh]));
+  const Correspondence full = correspond(s, t, more, {}, inc);
+  EXPECT_EQ(full.stats.resolve, "full");
+  EXPECT_GT(full.stats.seconds_maps, 0.0);
+  expect_valid(s, t, full);
+  // An editor pin, then removed: both local; released, the vertex is back at the same guess.
+  std::uint32_t c = 0;
+  while (first.source_param.base.vertex[c] == 700 || first.source_param.base.vertex[c] == 2500) ++c;
+  const Pin pin = pin_near_image(less, c);
+  again.reuse = &less;
+  const Correspondence pinned = correspond(s, t, fewer, {pin}, again);
+  EXPECT_EQ(pinned.stats.resolve, "local");
+  again.reuse = &pinned;
+  const Correspondence unpinned = correspond(s, t, fewer, {}, again);
+  EXPECT_EQ(unpinned.stats.resolve, "local");
+  expect_valid(s, t, unpinned);
+  const std::uint32_t cv = first.source_param.base.vertex[c];
+  EXPECT_GT(norm(surface_position(t, pinned.map[cv]) - surface_position(t, unpinned.map[cv])) / diag, 1e-4);
+  EXPECT_LT(norm(surface_position(t, unpinned.map[cv]) - s.positions[cv]) / diag, 0.005);
 }
 
 // A feature change the editor makes most: a feature point's target moved a little. MAPS stays (the
@@ -572,13 +660,16 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   EXPECT_EQ(back.stats.resolve, "local");
   expect_valid(s, t, back);
   EXPECT_LT(norm(surface_position(t, back.map[117]) - t.positions[1156]) / diag, 1e-12);
-  // Another source vertex: MAPS anew (a different base domain), solved in full.
+  // Another source vertex, one that is no base vertex: MAPS anew (a different base domain), solved
+  // in full. (At a base vertex the kept MAPS would do: see RemovingAFeatureOrPinReleasesOnlyItsStar.)
+  std::uint32_t other_vertex = 116;
+  while (first.source_param.base_vertex_of[other_vertex] >= 0) --other_vertex;
   FeaturePairs other = f;
-  other.source.points[0] = 116;
+  other.source.points[0] = other_vertex;
   const Correspondence full = correspond(s, t, other, {}, inc);
   EXPECT_EQ(full.stats.resolve, "full");
   EXPECT_FALSE(full.stats.reused);
-  EXPECT_GE(full.source_param.base_vertex_of[116], 0);
+  EXPECT_GE(full.source_param.base_vertex_of[other_vertex], 0);
   expect_valid(s, t, full);
   // The target moved far (the vertex nearest to 30% of the diagonal from the nose; on this
   // distorted sphere -> cow map the nose's star still holds it, so the re-solve is local): valid

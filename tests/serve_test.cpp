@@ -418,8 +418,27 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
     EXPECT_LT(norm(Vec3{im[3 * fb], im[3 * fb + 1], im[3 * fb + 2]} - cow.mesh.positions[next]), 1e-9 * cow.diagnosis.bounding_box.diagonal())
         << "the feature lands on its new target";
   }
-  // New features: the base domain may change, so the pins go.
+  // A feature point removed: the last map's base domain still has its vertex, so it is kept, and
+  // so are the pins (sphere mode here: solved in full on that base domain, the pin exact).
+  const json base_before = s.get("/api/result/base")["source_base"]["vertex_ids"];
   f["points"].erase(1);
+  s.send("PUT", "/api/features", f.dump(), 200);
+  EXPECT_EQ(s.get("/api/pins")["pins"], pin["pins"]) << "a removed feature point keeps the base domain";
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["reused_maps_and_alignment"], true);
+  EXPECT_EQ(j["result"]["report"]["features"]["points"], 1);
+  {
+    const json after = s.get("/api/result/base");
+    EXPECT_EQ(after["source_base"]["vertex_ids"], base_before);
+    const json& im = after["target_images"];
+    EXPECT_LT(norm(Vec3{im[3 * b], im[3 * b + 1], im[3 * b + 2]} - want), 1e-9 * cow.diagnosis.bounding_box.diagonal()) << "the pin holds";
+  }
+  // A feature point added at a vertex that is no base vertex: the base domain changes, the pins go.
+  std::uint32_t fresh = 0;
+  while (std::find(base_before.begin(), base_before.end(), json(fresh)) != base_before.end()) ++fresh;
+  f["points"].push_back({{"source", fresh}, {"target", 500}, {"name", "new"}});
   s.send("PUT", "/api/features", f.dump(), 200);
   EXPECT_TRUE(s.get("/api/pins")["pins"].empty());
   EXPECT_EQ(s.get("/api/job")["result"]["current"], false);

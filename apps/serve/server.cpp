@@ -247,12 +247,21 @@ struct Server::Impl {
   void set_features(const FeatureFile& file, const json& text) {
     check_features(file);
     if (text != features) {
-      // Only targets moved (a feature point dragged on the target): the base domain, and so the
-      // pins, stay, and the next job re-solves from the last one.
-      if (source_side(text) == source_side(features)) ++inputs;
+      // Only targets moved (a feature point dragged on the target), or feature points removed or
+      // added at base vertices of the last map: the base domain, and so the pins, stay, and the
+      // next job re-solves from the last one.
+      if (source_side(text) == source_side(features) || keeps_base_domain(file)) ++inputs;
       else inputs_changed();
     }
     features = text;
+  }
+
+  // Whether the last map's base domain serves these features too (keeps_base_domain).
+  bool keeps_base_domain(const FeatureFile& file) const {
+    if (!result || !result->correspondence || result->base_inputs != base_inputs ||
+        !sides[0] || !sides[1] || result->source != sides[0] || result->target != sides[1])
+      return false;
+    return meshmorph::keeps_base_domain(*result->correspondence, feature_pairs(file, sides[0]->loaded.mesh, sides[1]->loaded.mesh));
   }
 
   // What of a features file decides the source's base domain: the source side of every point,

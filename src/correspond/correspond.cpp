@@ -52,6 +52,16 @@ bool same_pinned_vertices(const FeaturePairs& a, const FeaturePairs& b) {
 }
 
 
+// Whether a parameterization made for the features `kept` serves `now` as well: the same lines and
+// features-file pins, and every feature point of `now` a base vertex of it.
+bool maps_keeps(const Parameterization& param, const FeaturePairs& kept, const FeaturePairs& now) {
+  if (kept.source.lines.size() != now.source.lines.size() || !same_pinned_vertices(kept, now)) return false;
+  for (std::size_t i = 0; i < now.source.lines.size(); ++i)
+    if (kept.source.lines[i].vertices != now.source.lines[i].vertices) return false;
+  return std::all_of(now.source.points.begin(), now.source.points.end(),
+                     [&](std::uint32_t v) { return v < param.base_vertex_of.size() && param.base_vertex_of[v] >= 0; });
+}
+
 using detail::RefinedMesh;
 constexpr std::uint32_t none = RefinedMesh::none;
 
@@ -202,7 +212,7 @@ class Builder {
  private:
   void full_solve();
   bool resolve_locally();
-  bool feature_targets_moved(std::vector<Pin>& moved) const;
+  bool feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed) const;
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
   void save_state();
@@ -243,6 +253,7 @@ class Builder {
   Correspondence& out_;
 
   const detail::CorrespondState* reused_ = nullptr;  // the reused result's state, when it fits
+  bool kept_maps_ = false;  // reusing a MAPS made for more feature points (incremental)
   std::shared_ptr<const detail::ClosestPoint> closest_;
   std::shared_ptr<const Parameterization> source_param_;     // a copy of out_.source_param that source_index_ refers to
   std::shared_ptr<const ParameterizationIndex> source_index_;
@@ -1497,8 +1508,13 @@ void Builder::run() {
   source_normal_ = vertex_normals(s_);
   target_normal_ = vertex_normals(t_);
   const Correspondence* reuse = options_.reuse;
-  if (reuse && reuse->state && reuse->state->source == &s_ && reuse->state->target == &t_ && same_side(reuse->state->features.source, features_.source) &&
-      same_pinned_vertices(reuse->state->features, features_)) {
+  const bool same_meshes = reuse && reuse->state && reuse->state->source == &s_ && reuse->state->target == &t_;
+  const bool same_maps = same_meshes && same_side(reuse->state->features.source, features_.source) && same_pinned_vertices(reuse->state->features, features_);
+  // The editor's re-solve after a feature point was removed (or added at a base vertex): the kept
+  // MAPS still has every feature point as a base vertex, so the re-solve keeps it, local or full
+  // (and the editor's pins, ids of its base vertices, stay meaningful).
+  const bool kept_maps = !same_maps && same_meshes && options_.incremental && maps_keeps(reuse->source_param, reuse->state->features, features_);
+  if (same_maps || kept_maps) {
     reused_ = reuse->state.get();
     source_param_ = reused_->source_param;
     source_index_ = reused_->source_index;
@@ -1506,6 +1522,7 @@ void Builder::run() {
     source_closest_ = reused_->source_closest;
     target_sphere_ = reused_->target_sphere;  // (a full solve of other target features makes its own)
   }
+  kept_maps_ = kept_maps;
   if (!(reused_ && options_.incremental && resolve_locally())) full_solve();
   if (options_.keep_state) {
     if (out_.stats.resolve != "unchanged") save_state();
@@ -1522,7 +1539,7 @@ void Builder::full_solve() {
   // (A reused result with a kept state says what it was solved for: other source features need
   // MAPS anew. Without a state the caller vouches for the same features.)
   const auto* kept_state = options_.reuse ? options_.reuse->state.get() : nullptr;
-  if (options_.reuse && (!kept_state || (same_side(kept_state->features.source, features_.source) && same_pinned_vertices(kept_state->features, features_)))) {
+  if (options_.reuse && (!kept_state || kept_maps_ || (same_side(kept_state->features.source, features_.source) && same_pinned_vertices(kept_state->features, features_)))) {
     out_.source_param = options_.reuse->source_param;
     out_.stats.reused = true;
   } else {
@@ -1609,17 +1626,24 @@ void Builder::save_state() {
 }
 
 // The editor's re-solve (CorrespondOptions::incremental): the earlier result with only the star of
-// each added or moved pin solved again. False when that cannot be done here; full_solve() then
-// starts over (and reports whatever is wrong with the pins).
+// each added, moved or removed pin or feature point solved again. False when that cannot be done
+// here; full_solve() then starts over (and reports whatever is wrong with the pins).
 bool Builder::resolve_locally() {
   const Correspondence& old = *options_.reuse;
   if (old.stats.flipped || old.stats.unmapped || !reused_->refined) return false;
   std::vector<Pin> moved_features;
-  if (!feature_targets_moved(moved_features)) return false;
-  if (!moved_features.empty()) validate_features(t_, features_.target);  // as a full solve checks them
+  std::vector<std::uint32_t> added, released;  // base vertices: feature points added, removed
+  if (!feature_changes(moved_features, added, released)) return false;
+  if (!moved_features.empty() || !released.empty()) {  // as a full solve checks them
+    validate_features(s_, features_.source);
+    validate_features(t_, features_.target);
+  }
   const std::size_t nb = old.source_param.base.vertex.size();
   for (const Pin& q : old.pins)
-    if (std::none_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == q.base_vertex; })) return false;  // removed
+    if (std::none_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == q.base_vertex; })) released.push_back(q.base_vertex);
+  for (std::uint32_t b : added)
+    if (std::any_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == b; })) return false;  // refused by the full solve
+  if (!released.empty() && reused_->sphere) return false;  // (its images come from the spherical charts)
   std::vector<Pin> moved;
   std::vector<char> seen(nb, 0);
   for (const Pin& p : pins_) {
@@ -1629,6 +1653,14 @@ bool Builder::resolve_locally() {
     moved.push_back(p);
   }
   moved.insert(moved.end(), moved_features.begin(), moved_features.end());
+  // A base vertex no longer held (its feature point or editor pin removed) goes where a full solve
+  // guesses a free one: the target point closest to its aligned source position, facing its way.
+  for (std::uint32_t b : released) {
+    const std::uint32_t v = old.source_param.base.vertex[b];
+    Vec3 x;
+    const Vec3 n = detail::apply(old.alignment, source_normal_[v]) - detail::apply(old.alignment, Vec3{});
+    moved.push_back({b, closest_->closest_facing(detail::apply(old.alignment, s_.positions[v]), old.stats.target_reversed ? -1.0 * n : n, &x)});
+  }
   const auto t0 = std::chrono::steady_clock::now();
   if (moved.empty()) {
     out_ = old;
@@ -1660,6 +1692,8 @@ bool Builder::resolve_locally() {
   path_edges_ = reused_->path_edges;
   first_steps_ = reused_->first_steps;
   fixed_ = reused_->fixed;
+  for (std::uint32_t b : released) fixed_[b] = 0;
+  for (std::uint32_t b : added) fixed_[b] = 1;
   guided_ = reused_->guided;
   edge_t_ = reused_->edge_t;  // (the regions kept were laid out with these)
   g_ = base_graph(out_.source_param.base);
@@ -1712,36 +1746,53 @@ bool Builder::resolve_locally() {
 bool Builder::same_feature_targets() const {
   if (!options_.reuse || !options_.reuse->state) return true;
   std::vector<Pin> moved;
-  return feature_targets_moved(moved) && moved.empty();
+  std::vector<std::uint32_t> added, removed;
+  return feature_changes(moved, added, removed) && moved.empty() && removed.empty();
 }
 
-// The feature points whose target moved since the reused solve, as pins of their base vertices;
-// false when anything else about the features changed (their source vertices, the lines, the
-// file's pins) or a moved point is not a lone one (a line's end, on a boundary: its chain moves
-// with it), which a local re-solve cannot follow.
-bool Builder::feature_targets_moved(std::vector<Pin>& moved) const {
+// The feature points changed since the reused solve: those whose target moved or that were added
+// at a base vertex of the kept MAPS, as pins of their base vertices (`added` lists the new ones),
+// and the base vertices of those removed. False when anything else about the features changed
+// (the lines, the file's pins), a point is added at a vertex that is no base vertex, or a changed
+// point is not a lone one (a line's end, on a boundary: its chain moves with it), which a local
+// re-solve cannot follow.
+bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed) const {
   const FeaturePairs& a = options_.reuse->state->features;
   const FeaturePairs& f = features_;
-  if (!same_side(a.source, f.source) || a.target.points.size() != f.target.points.size() || a.target.lines.size() != f.target.lines.size()) return false;
-  for (std::size_t i = 0; i < f.target.lines.size(); ++i)
-    if (a.target.lines[i].vertices != f.target.lines[i].vertices) return false;
+  const Parameterization& param = options_.reuse->source_param;
+  if (a.source.lines.size() != f.source.lines.size() || a.target.lines.size() != f.target.lines.size()) return false;
+  for (std::size_t i = 0; i < f.source.lines.size(); ++i)
+    if (a.source.lines[i].vertices != f.source.lines[i].vertices || a.target.lines[i].vertices != f.target.lines[i].vertices) return false;
   if (a.pins.size() != f.pins.size()) return false;
   for (std::size_t i = 0; i < f.pins.size(); ++i)
     if (a.pins[i].source_vertex != f.pins[i].source_vertex || a.pins[i].target_vertex != f.pins[i].target_vertex ||
         a.pins[i].target_xyz.has_value() != f.pins[i].target_xyz.has_value() ||
         (a.pins[i].target_xyz && !(*a.pins[i].target_xyz == *f.pins[i].target_xyz)))
       return false;
-  moved.clear();
-  for (std::size_t i = 0; i < f.source.points.size(); ++i) {
-    const std::uint32_t w = f.target.points[i];
-    if (a.target.points[i] == w) continue;
-    const std::uint32_t v = f.source.points[i];
-    if (s_.topology.is_boundary(Vertex(v)) || t_.topology.is_boundary(Vertex(w))) return false;
+  // A point whose image is held some other way (a boundary loop, a line) is not the star's.
+  auto own_star = [&](std::uint32_t v) {
+    if (s_.topology.is_boundary(Vertex(v))) return false;
     for (const auto& line : f.source.lines)
       if (std::find(line.vertices.begin(), line.vertices.end(), v) != line.vertices.end()) return false;
-    const std::int32_t b = options_.reuse->source_param.base_vertex_of[v];
-    if (b < 0) return false;
-    moved.push_back({static_cast<std::uint32_t>(b), vertex_point(t_, w)});
+    return v < param.base_vertex_of.size() && param.base_vertex_of[v] >= 0;
+  };
+  moved.clear();
+  added.clear();
+  removed.clear();
+  for (std::size_t i = 0; i < f.source.points.size(); ++i) {
+    const std::uint32_t v = f.source.points[i], w = f.target.points[i];
+    const auto j = std::find(a.source.points.begin(), a.source.points.end(), v);
+    const bool kept = j != a.source.points.end();
+    if (kept && a.target.points[static_cast<std::size_t>(j - a.source.points.begin())] == w) continue;
+    if (!own_star(v) || t_.topology.is_boundary(Vertex(w))) return false;
+    const auto b = static_cast<std::uint32_t>(param.base_vertex_of[v]);
+    moved.push_back({b, vertex_point(t_, w)});
+    if (!kept) added.push_back(b);
+  }
+  for (std::uint32_t v : a.source.points) {
+    if (std::find(f.source.points.begin(), f.source.points.end(), v) != f.source.points.end()) continue;
+    if (!own_star(v)) return false;
+    removed.push_back(static_cast<std::uint32_t>(param.base_vertex_of[v]));
   }
   return true;
 }
@@ -1852,6 +1903,12 @@ std::vector<SurfacePoint> refined_vertex_points(const TargetEmbedding& te) {
       out[v] = {te.parent[g], te.parent_bary[g][k]};
     }
   return out;
+}
+
+bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features) {
+  if (!reuse.state) return false;
+  const FeaturePairs& kept = reuse.state->features;
+  return (same_side(kept.source, features.source) && same_pinned_vertices(kept, features)) || maps_keeps(reuse.source_param, kept, features);
 }
 
 Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,

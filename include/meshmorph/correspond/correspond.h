@@ -66,8 +66,11 @@ struct CorrespondOptions {
   /// vertex (the regions around its image), are re-solved there only: the paths from that vertex
   /// are traced again and the regions they bound embedded again; the rest of the map is kept. The
   /// result then depends on the order of the edits, not only on the pins. Unchanged pins give the
-  /// earlier map. A pin removed or moved out of its star, or a local trace that fails: M0 is
-  /// recomputed as without `incremental`. CorrespondStats::resolve says which.
+  /// earlier map. So are feature points whose target moved, feature points removed and pins
+  /// removed (the vertex goes back to the closest-point guess; not in sphere mode), and feature
+  /// points added at a base vertex: the reused MAPS is kept whenever it has every feature point
+  /// as a base vertex (keeps_base_domain). A pin moved out of its star, or a local trace that
+  /// fails: M0 is recomputed as without `incremental`. CorrespondStats::resolve says which.
   bool incremental = false;
 };
 
@@ -120,6 +123,12 @@ struct Correspondence {
 /// correspond, SolverError when a path cannot be traced.
 Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features = {},
                           const std::vector<Pin>& pins = {}, const CorrespondOptions& options = {});
+
+/// Whether an incremental re-solve from `reuse` (made with keep_state) with `features` keeps
+/// reuse's source base domain, so that pins of its base vertices stay meaningful: the same source
+/// features, or only feature points removed or added at its base vertices (the lines and the
+/// features-file pins the same).
+bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features);
 
 /// The position of a target surface point.
 Vec3 surface_position(const Mesh& mesh, SurfacePoint p);
