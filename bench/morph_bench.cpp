@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 #include <stdexcept>
 
 #include "bench_meshes.h"
@@ -169,10 +170,47 @@ void BM_ReSolveAfterFeatureRemoval(benchmark::State& state, const char* name, in
   time_resolves(state, s, t, first, fewer, {});
 }
 
+// The editor's re-solve after a feature point is added (issue 4 point 5): one feature pair, then
+// a second at a vertex that is no base vertex. Incremental (Arg 1) splits the base face holding it
+// in three (insert_base_vertex) and traces the three new paths inside that face's region, when the
+// split keeps every chart valid and the target vertex is off the traced paths — otherwise, and with
+// Arg 0, MAPS anew and the full solve. The vertex: the first from a fifth of the way through the
+// file for which that holds, so that the local case is timed; the label says which ran.
+void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
+  auto nearest = [&](Vec3 x) {
+    std::uint32_t w = 0;
+    for (std::uint32_t u = 0; u < t.positions.size(); ++u)
+      if (norm(t.positions[u] - x) < norm(t.positions[w] - x)) w = u;
+    return w;
+  };
+  FeaturePairs f;
+  f.source.points = {static_cast<std::uint32_t>(s.positions.size() / 3)};
+  f.target.points = {nearest(s.positions[f.source.points[0]])};
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  std::set<std::uint32_t> on_paths;
+  for (const auto& path : first.target.paths) on_paths.insert(path.begin(), path.end());
+  auto v = static_cast<std::uint32_t>(s.positions.size() / 5);
+  std::size_t skipped = 0;
+  for (;; ++v, ++skipped) {
+    if (first.source_param.base_vertex_of[v] >= 0 || on_paths.count(nearest(s.positions[v]))) continue;
+    Parameterization p = first.source_param;
+    if (insert_base_vertex(s, p, v)) break;
+  }
+  FeaturePairs more = f;
+  more.source.points.push_back(v);
+  more.target.points.push_back(nearest(s.positions[v]));
+  state.counters["vertices_skipped"] = double(skipped);
+  time_resolves(state, s, t, first, more, {});
+}
+
 // Arg 1: incremental (the editor's default), 0: M0 from the start with MAPS, alignment and trees reused.
 BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureRemoval, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);

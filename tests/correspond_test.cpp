@@ -494,7 +494,7 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
   EXPECT_EQ(same.stats.resolve, "unchanged");
   for (std::size_t v = 0; v < s.positions.size(); ++v) ASSERT_TRUE(same.map[v].face == two.map[v].face && same.map[v].bary == two.map[v].bary) << v;
   // A pin removed: from the start, as from scratch (this map's images come from the spherical
-  // charts, which a local release does not redo; see RemovingAFeatureOrPinReleasesOnlyItsStar).
+  // charts, which a local release does not redo; see FeatureEditsAndPinRemovalResolveLocally).
   EXPECT_EQ(first.stats.initial, "sphere");
   const Correspondence removed = correspond(s, t, f, {p2}, inc);
   EXPECT_EQ(removed.stats.resolve, "full");
@@ -519,8 +519,10 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
 // The editor removing a feature point or a pin (cow against its remesh, closest-point images): the
 // kept MAPS still has the vertex as a base vertex, so the re-solve is local — the vertex goes back
 // to the closest-point guess, its star is traced and embedded again, the rest of the map is kept,
-// valid and certified. Adding the feature back is local too (its vertex is a base vertex), exact.
-TEST(Correspond, RemovingAFeatureOrPinReleasesOnlyItsStar) {
+// valid and certified. Adding the feature back is local too (its vertex is a base vertex), exact;
+// so is adding one at a vertex that is no base vertex (its base face split in three) and moving a
+// feature's source vertex. Two added at once: MAPS anew.
+TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
   const double diag = t.bounding_box().diagonal();
   auto nearest = [&](Vec3 x) {
@@ -576,13 +578,66 @@ TEST(Correspond, RemovingAFeatureOrPinReleasesOnlyItsStar) {
   EXPECT_EQ(back.stats.resolve, "local");
   expect_valid(s, t, back);
   EXPECT_LT(norm(surface_position(t, back.map[2500]) - t.positions[off]) / diag, 1e-12);
-  // A feature added at a vertex that is no base vertex needs MAPS anew: full.
+  // A feature added at a vertex that is no base vertex: it joins the kept MAPS, splitting the base
+  // face that holds it in three; local, exact, valid, certified, the map outside that face kept.
+  std::set<std::uint32_t> on_paths;
+  for (const auto& path : first.target.paths) on_paths.insert(path.begin(), path.end());
   std::uint32_t fresh = 0;
-  while (first.source_param.base_vertex_of[fresh] >= 0 || s.topology.is_boundary(Vertex(fresh))) ++fresh;
+  // (One whose split keeps every chart valid, with a target off the paths; see the note below.)
+  auto splits = [&](std::uint32_t v) {
+    Parameterization p = first.source_param;
+    return insert_base_vertex(s, p, v);
+  };
+  while (first.source_param.base_vertex_of[fresh] >= 0 || s.topology.is_boundary(Vertex(fresh)) || on_paths.count(nearest(s.positions[fresh])) ||
+         !splits(fresh))
+    ++fresh;
   FeaturePairs more = f;
   more.source.points.push_back(fresh);
   more.target.points.push_back(nearest(s.positions[fresh]));
-  const Correspondence full = correspond(s, t, more, {}, inc);
+  const Correspondence grown = correspond(s, t, more, {}, inc);
+  EXPECT_EQ(grown.stats.resolve, "local");
+  EXPECT_EQ(grown.stats.seconds_maps, 0.0);
+  ASSERT_EQ(grown.source_param.base.vertex.size(), first.source_param.base.vertex.size() + 1);
+  EXPECT_EQ(grown.source_param.base.faces.size(), first.source_param.base.faces.size() + 2);
+  EXPECT_EQ(grown.source_param.base_vertex_of[fresh], std::int32_t(first.source_param.base.vertex.size()));
+  EXPECT_EQ(count_inverted_triangles(s, grown.source_param), 0u);
+  expect_valid(s, t, grown);
+  EXPECT_LT(norm(surface_position(t, grown.map[fresh]) - t.positions[more.target.points[2]]) / diag, 1e-12);
+  EXPECT_LT(norm(surface_position(t, grown.map[2500]) - t.positions[off]) / diag, 1e-12);
+  {
+    const std::uint32_t split = first.source_param.point[fresh].face;
+    std::size_t same = 0, out = 0;
+    for (std::size_t v = 0; v < s.positions.size(); ++v) {
+      if (first.source_param.point[v].face == split) continue;
+      ++out;
+      same += grown.map[v].face == first.map[v].face && grown.map[v].bary == first.map[v].bary;
+    }
+    EXPECT_GE(same, out * 9 / 10);
+    const Metamesh m = build_metamesh(s, t, grown);
+    const Certificate cert = certify(s, t, m, &more);
+    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+  }
+  // A feature point's source moved (2500 to another vertex that is no base vertex): its old vertex
+  // is released and the new one inserted, in one local re-solve.
+  std::uint32_t moved_to = fresh + 1;
+  while (first.source_param.base_vertex_of[moved_to] >= 0 || s.topology.is_boundary(Vertex(moved_to)) ||
+         on_paths.count(nearest(s.positions[moved_to])) || !splits(moved_to))
+    ++moved_to;
+  FeaturePairs source_moved = f;
+  source_moved.source.points[1] = moved_to;
+  source_moved.target.points[1] = nearest(s.positions[moved_to]);
+  const Correspondence shifted = correspond(s, t, source_moved, {}, inc);
+  EXPECT_EQ(shifted.stats.resolve, "local");
+  expect_valid(s, t, shifted);
+  EXPECT_LT(norm(surface_position(t, shifted.map[moved_to]) - t.positions[source_moved.target.points[1]]) / diag, 1e-12);
+  EXPECT_LT(norm(surface_position(t, shifted.map[2500]) - s.positions[2500]) / diag, 0.005);  // released
+  // Two at once: MAPS anew, full.
+  std::uint32_t fresh2 = fresh + 1;
+  while (first.source_param.base_vertex_of[fresh2] >= 0 || s.topology.is_boundary(Vertex(fresh2))) ++fresh2;
+  FeaturePairs two_more = more;
+  two_more.source.points.push_back(fresh2);
+  two_more.target.points.push_back(nearest(s.positions[fresh2]));
+  const Correspondence full = correspond(s, t, two_more, {}, inc);
   EXPECT_EQ(full.stats.resolve, "full");
   EXPECT_GT(full.stats.seconds_maps, 0.0);
   expect_valid(s, t, full);
@@ -661,7 +716,7 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   expect_valid(s, t, back);
   EXPECT_LT(norm(surface_position(t, back.map[117]) - t.positions[1156]) / diag, 1e-12);
   // Another source vertex, one that is no base vertex: MAPS anew (a different base domain), solved
-  // in full. (At a base vertex the kept MAPS would do: see RemovingAFeatureOrPinReleasesOnlyItsStar.)
+  // in full. (At a base vertex the kept MAPS would do: see FeatureEditsAndPinRemovalResolveLocally.)
   std::uint32_t other_vertex = 116;
   while (first.source_param.base_vertex_of[other_vertex] >= 0) --other_vertex;
   FeaturePairs other = f;

@@ -360,5 +360,64 @@ TEST(Maps, SmoothingAcrossBaseEdgesMovesPointsIntoOtherFacesAndKeepsTheProof) {
   }
 }
 
+// The editor's new feature point at a vertex that is no base vertex: its base face is split in
+// three at Π(v). Π does not move (every point is where it was in the old face), the other base
+// vertices and faces keep their ids, the proof holds and Π⁻¹ round-trips; a refused split leaves
+// the parameterization as it was. How often a split is valid depends on how far the base faces
+// are from the surface (docs/maps.md): measured 11 of 29 on cow (5.8k faces, 180 base vertices),
+// 37 of 40 on bunny00 (75k faces).
+TEST(Maps, InsertingABaseVertexSplitsItsFaceAndKeepsTheProof) {
+  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.3}, std::pair{"bunny00.off", 0.85}}) {
+    SCOPED_TRACE(file);
+    const LoadedMesh lm = load_mesh(data_mesh(file));
+    const Mesh& m = lm.mesh;
+    const Parameterization p = build_maps(m);
+    std::size_t tried = 0, split = 0;
+    for (std::uint32_t v = 0; v < m.positions.size() && tried < 40; v += 97) {
+      if (p.base_vertex_of[v] >= 0) continue;
+      ++tried;
+      Parameterization q = p;
+      if (!insert_base_vertex(m, q, v)) {
+        EXPECT_EQ(q.base.faces, p.base.faces);
+        EXPECT_EQ(q.base.vertex, p.base.vertex);
+        continue;
+      }
+      ++split;
+      const std::uint32_t f = p.point[v].face;
+      ASSERT_EQ(q.base.vertex.size(), p.base.vertex.size() + 1);
+      ASSERT_EQ(q.base.faces.size(), p.base.faces.size() + 2);
+      EXPECT_EQ(q.base.vertex.back(), v);
+      EXPECT_EQ(q.base_vertex_of[v], std::int32_t(p.base.vertex.size()));
+      for (std::uint32_t g = 0; g < p.base.faces.size(); ++g)
+        if (g != f) {
+          EXPECT_EQ(q.base.faces[g], p.base.faces[g]);
+        }
+      // Every point of the split face, in the old face's weights, where it was.
+      const Vec3 sv = p.point[v].bary;
+      const auto& old_face = p.base.faces[f];
+      double worst = 0;
+      for (std::uint32_t x = 0; x < m.positions.size(); ++x) {
+        if (p.point[x].face != f) {
+          EXPECT_TRUE(q.point[x].face == p.point[x].face && q.point[x].bary == p.point[x].bary) << x;
+          continue;
+        }
+        const auto& nf = q.base.faces[q.point[x].face];
+        Vec3 at;
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t c = nf[k];
+          const double w = q.point[x].bary[k];
+          if (c == q.base.vertex.size() - 1) at += w * sv;
+          else at[old_face[0] == c ? 0 : old_face[1] == c ? 1 : 2] += w;
+        }
+        worst = std::max(worst, norm(at - p.point[x].bary));
+      }
+      EXPECT_LT(worst, 1e-12);
+      if (split <= 3) expect_round_trips(m, q);
+    }
+    std::printf("  %s: %zu of %zu splits valid\n", file, split, tried);
+    EXPECT_GE(double(split), min_share * double(tried));
+  }
+}
+
 }  // namespace
 }  // namespace meshmorph

@@ -54,12 +54,14 @@ bool same_pinned_vertices(const FeaturePairs& a, const FeaturePairs& b) {
 
 // Whether a parameterization made for the features `kept` serves `now` as well: the same lines and
 // features-file pins, and every feature point of `now` a base vertex of it.
-bool maps_keeps(const Parameterization& param, const FeaturePairs& kept, const FeaturePairs& now) {
+// (`missing`: how many of them may be no base vertex.)
+bool maps_keeps(const Parameterization& param, const FeaturePairs& kept, const FeaturePairs& now, std::size_t missing = 0) {
   if (kept.source.lines.size() != now.source.lines.size() || !same_pinned_vertices(kept, now)) return false;
   for (std::size_t i = 0; i < now.source.lines.size(); ++i)
     if (kept.source.lines[i].vertices != now.source.lines[i].vertices) return false;
-  return std::all_of(now.source.points.begin(), now.source.points.end(),
-                     [&](std::uint32_t v) { return v < param.base_vertex_of.size() && param.base_vertex_of[v] >= 0; });
+  const auto absent = std::count_if(now.source.points.begin(), now.source.points.end(),
+                                    [&](std::uint32_t v) { return v >= param.base_vertex_of.size() || param.base_vertex_of[v] < 0; });
+  return static_cast<std::size_t>(absent) <= missing;
 }
 
 using detail::RefinedMesh;
@@ -212,7 +214,9 @@ class Builder {
  private:
   void full_solve();
   bool resolve_locally();
-  bool feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed) const;
+  bool feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
+                       std::vector<std::array<std::uint32_t, 2>>& inserted) const;
+  bool insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty);
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
   void save_state();
@@ -1514,7 +1518,11 @@ void Builder::run() {
   // MAPS still has every feature point as a base vertex, so the re-solve keeps it, local or full
   // (and the editor's pins, ids of its base vertices, stay meaningful).
   const bool kept_maps = !same_maps && same_meshes && options_.incremental && maps_keeps(reuse->source_param, reuse->state->features, features_);
-  if (same_maps || kept_maps) {
+  // One feature point added at a vertex that is no base vertex: the local re-solve may insert it
+  // into the kept MAPS; a full solve makes MAPS anew.
+  const bool insert_one = !same_maps && !kept_maps && same_meshes && options_.incremental && pins_.empty() &&
+                          maps_keeps(reuse->source_param, reuse->state->features, features_, 1);
+  if (same_maps || kept_maps || insert_one) {
     reused_ = reuse->state.get();
     source_param_ = reused_->source_param;
     source_index_ = reused_->source_index;
@@ -1523,7 +1531,15 @@ void Builder::run() {
     target_sphere_ = reused_->target_sphere;  // (a full solve of other target features makes its own)
   }
   kept_maps_ = kept_maps;
-  if (!(reused_ && options_.incremental && resolve_locally())) full_solve();
+  if (!(reused_ && options_.incremental && resolve_locally())) {
+    if (insert_one) {  // (the reused MAPS lacks the new point)
+      reused_ = nullptr;
+      source_param_.reset();
+      source_index_.reset();
+      target_sphere_.reset();
+    }
+    full_solve();
+  }
   if (options_.keep_state) {
     if (out_.stats.resolve != "unchanged") save_state();
   } else {
@@ -1633,8 +1649,10 @@ bool Builder::resolve_locally() {
   if (old.stats.flipped || old.stats.unmapped || !reused_->refined) return false;
   std::vector<Pin> moved_features;
   std::vector<std::uint32_t> added, released;  // base vertices: feature points added, removed
-  if (!feature_changes(moved_features, added, released)) return false;
-  if (!moved_features.empty() || !released.empty()) {  // as a full solve checks them
+  std::vector<std::array<std::uint32_t, 2>> inserted;  // feature points at new base vertices
+  if (!feature_changes(moved_features, added, released, inserted)) return false;
+  if (inserted.size() > 1 || (!inserted.empty() && (reused_->sphere || !pins_.empty()))) return false;
+  if (!moved_features.empty() || !released.empty() || !inserted.empty()) {  // as a full solve checks them
     validate_features(s_, features_.source);
     validate_features(t_, features_.target);
   }
@@ -1662,7 +1680,7 @@ bool Builder::resolve_locally() {
     moved.push_back({b, closest_->closest_facing(detail::apply(old.alignment, s_.positions[v]), old.stats.target_reversed ? -1.0 * n : n, &x)});
   }
   const auto t0 = std::chrono::steady_clock::now();
-  if (moved.empty()) {
+  if (moved.empty() && inserted.empty()) {
     out_ = old;
   } else {  // (what the re-solve makes anew is not copied)
     out_.source_param = old.source_param;
@@ -1678,7 +1696,7 @@ bool Builder::resolve_locally() {
   st.seconds_maps = st.seconds_align = st.seconds_trace = st.seconds_embed = st.seconds_dense = 0;
   st.icp_iterations = 0;
   st.resolved_regions = 0;
-  if (moved.empty()) {
+  if (moved.empty() && inserted.empty()) {
     st.resolve = "unchanged";
     return true;
   }
@@ -1705,6 +1723,8 @@ bool Builder::resolve_locally() {
   const std::size_t old_faces = r_->n_faces();
   std::vector<char> dirty(out_.source_param.base.faces.size(), 0);
   try {
+    for (const auto& [v, w] : inserted)
+      if (!insert_vertex(v, w, dirty)) return false;
     for (const Pin& p : moved) {
       if (!move_image(p, dirty)) return false;
       region_ = assign_regions();
@@ -1747,7 +1767,8 @@ bool Builder::same_feature_targets() const {
   if (!options_.reuse || !options_.reuse->state) return true;
   std::vector<Pin> moved;
   std::vector<std::uint32_t> added, removed;
-  return feature_changes(moved, added, removed) && moved.empty() && removed.empty();
+  std::vector<std::array<std::uint32_t, 2>> inserted;
+  return feature_changes(moved, added, removed, inserted) && moved.empty() && removed.empty() && inserted.empty();
 }
 
 // The feature points changed since the reused solve: those whose target moved or that were added
@@ -1756,7 +1777,8 @@ bool Builder::same_feature_targets() const {
 // (the lines, the file's pins), a point is added at a vertex that is no base vertex, or a changed
 // point is not a lone one (a line's end, on a boundary: its chain moves with it), which a local
 // re-solve cannot follow.
-bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed) const {
+bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
+                              std::vector<std::array<std::uint32_t, 2>>& inserted) const {
   const FeaturePairs& a = options_.reuse->state->features;
   const FeaturePairs& f = features_;
   const Parameterization& param = options_.reuse->source_param;
@@ -1770,20 +1792,26 @@ bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t
         (a.pins[i].target_xyz && !(*a.pins[i].target_xyz == *f.pins[i].target_xyz)))
       return false;
   // A point whose image is held some other way (a boundary loop, a line) is not the star's.
-  auto own_star = [&](std::uint32_t v) {
-    if (s_.topology.is_boundary(Vertex(v))) return false;
+  auto lone = [&](std::uint32_t v) {
+    if (v >= param.base_vertex_of.size() || s_.topology.is_boundary(Vertex(v))) return false;
     for (const auto& line : f.source.lines)
       if (std::find(line.vertices.begin(), line.vertices.end(), v) != line.vertices.end()) return false;
-    return v < param.base_vertex_of.size() && param.base_vertex_of[v] >= 0;
+    return true;
   };
+  auto own_star = [&](std::uint32_t v) { return lone(v) && param.base_vertex_of[v] >= 0; };
   moved.clear();
   added.clear();
   removed.clear();
+  inserted.clear();
   for (std::size_t i = 0; i < f.source.points.size(); ++i) {
     const std::uint32_t v = f.source.points[i], w = f.target.points[i];
     const auto j = std::find(a.source.points.begin(), a.source.points.end(), v);
     const bool kept = j != a.source.points.end();
     if (kept && a.target.points[static_cast<std::size_t>(j - a.source.points.begin())] == w) continue;
+    if (!kept && lone(v) && param.base_vertex_of[v] < 0 && !t_.topology.is_boundary(Vertex(w))) {
+      inserted.push_back({v, w});  // a new base vertex
+      continue;
+    }
     if (!own_star(v) || t_.topology.is_boundary(Vertex(w))) return false;
     const auto b = static_cast<std::uint32_t>(param.base_vertex_of[v]);
     moved.push_back({b, vertex_point(t_, w)});
@@ -1794,6 +1822,78 @@ bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t
     if (!own_star(v)) return false;
     removed.push_back(static_cast<std::uint32_t>(param.base_vertex_of[v]));
   }
+  return true;
+}
+
+// A feature point added at a source vertex v that is no base vertex (the editor's new feature,
+// target vertex w): v joins the kept MAPS as a new base vertex, splitting the base face F that
+// holds it in three (insert_base_vertex); its image is w, which must lie in F's region, and the
+// three paths from it to the images of F's corners are traced inside that region, which its
+// boundary paths enclose. The per-edge state is carried over to the new base graph's numbering.
+// Marks the three faces dirty.
+bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty) {
+  const SurfacePoint tp = vertex_point(t_, w);
+  const std::uint32_t face = out_.source_param.point[v].face;
+  if (region_[locate(tp)] != face) return false;
+  Parameterization param = out_.source_param;
+  if (!insert_base_vertex(s_, param, v)) return false;
+  const BaseGraph old = std::move(g_);
+  g_ = base_graph(param.base);
+  // Paths and their parameters by base edge, turned where the new numbering runs the other way.
+  std::vector<std::vector<std::uint32_t>> paths(g_.edges.size());
+  std::vector<std::vector<double>> edge_t(g_.edges.size());
+  for (std::uint32_t e = 0; e < old.edges.size(); ++e) {
+    const auto [a, b] = old.edges[e];
+    const std::uint32_t n = g_.edge(a, b);
+    if (n == none) throw InvariantError("correspondence: a base edge lost by a split");
+    paths[n] = std::move(paths_[e]);
+    edge_t[n] = std::move(edge_t_[e]);
+    if (g_.edges[n][0] != a) {
+      std::reverse(paths[n].begin(), paths[n].end());
+      std::reverse(edge_t[n].begin(), edge_t[n].end());
+      for (double& t : edge_t[n]) t = 1 - t;
+    }
+  }
+  paths_ = std::move(paths);
+  edge_t_ = std::move(edge_t);
+  traced_.assign(g_.edges.size(), 1);
+  guide_.assign(g_.edges.size(), {});
+  const std::size_t nb = param.base.vertex.size(), nf = param.base.faces.size();
+  const auto s = static_cast<std::uint32_t>(nb - 1);
+  image_.resize(nb, none);
+  fixed_.resize(nb, 1);
+  first_steps_.resize(nb);
+  guided_.resize(nf, 0);
+  dirty.resize(nf, 0);
+  dirty[face] = dirty[nf - 2] = dirty[nf - 1] = 1;
+  out_.source_param = std::move(param);
+  source_param_ = std::make_shared<const Parameterization>(out_.source_param);
+  source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);
+  // The image, exactly at w (not on a path, not at another image), with room around it.
+  const std::uint32_t x = insert_point(tp, true);
+  if (norm(r_->position(x) - t_.positions[w]) > 1e-9 * t_.bounding_box().diagonal()) return false;
+  blocked_.resize(r_->n_vertices(), 0);
+  image_[s] = x;
+  blocked_[x] = 1;
+  ensure_room(s);
+  split_chords({x});
+  near_.resize(r_->n_vertices(), 0);
+  std::vector<std::uint32_t> spokes;
+  std::vector<double> len;
+  for (std::uint32_t n : g_.rotation[s]) {
+    const std::uint32_t e = g_.edge(s, n);
+    spokes.push_back(e);
+    traced_[e] = 0;
+    len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
+  }
+  std::vector<std::size_t> order(spokes.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return len[i] < len[j]; });
+  for (std::uint32_t e : spokes) build_guide(e);
+  for (std::size_t i : order)
+    if (!trace_or_refine(spokes[i])) return false;
+  for (std::uint32_t e : spokes) edge_t_[e] = edge_parameter(e);
+  region_ = assign_regions();
   return true;
 }
 

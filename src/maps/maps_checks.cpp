@@ -182,4 +182,46 @@ std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& p
   return static_cast<std::size_t>(std::count(bad.begin(), bad.end(), 1));
 }
 
+bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t v) {
+  if (v >= param.point.size() || param.base_vertex_of[v] >= 0) return false;
+  const BasePoint at = param.point[v];
+  const Vec3 sv = at.bary;
+  if (!(std::min({sv.x, sv.y, sv.z}) > 1e-9)) return false;  // on (or all but on) a base edge
+  Parameterization out = param;
+  auto& base = out.base;
+  const std::array<std::uint32_t, 3> corner = base.faces[at.face];
+  const auto s = static_cast<std::uint32_t>(base.vertex.size());
+  base.vertex.push_back(v);
+  out.base_vertex_of[v] = static_cast<std::int32_t>(s);
+  // Third k: (corner k, corner k + 1, s); the first keeps the face's index.
+  std::array<std::uint32_t, 3> third{at.face, static_cast<std::uint32_t>(base.faces.size()), static_cast<std::uint32_t>(base.faces.size() + 1)};
+  base.faces[at.face] = {corner[0], corner[1], s};
+  base.faces.push_back({corner[1], corner[2], s});
+  base.faces.push_back({corner[2], corner[0], s});
+  for (std::uint32_t q = 0; q < out.point.size(); ++q) {
+    BasePoint& p = out.point[q];
+    if (p.face != at.face) continue;
+    if (q == v) {
+      p = {third[0], Vec3{0, 0, 1}};
+      continue;
+    }
+    // x = a·corner k + b·corner k+1 + c·s in the weights of the old face: c from the weight of
+    // corner k+2 (which only s carries), then a and b.
+    int best = 0;
+    double best_min = -1e300;
+    Vec3 best_w;
+    for (int k = 0; k < 3; ++k) {
+      const double c = p.bary[(k + 2) % 3] / sv[(k + 2) % 3];
+      const Vec3 w{p.bary[k] - c * sv[k], p.bary[(k + 1) % 3] - c * sv[(k + 1) % 3], c};
+      const double m = std::min({w.x, w.y, w.z});
+      if (m > best_min) best_min = m, best = k, best_w = w;
+    }
+    best_w = {std::max(best_w.x, 0.0), std::max(best_w.y, 0.0), std::max(best_w.z, 0.0)};
+    p = {third[best], best_w / (best_w.x + best_w.y + best_w.z)};
+  }
+  if (count_inverted_triangles(mesh, out) != 0) return false;
+  param = std::move(out);
+  return true;
+}
+
 }  // namespace meshmorph

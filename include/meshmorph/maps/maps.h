@@ -123,4 +123,12 @@ Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bo
 /// "Charts"). A triangle with no such chart counts as inverted. 0 for a valid parameterization.
 std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param);
 
+/// Makes fine vertex v a base vertex without a new hierarchy (the editor adding a feature point):
+/// the base face holding Π(v) is split in three at Π(v), v becomes base vertex #B (appended; the
+/// others keep their ids), the split face keeps its index for its first third and the other two
+/// are appended, and the points in it are re-expressed in the third holding them. Π itself does
+/// not move. False, with `param` unchanged, when v is a base vertex already, Π(v) lies on a base
+/// edge, or the new charts would invert a fine triangle (count_inverted_triangles is not 0).
+bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t v);
+
 }  // namespace meshmorph
