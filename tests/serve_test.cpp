@@ -10,6 +10,7 @@
 #include <chrono>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <thread>
 
 #include "meshmorph/correspond/correspond.h"
@@ -442,6 +443,69 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
   s.send("PUT", "/api/features", f.dump(), 200);
   EXPECT_TRUE(s.get("/api/pins")["pins"].empty());
   EXPECT_EQ(s.get("/api/job")["result"]["current"], false);
+}
+
+// The editor adding a feature point at a vertex that is no base vertex (cow against its remesh:
+// closest-point images): the pins go, and the next map inserts the point into the last one's base
+// domain — local, one base vertex more, the others kept.
+TEST(Serve, AnAddedFeaturePointIsInsertedIntoTheLastMap) {
+  const Mesh cow = load_mesh(test::data_mesh("cow.off")).mesh;
+  const Mesh remesh = load_mesh(test::remeshed("cow.off")).mesh;
+  auto nearest = [&](Vec3 x) {
+    std::uint32_t best = 0;
+    for (std::uint32_t w = 0; w < remesh.positions.size(); ++w)
+      if (norm(remesh.positions[w] - x) < norm(remesh.positions[best] - x)) best = w;
+    return best;
+  };
+  const fs::path features = test::temp_dir() / "cow-insert.features.json";
+  {
+    std::ofstream out(features);
+    out << json{{"points", {{{"source", 700}, {"target", nearest(cow.positions[700])}, {"name", "a"}}}}}.dump();
+  }
+  serve::ServerOptions o;
+  o.source = test::data_mesh("cow.off").string();
+  o.target = test::remeshed("cow.off").string();
+  o.features = features.string();
+  Running s(o);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  json j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  const json base = s.get("/api/result/base");
+  const json ids = base["source_base"]["vertex_ids"];
+  // The same MAPS here (it is deterministic), to pick a vertex whose split is valid, well inside its
+  // base face (so that its target lies in that face's region), with a target off the traced paths.
+  Features f;
+  f.points = {700};
+  const Parameterization p = build_maps(cow, f);
+  ASSERT_EQ(p.base.vertex.size(), ids.size());
+  std::set<std::array<double, 3>> on_paths;
+  for (const json& path : base["paths"])
+    for (std::size_t k = 0; k + 2 < path.size(); k += 3) on_paths.insert({path[k].get<double>(), path[k + 1].get<double>(), path[k + 2].get<double>()});
+  std::uint32_t v = 0;
+  for (;; ++v) {
+    const Vec3 w = p.point[v].bary;
+    if (p.base_vertex_of[v] >= 0 || cow.topology.is_boundary(Vertex(v)) || std::min({w.x, w.y, w.z}) < 0.2) continue;
+    const Vec3 q = remesh.positions[nearest(cow.positions[v])];
+    if (on_paths.count({q.x, q.y, q.z})) continue;
+    Parameterization copy = p;
+    if (insert_base_vertex(cow, copy, v)) break;
+  }
+  json file = s.get("/api/features")["features"];
+  file["points"].push_back({{"source", v}, {"target", nearest(cow.positions[v])}, {"name", "added"}});
+  s.send("PUT", "/api/features", file.dump(), 200);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["resolve"], "local") << "inserted into the last map";
+  const json grown = s.get("/api/result/base")["source_base"]["vertex_ids"];
+  ASSERT_EQ(grown.size(), ids.size() + 1);
+  for (std::size_t b = 0; b < ids.size(); ++b) EXPECT_EQ(grown[b], ids[b]);
+  EXPECT_EQ(grown.back(), v);
+  // The morph from it certifies.
+  s.send("POST", "/api/morph", "{}", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
 }
 
 // A job that fails (a morph of bull -> cow without features: the base-domain map is too

@@ -187,6 +187,8 @@ struct Server::Impl {
   std::uint64_t uploads = 0;
   std::uint64_t inputs = 1;       // changes with the meshes and the features
   std::uint64_t base_inputs = 1;  // changes with the meshes and the features' source side (the base domain); pins belong to one version
+  // (from, to): a result of base inputs `from` may be re-solved for `to` (a feature point added).
+  std::optional<std::pair<std::uint64_t, std::uint64_t>> reuse_across;
   std::vector<Pin> pins;
   json pins_json = json::array();
   JobState job;
@@ -250,18 +252,33 @@ struct Server::Impl {
       // Only targets moved (a feature point dragged on the target), or feature points removed or
       // added at base vertices of the last map: the base domain, and so the pins, stay, and the
       // next job re-solves from the last one.
-      if (source_side(text) == source_side(features) || keeps_base_domain(file)) ++inputs;
-      else inputs_changed();
+      if (source_side(text) == source_side(features) || keeps_base_domain(file)) {
+        ++inputs;
+      } else {
+        // A feature point added at a vertex that is no base vertex: the base domain gains a vertex
+        // (or is made anew), so the pins go; the next job may still insert it into the last map.
+        const bool insert = reusable_after_change(file);
+        const std::uint64_t from = result ? result->base_inputs : 0;
+        inputs_changed();
+        reuse_across = insert ? std::optional<std::pair<std::uint64_t, std::uint64_t>>{{from, base_inputs}} : std::nullopt;
+      }
     }
     features = text;
   }
 
   // Whether the last map's base domain serves these features too (keeps_base_domain).
   bool keeps_base_domain(const FeatureFile& file) const {
-    if (!result || !result->correspondence || result->base_inputs != base_inputs ||
-        !sides[0] || !sides[1] || result->source != sides[0] || result->target != sides[1])
-      return false;
+    if (!last_map_current()) return false;
     return meshmorph::keeps_base_domain(*result->correspondence, feature_pairs(file, sides[0]->loaded.mesh, sides[1]->loaded.mesh));
+  }
+  // Whether the next job may re-solve these features from the last map (may_resolve_locally).
+  bool reusable_after_change(const FeatureFile& file) const {
+    if (!last_map_current()) return false;
+    return meshmorph::may_resolve_locally(*result->correspondence, feature_pairs(file, sides[0]->loaded.mesh, sides[1]->loaded.mesh));
+  }
+  bool last_map_current() const {
+    return result && result->correspondence && result->base_inputs == base_inputs && sides[0] && sides[1] && result->source == sides[0] &&
+           result->target == sides[1];
   }
 
   // What of a features file decides the source's base domain: the source side of every point,
@@ -287,6 +304,7 @@ struct Server::Impl {
   void inputs_changed() {
     ++inputs;
     ++base_inputs;
+    reuse_across.reset();
     pins.clear();
     pins_json = json::array();
   }
@@ -475,7 +493,8 @@ struct Server::Impl {
     // Same meshes, source features and base size as the last result: its MAPS is reused, and the
     // correspondence re-solves what changed (pins, feature targets) from it.
     std::shared_ptr<const Result> previous;
-    if (result && result->base_inputs == base_inputs && result->base_size == std::size_t(base_size)) previous = result;
+    const bool across = reuse_across && result && reuse_across->first == result->base_inputs && reuse_across->second == base_inputs;
+    if (result && (result->base_inputs == base_inputs || across) && result->base_size == std::size_t(base_size)) previous = result;
     JobInput in{job.id, kind, inputs, base_inputs, sides[0], sides[1], features, pins, schedule, spatial, duration, std::size_t(base_size), previous};
     worker = std::thread([this, in = std::move(in)] { run_job(in); });
     log(kind + " " + std::to_string(job.id) + " started: " + sides[0]->name + " -> " + sides[1]->name);
