@@ -493,14 +493,22 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
   const Correspondence same = correspond(s, t, f, {p1, p2}, inc);
   EXPECT_EQ(same.stats.resolve, "unchanged");
   for (std::size_t v = 0; v < s.positions.size(); ++v) ASSERT_TRUE(same.map[v].face == two.map[v].face && same.map[v].bary == two.map[v].bary) << v;
-  // A pin removed: from the start, as from scratch (this map's images come from the spherical
-  // charts, which a local release does not redo; see FeatureEditsAndPinRemovalResolveLocally).
+  // A pin removed: local too. This map's images come from the spherical charts, so the released
+  // vertex goes to the mean direction of its neighbours' images there; the other pin holds.
   EXPECT_EQ(first.stats.initial, "sphere");
   const Correspondence removed = correspond(s, t, f, {p2}, inc);
-  EXPECT_EQ(removed.stats.resolve, "full");
+  EXPECT_EQ(removed.stats.resolve, "local");
+  expect_valid(s, t, removed);
+  EXPECT_LT(norm(surface_position(t, removed.map[removed.source_param.base.vertex[b2]]) - surface_position(t, p2.target)), 1e-12);
+  EXPECT_GT(norm(surface_position(t, removed.map[removed.source_param.base.vertex[b]]) - surface_position(t, p1.target)), 1e-6);
+  // Without incremental, from the start: as from scratch.
+  CorrespondOptions reuse_only = keep;
+  reuse_only.reuse = &two;
+  const Correspondence again = correspond(s, t, f, {p2}, reuse_only);
+  EXPECT_EQ(again.stats.resolve, "full");
   const Correspondence scratch = correspond(s, t, f, {p2});
   for (std::size_t v = 0; v < s.positions.size(); ++v)
-    ASSERT_TRUE(removed.map[v].face == scratch.map[v].face && removed.map[v].bary == scratch.map[v].bary) << v;
+    ASSERT_TRUE(again.map[v].face == scratch.map[v].face && again.map[v].bary == scratch.map[v].bary) << v;
   // A pin far outside b's star (at the image of a base vertex that is no neighbour): from the start.
   std::uint32_t far = 0;
   const auto& fb = first.source_param.base;
@@ -767,6 +775,56 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   EXPECT_EQ(onto_map.stats.resolve, "full");
   expect_valid(s, t, onto_map);
   EXPECT_LT(norm(surface_position(t, onto_map.map[117]) - t.positions[on_path]) / diag, 1e-12);
+}
+
+TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {
+  // A feature point added at a vertex that is no base vertex, in sphere mode (sphere966 -> cow,
+  // no features first): inserted into the kept MAPS, its direction on the target's sphere from its
+  // target; local, exact, certified.
+  const Mesh s = load(test::data_mesh("sphere966.off")), t = load(test::data_mesh("cow.off"));
+  const double diag = t.bounding_box().diagonal();
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, {}, {}, keep);
+  ASSERT_EQ(first.stats.initial, "sphere");
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &first;
+  const FeaturePairs f;
+  {
+    std::set<std::uint32_t> on_paths;
+    for (const auto& path : first.target.paths) on_paths.insert(path.begin(), path.end());
+    auto nearest_to_image = [&](std::uint32_t v) {
+      const Vec3 x = surface_position(t, first.map[v]);
+      std::uint32_t best = 0;
+      for (std::uint32_t w = 0; w < t.positions.size(); ++w)
+        if (norm(t.positions[w] - x) < norm(t.positions[best] - x)) best = w;
+      return best;
+    };
+    std::uint32_t v = 0;
+    std::size_t valid_splits = 0, candidates = 0;
+    for (; v < s.positions.size(); ++v) {
+      const Vec3 w = first.source_param.point[v].bary;
+      if (first.source_param.base_vertex_of[v] >= 0 || std::min({w.x, w.y, w.z}) < 0.2) continue;
+      ++candidates;
+      Parameterization p = first.source_param;
+      if (!insert_base_vertex(s, p, v)) continue;
+      ++valid_splits;
+      if (!on_paths.count(nearest_to_image(v))) break;
+    }
+    std::printf("  %zu of %zu splits valid before one with a target off the paths\n", valid_splits, candidates);
+    ASSERT_LT(v, s.positions.size());
+    FeaturePairs more = f;
+    more.source.points.push_back(v);
+    more.target.points.push_back(nearest_to_image(v));
+    const Correspondence grown = correspond(s, t, more, {}, inc);
+    EXPECT_EQ(grown.stats.resolve, "local");
+    EXPECT_EQ(grown.source_param.base.vertex.size(), first.source_param.base.vertex.size() + 1);
+    expect_valid(s, t, grown);
+    EXPECT_LT(norm(surface_position(t, grown.map[v]) - t.positions[more.target.points[0]]) / diag, 1e-12);
+    const Metamesh m = build_metamesh(s, t, grown);
+    EXPECT_TRUE(certify(s, t, m, &more).holds());
+  }
 }
 
 // The editor's display of a fold: the regions with a non-positive refined triangle (none in a valid

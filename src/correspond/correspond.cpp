@@ -1651,7 +1651,7 @@ bool Builder::resolve_locally() {
   std::vector<std::uint32_t> added, released;  // base vertices: feature points added, removed
   std::vector<std::array<std::uint32_t, 2>> inserted;  // feature points at new base vertices
   if (!feature_changes(moved_features, added, released, inserted)) return false;
-  if (inserted.size() > 1 || (!inserted.empty() && (reused_->sphere || !pins_.empty()))) return false;
+  if (inserted.size() > 1 || (!inserted.empty() && !pins_.empty())) return false;
   if (!moved_features.empty() || !released.empty() || !inserted.empty()) {  // as a full solve checks them
     validate_features(s_, features_.source);
     validate_features(t_, features_.target);
@@ -1661,7 +1661,6 @@ bool Builder::resolve_locally() {
     if (std::none_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == q.base_vertex; })) released.push_back(q.base_vertex);
   for (std::uint32_t b : added)
     if (std::any_of(pins_.begin(), pins_.end(), [&](const Pin& p) { return p.base_vertex == b; })) return false;  // refused by the full solve
-  if (!released.empty() && reused_->sphere) return false;  // (its images come from the spherical charts)
   std::vector<Pin> moved;
   std::vector<char> seen(nb, 0);
   for (const Pin& p : pins_) {
@@ -1673,8 +1672,18 @@ bool Builder::resolve_locally() {
   moved.insert(moved.end(), moved_features.begin(), moved_features.end());
   // A base vertex no longer held (its feature point or editor pin removed) goes where a full solve
   // guesses a free one: the target point closest to its aligned source position, facing its way.
+  // In sphere mode (images from the base domains' spherical charts) it goes to the mean direction
+  // of its neighbours' images on the target's sphere instead.
+  const BaseGraph old_graph = reused_->sphere && !released.empty() ? base_graph(old.source_param.base) : BaseGraph{};
   for (std::uint32_t b : released) {
     const std::uint32_t v = old.source_param.base.vertex[b];
+    if (reused_->sphere) {
+      Vec3 d;
+      for (std::uint32_t n : old_graph.rotation[b]) d += reused_->sphere_image[n];
+      if (!(norm(d) > 0)) return false;
+      moved.push_back({b, from_sphere(normalized(d))});
+      continue;
+    }
     Vec3 x;
     const Vec3 n = detail::apply(old.alignment, source_normal_[v]) - detail::apply(old.alignment, Vec3{});
     moved.push_back({b, closest_->closest_facing(detail::apply(old.alignment, s_.positions[v]), old.stats.target_reversed ? -1.0 * n : n, &x)});
@@ -1861,6 +1870,7 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   const std::size_t nb = param.base.vertex.size(), nf = param.base.faces.size();
   const auto s = static_cast<std::uint32_t>(nb - 1);
   image_.resize(nb, none);
+  if (sphere_) sphere_image_.resize(nb);
   fixed_.resize(nb, 1);
   first_steps_.resize(nb);
   guided_.resize(nf, 0);
@@ -1875,6 +1885,7 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   blocked_.resize(r_->n_vertices(), 0);
   image_[s] = x;
   blocked_[x] = 1;
+  if (sphere_) sphere_image_[s] = sphere_direction(tp);
   ensure_room(s);
   split_chords({x});
   near_.resize(r_->n_vertices(), 0);
