@@ -625,6 +625,34 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
     const Certificate cert = certify(s, t, m, &more);
     EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
   }
+  // Added where the target vertex lies on a path bounding the split face (between two of its
+  // corners): that path is traced again around the new image; local, exact, valid, certified.
+  {
+    auto on_boundary_path = [&](std::uint32_t v) {
+      const auto& bf = first.source_param.base.faces[first.source_param.point[v].face];
+      const std::uint32_t w = nearest(s.positions[v]);
+      for (std::size_t e = 0; e < first.target.paths.size(); ++e) {
+        const auto [x, y] = first.target.base_edges[e];
+        auto corner = [&](std::uint32_t c) { return bf[0] == c || bf[1] == c || bf[2] == c; };
+        const auto& path = first.target.paths[e];
+        if (corner(x) && corner(y) && path.size() > 2 && std::find(path.begin() + 1, path.end() - 1, w) != path.end() - 1) return true;
+      }
+      return false;
+    };
+    std::uint32_t u = 0;
+    while (u < s.positions.size() && (first.source_param.base_vertex_of[u] >= 0 || s.topology.is_boundary(Vertex(u)) || !on_boundary_path(u) || !splits(u))) ++u;
+    ASSERT_LT(u, s.positions.size());
+    FeaturePairs with = f;
+    with.source.points.push_back(u);
+    with.target.points.push_back(nearest(s.positions[u]));
+    const Correspondence rerouted = correspond(s, t, with, {}, inc);
+    EXPECT_EQ(rerouted.stats.resolve, "local");
+    expect_valid(s, t, rerouted);
+    EXPECT_LT(norm(surface_position(t, rerouted.map[u]) - t.positions[with.target.points[2]]) / diag, 1e-12);
+    const Metamesh m = build_metamesh(s, t, rerouted);
+    const Certificate cert = certify(s, t, m, &with);
+    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+  }
   // A feature point's source moved (2500 to another vertex that is no base vertex): its old vertex
   // is released and the new one inserted, in one local re-solve.
   std::uint32_t moved_to = fresh + 1;

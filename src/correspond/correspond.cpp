@@ -1843,7 +1843,18 @@ bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t
 bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty) {
   const SurfacePoint tp = vertex_point(t_, w);
   const std::uint32_t face = out_.source_param.point[v].face;
-  if (region_[locate(tp)] != face) return false;
+  // A target on a path of the face's boundary: that path is traced again, around it.
+  std::array<std::uint32_t, 2> reroute{none, none};
+  if (w < blocked_.size() && blocked_[w] == 2) {
+    const auto& c = out_.source_param.base.faces[face];
+    for (int k = 0; k < 3 && reroute[0] == none; ++k) {
+      const auto& path = paths_[g_.edge(c[k], c[(k + 1) % 3])];
+      if (path.size() > 2 && std::find(path.begin() + 1, path.end() - 1, w) != path.end() - 1) reroute = {c[k], c[(k + 1) % 3]};
+    }
+    if (reroute[0] == none) return false;
+  } else if (region_[locate(tp)] != face) {
+    return false;
+  }
   Parameterization param = out_.source_param;
   if (!insert_base_vertex(s_, param, v)) return false;
   const BaseGraph old = std::move(g_);
@@ -1879,6 +1890,27 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   out_.source_param = std::move(param);
   source_param_ = std::make_shared<const Parameterization>(out_.source_param);
   source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);
+  std::uint32_t rerouted = none;
+  if (reroute[0] != none) {
+    const auto [a, b] = reroute;
+    rerouted = g_.edge(a, b);
+    auto& path = paths_[rerouted];
+    for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 0;
+    for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.erase(edge_key(path[i], path[i + 1]));
+    auto drop = [&](std::uint32_t from, std::uint32_t to) {
+      auto& steps = first_steps_[from];
+      steps.erase(std::remove_if(steps.begin(), steps.end(), [&](const auto& st) { return st.second == to; }), steps.end());
+    };
+    drop(a, b);
+    drop(b, a);
+    path.clear();
+    traced_[rerouted] = 0;
+    const auto& faces = out_.source_param.base.faces;
+    for (std::uint32_t g = 0; g < faces.size(); ++g) {
+      auto has = [&](std::uint32_t x) { return faces[g][0] == x || faces[g][1] == x || faces[g][2] == x; };
+      if (has(a) && has(b)) dirty[g] = 1;  // the third of the face and the face beyond
+    }
+  }
   // The image, exactly at w (not on a path, not at another image), with room around it.
   const std::uint32_t x = insert_point(tp, true);
   if (norm(r_->position(x) - t_.positions[w]) > 1e-9 * t_.bounding_box().diagonal()) return false;
@@ -1903,6 +1935,11 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   for (std::uint32_t e : spokes) build_guide(e);
   for (std::size_t i : order)
     if (!trace_or_refine(spokes[i])) return false;
+  if (rerouted != none) {  // last: around the spokes' ends, on the far side of the new image
+    build_guide(rerouted);
+    if (!trace_or_refine(rerouted)) return false;
+    spokes.push_back(rerouted);
+  }
   for (std::uint32_t e : spokes) edge_t_[e] = edge_parameter(e);
   region_ = assign_regions();
   return true;
