@@ -777,7 +777,7 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
     EXPECT_TRUE(certify(s, t, m, &far).holds());
   }
   // The target moved onto a vertex of a path that bounds the star (between two other base
-  // vertices): the star's re-solve cannot put the image there, so the solve is full, and exact.
+  // vertices): that path is traced again around the new image; local, exact, certified.
   constexpr std::uint32_t kNone = 0xffffffffu;
   std::uint32_t on_path = kNone;
   for (std::size_t e = 0; e < first.target.paths.size() && on_path == kNone; ++e) {
@@ -800,9 +800,13 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   FeaturePairs onto = f;
   onto.target.points[0] = on_path;
   const Correspondence onto_map = correspond(s, t, onto, {}, inc);
-  EXPECT_EQ(onto_map.stats.resolve, "full");
+  EXPECT_EQ(onto_map.stats.resolve, "local");
   expect_valid(s, t, onto_map);
   EXPECT_LT(norm(surface_position(t, onto_map.map[117]) - t.positions[on_path]) / diag, 1e-12);
+  {
+    const Metamesh m = build_metamesh(s, t, onto_map);
+    EXPECT_TRUE(certify(s, t, m, &onto).holds());
+  }
 }
 
 TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {

@@ -217,6 +217,8 @@ class Builder {
   bool feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
                        std::vector<std::array<std::uint32_t, 2>>& inserted) const;
   bool insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty);
+  void clear_path(std::uint32_t e, std::vector<char>& dirty);
+  std::uint32_t path_through(std::uint32_t w, const std::vector<std::uint32_t>& edges) const;
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
   void save_state();
@@ -1834,6 +1836,38 @@ bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t
   return true;
 }
 
+// The one of `edges` whose traced path passes through refined vertex w (not at an end), or none.
+std::uint32_t Builder::path_through(std::uint32_t w, const std::vector<std::uint32_t>& edges) const {
+  for (std::uint32_t e : edges) {
+    if (e == none) continue;
+    const auto& path = paths_[e];
+    if (path.size() > 2 && std::find(path.begin() + 1, path.end() - 1, w) != path.end() - 1) return e;
+  }
+  return none;
+}
+
+// Removes base edge e's traced path (to be traced again): its interior is free, its refined edges
+// are no path edges, its first steps are forgotten; the base faces on both sides are dirty.
+void Builder::clear_path(std::uint32_t e, std::vector<char>& dirty) {
+  const auto [a, b] = g_.edges[e];
+  auto& path = paths_[e];
+  for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 0;
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.erase(edge_key(path[i], path[i + 1]));
+  auto drop = [&](std::uint32_t from, std::uint32_t to) {
+    auto& steps = first_steps_[from];
+    steps.erase(std::remove_if(steps.begin(), steps.end(), [&](const auto& st) { return st.second == to; }), steps.end());
+  };
+  drop(a, b);
+  drop(b, a);
+  path.clear();
+  traced_[e] = 0;
+  const auto& faces = out_.source_param.base.faces;
+  for (std::uint32_t g = 0; g < faces.size(); ++g) {
+    auto has = [&](std::uint32_t x) { return faces[g][0] == x || faces[g][1] == x || faces[g][2] == x; };
+    if (has(a) && has(b)) dirty[g] = 1;
+  }
+}
+
 // A feature point added at a source vertex v that is no base vertex (the editor's new feature,
 // target vertex w): v joins the kept MAPS as a new base vertex, splitting the base face F that
 // holds it in three (insert_base_vertex); its image is w, which must lie in F's region, and the
@@ -1847,11 +1881,9 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   std::array<std::uint32_t, 2> reroute{none, none};
   if (w < blocked_.size() && blocked_[w] == 2) {
     const auto& c = out_.source_param.base.faces[face];
-    for (int k = 0; k < 3 && reroute[0] == none; ++k) {
-      const auto& path = paths_[g_.edge(c[k], c[(k + 1) % 3])];
-      if (path.size() > 2 && std::find(path.begin() + 1, path.end() - 1, w) != path.end() - 1) reroute = {c[k], c[(k + 1) % 3]};
-    }
-    if (reroute[0] == none) return false;
+    const std::uint32_t e = path_through(w, {g_.edge(c[0], c[1]), g_.edge(c[1], c[2]), g_.edge(c[2], c[0])});
+    if (e == none) return false;
+    reroute = g_.edges[e];
   } else if (region_[locate(tp)] != face) {
     return false;
   }
@@ -1890,27 +1922,8 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   out_.source_param = std::move(param);
   source_param_ = std::make_shared<const Parameterization>(out_.source_param);
   source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);
-  std::uint32_t rerouted = none;
-  if (reroute[0] != none) {
-    const auto [a, b] = reroute;
-    rerouted = g_.edge(a, b);
-    auto& path = paths_[rerouted];
-    for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 0;
-    for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.erase(edge_key(path[i], path[i + 1]));
-    auto drop = [&](std::uint32_t from, std::uint32_t to) {
-      auto& steps = first_steps_[from];
-      steps.erase(std::remove_if(steps.begin(), steps.end(), [&](const auto& st) { return st.second == to; }), steps.end());
-    };
-    drop(a, b);
-    drop(b, a);
-    path.clear();
-    traced_[rerouted] = 0;
-    const auto& faces = out_.source_param.base.faces;
-    for (std::uint32_t g = 0; g < faces.size(); ++g) {
-      auto has = [&](std::uint32_t x) { return faces[g][0] == x || faces[g][1] == x || faces[g][2] == x; };
-      if (has(a) && has(b)) dirty[g] = 1;  // the third of the face and the face beyond
-    }
-  }
+  const std::uint32_t rerouted = reroute[0] != none ? g_.edge(reroute[0], reroute[1]) : none;
+  if (rerouted != none) clear_path(rerouted, dirty);
   // The image, exactly at w (not on a path, not at another image), with room around it.
   const std::uint32_t x = insert_point(tp, true);
   if (norm(r_->position(x) - t_.positions[w]) > 1e-9 * t_.bounding_box().diagonal()) return false;
@@ -1954,7 +1967,28 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
   std::vector<char> star(base.faces.size(), 0);
   for (std::uint32_t f = 0; f < base.faces.size(); ++f)
     star[f] = base.faces[f][0] == b || base.faces[f][1] == b || base.faces[f][2] == b;
-  if (!star[region_[locate(pin.target)]]) return false;
+  // A target vertex on a path of the star's boundary (between two neighbours of b): that path is
+  // traced again last, around the new image. Otherwise the target must lie inside the star.
+  std::uint32_t rerouted = none;
+  {
+    const auto fv = t_.topology.face_vertices(Face(pin.target.face));
+    std::uint32_t w = none;
+    for (int k = 0; k < 3; ++k)
+      if (pin.target.bary[k] == 1) w = fv[k].idx;
+    std::vector<std::uint32_t> own;  // b's paths, which are traced again anyway
+    for (std::uint32_t n : g_.rotation[b]) own.push_back(g_.edge(b, n));
+    if (w != none && w < blocked_.size() && blocked_[w] == 2 && path_through(w, own) == none) {
+      std::vector<std::uint32_t> link;
+      for (std::uint32_t f = 0; f < base.faces.size(); ++f)
+        if (star[f])
+          for (int k = 0; k < 3; ++k)
+            if (base.faces[f][k] != b && base.faces[f][(k + 1) % 3] != b) link.push_back(g_.edge(base.faces[f][k], base.faces[f][(k + 1) % 3]));
+      rerouted = path_through(w, link);
+      if (rerouted == none) return false;
+    } else if (!star[region_[locate(pin.target)]]) {
+      return false;
+    }
+  }
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) dirty[f] |= star[f];
   for (std::uint32_t n : g_.rotation[b]) {
     const std::uint32_t e = g_.edge(b, n);
@@ -1969,6 +2003,7 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
   first_steps_[b].clear();
   blocked_[image_[b]] = 0;
   image_[b] = none;
+  if (rerouted != none) clear_path(rerouted, dirty);
   // Next-to-a-path marks inside the star: from the paths that bound it only.
   std::vector<std::uint32_t> ring;
   for (std::uint32_t g = 0; g < region_.size(); ++g)
@@ -2006,6 +2041,11 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
   for (std::uint32_t e : spokes) build_guide(e);
   for (std::size_t i : order)
     if (!trace_or_refine(spokes[i])) return false;
+  if (rerouted != none) {
+    build_guide(rerouted);
+    if (!trace_or_refine(rerouted)) return false;
+    spokes.push_back(rerouted);
+  }
   for (std::uint32_t e : spokes) edge_t_[e] = edge_parameter(e);
   return true;
 }
