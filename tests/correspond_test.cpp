@@ -425,6 +425,40 @@ FeaturePairs nose_and_tail() {
   return f;
 }
 
+// Whether a local re-solve can move base vertex b's image onto target vertex w: w inside b's
+// star, or on a path of it (b's own or one between its neighbours, which is traced again), but on
+// no other path.
+bool in_reach_of_star(const Correspondence& c, std::uint32_t b, std::uint32_t w) {
+  const auto star = star_of(c, b);
+  const auto& te = c.target;
+  for (std::size_t e = 0; e < te.paths.size(); ++e) {
+    const auto& path = te.paths[e];
+    if (path.size() < 3 || std::find(path.begin() + 1, path.end() - 1, w) == path.end() - 1) continue;
+    const auto [x, y] = te.base_edges[e];
+    bool of_star = false;  // an edge of a face of the star
+    for (std::size_t f = 0; f < star.size(); ++f) {
+      const auto& g = c.source_param.base.faces[f];
+      auto has = [&](std::uint32_t v) { return g[0] == v || g[1] == v || g[2] == v; };
+      of_star = of_star || (star[f] && has(x) && has(y));
+    }
+    return of_star;
+  }
+  if (std::find(te.base_image.begin(), te.base_image.end(), w) != te.base_image.end()) return false;
+  for (std::size_t g = 0; g < te.faces.size(); ++g)
+    if (te.faces[g][0] == w || te.faces[g][1] == w || te.faces[g][2] == w) return star[te.region[g]] != 0;
+  return false;
+}
+
+// Whether target vertex w lies inside region f of the map, on no path.
+bool inside_region(const Correspondence& c, std::uint32_t f, std::uint32_t w) {
+  const auto& te = c.target;
+  for (const auto& path : te.paths)
+    if (std::find(path.begin(), path.end(), w) != path.end()) return false;
+  for (std::size_t g = 0; g < te.faces.size(); ++g)
+    if (te.faces[g][0] == w || te.faces[g][1] == w || te.faces[g][2] == w) return te.region[g] == f;
+  return false;
+}
+
 Pin pin_near_image(const Correspondence& c, std::uint32_t b) {
   const SurfacePoint image = c.map[c.source_param.base.vertex[b]];
   return {b, {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}}};
@@ -579,26 +613,24 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
     const Certificate cert = certify(s, t, m, &fewer);
     EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
   }
-  // Added back, from that result: local, exact at its target again.
+  // Added back, from that result: local when its target is in reach of the star's re-solve
+  // (inside the star, or on a path of it), exact at its target again either way.
   CorrespondOptions again = inc;
   again.reuse = &less;
   const Correspondence back = correspond(s, t, f, {}, again);
-  EXPECT_EQ(back.stats.resolve, "local");
+  EXPECT_EQ(back.stats.resolve, in_reach_of_star(less, b, off) ? "local" : "full");
   expect_valid(s, t, back);
   EXPECT_LT(norm(surface_position(t, back.map[2500]) - t.positions[off]) / diag, 1e-12);
   // A feature added at a vertex that is no base vertex: it joins the kept MAPS, splitting the base
   // face that holds it in three; local, exact, valid, certified, the map outside that face kept.
-  std::set<std::uint32_t> on_paths;
-  for (const auto& path : first.target.paths) on_paths.insert(path.begin(), path.end());
   std::uint32_t fresh = 0;
-  // (One whose split keeps every chart valid, with a target off the paths; see the note below.)
+  // (One whose split keeps every chart valid, with its target inside its face's region.)
   auto splits = [&](std::uint32_t v) {
     Parameterization p = first.source_param;
     return insert_base_vertex(s, p, v);
   };
-  while (first.source_param.base_vertex_of[fresh] >= 0 || s.topology.is_boundary(Vertex(fresh)) || on_paths.count(nearest(s.positions[fresh])) ||
-         !splits(fresh))
-    ++fresh;
+  auto in_its_region = [&](std::uint32_t v) { return inside_region(first, first.source_param.point[v].face, nearest(s.positions[v])); };
+  while (first.source_param.base_vertex_of[fresh] >= 0 || s.topology.is_boundary(Vertex(fresh)) || !in_its_region(fresh) || !splits(fresh)) ++fresh;
   FeaturePairs more = f;
   more.source.points.push_back(fresh);
   more.target.points.push_back(nearest(s.positions[fresh]));
@@ -656,8 +688,8 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   // A feature point's source moved (2500 to another vertex that is no base vertex): its old vertex
   // is released and the new one inserted, in one local re-solve.
   std::uint32_t moved_to = fresh + 1;
-  while (first.source_param.base_vertex_of[moved_to] >= 0 || s.topology.is_boundary(Vertex(moved_to)) ||
-         on_paths.count(nearest(s.positions[moved_to])) || !splits(moved_to))
+  while (first.source_param.base_vertex_of[moved_to] >= 0 || s.topology.is_boundary(Vertex(moved_to)) || !in_its_region(moved_to) ||
+         !splits(moved_to))
     ++moved_to;
   FeaturePairs source_moved = f;
   source_moved.source.points[1] = moved_to;
@@ -824,8 +856,6 @@ TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {
   inc.reuse = &first;
   const FeaturePairs f;
   {
-    std::set<std::uint32_t> on_paths;
-    for (const auto& path : first.target.paths) on_paths.insert(path.begin(), path.end());
     auto nearest_to_image = [&](std::uint32_t v) {
       const Vec3 x = surface_position(t, first.map[v]);
       std::uint32_t best = 0;
@@ -842,9 +872,9 @@ TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {
       Parameterization p = first.source_param;
       if (!insert_base_vertex(s, p, v)) continue;
       ++valid_splits;
-      if (!on_paths.count(nearest_to_image(v))) break;
+      if (inside_region(first, first.source_param.point[v].face, nearest_to_image(v))) break;
     }
-    std::printf("  %zu of %zu splits valid before one with a target off the paths\n", valid_splits, candidates);
+    std::printf("  %zu of %zu splits valid before one with its target inside its region\n", valid_splits, candidates);
     ASSERT_LT(v, s.positions.size());
     FeaturePairs more = f;
     more.source.points.push_back(v);

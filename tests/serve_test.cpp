@@ -479,7 +479,7 @@ TEST(Serve, AnAddedFeaturePointIsInsertedIntoTheLastMap) {
   const Parameterization p = build_maps(cow, f);
   ASSERT_EQ(p.base.vertex.size(), ids.size());
   std::set<std::array<double, 3>> on_paths;
-  for (const json& path : base["paths"])
+  for (const json& path : base.at("target_paths"))
     for (std::size_t k = 0; k + 2 < path.size(); k += 3) on_paths.insert({path[k].get<double>(), path[k + 1].get<double>(), path[k + 2].get<double>()});
   std::uint32_t v = 0;
   for (;; ++v) {
