@@ -210,6 +210,11 @@ TEST_F(CliTest, SeveralComponentsCannotBeMorphed) {
 }
 
 TEST_F(CliTest, GarbageFilesFailFastWithBoundedMemory) {
+  // The bound is on what the input costs: above what reading a small mesh takes (under ASan that
+  // alone is about 80 MiB of shadow memory and quarantine).
+  const long base_kb = run_cli({"info", data_mesh("sphere.off").string()}).max_rss_kb;
+  const long bound_kb = base_kb + 48 * 1024;
+  std::printf("  a small mesh: %ld KiB\n", base_kb);
   // 1 GiB files: a few MiB of random bytes, then a hole (sparse, so the test costs no disk).
   std::mt19937 rng(1);
   std::string junk(4 << 20, '\0');
@@ -221,14 +226,14 @@ TEST_F(CliTest, GarbageFilesFailFastWithBoundedMemory) {
     EXPECT_EQ(r.exit_code, 2) << name << ": " << r.err;
     EXPECT_EQ(r.err_lines().size(), 1u) << r.err;
     EXPECT_NE(r.err.find(p), std::string::npos) << r.err;
-    EXPECT_LT(r.max_rss_kb, 64 * 1024) << name << " used " << r.max_rss_kb << " KiB";
+    EXPECT_LT(r.max_rss_kb, bound_kb) << name << " used " << r.max_rss_kb << " KiB";
   }
   // Text that looks fine but never ends its line.
   const std::string p = file("long.obj", "v 0 0 0 ");
   fs::resize_file(p, std::uintmax_t{1} << 30);
   const auto r = run_cli({"info", p});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_LT(r.max_rss_kb, 64 * 1024);
+  EXPECT_LT(r.max_rss_kb, bound_kb);
 }
 
 TEST_F(CliTest, InputsAreNeverModified) {
