@@ -218,6 +218,7 @@ class Builder {
                        std::vector<std::array<std::uint32_t, 2>>& inserted) const;
   bool insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty);
   void clear_path(std::uint32_t e, std::vector<char>& dirty);
+  bool trace_spokes(std::uint32_t b, std::uint32_t rerouted);
   std::uint32_t path_through(std::uint32_t w, const std::vector<std::uint32_t>& edges) const;
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
@@ -1934,26 +1935,7 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   ensure_room(s);
   split_chords({x});
   near_.resize(r_->n_vertices(), 0);
-  std::vector<std::uint32_t> spokes;
-  std::vector<double> len;
-  for (std::uint32_t n : g_.rotation[s]) {
-    const std::uint32_t e = g_.edge(s, n);
-    spokes.push_back(e);
-    traced_[e] = 0;
-    len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
-  }
-  std::vector<std::size_t> order(spokes.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return len[i] < len[j]; });
-  for (std::uint32_t e : spokes) build_guide(e);
-  for (std::size_t i : order)
-    if (!trace_or_refine(spokes[i])) return false;
-  if (rerouted != none) {  // last: around the spokes' ends, on the far side of the new image
-    build_guide(rerouted);
-    if (!trace_or_refine(rerouted)) return false;
-    spokes.push_back(rerouted);
-  }
-  for (std::uint32_t e : spokes) edge_t_[e] = edge_parameter(e);
+  if (!trace_spokes(s, rerouted)) return false;
   region_ = assign_regions();
   return true;
 }
@@ -2031,10 +2013,20 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
   ensure_room(b);
   split_chords({v});
   near_.resize(r_->n_vertices(), 0);
+  return trace_spokes(b, rerouted);
+}
+
+// Traces the paths from base vertex b's image (shortest first), then the cleared path `rerouted`
+// (or none) last, around their ends, and gives them their parameters.
+bool Builder::trace_spokes(std::uint32_t b, std::uint32_t rerouted) {
   std::vector<std::uint32_t> spokes;
   std::vector<double> len;
-  for (std::uint32_t n : g_.rotation[b]) spokes.push_back(g_.edge(b, n));
-  for (std::uint32_t e : spokes) len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
+  for (std::uint32_t n : g_.rotation[b]) {
+    const std::uint32_t e = g_.edge(b, n);
+    spokes.push_back(e);
+    traced_[e] = 0;
+    len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
+  }
   std::vector<std::size_t> order(spokes.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return len[i] < len[j]; });
