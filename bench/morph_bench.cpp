@@ -133,9 +133,7 @@ void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int s
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
   // One feature pair: a source vertex and the target vertex nearest to it (the same surface).
   const std::uint32_t v = static_cast<std::uint32_t>(s.positions.size() / 3);
-  std::uint32_t w = 0;
-  for (std::uint32_t u = 0; u < t.positions.size(); ++u)
-    if (norm(t.positions[u] - s.positions[v]) < norm(t.positions[w] - s.positions[v])) w = u;
+  const std::uint32_t w = nearest_vertex(t, s.positions[v]);
   FeaturePairs f;
   f.source.points = {v};
   f.target.points = {w};
@@ -155,11 +153,8 @@ void BM_ReSolveAfterFeatureRemoval(benchmark::State& state, const char* name, in
   FeaturePairs f;
   for (const std::size_t share : {3, 2}) {  // source vertices a third and half way through the file
     const auto v = static_cast<std::uint32_t>(s.positions.size() / share);
-    std::uint32_t w = 0;
-    for (std::uint32_t u = 0; u < t.positions.size(); ++u)
-      if (norm(t.positions[u] - s.positions[v]) < norm(t.positions[w] - s.positions[v])) w = u;
     f.source.points.push_back(v);
-    f.target.points.push_back(w);
+    f.target.points.push_back(nearest_vertex(t, s.positions[v]));
   }
   CorrespondOptions keep;
   keep.keep_state = true;
@@ -178,12 +173,7 @@ void BM_ReSolveAfterFeatureRemoval(benchmark::State& state, const char* name, in
 // file for which that holds, so that the local case is timed; the label says which ran.
 void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, int source_faces, int target_faces) {
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
-  auto nearest = [&](Vec3 x) {
-    std::uint32_t w = 0;
-    for (std::uint32_t u = 0; u < t.positions.size(); ++u)
-      if (norm(t.positions[u] - x) < norm(t.positions[w] - x)) w = u;
-    return w;
-  };
+  auto nearest = [&](Vec3 x) { return nearest_vertex(t, x); };
   FeaturePairs f;
   f.source.points = {static_cast<std::uint32_t>(s.positions.size() / 3)};
   f.target.points = {nearest(s.positions[f.source.points[0]])};

@@ -247,11 +247,8 @@ TEST(Correspond, DiskWithTwoLandmarksMeetsTheAccuracyTargets) {
   const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
   FeaturePairs f;
   for (std::uint32_t v : {3938u /* goatee tip */, 7030u /* an eye */}) {
-    std::uint32_t best = 0;
-    for (std::uint32_t w = 0; w < t.positions.size(); ++w)
-      if (norm(t.positions[w] - s.positions[v]) < norm(t.positions[best] - s.positions[v])) best = w;
     f.source.points.push_back(v);
-    f.target.points.push_back(best);
+    f.target.points.push_back(nearest_vertex(t, s.positions[v]));
   }
   const Correspondence c = correspond(s, t, f);
   expect_valid(s, t, c);
@@ -272,12 +269,8 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
   // Four feature pairs: source vertices and the target vertices nearest their moved positions.
   FeaturePairs f;
   for (std::uint32_t v : {10u, 700u, 1500u, 2500u}) {
-    const Vec3 q = motion(s.positions[v]);
-    std::uint32_t best = 0;
-    for (std::uint32_t w = 0; w < t.positions.size(); ++w)
-      if (norm(t.positions[w] - q) < norm(t.positions[best] - q)) best = w;
     f.source.points.push_back(v);
-    f.target.points.push_back(best);
+    f.target.points.push_back(nearest_vertex(t, motion(s.positions[v])));
   }
   const Correspondence m = correspond(s, t, f);
   expect_valid(s, t, m);
@@ -459,6 +452,21 @@ bool inside_region(const Correspondence& c, std::uint32_t f, std::uint32_t w) {
   return false;
 }
 
+// Source vertices outside the base faces marked in `faces` (of `before`'s domain), and how many of
+// them `after` maps exactly where `before` did.
+struct Kept {
+  std::size_t kept = 0, outside = 0;
+};
+Kept kept_outside(const Correspondence& before, const Correspondence& after, const std::vector<char>& faces) {
+  Kept k;
+  for (std::size_t v = 0; v < before.map.size(); ++v) {
+    if (faces[before.source_param.point[v].face]) continue;
+    ++k.outside;
+    k.kept += after.map[v].face == before.map[v].face && after.map[v].bary == before.map[v].bary;
+  }
+  return k;
+}
+
 Pin pin_near_image(const Correspondence& c, std::uint32_t b) {
   const SurfacePoint image = c.map[c.source_param.base.vertex[b]];
   return {b, {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}}};
@@ -567,12 +575,7 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
 TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
   const double diag = t.bounding_box().diagonal();
-  auto nearest = [&](Vec3 x) {
-    std::uint32_t best = 0;
-    for (std::uint32_t w = 0; w < t.positions.size(); ++w)
-      if (norm(t.positions[w] - x) < norm(t.positions[best] - x)) best = w;
-    return best;
-  };
+  auto nearest = [&](Vec3 x) { return nearest_vertex(t, x); };
   // Two features: 700 paired with its own place; 2500 with a remesh vertex 2% of the diagonal off.
   FeaturePairs f;
   f.source.points = {700, 2500};
@@ -600,14 +603,8 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   // Released: back near its own place (the closest-point guess on the same surface).
   EXPECT_LT(norm(surface_position(t, less.map[2500]) - s.positions[2500]) / diag, 0.005);
   EXPECT_LT(norm(surface_position(t, less.map[700]) - t.positions[f.target.points[0]]) / diag, 1e-12);
-  const auto star = star_of(first, b);
-  std::size_t kept = 0, outside = 0;
-  for (std::size_t v = 0; v < s.positions.size(); ++v) {
-    if (star[first.source_param.point[v].face]) continue;
-    ++outside;
-    kept += less.map[v].face == first.map[v].face && less.map[v].bary == first.map[v].bary;
-  }
-  EXPECT_GE(kept, outside * 9 / 10);
+  const Kept kept = kept_outside(first, less, star_of(first, b));
+  EXPECT_GE(kept.kept, kept.outside * 9 / 10);
   {
     const Metamesh m = build_metamesh(s, t, less);
     const Certificate cert = certify(s, t, m, &fewer);
@@ -645,14 +642,10 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   EXPECT_LT(norm(surface_position(t, grown.map[fresh]) - t.positions[more.target.points[2]]) / diag, 1e-12);
   EXPECT_LT(norm(surface_position(t, grown.map[2500]) - t.positions[off]) / diag, 1e-12);
   {
-    const std::uint32_t split = first.source_param.point[fresh].face;
-    std::size_t same = 0, out = 0;
-    for (std::size_t v = 0; v < s.positions.size(); ++v) {
-      if (first.source_param.point[v].face == split) continue;
-      ++out;
-      same += grown.map[v].face == first.map[v].face && grown.map[v].bary == first.map[v].bary;
-    }
-    EXPECT_GE(same, out * 9 / 10);
+    std::vector<char> split(first.source_param.base.faces.size(), 0);
+    split[first.source_param.point[fresh].face] = 1;
+    const Kept same = kept_outside(first, grown, split);
+    EXPECT_GE(same.kept, same.outside * 9 / 10);
     const Metamesh m = build_metamesh(s, t, grown);
     const Certificate cert = certify(s, t, m, &more);
     EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
@@ -751,13 +744,8 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   EXPECT_LT(norm(surface_position(t, one.map[138]) - t.positions[2334]) / diag, 1e-12);
   const std::uint32_t b = static_cast<std::uint32_t>(first.source_param.base_vertex_of[117]);
   const auto star = star_of(first, b);
-  std::size_t kept = 0, outside = 0;
-  for (std::size_t v = 0; v < s.positions.size(); ++v) {
-    if (star[first.source_param.point[v].face]) continue;
-    ++outside;
-    kept += one.map[v].face == first.map[v].face && one.map[v].bary == first.map[v].bary;
-  }
-  EXPECT_GE(kept, outside * 9 / 10);
+  const Kept kept = kept_outside(first, one, star);
+  EXPECT_GE(kept.kept, kept.outside * 9 / 10);
   {
     const Metamesh m = build_metamesh(s, t, one);
     const Certificate cert = certify(s, t, m, &moved);
@@ -856,13 +844,7 @@ TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {
   inc.reuse = &first;
   const FeaturePairs f;
   {
-    auto nearest_to_image = [&](std::uint32_t v) {
-      const Vec3 x = surface_position(t, first.map[v]);
-      std::uint32_t best = 0;
-      for (std::uint32_t w = 0; w < t.positions.size(); ++w)
-        if (norm(t.positions[w] - x) < norm(t.positions[best] - x)) best = w;
-      return best;
-    };
+    auto nearest_to_image = [&](std::uint32_t v) { return nearest_vertex(t, surface_position(t, first.map[v])); };
     std::uint32_t v = 0;
     std::size_t valid_splits = 0, candidates = 0;
     for (; v < s.positions.size(); ++v) {

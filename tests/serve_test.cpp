@@ -451,12 +451,7 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
 TEST(Serve, AnAddedFeaturePointIsInsertedIntoTheLastMap) {
   const Mesh cow = load_mesh(test::data_mesh("cow.off")).mesh;
   const Mesh remesh = load_mesh(test::remeshed("cow.off")).mesh;
-  auto nearest = [&](Vec3 x) {
-    std::uint32_t best = 0;
-    for (std::uint32_t w = 0; w < remesh.positions.size(); ++w)
-      if (norm(remesh.positions[w] - x) < norm(remesh.positions[best] - x)) best = w;
-    return best;
-  };
+  auto nearest = [&](Vec3 x) { return nearest_vertex(remesh, x); };
   const fs::path features = test::temp_dir() / "cow-insert.features.json";
   {
     std::ofstream out(features);

@@ -115,15 +115,7 @@ namespace {
 // File vertex ids to Mesh vertex ids, positions to the nearest vertex.
 std::uint32_t resolve_ref(const FeatureFile& file, const Mesh& mesh, const std::vector<std::int64_t>& mesh_of, const FeatureRef& r,
                           const std::string& what) {
-  if (r.xyz) {
-    std::uint32_t best = 0;
-    double best_d = HUGE_VAL;
-    for (std::uint32_t v = 0; v < mesh.positions.size(); ++v) {
-      const double d = squared_norm(mesh.positions[v] - *r.xyz);
-      if (d < best_d) best_d = d, best = v;
-    }
-    return best;
-  }
+  if (r.xyz) return nearest_vertex(mesh, *r.xyz);
   if (*r.id >= mesh_of.size() || mesh_of[*r.id] < 0)
     throw InputError(file.path, 0,
                      what + ": vertex " + std::to_string(*r.id) +

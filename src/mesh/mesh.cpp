@@ -1,6 +1,7 @@
 #include "meshmorph/mesh/mesh.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "meshmorph/errors.h"
 
@@ -85,6 +86,16 @@ PolygonSoup to_soup(const Mesh& m) {
     }
   }
   return s;
+}
+
+std::uint32_t nearest_vertex(const Mesh& mesh, Vec3 x) {
+  std::uint32_t best = 0;
+  double best_d = HUGE_VAL;
+  for (std::uint32_t v = 0; v < mesh.positions.size(); ++v) {
+    const double d = squared_norm(mesh.positions[v] - x);
+    if (d < best_d) best_d = d, best = v;
+  }
+  return best;
 }
 
 std::vector<std::int64_t> mesh_vertex_ids(const Mesh& mesh) {

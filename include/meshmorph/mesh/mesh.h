@@ -44,6 +44,10 @@ Mesh build_mesh(const PolygonSoup& soup);
 /// inverted; -1 for a file vertex no face uses).
 std::vector<std::int64_t> mesh_vertex_ids(const Mesh& mesh);
 
+/// The vertex nearest to x (by a scan of every vertex: for snapping a few points, not for many;
+/// ties go to the lower id).
+std::uint32_t nearest_vertex(const Mesh& mesh, Vec3 x);
+
 /// The soup of a mesh: positions, triangles in face order, corner attributes. Inverse of build_mesh
 /// up to unreferenced vertices.
 PolygonSoup to_soup(const Mesh& mesh);
