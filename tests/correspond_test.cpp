@@ -620,14 +620,20 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   EXPECT_LT(norm(surface_position(t, back.map[2500]) - t.positions[off]) / diag, 1e-12);
   // A feature added at a vertex that is no base vertex: it joins the kept MAPS, splitting the base
   // face that holds it in three; local, exact, valid, certified, the map outside that face kept.
-  std::uint32_t fresh = 0;
   // (One whose split keeps every chart valid, with its target inside its face's region.)
   auto splits = [&](std::uint32_t v) {
     Parameterization p = first.source_param;
     return insert_base_vertex(s, p, v);
   };
   auto in_its_region = [&](std::uint32_t v) { return inside_region(first, first.source_param.point[v].face, nearest(s.positions[v])); };
-  while (first.source_param.base_vertex_of[fresh] >= 0 || s.topology.is_boundary(Vertex(fresh)) || !in_its_region(fresh) || !splits(fresh)) ++fresh;
+  // The first interior vertex from `from` on that is no base vertex and passes `ok`, or #V.
+  auto next_new = [&](std::uint32_t from, auto ok) {
+    std::uint32_t v = from;
+    while (v < s.positions.size() && (first.source_param.base_vertex_of[v] >= 0 || s.topology.is_boundary(Vertex(v)) || !ok(v))) ++v;
+    return v;
+  };
+  const std::uint32_t fresh = next_new(0, [&](std::uint32_t v) { return in_its_region(v) && splits(v); });
+  ASSERT_LT(fresh, s.positions.size());
   FeaturePairs more = f;
   more.source.points.push_back(fresh);
   more.target.points.push_back(nearest(s.positions[fresh]));
@@ -664,8 +670,7 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
       }
       return false;
     };
-    std::uint32_t u = 0;
-    while (u < s.positions.size() && (first.source_param.base_vertex_of[u] >= 0 || s.topology.is_boundary(Vertex(u)) || !on_boundary_path(u) || !splits(u))) ++u;
+    const std::uint32_t u = next_new(0, [&](std::uint32_t v) { return on_boundary_path(v) && splits(v); });
     ASSERT_LT(u, s.positions.size());
     FeaturePairs with = f;
     with.source.points.push_back(u);
@@ -680,10 +685,8 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   }
   // A feature point's source moved (2500 to another vertex that is no base vertex): its old vertex
   // is released and the new one inserted, in one local re-solve.
-  std::uint32_t moved_to = fresh + 1;
-  while (first.source_param.base_vertex_of[moved_to] >= 0 || s.topology.is_boundary(Vertex(moved_to)) || !in_its_region(moved_to) ||
-         !splits(moved_to))
-    ++moved_to;
+  const std::uint32_t moved_to = next_new(fresh + 1, [&](std::uint32_t v) { return in_its_region(v) && splits(v); });
+  ASSERT_LT(moved_to, s.positions.size());
   FeaturePairs source_moved = f;
   source_moved.source.points[1] = moved_to;
   source_moved.target.points[1] = nearest(s.positions[moved_to]);
@@ -693,8 +696,8 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   EXPECT_LT(norm(surface_position(t, shifted.map[moved_to]) - t.positions[source_moved.target.points[1]]) / diag, 1e-12);
   EXPECT_LT(norm(surface_position(t, shifted.map[2500]) - s.positions[2500]) / diag, 0.005);  // released
   // Two at once: MAPS anew, full.
-  std::uint32_t fresh2 = fresh + 1;
-  while (first.source_param.base_vertex_of[fresh2] >= 0 || s.topology.is_boundary(Vertex(fresh2))) ++fresh2;
+  const std::uint32_t fresh2 = next_new(fresh + 1, [](std::uint32_t) { return true; });
+  ASSERT_LT(fresh2, s.positions.size());
   FeaturePairs two_more = more;
   two_more.source.points.push_back(fresh2);
   two_more.target.points.push_back(nearest(s.positions[fresh2]));
