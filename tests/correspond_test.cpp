@@ -954,10 +954,12 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_EQ(std::count(untraceable.err.begin(), untraceable.err.end(), '\n'), 1) << untraceable.err;
   EXPECT_FALSE(fs::exists(temp_dir() / "elk.ply"));
 
-  // bull -> cow without features: the base-domain map is too distorted (the traced paths pass the
+  // camel -> cow without features: the base-domain map is too distorted (the traced paths pass the
   // refinement budget, or the map folds). Exit 3 with one line that says what to add; no map.
+  // (bull -> cow was this case until a change of MAPS' rounding let its spherical start through:
+  // shapes this different succeed or fail on such details.)
   const fs::path folded = temp_dir() / "folded.ply";
-  const auto folds = test::run_cli({"correspond", test::data_mesh("bull.off").string(), test::data_mesh("cow.off").string(), "--map",
+  const auto folds = test::run_cli({"correspond", test::data_mesh("camel.off").string(), test::data_mesh("cow.off").string(), "--map",
                                     folded.string(), "-q"});
   EXPECT_EQ(folds.exit_code, 3) << folds.err;
   EXPECT_NE(folds.err.find("add feature points"), std::string::npos) << folds.err;

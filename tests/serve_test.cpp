@@ -503,12 +503,12 @@ TEST(Serve, AnAddedFeaturePointIsInsertedIntoTheLastMap) {
   EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
 }
 
-// A job that fails (a morph of bull -> cow without features: the base-domain map is too
+// A job that fails (a morph of camel -> cow without features: the base-domain map is too
 // distorted, the map folds, and no metamesh is built on it) ends "failed" with one clear line; the
 // server keeps its state and runs the next job (sphere -> cow, uploaded after).
 TEST(Serve, AFailedJobSaysWhyAndTheServerGoesOn) {
   serve::ServerOptions o;
-  o.source = test::data_mesh("bull.off").string();
+  o.source = test::data_mesh("camel.off").string();
   o.target = test::data_mesh("cow.off").string();
   Running s(o);
   s.send("POST", "/api/morph", R"({"kind": "morph"})", 202);
@@ -518,7 +518,7 @@ TEST(Serve, AFailedJobSaysWhyAndTheServerGoesOn) {
   EXPECT_NE(error.find("feature points"), std::string::npos) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos) << "one line: " << error;
   EXPECT_TRUE(j["result"].is_null()) << "a failed job leaves no result";
-  EXPECT_EQ(s.get("/api/state")["source"]["name"], "bull.off");
+  EXPECT_EQ(s.get("/api/state")["source"]["name"], "camel.off");
   const std::string sphere = slurp(test::data_mesh("sphere.off"));
   auto r = s.client().Put("/api/mesh/source?name=sphere.off", sphere, "application/octet-stream");
   ASSERT_TRUE(r);

@@ -57,8 +57,8 @@ std::size_t make_constrained_delaunay(std::span<const Vec2> p, std::vector<Local
     for (std::size_t i = 0; i < t.size(); ++i)
       for (int k = 0; k < 3; ++k) {
         const std::uint32_t a = t[i][k], b = t[i][(k + 1) % 3], c = t[i][(k + 2) % 3];
-        for (std::size_t j = 0; j < t.size(); ++j) {
-          if (j == i) continue;
+        // Each shared edge once, from its lower triangle: the test is symmetric in the two.
+        for (std::size_t j = i + 1; j < t.size(); ++j) {
           int l = 0;
           while (l < 3 && !(t[j][l] == b && t[j][(l + 1) % 3] == a)) ++l;
           if (l == 3) continue;

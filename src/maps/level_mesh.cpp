@@ -157,35 +157,62 @@ bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vec
     const int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
     a[i] = t[(k + 1) % 3], b[i] = t[(k + 2) % 3];
   }
-  // A face whose a is no face's b starts a boundary fan.
+  // Walk from face 0, each face to the one whose a is its b (searched from the next slot on: faces
+  // are often stored in fan order). A closed fan comes back to face 0 after n steps; a walk that
+  // stops early is a boundary fan, walked again from the face whose a is no face's b.
+  auto next_of = [&](std::size_t i) {
+    for (std::size_t d = 1; d < n; ++d) {
+      const std::size_t j = i + d < n ? i + d : i + d - n;
+      if (a[j] == b[i]) return j;
+    }
+    return n;
+  };
+  auto walk = [&](std::size_t start, bool closed) {
+    ring.clear();
+    faces.clear();
+    std::size_t i = start;
+    for (std::size_t step = 0; step < n; ++step) {
+      ring.push_back(a[i]);
+      faces.push_back(vf[i]);
+      const std::size_t next = next_of(i);
+      if (step + 1 == n) {
+        if (closed) return next == start;
+        if (next != n) return false;
+        ring.push_back(b[i]);
+        return true;
+      }
+      if (next == n || (closed && next == start)) return false;  // not one cycle through every face
+      i = next;
+    }
+    return false;
+  };
+  boundary = false;
+  if (walk(0, true)) {
+    // A closed fan starts at its ring vertex of lowest rank, whatever the order of the faces in
+    // memory: fan charts are then the same bit for bit in any copy of this level.
+    std::size_t first = 0;
+    for (std::size_t i = 1; i < n; ++i)
+      if (rank(ring[i]) < rank(ring[first])) first = i;
+    std::rotate(ring.begin(), ring.begin() + static_cast<std::ptrdiff_t>(first), ring.end());
+    std::rotate(faces.begin(), faces.begin() + static_cast<std::ptrdiff_t>(first), faces.end());
+    return true;
+  }
   std::size_t start = n;
   for (std::size_t i = 0; i < n && start == n; ++i) {
     bool is_b = false;
     for (std::size_t j = 0; j < n && !is_b; ++j) is_b = b[j] == a[i];
     if (!is_b) start = i;
   }
-  boundary = start != n;
-  if (!boundary) start = 0;
-  std::size_t i = start;
-  for (std::size_t step = 0; step < n; ++step) {
-    ring.push_back(a[i]);
-    faces.push_back(vf[i]);
-    std::size_t next = n;
-    for (std::size_t j = 0; j < n && next == n; ++j)
-      if (a[j] == b[i]) next = j;
-    if (step + 1 == n) {
-      if (boundary) {
-        if (next != n) return false;
-        ring.push_back(b[i]);
-      } else if (next != start) {
-        return false;
-      }
-      break;
-    }
-    if (next == n) return false;
-    i = next;
+  if (start == n) {  // not one closed fan and no boundary start: not a fan
+    ring.clear();
+    faces.clear();
+    return false;
   }
-  return true;
+  boundary = true;
+  if (walk(start, false)) return true;
+  ring.clear();
+  faces.clear();
+  return false;
 }
 
 bool LevelMesh::has_edge(std::uint32_t a, std::uint32_t b) const {
@@ -237,6 +264,13 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
   f.dirs_ready = false;
   f.angle.clear();
   f.radius.clear();
+  // Room once, with some to spare for the valences that grow with the levels (not one allocation
+  // per doubling per vertex).
+  if (const std::size_t room = vertex_faces_[w].size() + 2; f.ring.capacity() < room) {
+    const std::size_t more = room + 4;
+    f.ring.reserve(more), f.faces.reserve(more), f.angle.reserve(more), f.radius.reserve(more);
+    f.dir.reserve(more), f.dir_wrapped.reserve(more);
+  }
   if (!ring(w, f.ring, f.faces, f.boundary)) {
     f.ring.clear();
     f.faces.clear();

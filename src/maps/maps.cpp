@@ -847,6 +847,10 @@ LocalOrder local_order(const Mesh& input) {
     const auto c = t.face_vertices(f);
     faces.push_back({local[c[0].idx], local[c[1].idx], local[c[2].idx]});
   }
+  // Faces in the order of their lowest vertex, so that a fine face's neighbours sit near it in
+  // memory as the vertices' do. Each face keeps its corner order: the charts' conventions follow it.
+  auto lowest = [](const std::array<std::uint32_t, 3>& f) { return std::min({f[0], f[1], f[2]}); };
+  std::stable_sort(faces.begin(), faces.end(), [&](const auto& a, const auto& b) { return lowest(a) < lowest(b); });
   out.mesh.topology = HalfedgeMesh::from_triangles(nv, faces);
   return out;
 }

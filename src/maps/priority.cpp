@@ -5,16 +5,6 @@
 #include <numbers>
 
 namespace meshmorph {
-namespace {
-
-// Cotangent of the angle at a in triangle (a, b, c).
-double cot(Vec3 a, Vec3 b, Vec3 c) {
-  const Vec3 u = b - a, v = c - a;
-  const double s = norm(cross(u, v));
-  return s > 0 ? dot(u, v) / s : 0.0;
-}
-
-}  // namespace
 
 RingMeasures ring_measures(Vec3 v, std::span<const Vec3> ring, bool boundary) {
   RingMeasures m;
@@ -26,20 +16,23 @@ RingMeasures ring_measures(Vec3 v, std::span<const Vec3> ring, bool boundary) {
   Vec3 normal;
   for (std::size_t i = 0; i < faces; ++i) {
     const Vec3 a = ring[i], b = ring[(i + 1) % k];
-    const Vec3 n = cross(a - v, b - v);
-    const double area = 0.5 * norm(n);
+    const Vec3 va = a - v, vb = b - v, ab = b - a;
+    const Vec3 n = cross(va, vb);
+    const double twice_area = norm(n);  // |cross| of any two edges of the face
+    const double area = 0.5 * twice_area;
     m.area += area;
     normal += n;
-    angle_sum += std::atan2(norm(n), dot(a - v, b - v));
+    const double dot_v = dot(va, vb), dot_a = -dot(va, ab), dot_b = dot(vb, ab);  // at v, at a, at b
+    angle_sum += std::atan2(twice_area, dot_v);
     // Face (v, a, b): the edge v-a is opposite the angle at b, the edge v-b opposite the angle at a.
-    const double cot_b = cot(b, v, a), cot_a = cot(a, b, v);
-    laplacian += cot_b * (a - v);
-    laplacian += cot_a * (b - v);
+    const double cot_b = twice_area > 0 ? dot_b / twice_area : 0.0, cot_a = twice_area > 0 ? dot_a / twice_area : 0.0;
+    laplacian += cot_b * va;
+    laplacian += cot_a * vb;
     // Mixed area (Meyer et al. 2003): the Voronoi part of the face, or a half / a quarter of it
     // when the face is obtuse at v / elsewhere.
-    if (dot(a - v, b - v) < 0) dual_area += area / 2;
-    else if (dot(v - a, b - a) < 0 || dot(v - b, a - b) < 0) dual_area += area / 4;
-    else dual_area += (squared_norm(a - v) * cot_b + squared_norm(b - v) * cot_a) / 8;
+    if (dot_v < 0) dual_area += area / 2;
+    else if (dot_a < 0 || dot_b < 0) dual_area += area / 4;
+    else dual_area += (squared_norm(va) * cot_b + squared_norm(vb) * cot_a) / 8;
   }
   if (!(dual_area > 0)) return m;
   // The normal part only: at a boundary vertex the tangential part measures the boundary's bend.
