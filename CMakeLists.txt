@@ -3,6 +3,7 @@ project(meshmorph VERSION 0.1.0 LANGUAGES CXX)
 
 option(MESHMORPH_BUILD_TESTS "Build the tests" ON)
 option(MESHMORPH_BUILD_BENCH "Build the benchmarks" ON)
+option(MESHMORPH_JEMALLOC "Link the programs with jemalloc and transparent huge pages (off under sanitizers)" ON)
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
@@ -68,6 +69,17 @@ target_compile_features(meshmorph PUBLIC cxx_std_20)
 target_link_libraries(meshmorph PUBLIC nlohmann_json::nlohmann_json PRIVATE CGAL::CGAL Eigen3::Eigen PkgConfig::STB TinyGLTF::TinyGLTF)
 meshmorph_warnings(meshmorph)
 
+# The programs' allocator: jemalloc with transparent huge pages (apps/allocator), linked into the
+# command, the benchmarks and the tests; the library itself leaves the choice to its users.
+add_library(meshmorph_allocator INTERFACE)
+if(MESHMORPH_JEMALLOC AND NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
+  add_library(meshmorph_jemalloc_conf OBJECT apps/allocator/jemalloc_conf.cpp)
+  meshmorph_warnings(meshmorph_jemalloc_conf)
+  target_sources(meshmorph_allocator INTERFACE $<TARGET_OBJECTS:meshmorph_jemalloc_conf>)
+  target_link_libraries(meshmorph_allocator INTERFACE PkgConfig::JEMALLOC)
+endif()
+
 # The editor's server (apps/serve) with its page embedded (cmake/web_assets.cmake).
 enable_language(ASM)
 include(cmake/web_assets.cmake)
@@ -90,7 +102,7 @@ add_executable(meshmorph_cli
   apps/cli/cmd_serve.cpp
 )
 set_target_properties(meshmorph_cli PROPERTIES OUTPUT_NAME meshmorph)
-target_link_libraries(meshmorph_cli PRIVATE meshmorph meshmorph_serve CLI11::CLI11 Threads::Threads)
+target_link_libraries(meshmorph_cli PRIVATE meshmorph meshmorph_serve CLI11::CLI11 Threads::Threads meshmorph_allocator)
 target_compile_definitions(meshmorph_cli PRIVATE MESHMORPH_VERSION="${PROJECT_VERSION}")
 meshmorph_warnings(meshmorph_cli)
 

@@ -5,7 +5,7 @@ set(MESHMORPH_TEST_DATA ${PROJECT_SOURCE_DIR}/data/meshes)
 
 function(meshmorph_test name)
   add_executable(${name} ${name}.cpp ${ARGN})
-  target_link_libraries(${name} PRIVATE meshmorph GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE meshmorph GTest::gtest GTest::gtest_main meshmorph_allocator)
   target_compile_definitions(${name} PRIVATE
     MESHMORPH_TEST_DATA="${MESHMORPH_TEST_DATA}"
     MESHMORPH_CLI="$<TARGET_FILE:meshmorph_cli>")

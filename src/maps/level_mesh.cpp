@@ -22,7 +22,10 @@ LevelMesh::LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank)
       version_(mesh.positions.size(), 0),
       fans_(mesh.positions.size()) {
   cache_fine_faces();
-  faces_.reserve(fine_faces_.size());
+  // Every per-face array once (a removal adds its new faces before it frees the old slots).
+  const std::size_t slots = fine_faces_.size() + 64;
+  faces_.reserve(slots), face_alive_.reserve(slots), face_points_.reserve(slots);
+  frames_.reserve(slots), face_angles_.reserve(slots), face_rotations_.reserve(slots);
   for (const auto& f : fine_faces_) add_face(f);
 }
 
