@@ -1,50 +1,139 @@
 #include "closest_point.h"
 
-#include <CGAL/AABB_traits.h>
-#include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
-#include <CGAL/Simple_cartesian.h>
-
 #include <algorithm>
-#include <iterator>
+#include <array>
+#include <numeric>
+#include <limits>
 #include <vector>
 
 namespace meshmorph::detail {
-namespace {
-using Kernel = CGAL::Simple_cartesian<double>;
-using Triangle = Kernel::Triangle_3;
-using Iterator = std::vector<Triangle>::const_iterator;
-using Primitive = CGAL::AABB_triangle_primitive<Kernel, Iterator>;
-using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
-}  // namespace
 
+// A bounding volume hierarchy over the triangles: a box is split at the median centroid along the
+// longest side of its centroids' box, down to leaves of at most kLeaf triangles, stored depth first
+// (an inner node's first child follows it). A query visits the nearer child first and skips every
+// box no nearer than the best point so far. Between equally near faces the lower face id wins,
+// whatever the layout. (It replaced CGAL's AABB tree: with its generic point-triangle projection the
+// closest-point queries were a fifth of the correspondence's time.)
 struct ClosestPoint::Tree {
-  std::vector<Triangle> triangles;
-  meshmorph::detail::Tree tree;
+  static constexpr std::uint32_t kLeaf = 4;
+  struct Node {
+    Vec3 lo, hi;
+    std::uint32_t second = 0;  // inner node: the second child's index
+    std::uint32_t first = 0;   // leaf: its first triangle slot
+    std::uint32_t count = 0;   // leaf: its number of triangles; 0 for an inner node
+  };
+  std::vector<Node> nodes;
+  std::vector<std::uint32_t> face;          // triangle slot -> mesh face
+  std::vector<std::array<Vec3, 3>> corner;  // triangle slot -> its corners
+
+  static double box_distance2(const Node& n, Vec3 q) {
+    double d = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double e = q[k] < n.lo[k] ? n.lo[k] - q[k] : q[k] > n.hi[k] ? q[k] - n.hi[k] : 0.0;
+      d += e * e;
+    }
+    return d;
+  }
+  static bool box_overlaps(const Node& n, Vec3 lo, Vec3 hi) {
+    for (int k = 0; k < 3; ++k)
+      if (n.hi[k] < lo[k] || n.lo[k] > hi[k]) return false;
+    return true;
+  }
+  // The subtree over slots [begin, end) of `face`, whose triangles and centroids are by mesh face.
+  std::uint32_t build(const std::vector<std::array<Vec3, 3>>& tri, const std::vector<Vec3>& centroid, std::uint32_t begin, std::uint32_t end);
 };
 
+namespace {
+
+Vec3 min3(Vec3 a, Vec3 b) { return {std::min(a.x, b.x), std::min(a.y, b.y), std::min(a.z, b.z)}; }
+Vec3 max3(Vec3 a, Vec3 b) { return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)}; }
+
+}  // namespace
+
+std::uint32_t ClosestPoint::Tree::build(const std::vector<std::array<Vec3, 3>>& tri, const std::vector<Vec3>& centroid, std::uint32_t begin,
+                                       std::uint32_t end) {
+  const auto id = static_cast<std::uint32_t>(nodes.size());
+  nodes.emplace_back();
+  Vec3 lo = tri[face[begin]][0], hi = lo, clo = centroid[face[begin]], chi = clo;
+  for (std::uint32_t i = begin; i < end; ++i) {
+    for (const Vec3& p : tri[face[i]]) lo = min3(lo, p), hi = max3(hi, p);
+    clo = min3(clo, centroid[face[i]]), chi = max3(chi, centroid[face[i]]);
+  }
+  nodes[id].lo = lo, nodes[id].hi = hi;
+  if (end - begin <= kLeaf) {
+    nodes[id].first = begin, nodes[id].count = end - begin;
+    return id;
+  }
+  const Vec3 e = chi - clo;
+  const int axis = e.x >= e.y && e.x >= e.z ? 0 : e.y >= e.z ? 1 : 2;
+  const std::uint32_t mid = begin + (end - begin) / 2;
+  std::nth_element(face.begin() + begin, face.begin() + mid, face.begin() + end, [&](std::uint32_t a, std::uint32_t b) {
+    return centroid[a][axis] != centroid[b][axis] ? centroid[a][axis] < centroid[b][axis] : a < b;
+  });
+  build(tri, centroid, begin, mid);
+  const std::uint32_t second = build(tri, centroid, mid, end);
+  nodes[id].second = second;
+  return id;
+}
+
 ClosestPoint::ClosestPoint(const Mesh& mesh) : mesh_(mesh), tree_(std::make_unique<Tree>()) {
-  auto p = [&](Vertex v) { const Vec3 x = mesh.position(v); return Kernel::Point_3(x.x, x.y, x.z); };
-  tree_->triangles.reserve(mesh.topology.n_faces());
+  const std::size_t nf = mesh.topology.n_faces();
+  std::vector<std::array<Vec3, 3>> tri(nf);
+  std::vector<Vec3> centroid(nf);
   for (Face f : mesh.topology.faces()) {
     const auto c = mesh.topology.face_vertices(f);
-    tree_->triangles.emplace_back(p(c[0]), p(c[1]), p(c[2]));
+    tri[f.idx] = {mesh.positions[c[0].idx], mesh.positions[c[1].idx], mesh.positions[c[2].idx]};
+    centroid[f.idx] = (tri[f.idx][0] + tri[f.idx][1] + tri[f.idx][2]) / 3.0;
   }
-  tree_->tree.insert(tree_->triangles.cbegin(), tree_->triangles.cend());
-  tree_->tree.accelerate_distance_queries();
+  Tree& t = *tree_;
+  t.face.resize(nf);
+  std::iota(t.face.begin(), t.face.end(), 0u);
+  t.nodes.reserve(2 * (nf / Tree::kLeaf + 1));
+  if (nf > 0) t.build(tri, centroid, 0, static_cast<std::uint32_t>(nf));
+  t.corner.resize(nf);
+  for (std::size_t i = 0; i < nf; ++i) t.corner[i] = tri[t.face[i]];
   size_ = mesh.bounding_box().diagonal();
 }
 
 ClosestPoint::~ClosestPoint() = default;
 
 SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position) const {
-  const auto hit = tree_->tree.closest_point_and_primitive(Kernel::Point_3(q.x, q.y, q.z));
-  const auto face = static_cast<std::uint32_t>(hit.second - tree_->triangles.cbegin());
-  const auto c = mesh_.topology.face_vertices(Face(face));
-  const Vec3 hp{hit.first.x(), hit.first.y(), hit.first.z()};
-  const Vec3 w = closest_weights(hp, mesh_.positions[c[0].idx], mesh_.positions[c[1].idx], mesh_.positions[c[2].idx]);
-  if (position) *position = w.x * mesh_.positions[c[0].idx] + w.y * mesh_.positions[c[1].idx] + w.z * mesh_.positions[c[2].idx];
-  return {face, w};
+  const Tree& t = *tree_;
+  double best = std::numeric_limits<double>::infinity();
+  std::uint32_t best_face = ~0u;
+  Vec3 best_w{1, 0, 0}, best_x = q;
+  std::uint32_t stack[64];
+  double stack_d[64];
+  int top = 0;
+  if (!t.nodes.empty()) stack[top] = 0, stack_d[top++] = Tree::box_distance2(t.nodes[0], q);
+  while (top > 0) {
+    --top;
+    if (stack_d[top] > best) continue;
+    const std::uint32_t id = stack[top];
+    const Tree::Node& n = t.nodes[id];
+    if (n.count > 0) {
+      for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
+        const auto& c = t.corner[i];
+        const Vec3 w = closest_weights(q, c[0], c[1], c[2]);
+        const Vec3 x = w.x * c[0] + w.y * c[1] + w.z * c[2];
+        const double d = squared_norm(x - q);
+        if (d < best || (d == best && t.face[i] < best_face)) best = d, best_face = t.face[i], best_w = w, best_x = x;
+      }
+      continue;
+    }
+    const std::uint32_t a = id + 1, b = n.second;
+    const double da = Tree::box_distance2(t.nodes[a], q), db = Tree::box_distance2(t.nodes[b], q);
+    // The nearer child on top of the stack (visited first); a child no nearer than the best is left.
+    if (da <= db) {
+      if (db <= best) stack[top] = b, stack_d[top++] = db;
+      if (da <= best) stack[top] = a, stack_d[top++] = da;
+    } else {
+      if (da <= best) stack[top] = a, stack_d[top++] = da;
+      if (db <= best) stack[top] = b, stack_d[top++] = db;
+    }
+  }
+  if (position) *position = best_x;
+  return {best_face, best_w};
 }
 
 SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) const {
@@ -58,22 +147,34 @@ SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) c
   // Within a box of half size r every point nearer than r is found: grow r until one faces, up to
   // 2% of the mesh's size (a thin part's thickness; beyond, a facing point is not the same part:
   // on mannequin-devil ↔ remesh an unbounded search made the map worse, 0.61% -> 0.78% mean error).
-  std::vector<Primitive::Id> hits;
+  const Tree& t = *tree_;
+  std::vector<std::uint32_t> stack;
   for (double r = std::max(2 * norm(x - q), 1e-3 * size_); r <= 0.02 * size_; r *= 2) {
-    hits.clear();
-    tree_->tree.all_intersected_primitives(Kernel::Iso_cuboid_3(q.x - r, q.y - r, q.z - r, q.x + r, q.y + r, q.z + r), std::back_inserter(hits));
+    const Vec3 lo = q - Vec3{r, r, r}, hi = q + Vec3{r, r, r};
     double best = r;
     SurfacePoint found{~0u, {}};
     Vec3 at;
-    for (const auto id : hits) {
-      const auto f = static_cast<std::uint32_t>(id - tree_->triangles.cbegin());
-      if (!facing(f)) continue;
-      const auto c = mesh_.topology.face_vertices(Face(f));
-      const Vec3 a = mesh_.positions[c[0].idx], b = mesh_.positions[c[1].idx], d = mesh_.positions[c[2].idx];
-      const Vec3 w = closest_weights(q, a, b, d);
-      const Vec3 y = w.x * a + w.y * b + w.z * d;
-      const double dist = norm(y - q);
-      if (dist < best || (dist == best && f < found.face)) best = dist, found = {f, w}, at = y;
+    // Every triangle whose box meets the cube of half size r: a superset of those nearer than r.
+    stack.assign(1, 0);
+    while (!stack.empty() && !t.nodes.empty()) {
+      const std::uint32_t id = stack.back();
+      stack.pop_back();
+      const Tree::Node& n = t.nodes[id];
+      if (!Tree::box_overlaps(n, lo, hi)) continue;
+      if (n.count == 0) {
+        stack.push_back(n.second);
+        stack.push_back(id + 1);
+        continue;
+      }
+      for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
+        const std::uint32_t f = t.face[i];
+        if (!facing(f)) continue;
+        const auto& c = t.corner[i];
+        const Vec3 w = closest_weights(q, c[0], c[1], c[2]);
+        const Vec3 y = w.x * c[0] + w.y * c[1] + w.z * c[2];
+        const double dist = norm(y - q);
+        if (dist < best || (dist == best && f < found.face)) best = dist, found = {f, w}, at = y;
+      }
     }
     if (found.face != ~0u) {
       if (position) *position = at;

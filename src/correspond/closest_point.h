@@ -7,7 +7,7 @@
 
 namespace meshmorph::detail {
 
-/// Closest points on a triangle mesh (CGAL's AABB tree; CGAL stays inside closest_point.cpp).
+/// Closest points on a triangle mesh (a bounding volume hierarchy of its triangles).
 class ClosestPoint {
  public:
   explicit ClosestPoint(const Mesh& mesh);
