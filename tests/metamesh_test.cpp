@@ -12,6 +12,7 @@
 #include "meshmorph/errors.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/metamesh/certificate.h"
+#include "meshmorph/mesh/diagnosis.h"
 #include "meshmorph/metamesh/metamesh.h"
 #include "remeshed.h"
 #include "test_meshes.h"
@@ -139,6 +140,51 @@ TEST(MapDistortion, IdentityAndAStretch) {
   d = map_distortion(m);
   EXPECT_GT(d.angle_max, 1.01);
   EXPECT_GT(d.area_max, 0.01);
+}
+
+// "Inside its input face" is a 3D distance, relative to the face's longest edge: on a sliver input
+// triangle (height 1e-6 of its length, as triceratops.off has) a point of the shared edge with a fat
+// neighbour, rounded in 3D, is inside both within 1e-14 (a barycentric weight or a distance to the
+// sliver's ill-conditioned plane magnified such rounding past 1e-9 on triceratops -> cow); a point
+// 1e-7 of the edge's length off it is outside.
+TEST(Certificate, InsideIsADistanceSoSliversDoNotMagnifyRounding) {
+  // A sliver (0, 1, 2) and a fat triangle (1, 0, 3) sharing the edge 0-1, turned off the axes.
+  const double c = std::cos(0.3), sn = std::sin(0.3), cx = std::cos(0.2), sx = std::sin(0.2);
+  auto turn = [&](Vec3 p) {
+    const Vec3 q{c * p.x - sn * p.y, sn * p.x + c * p.y, p.z};
+    return Vec3{q.x, cx * q.y - sx * q.z, sx * q.y + cx * q.z};
+  };
+  PolygonSoup soup;
+  soup.positions = {turn({0, 0, 0}), turn({1, 0, 0}), turn({0.5, 1e-6, 0}), turn({0.5, -1, 0})};
+  soup.triangles = {{0, 1, 2}, {1, 0, 3}};
+  soup.face_line = {1, 2};
+  diagnose(soup);
+  const Mesh s = build_mesh(soup);
+  const auto sliver = s.topology.face_vertices(Face(0));
+  ASSERT_TRUE(sliver[0].idx == 2 || sliver[1].idx == 2 || sliver[2].idx == 2) << "face 0 is the sliver";
+  // The metamesh: both input faces split at points along the shared edge, the same on both sides.
+  for (int i = 1; i < 40; ++i) {
+    const double t = i / 40.0 + 1e-3 / 3;
+    Metamesh m;
+    const Vec3 e = (1 - t) * s.positions[0] + t * s.positions[1];
+    m.source_position = {s.positions[0], s.positions[1], s.positions[2], s.positions[3], e};
+    m.source_vertex = {0, 1, 2, 3, -1};
+    m.faces = {{0, 4, 2}, {4, 1, 2}, {4, 0, 3}, {1, 4, 3}};
+    m.source_face = {0, 0, 1, 1};
+    m.target_position = m.source_position, m.target_vertex = m.source_vertex, m.target_face = m.source_face;
+    const Certificate ok = certify(s, s, m);
+    EXPECT_TRUE(ok.holds()) << "t = " << t << ": " << (ok.failures.empty() ? "" : ok.failures[0]);
+    EXPECT_LT(ok.source.max_outside, 1e-14);
+    EXPECT_LT(ok.source.max_area_error, 1e-9);
+    // 1e-7 of the edge's length into the fat triangle: outside the sliver.
+    const Vec3 into = normalized(s.positions[3] - e) * 1e-7;
+    Metamesh bad = m;
+    bad.source_position[4] = bad.target_position[4] = e + into;
+    const Certificate no = certify(s, s, bad);
+    EXPECT_FALSE(no.holds()) << "t = " << t;
+    EXPECT_GT(no.source.faces_outside, 0u);
+    EXPECT_GT(no.source.max_outside, 1e-8);
+  }
 }
 
 // The certificate is not a formality: each kind of damage to a valid metamesh is caught.

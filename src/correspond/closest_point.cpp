@@ -184,7 +184,6 @@ SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) c
   if (position) *position = x;
   return p;
 }
-
 Vec3 closest_weights(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
   // Ericson, Real-Time Collision Detection, 5.1.5: Voronoi regions of the triangle.
   const Vec3 ab = b - a, ac = c - a, ap = p - a;

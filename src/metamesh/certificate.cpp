@@ -1,5 +1,6 @@
 #include "meshmorph/metamesh/certificate.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -27,6 +28,7 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
     Vec3 o, e1, e2, n;
     Vec2 c[3];
     double area = 0, scale = 0;
+    Vec3 corner[3];
   };
   std::vector<Frame> frame(nf);
   for (Face f : in.topology.faces()) {
@@ -34,6 +36,7 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
     const Vec3 a = in.positions[v[0].idx], b = in.positions[v[1].idx], c = in.positions[v[2].idx];
     Frame& fr = frame[f.idx];
     fr.o = a;
+    fr.corner[0] = a, fr.corner[1] = b, fr.corner[2] = c;
     const double lab = norm(b - a);
     const Vec3 n = cross(b - a, c - a);
     const double nn = norm(n);
@@ -53,10 +56,21 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
     for (int k = 0; k < 3; ++k) {
       const Vec3 d = pos[faces[i][k]] - fr.o;
       p[k] = {dot(d, fr.e1), dot(d, fr.e2)};
-      const double off = std::abs(dot(d, fr.n)) / std::max(fr.scale, 1e-300);
-      double w = fr.area > 0 ? min_weight(barycentric_weights(p[k], fr.c[0], fr.c[1], fr.c[2])) : -1;
-      out.max_outside = std::max({out.max_outside, off, -w});
-      if (off > kCertificateTolerance || w < -kCertificateTolerance) outside = true;
+      // Outside: the distance to the input triangle relative to its longest edge: to its plane
+      // where the point projects inside it, else to its nearest edge. The edges decide wherever
+      // they are near: they are well conditioned on a sliver, whose heights, normal and inside test
+      // are not (a barycentric weight there magnifies rounding by the aspect ratio).
+      const Vec3 x = pos[faces[i][k]];
+      auto to_edge = [&](Vec3 a, Vec3 b) {
+        const Vec3 ab = b - a;
+        const double l = squared_norm(ab), t = l > 0 ? std::clamp(dot(x - a, ab) / l, 0.0, 1.0) : 0.0;
+        return norm(x - (a + t * ab));
+      };
+      double dist = std::min({to_edge(fr.corner[0], fr.corner[1]), to_edge(fr.corner[1], fr.corner[2]), to_edge(fr.corner[2], fr.corner[0])});
+      if (fr.area > 0 && min_weight(barycentric_weights(p[k], fr.c[0], fr.c[1], fr.c[2])) >= 0) dist = std::min(dist, std::abs(dot(d, fr.n)));
+      const double off = dist / std::max(fr.scale, 1e-300);
+      out.max_outside = std::max(out.max_outside, off);
+      if (off > kCertificateTolerance) outside = true;
     }
     if (outside) ++out.faces_outside;
     sign[i] = orient2d(p[0], p[1], p[2]);

@@ -158,6 +158,11 @@ class Overlay {
   // point is found among these.
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
   Vec3 target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const;
+  // target_weights of vertex i of the local overlay being checked and committed, in target face tf:
+  // each is located once per target face (its faces ask for it several times), kept until the next
+  // overlay is checked.
+  Vec3 local_target_weights(std::uint32_t f, const LocalOverlay& local, std::size_t i, std::uint32_t tf) const;
+  mutable std::vector<std::pair<std::uint32_t, Vec3>> local_weights_;  // per local vertex: (target face, weights)
   // The refined triangles of the base face being overlaid with their neighbours across each edge
   // (rebuilt per face), for point location by walking from the last triangle found.
   struct Locator {
@@ -780,10 +785,17 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
   commit(f, local, m);
 }
 
+Vec3 Overlay::local_target_weights(std::uint32_t f, const LocalOverlay& local, std::size_t i, std::uint32_t tf) const {
+  auto& cached = local_weights_[i];
+  if (cached.first != tf) cached = {tf, target_weights(f, tf, local.vertices[i].x)};
+  return cached.second;
+}
+
 // Whether a face of the local overlay is folded (or flat) in its target face at the target points
 // its vertices will get; `cells` gets those target faces.
 bool Overlay::folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const {
   cells.clear();
+  local_weights_.assign(local.vertices.size(), {none, {}});
   for (std::size_t i = 0; i < local.faces.size(); ++i) {
     const auto tf = static_cast<std::uint32_t>(local.labels[i][1]);
     const auto tv = t_.topology.face_vertices(Face(tf));
@@ -797,7 +809,7 @@ bool Overlay::folds_in_target(std::uint32_t f, const LocalOverlay& local, std::v
       }
       Vec3 b;
       if (corner >= 0) b = {tv[0].idx == corner ? 1.0 : 0.0, tv[1].idx == corner ? 1.0 : 0.0, tv[2].idx == corner ? 1.0 : 0.0};
-      else b = target_weights(f, tf, v.x);
+      else b = local_target_weights(f, local, local.faces[i][k], tf);
       w[k] = {b.y, b.z};
     }
     // Folded, or flat: all three on one target edge where its polyline bends in the base face (a
@@ -876,7 +888,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         w = {tv[0].idx == r ? 1.0 : 0.0, tv[1].idx == r ? 1.0 : 0.0, tv[2].idx == r ? 1.0 : 0.0};
         m.target_position[v] = t_.positions[r];
       } else {
-        w = target_weights(f, pf.idx, x);
+        w = local_target_weights(f, local, local.faces[fi][k], pf.idx);
         m.target_position[v] = w.x * t_.positions[tv[0].idx] + w.y * t_.positions[tv[1].idx] + w.z * t_.positions[tv[2].idx];
       }
       m.target_point[v] = {pf.idx, w};

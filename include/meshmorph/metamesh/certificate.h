@@ -12,8 +12,9 @@
 
 namespace meshmorph {
 
-/// Tolerances: a corner may lie outside its input face by this much in barycentric weight, and the
-/// metamesh faces inside an input face must sum to its area within this relative error.
+/// Tolerances: a corner may lie this far from its input face (3D distance, relative to the face's
+/// longest edge), and the metamesh faces inside an input face must sum to its area within this
+/// relative error.
 inline constexpr double kCertificateTolerance = 1e-9;
 
 struct CertificateSide {
@@ -21,7 +22,7 @@ struct CertificateSide {
   std::size_t faces_not_positive = 0;  // zero or negative area in the input face's plane
   std::size_t faces_bad_area = 0;      // input faces whose metamesh faces do not add up to their area
   double max_area_error = 0;           // relative, over input faces
-  double max_outside = 0;              // largest negative barycentric weight (or plane distance / edge length)
+  double max_outside = 0;              // largest distance of a corner from its input face / the face's longest edge
   std::size_t vertices_missing = 0;    // input vertices that are not exactly one metamesh vertex
   std::size_t vertices_moved = 0;      // input vertices whose metamesh vertex is not at their position
   bool reversed = false;               // every face is negative: the input's orientation is the opposite
