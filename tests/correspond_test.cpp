@@ -38,11 +38,12 @@ struct Accuracy {
   double mean = 0, p95 = 0;
 };
 
-// |M(s) - D(s)| over the source vertices, relative to the bounding box diagonal.
+// |M(s) - D(s)| over the source vertices, relative to the bounding box diagonal (the source's, or
+// `diagonal` when given).
 template <class Truth>
-Accuracy accuracy(const Mesh& s, const Mesh& t, const Correspondence& c, Truth truth) {
+Accuracy accuracy(const Mesh& s, const Mesh& t, const Correspondence& c, Truth truth, double diagonal = 0) {
   const auto bb = s.bounding_box();
-  const double diag = norm(bb.max - bb.min);
+  const double diag = diagonal > 0 ? diagonal : norm(bb.max - bb.min);
   std::vector<double> e;
   for (std::size_t v = 0; v < s.positions.size(); ++v) e.push_back(norm(surface_position(t, c.map[v]) - truth(s.positions[v])) / diag);
   std::sort(e.begin(), e.end());
@@ -284,6 +285,35 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
   EXPECT_LE(accuracy(s, t, m, motion).mean, 0.01);
   for (std::size_t i = 0; i < f.source.points.size(); ++i)
     EXPECT_LT(norm(surface_position(t, m.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 1e-12);
+}
+
+// The moved cow with landmarks where a user would put them — the nose, the four hooves and the tail
+// tip, each paired with the remesh vertex nearest its moved position — meets both accuracy targets
+// (relative to the target's diagonal), which four arbitrary vertices do not (0.54 %, 1.93 %).
+TEST(Correspond, MovedCowWithSixLandmarksMeetsTheAccuracyTargets) {
+  PolygonSoup soup = read_soup(remeshed("cow.off", 5000));
+  const double c = std::cos(0.7), sn = std::sin(0.7);
+  auto motion = [&](Vec3 x) { return 1.5 * Vec3{c * x.x - sn * x.y, sn * x.x + c * x.y, x.z} + Vec3{2, -1, 0.5}; };
+  for (Vec3& p : soup.positions) p = motion(p);
+  diagnose(soup);
+  const Mesh t = build_mesh(soup);
+  const Mesh s = load(test::data_mesh("cow.off"));
+  // cow.off: the nose (largest x), the lowest vertex of each leg, the tail's lowest vertex.
+  const std::uint32_t nose = 1156, hooves[] = {2125, 771, 2255, 901}, tail = 850;
+  EXPECT_EQ(nearest_vertex(s, {0.5, 0.16, -0.01}), nose);
+  for (std::uint32_t h : hooves) EXPECT_LT(s.positions[h].y, -0.3);
+  EXPECT_LT(s.positions[tail].x, -0.4);
+  FeaturePairs f;
+  for (std::uint32_t v : {nose, hooves[0], hooves[1], hooves[2], hooves[3], tail}) {
+    f.source.points.push_back(v);
+    f.target.points.push_back(nearest_vertex(t, motion(s.positions[v])));
+  }
+  const Correspondence m = correspond(s, t, f);
+  expect_valid(s, t, m);
+  const auto bb = t.bounding_box();
+  const Accuracy a = accuracy(s, t, m, motion, norm(bb.max - bb.min));
+  EXPECT_LE(a.mean, 0.005);  // measured 0.44 %
+  EXPECT_LE(a.p95, 0.015);   // measured 1.44 %
 }
 
 // Pins from the features file: the source vertex becomes a base vertex and lands exactly on its
