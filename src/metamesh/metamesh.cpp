@@ -123,8 +123,9 @@ class Overlay {
   void source_pieces();
   std::unordered_map<std::uint32_t, Vec2> snap_targets() const;
   Vec2 target_xy(std::uint32_t g, int c) const {  // a refined triangle's corner in its base face
-    const auto it = snap_.find(c_.target.faces[g][c]);
-    return it != snap_.end() ? it->second : Vec2{c_.target.layout[g][c].y, c_.target.layout[g][c].z};
+    if (!snap_.empty())
+      if (const auto it = snap_.find(c_.target.faces[g][c]); it != snap_.end()) return it->second;
+    return {c_.target.layout[g][c].y, c_.target.layout[g][c].z};
   }
   void target_pieces();
   void overlay_face(std::uint32_t f, Metamesh& m);
@@ -170,6 +171,7 @@ class Overlay {
     std::vector<std::uint32_t> start;               // per cell: a triangle (index) covering it, or none
     std::vector<std::uint32_t> tri;                 // refined triangles of the region
     std::vector<std::array<std::uint32_t, 3>> across;  // per triangle, edge k (corner k to k + 1): the neighbour's index, or none
+    std::vector<std::array<Vec2, 3>> xy;               // per triangle: its corners (target_xy)
     mutable std::uint32_t hint = 0;
   } locator_;
   void build_locator(std::uint32_t f);
@@ -464,8 +466,7 @@ Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x)
   std::uint32_t i = l.start[std::size_t(cell(x.x)) * l.k + cell(x.y)];
   if (i == none) i = l.hint < l.tri.size() ? l.hint : 0;
   for (std::size_t steps = 0; steps <= l.tri.size(); ++steps) {
-    const std::uint32_t g = l.tri[i];
-    const Vec2 a = target_xy(g, 0), b = target_xy(g, 1), cc = target_xy(g, 2);
+    const Vec2 a = l.xy[i][0], b = l.xy[i][1], cc = l.xy[i][2];
     if (cross(b - a, cc - a) <= 0) break;
     const Vec3 w = barycentric_weights(x, a, b, cc);
     const int k = w.x <= w.y && w.x <= w.z ? 0 : w.y <= w.z ? 1 : 2;
@@ -476,12 +477,15 @@ Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x)
   }
   l.hint = i;
   const auto& te = c_.target;
-  if (te.parent[l.tri[i]] == target_face) consider(l.tri[i]);
+  auto consider_near = [&](std::uint32_t j) {  // a locator triangle, by its index there
+    if (te.parent[l.tri[j]] == target_face) best.consider(l.tri[j], x, l.xy[j][0], l.xy[j][1], l.xy[j][2]);
+  };
+  consider_near(i);
   for (const std::uint32_t j : l.across[i])
     if (j != none) {
-      if (te.parent[l.tri[j]] == target_face) consider(l.tri[j]);
+      consider_near(j);
       for (const std::uint32_t q : l.across[j])
-        if (q != none && te.parent[l.tri[q]] == target_face) consider(l.tri[q]);
+        if (q != none) consider_near(q);
     }
   if (best.score < -1e-6)  // (rounded crossings lie up to about 1e-9 outside tiny triangles: that is found)
     for (const std::uint32_t g : it->second) consider(g);
@@ -732,9 +736,11 @@ void Overlay::build_locator(std::uint32_t f) {
   // The grid: per cell, the smallest triangle that covers it (a crowded cell starts in its crowd).
   l.k = std::clamp<std::uint32_t>(static_cast<std::uint32_t>(std::sqrt(double(l.tri.size()))), 1, 1024);
   l.start.assign(std::size_t(l.k) * l.k, none);
+  l.xy.resize(l.tri.size());
   std::vector<double> area(l.start.size(), HUGE_VAL);
   for (std::uint32_t i = 0; i < l.tri.size(); ++i) {
     const Vec2 p[3] = {target_xy(l.tri[i], 0), target_xy(l.tri[i], 1), target_xy(l.tri[i], 2)};
+    l.xy[i] = {p[0], p[1], p[2]};
     const double a = std::abs(cross(p[1] - p[0], p[2] - p[0]));
     for_each_covered_cell(std::span<const Vec2>(p, 3), l.k, 0.0, [&](std::uint32_t ci, std::uint32_t cj) {
       const std::size_t c = std::size_t(ci) * l.k + cj;
