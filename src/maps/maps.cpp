@@ -612,7 +612,7 @@ class Hierarchy {
       if (!has_diagonal) continue;
       for (std::uint32_t i = vf_begin_[w]; i < vf_begin_[w + 1]; ++i) {
         const std::uint32_t f = vf_face_[i];
-        if (face_center_[f] == kNone) continue;
+        if (face_stamp_[f] == stamp_value_ || face_center_[f] == kNone) continue;  // checked already, or one face
         // Recheck when a new edge joins w to a vertex of one of the triangle's corner faces.
         bool affected = false;
         for (const auto& [x, y] : diagonal_) {
@@ -633,7 +633,9 @@ class Hierarchy {
     // have one way only.
     for (auto g : ring_faces_)
       for (auto f : g < face_arcs_.size() ? face_arcs_[g] : no_arcs_) {
-        if (face_center_[f] == kNone) continue;
+        // Almost all of them were checked above already (their corners moved): skip those before
+        // reading their arcs.
+        if (face_stamp_[f] == stamp_value_ || face_center_[f] == kNone) continue;
         const Arc& a = face_[f].arc;
         bool listed = false;
         for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) listed = listed || a.face[d] == g;
@@ -649,6 +651,10 @@ class Hierarchy {
         auto& list = centered_[w][b];
         std::size_t keep = 0;
         for (auto f : list) {
+          if (face_stamp_[f] == stamp_value_) {  // checked already (kept: stale or not, a later pass sorts it out)
+            list[keep++] = f;
+            continue;
+          }
           if (face_center_[f] != w || bucket(face_[f].arc.size) != b) continue;  // stale
           list[keep++] = f;
           if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
