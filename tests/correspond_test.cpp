@@ -258,14 +258,24 @@ TEST(Correspond, DiskWithTwoLandmarksMeetsTheAccuracyTargets) {
   EXPECT_LE(a.p95, 0.015);   // measured 1.367%
 }
 
+// The moved cow's truth: rotated 40 degrees about z, scaled 1.5 and moved.
+Vec3 cow_motion(Vec3 x) {
+  const double c = std::cos(0.7), sn = std::sin(0.7);
+  return 1.5 * Vec3{c * x.x - sn * x.y, sn * x.x + c * x.y, x.z} + Vec3{2, -1, 0.5};
+}
+
+// A 5k-face remesh of the cow, moved by cow_motion.
+Mesh moved_cow_remesh() {
+  PolygonSoup soup = read_soup(remeshed("cow.off", 5000));
+  for (Vec3& p : soup.positions) p = cow_motion(p);
+  diagnose(soup);
+  return build_mesh(soup);
+}
+
 TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
   // The target: a remesh of the cow, rotated 40 degrees about z, scaled 1.5 and moved.
-  PolygonSoup soup = read_soup(remeshed("cow.off", 5000));
-  const double c = std::cos(0.7), sn = std::sin(0.7);
-  auto motion = [&](Vec3 x) { return 1.5 * Vec3{c * x.x - sn * x.y, sn * x.x + c * x.y, x.z} + Vec3{2, -1, 0.5}; };
-  for (Vec3& p : soup.positions) p = motion(p);
-  diagnose(soup);
-  const Mesh t = build_mesh(soup);
+  const auto motion = cow_motion;
+  const Mesh t = moved_cow_remesh();
   const Mesh s = load(test::data_mesh("cow.off"));
   // Four feature pairs: source vertices and the target vertices nearest their moved positions.
   FeaturePairs f;
@@ -291,12 +301,8 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
 // tip, each paired with the remesh vertex nearest its moved position — meets both accuracy targets
 // (relative to the target's diagonal), which four arbitrary vertices do not (0.54 %, 1.93 %).
 TEST(Correspond, MovedCowWithSixLandmarksMeetsTheAccuracyTargets) {
-  PolygonSoup soup = read_soup(remeshed("cow.off", 5000));
-  const double c = std::cos(0.7), sn = std::sin(0.7);
-  auto motion = [&](Vec3 x) { return 1.5 * Vec3{c * x.x - sn * x.y, sn * x.x + c * x.y, x.z} + Vec3{2, -1, 0.5}; };
-  for (Vec3& p : soup.positions) p = motion(p);
-  diagnose(soup);
-  const Mesh t = build_mesh(soup);
+  const auto motion = cow_motion;
+  const Mesh t = moved_cow_remesh();
   const Mesh s = load(test::data_mesh("cow.off"));
   // cow.off: the nose (largest x), the lowest vertex of each leg, the tail's lowest vertex.
   const std::uint32_t nose = 1156, hooves[] = {2125, 771, 2255, 901}, tail = 850;
