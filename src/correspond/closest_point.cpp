@@ -123,7 +123,7 @@ SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position) const {
     }
     const std::uint32_t a = id + 1, b = n.second;
     const double da = Tree::box_distance2(t.nodes[a], q), db = Tree::box_distance2(t.nodes[b], q);
-    // The nearer child on top of the stack (visited first); a child no nearer than the best is left.
+    // The nearer child on top of the stack (visited first); a child farther than the best is left.
     if (da <= db) {
       if (db <= best) stack[top] = b, stack_d[top++] = db;
       if (da <= best) stack[top] = a, stack_d[top++] = da;

@@ -44,7 +44,9 @@ class LevelMesh {
   Vec3 point_bary(std::uint32_t p) const { return point_bary_[p]; }
 
   /// The ring of a level vertex counter-clockwise with faces[i] = (v, ring[i], ring[i+1]) (see
-  /// HalfedgeMesh::ring). False if its faces do not form one fan.
+  /// HalfedgeMesh::ring): from the boundary on a boundary fan, else from the ring vertex of lowest
+  /// rank (so that it does not depend on the order faces are stored in). False if its faces do not
+  /// form one fan.
   bool ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const;
   bool has_edge(std::uint32_t a, std::uint32_t b) const;
   bool is_boundary_vertex(std::uint32_t v) const { return boundary_[v]; }
