@@ -72,6 +72,15 @@ TEST(ClosestPoint, EqualsAScanOfEveryTriangle) {
       EXPECT_EQ(squared_norm(x - q), truth.distance2);
       EXPECT_NEAR(p.bary.x + p.bary.y + p.bary.z, 1.0, 1e-12);
       EXPECT_GE(std::min({p.bary.x, p.bary.y, p.bary.z}), 0.0);
+      // A hint (any face: the answer itself, a random one) changes nothing but the time.
+      for (const std::uint32_t hint : {p.face, static_cast<std::uint32_t>(rng() % m.topology.n_faces())}) {
+        Vec3 y;
+        const SurfacePoint h = closest.closest(q, &y, hint);
+        EXPECT_EQ(h.face, p.face);
+        EXPECT_EQ(y.x, x.x);
+        EXPECT_EQ(y.y, x.y);
+        EXPECT_EQ(y.z, x.z);
+      }
       ++checked;
     }
     EXPECT_EQ(checked, 600u + 75u);

@@ -130,10 +130,12 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
   double s = start.scale;
   std::vector<double> dist(pts.size());
   std::vector<Vec3> q(pts.size()), n(pts.size()), x(pts.size());
+  std::vector<std::uint32_t> last(pts.size(), ~0u);  // each sample's last closest face: a hint, the same answers faster
   for (int it = 0; it < max_iterations; ++it) {
     for (std::size_t i = 0; i < pts.size(); ++i) {
       x[i] = vv(s * r * ev(pts[i]) + t);
-      const SurfacePoint sp = closest.closest(x[i], &q[i]);
+      const SurfacePoint sp = closest.closest(x[i], &q[i], last[i]);
+      last[i] = sp.face;
       n[i] = face_normal(target, sp.face);
       dist[i] = norm(q[i] - x[i]);
     }

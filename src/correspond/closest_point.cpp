@@ -24,7 +24,9 @@ struct ClosestPoint::Tree {
   };
   std::vector<Node> nodes;
   std::vector<std::uint32_t> face;          // triangle slot -> mesh face
+  std::vector<std::uint32_t> slot;          // mesh face -> triangle slot
   std::vector<std::array<Vec3, 3>> corner;  // triangle slot -> its corners
+  std::vector<Vec3> normal;                 // triangle slot -> its vector area (for the facing test)
 
   static double box_distance2(const Node& n, Vec3 q) {
     double d = 0;
@@ -90,18 +92,28 @@ ClosestPoint::ClosestPoint(const Mesh& mesh) : mesh_(mesh), tree_(std::make_uniq
   std::iota(t.face.begin(), t.face.end(), 0u);
   t.nodes.reserve(2 * (nf / Tree::kLeaf + 1));
   if (nf > 0) t.build(tri, centroid, 0, static_cast<std::uint32_t>(nf));
-  t.corner.resize(nf);
-  for (std::size_t i = 0; i < nf; ++i) t.corner[i] = tri[t.face[i]];
+  t.corner.resize(nf), t.slot.resize(nf), t.normal.resize(nf);
+  for (std::size_t i = 0; i < nf; ++i) {
+    t.corner[i] = tri[t.face[i]];
+    t.slot[t.face[i]] = static_cast<std::uint32_t>(i);
+    t.normal[i] = mesh.face_vector_area(Face(t.face[i]));
+  }
   size_ = mesh.bounding_box().diagonal();
 }
 
 ClosestPoint::~ClosestPoint() = default;
 
-SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position) const {
+SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position, std::uint32_t hint) const {
   const Tree& t = *tree_;
   double best = std::numeric_limits<double>::infinity();
   std::uint32_t best_face = ~0u;
   Vec3 best_w{1, 0, 0}, best_x = q;
+  if (hint < t.slot.size()) {  // a bound to prune with from the start; every box within it is still visited
+    const auto& c = t.corner[t.slot[hint]];
+    best_w = closest_weights(q, c[0], c[1], c[2]);
+    best_x = best_w.x * c[0] + best_w.y * c[1] + best_w.z * c[2];
+    best = squared_norm(best_x - q), best_face = hint;
+  }
   std::uint32_t stack[64];
   double stack_d[64];
   int top = 0;
@@ -168,7 +180,7 @@ SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) c
       }
       for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
         const std::uint32_t f = t.face[i];
-        if (!facing(f)) continue;
+        if (!(dot(t.normal[i], normal) > 0)) continue;  // facing(f)
         const auto& c = t.corner[i];
         const Vec3 w = closest_weights(q, c[0], c[1], c[2]);
         const Vec3 y = w.x * c[0] + w.y * c[1] + w.z * c[2];

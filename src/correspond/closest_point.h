@@ -15,8 +15,10 @@ class ClosestPoint {
   ClosestPoint(const ClosestPoint&) = delete;
   ClosestPoint& operator=(const ClosestPoint&) = delete;
 
-  /// The surface point of the mesh nearest to q, and its position.
-  SurfacePoint closest(Vec3 q, Vec3* position = nullptr) const;
+  /// The surface point of the mesh nearest to q, and its position. `hint`, a face likely near q
+  /// (the last answer for a point that moved a little), only speeds the search up: the answer is
+  /// the same with any hint or none.
+  SurfacePoint closest(Vec3 q, Vec3* position = nullptr, std::uint32_t hint = ~0u) const;
   /// The nearest surface point whose face faces `normal` (unit normals' dot product > 0): on a thin
   /// part (a tail, an ear) the nearest point may lie on the other side of the sheet. Searched within
   /// growing boxes up to 2% of the mesh's size; the plain nearest point when no face there faces it.
