@@ -52,6 +52,19 @@ Accuracy accuracy(const Mesh& s, const Mesh& t, const Correspondence& c, Truth t
   return a;
 }
 
+// The metamesh built on c is certified, its feature pairs coinciding.
+void expect_certified(const Mesh& s, const Mesh& t, const Correspondence& c, const FeaturePairs& f) {
+  const Certificate cert = certify(s, t, build_metamesh(s, t, c), &f);
+  EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+}
+
+// f and one more feature point: source vertex v paired with `target`.
+FeaturePairs with_point(FeaturePairs f, std::uint32_t v, std::uint32_t target) {
+  f.source.points.push_back(v);
+  f.target.points.push_back(target);
+  return f;
+}
+
 // Every property of a valid correspondence, checked from the result alone.
 void expect_valid(const Mesh& source, const Mesh& target, const Correspondence& c) {
   const auto& te = c.target;
@@ -641,11 +654,7 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   EXPECT_LT(norm(surface_position(t, less.map[700]) - t.positions[f.target.points[0]]) / diag, 1e-12);
   const Kept kept = kept_outside(first, less, star_of(first, b));
   EXPECT_GE(kept.kept, kept.outside * 9 / 10);
-  {
-    const Metamesh m = build_metamesh(s, t, less);
-    const Certificate cert = certify(s, t, m, &fewer);
-    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
-  }
+  expect_certified(s, t, less, fewer);
   // Added back, from that result: local when its target is in reach of the star's re-solve
   // (inside the star, or on a path of it), exact at its target again either way.
   CorrespondOptions again = inc;
@@ -670,9 +679,7 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   };
   const std::uint32_t fresh = next_new(0, [&](std::uint32_t v) { return in_its_region(v) && splits(v); });
   ASSERT_LT(fresh, s.positions.size());
-  FeaturePairs more = f;
-  more.source.points.push_back(fresh);
-  more.target.points.push_back(nearest(s.positions[fresh]));
+  const FeaturePairs more = with_point(f, fresh, nearest(s.positions[fresh]));
   const Correspondence grown = correspond(s, t, more, {}, inc);
   EXPECT_EQ(grown.stats.resolve, "local");
   EXPECT_EQ(grown.stats.seconds_maps, 0.0);
@@ -688,9 +695,7 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
     split[first.source_param.point[fresh].face] = 1;
     const Kept same = kept_outside(first, grown, split);
     EXPECT_GE(same.kept, same.outside * 9 / 10);
-    const Metamesh m = build_metamesh(s, t, grown);
-    const Certificate cert = certify(s, t, m, &more);
-    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+    expect_certified(s, t, grown, more);
   }
   // Added where the target vertex lies on a path bounding the split face (between two of its
   // corners): that path is traced again around the new image; local, exact, valid, certified.
@@ -708,16 +713,12 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
     };
     const std::uint32_t u = next_new(0, [&](std::uint32_t v) { return on_boundary_path(v) && splits(v); });
     ASSERT_LT(u, s.positions.size());
-    FeaturePairs with = f;
-    with.source.points.push_back(u);
-    with.target.points.push_back(nearest(s.positions[u]));
+    const FeaturePairs with = with_point(f, u, nearest(s.positions[u]));
     const Correspondence rerouted = correspond(s, t, with, {}, inc);
     EXPECT_EQ(rerouted.stats.resolve, "local");
     expect_valid(s, t, rerouted);
     EXPECT_LT(norm(surface_position(t, rerouted.map[u]) - t.positions[with.target.points[2]]) / diag, 1e-12);
-    const Metamesh m = build_metamesh(s, t, rerouted);
-    const Certificate cert = certify(s, t, m, &with);
-    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+    expect_certified(s, t, rerouted, with);
   }
   // A feature point's source moved (2500 to another vertex that is no base vertex): its old vertex
   // is released and the new one inserted, in one local re-solve.
@@ -734,9 +735,7 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   // Two at once: MAPS anew, full.
   const std::uint32_t fresh2 = next_new(fresh + 1, [](std::uint32_t) { return true; });
   ASSERT_LT(fresh2, s.positions.size());
-  FeaturePairs two_more = more;
-  two_more.source.points.push_back(fresh2);
-  two_more.target.points.push_back(nearest(s.positions[fresh2]));
+  const FeaturePairs two_more = with_point(more, fresh2, nearest(s.positions[fresh2]));
   const Correspondence full = correspond(s, t, two_more, {}, inc);
   EXPECT_EQ(full.stats.resolve, "full");
   EXPECT_GT(full.stats.seconds_maps, 0.0);
@@ -785,11 +784,7 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   const auto star = star_of(first, b);
   const Kept kept = kept_outside(first, one, star);
   EXPECT_GE(kept.kept, kept.outside * 9 / 10);
-  {
-    const Metamesh m = build_metamesh(s, t, one);
-    const Certificate cert = certify(s, t, m, &moved);
-    EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
-  }
+  expect_certified(s, t, one, moved);
   // A target moved onto the other feature's target is refused, as from scratch.
   FeaturePairs twice = f;
   twice.target.points[0] = 2334;
@@ -831,10 +826,7 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   const Correspondence far_map = correspond(s, t, far, {}, inc);
   expect_valid(s, t, far_map);
   EXPECT_LT(norm(surface_position(t, far_map.map[117]) - t.positions[far.target.points[0]]) / diag, 1e-12);
-  {
-    const Metamesh m = build_metamesh(s, t, far_map);
-    EXPECT_TRUE(certify(s, t, m, &far).holds());
-  }
+  expect_certified(s, t, far_map, far);
   // The target moved onto a vertex of a path that bounds the star (between two other base
   // vertices): that path is traced again around the new image; local, exact, certified.
   constexpr std::uint32_t kNone = 0xffffffffu;
@@ -862,10 +854,7 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   EXPECT_EQ(onto_map.stats.resolve, "local");
   expect_valid(s, t, onto_map);
   EXPECT_LT(norm(surface_position(t, onto_map.map[117]) - t.positions[on_path]) / diag, 1e-12);
-  {
-    const Metamesh m = build_metamesh(s, t, onto_map);
-    EXPECT_TRUE(certify(s, t, m, &onto).holds());
-  }
+  expect_certified(s, t, onto_map, onto);
 }
 
 TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {
@@ -905,8 +894,7 @@ TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {
     EXPECT_EQ(grown.source_param.base.vertex.size(), first.source_param.base.vertex.size() + 1);
     expect_valid(s, t, grown);
     EXPECT_LT(norm(surface_position(t, grown.map[v]) - t.positions[more.target.points[0]]) / diag, 1e-12);
-    const Metamesh m = build_metamesh(s, t, grown);
-    EXPECT_TRUE(certify(s, t, m, &more).holds());
+    expect_certified(s, t, grown, more);
   }
 }
 

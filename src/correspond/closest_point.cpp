@@ -151,15 +151,15 @@ SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position, std::uint32_t hint) c
 SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) const {
   Vec3 x;
   const SurfacePoint p = closest(q, &x);
-  auto facing = [&](std::uint32_t f) { return dot(mesh_.face_vector_area(Face(f)), normal) > 0; };
-  if (facing(p.face) || !(squared_norm(normal) > 0)) {
+  const Tree& t = *tree_;
+  auto facing = [&](std::uint32_t slot) { return dot(t.normal[slot], normal) > 0; };
+  if (facing(t.slot[p.face]) || !(squared_norm(normal) > 0)) {
     if (position) *position = x;
     return p;
   }
   // Within a box of half size r every point nearer than r is found: grow r until one faces, up to
   // 2% of the mesh's size (a thin part's thickness; beyond, a facing point is not the same part:
   // on mannequin-devil ↔ remesh an unbounded search made the map worse, 0.61% -> 0.78% mean error).
-  const Tree& t = *tree_;
   std::vector<std::uint32_t> stack;
   for (double r = std::max(2 * norm(x - q), 1e-3 * size_); r <= 0.02 * size_; r *= 2) {
     const Vec3 lo = q - Vec3{r, r, r}, hi = q + Vec3{r, r, r};
@@ -180,7 +180,7 @@ SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) c
       }
       for (std::uint32_t i = n.first; i < n.first + n.count; ++i) {
         const std::uint32_t f = t.face[i];
-        if (!(dot(t.normal[i], normal) > 0)) continue;  // facing(f)
+        if (!facing(i)) continue;
         const auto& c = t.corner[i];
         const Vec3 w = closest_weights(q, c[0], c[1], c[2]);
         const Vec3 y = w.x * c[0] + w.y * c[1] + w.z * c[2];

@@ -25,17 +25,15 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
                 const std::vector<std::uint32_t>& face_of, const std::vector<std::int32_t>& vertex_of, CertificateSide& out) {
   const std::size_t nf = in.topology.n_faces();
   struct Frame {
-    Vec3 o, e1, e2, n;
+    Vec3 corner[3], e1, e2, n;  // corner[0] is the frame's origin
     Vec2 c[3];
     double area = 0, scale = 0;
-    Vec3 corner[3];
   };
   std::vector<Frame> frame(nf);
   for (Face f : in.topology.faces()) {
     const auto v = in.topology.face_vertices(f);
     const Vec3 a = in.positions[v[0].idx], b = in.positions[v[1].idx], c = in.positions[v[2].idx];
     Frame& fr = frame[f.idx];
-    fr.o = a;
     fr.corner[0] = a, fr.corner[1] = b, fr.corner[2] = c;
     const double lab = norm(b - a);
     const Vec3 n = cross(b - a, c - a);
@@ -54,7 +52,7 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
     Vec2 p[3];
     bool outside = fr.area == 0;
     for (int k = 0; k < 3; ++k) {
-      const Vec3 d = pos[faces[i][k]] - fr.o;
+      const Vec3 d = pos[faces[i][k]] - fr.corner[0];
       p[k] = {dot(d, fr.e1), dot(d, fr.e2)};
       // Outside: the distance to the input triangle relative to its longest edge: to its plane
       // where the point projects inside it, else to its nearest edge. The edges decide wherever
