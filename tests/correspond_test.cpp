@@ -218,6 +218,27 @@ TEST(Correspond, ARefinementPastTheBudgetStopsWithAClearError) {
   }
 }
 
+// The editor's cancel reaches into the long stages: poll() runs per traced base edge and per
+// embedded region, so a stop requested in the middle of the trace or the embedding takes effect
+// there (in CI, armadillo -> cow spent seconds in the trace, past a cancel, before its budget error).
+TEST(Correspond, PollStopsTheSolveWithinTheTraceAndTheEmbedding) {
+  const Mesh s = load(test::data_mesh("sphere966.off")), t = load(test::data_mesh("cow.off"));
+  struct Stop {};
+  for (const std::string_view where : {"trace", "embed"}) {
+    std::string stage;
+    std::size_t polls_in_stage = 0;
+    CorrespondOptions o;
+    o.on_stage = [&](std::string_view st) { stage = st; };
+    o.poll = [&] {
+      if (stage != where) return;
+      if (++polls_in_stage == 3) throw Stop{};
+    };
+    EXPECT_THROW(correspond(s, t, {}, {}, o), Stop) << where;
+    EXPECT_EQ(stage, where) << "stopped in the stage it was asked in";
+    EXPECT_EQ(polls_in_stage, 3u);
+  }
+}
+
 TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {
   const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
   const Correspondence c = correspond(s, t);

@@ -227,6 +227,7 @@ class Builder {
   std::uint32_t locate(SurfacePoint p);
   std::uint32_t locate(SurfacePoint p, Vec3& bw);
   void stage(std::string_view name) { if (options_.on_stage) options_.on_stage(name); }
+  void poll() { if (options_.poll) options_.poll(); }
   void check_topology() const;
   void align();
   void build_chains();
@@ -838,6 +839,7 @@ void Builder::relax(const std::vector<char>& free, std::vector<Vec3>& x, std::ve
   if (options_.relax_along_shortest_paths) return relax_on_surface(free, weight, x, at);
   std::vector<Vec3> next = x;
   for (int it = 0; it < iterations; ++it) {
+    poll();
     double moved = 0, scale = 0;
     for (std::uint32_t b = 0; b < nb; ++b) {
       if (!free[b]) continue;
@@ -892,6 +894,7 @@ void Builder::relax_on_surface(const std::vector<char>& free, const std::vector<
     if (!free[b]) at[b] = closest_->closest(x[b]);
   std::vector<SurfacePoint> next = at;
   for (int it = 0; it < options_.relax_iterations; ++it) {
+    poll();
     double moved = 0, scale = 0;
     for (std::uint32_t b = 0; b < nb; ++b) {
       if (!free[b] || source_length[b].empty()) continue;
@@ -1147,6 +1150,7 @@ void Builder::trace_all() {
                                                            : std::max<std::size_t>(500000, 50 * t_.positions.size());
   std::size_t done = 0;
   for (std::uint32_t e : tree) {
+    poll();
     if (r_->n_vertices() > budget)
       throw SolverError("correspondence: after " + std::to_string(done) + " of " + std::to_string(tree.size()) +
                         " base edges the traced paths have refined the target to " + std::to_string(r_->n_vertices()) +
@@ -1272,6 +1276,7 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
   const auto& edge_t = edge_t_;
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
     if (only && !(*only)[f]) continue;
+    poll();
     const auto& bf = base.faces[f];
     // The region is laid out in the base face's barycentric frame (w1, w2): corners (0,0), (1,0),
     // (0,1). Convex combinations and orientations are affine-invariant, so this is the isometric

@@ -40,6 +40,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   copts.incremental = options.incremental;
   copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
   copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
+  copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
   auto t0 = std::chrono::steady_clock::now();
   report("maps", 0);
   run.correspondence = correspond(source, target, features, options.pins, copts);

@@ -54,6 +54,9 @@ struct CorrespondOptions {
   bool align_interior = true;  // lay each region's interior out where the aligned closest-point map puts it, where that stays bijective
   bool untangle = true;        // align_interior per vertex: only the vertices around folds (and growing rings) are laid out by Tutte; false: one blend per region
   std::function<void(std::string_view stage)> on_stage;  // progress: called when a stage starts
+  /// Called often in the long stages (per traced base edge, per embedded region, per relaxation
+  /// step); it may throw to stop the solve (the editor's cancel).
+  std::function<void()> poll;
   /// An earlier correspond() of the same meshes, features and MAPS options: its source MAPS and its
   /// alignment are reused, and only M0 is recomputed (the editor's re-solve after a pin). When it
   /// kept its state (keep_state) and was made from the same Mesh objects (still alive), its
