@@ -65,6 +65,10 @@ struct LocalOverlay {
     std::uint64_t key[2];  // the input points it is (source and/or target side), or none
     int keys = 0;
     Vec2 x;
+    // A crossing: the target piece it lies on (an index into the overlay's pieces) and its
+    // parameter along it, which give its target point without locating it.
+    std::uint32_t target_piece = 0xffffffffu, source_piece = 0xffffffffu;
+    double target_t = 0, source_t = 0;
   };
   std::vector<Vertex> vertices;
   std::vector<std::array<std::uint32_t, 3>> faces;
@@ -108,6 +112,9 @@ class Overlay {
     std::int32_t left, right;  // the triangles on either side (-1 for none)
     std::uint64_t key[2];      // endpoint keys
     Vec2 x[2];
+    std::uint32_t refined[2] = {0xffffffffu, 0xffffffffu};  // target: the refined triangles left and right (or none)
+    std::uint32_t edge_vertex[2] = {0, 0};  // source: the fine edge u -> v it is part of,
+    double edge_t[2] = {0, 1};             // from u + edge_t[0] (v - u) to u + edge_t[1] (v - u)
   };
   // Endpoint keys: kind in the top 2 bits.
   static std::uint64_t key_source(std::uint32_t u) { return (std::uint64_t(0) << 62) | u; }
@@ -164,6 +171,9 @@ class Overlay {
   // overlay is checked.
   Vec3 local_target_weights(std::uint32_t f, const LocalOverlay& local, std::size_t i, std::uint32_t tf) const;
   mutable std::vector<std::pair<std::uint32_t, Vec3>> local_weights_;  // per local vertex: (target face, weights)
+  const std::vector<Piece>* local_pieces_ = nullptr;  // the pieces of the local overlay being checked and committed
+  const Vec3* crossing_target_weights(const Piece& p, double t, std::uint32_t tf, Vec3& out) const;
+  static bool on_edge_weights(const Piece& p, double t, const std::array<Vertex, 3>& sv, Vec3& out);
   // The refined triangles of the base face being overlaid with their neighbours across each edge
   // (rebuilt per face), for point location by walking from the last triangle found.
   struct Locator {
@@ -178,6 +188,18 @@ class Overlay {
   std::vector<std::vector<std::uint32_t>> region_tris_;  // per base face: its refined triangles
   std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0, redone_ = 0;
 };
+
+// The weights in a source face (corners sv) of the point at parameter t along a source piece, on
+// its fine edge; false when that edge is not one of the face's.
+bool Overlay::on_edge_weights(const Piece& p, double t, const std::array<Vertex, 3>& sv, Vec3& out) {
+  const double tau = p.edge_t[0] + t * (p.edge_t[1] - p.edge_t[0]);
+  int found = 0;
+  for (int k = 0; k < 3; ++k) {
+    out[k] = sv[k].idx == p.edge_vertex[0] ? 1 - tau : sv[k].idx == p.edge_vertex[1] ? tau : 0.0;
+    found += sv[k].idx == p.edge_vertex[0] || sv[k].idx == p.edge_vertex[1];
+  }
+  return found == 2;
+}
 
 std::int32_t Overlay::id_of(std::uint64_t key) const {
   const std::uint64_t kind = key >> 62, v = key & ((std::uint64_t(1) << 62) - 1);
@@ -333,6 +355,8 @@ void Overlay::source_pieces() {
         if (in_v) piece.key[1] = key_source(v), piece.x[1] = B;
         else crossing(e_out, s_out, 1);
         if (piece.key[0] == piece.key[1]) continue;
+        piece.edge_vertex[0] = u, piece.edge_vertex[1] = v;
+        piece.edge_t[0] = in_u ? 0.0 : s_in, piece.edge_t[1] = in_v ? 1.0 : s_out;
         pieces_[f].push_back(piece);
         for (int end = 0; end < 2; ++end) points_[f].push_back({piece.key[end], piece.x[end]});
       }
@@ -430,13 +454,14 @@ void Overlay::target_pieces() {
         if (a > b) continue;  // inserted from the other face
         if (te.parent[it->second] == te.parent[g]) {  // inside one target face
           interior_[f].push_back({te.parent[g], Piece{1, static_cast<std::int32_t>(te.parent[g]), static_cast<std::int32_t>(te.parent[g]),
-                                                      {key_refined(a), key_refined(b)}, {xy(g, k), xy(g, (k + 1) % 3)}}});
+                                                      {key_refined(a), key_refined(b)}, {xy(g, k), xy(g, (k + 1) % 3)}, {g, it->second}}});
           continue;
         }
         right = static_cast<std::int32_t>(te.parent[it->second]);
       }
       const Vec2 xa = xy(g, k), xb = xy(g, (k + 1) % 3);
-      pieces_[f].push_back({1, static_cast<std::int32_t>(te.parent[g]), right, {key_refined(a), key_refined(b)}, {xa, xb}});
+      pieces_[f].push_back({1, static_cast<std::int32_t>(te.parent[g]), right, {key_refined(a), key_refined(b)}, {xa, xb},
+                            {g, right >= 0 ? it->second : none}});
       points_[f].push_back({key_refined(a), xa});
       points_[f].push_back({key_refined(b), xb});
     }
@@ -588,6 +613,9 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, const std::vector<Piece>& p
       }
       near = v->face();
       add_vertex(v, x);
+      auto& cv = out.vertices[static_cast<std::size_t>(v->info().local)];
+      cv.target_piece = h.t, cv.target_t = h.up;
+      cv.source_piece = i, cv.source_t = h.us;
       ++out.crossings;
       on[i].push_back({h.us, v});
       on[h.t].push_back({h.up, v});
@@ -756,6 +784,7 @@ void Overlay::build_locator(std::uint32_t f) {
 void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
   build_locator(f);
   std::vector<Piece> pieces = pieces_[f];
+  local_pieces_ = &pieces;
   std::vector<std::pair<std::uint64_t, Vec2>> points = points_[f];
   std::vector<char> added(interior_[f].size(), 0);
   auto overlay = [&] {
@@ -793,8 +822,31 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
 
 Vec3 Overlay::local_target_weights(std::uint32_t f, const LocalOverlay& local, std::size_t i, std::uint32_t tf) const {
   auto& cached = local_weights_[i];
-  if (cached.first != tf) cached = {tf, target_weights(f, tf, local.vertices[i].x)};
+  if (cached.first != tf) {
+    const auto& v = local.vertices[i];
+    const Vec3* w = nullptr;
+    if (v.target_piece != none) w = crossing_target_weights((*local_pieces_)[v.target_piece], v.target_t, tf, cached.second);
+    if (!w) cached.second = target_weights(f, tf, v.x);
+    cached.first = tf;
+  }
   return cached.second;
+}
+
+// A point at parameter t along a target piece (a refined edge a -> b), in target face tf (a face
+// on either side): its corners' weights there, interpolated. nullptr when tf is on neither side.
+const Vec3* Overlay::crossing_target_weights(const Piece& p, double t, std::uint32_t tf, Vec3& out) const {
+  const auto& te = c_.target;
+  const std::uint32_t a = static_cast<std::uint32_t>(p.key[0] & ((std::uint64_t(1) << 62) - 1)),
+                      b = static_cast<std::uint32_t>(p.key[1] & ((std::uint64_t(1) << 62) - 1));
+  for (const std::uint32_t g : p.refined) {
+    if (g == none || te.parent[g] != tf) continue;
+    const auto& r = te.faces[g];
+    const int ca = r[0] == a ? 0 : r[1] == a ? 1 : r[2] == a ? 2 : -1, cb = r[0] == b ? 0 : r[1] == b ? 1 : r[2] == b ? 2 : -1;
+    if (ca < 0 || cb < 0) continue;
+    out = clamp_normalize((1 - t) * te.parent_bary[g][ca] + t * te.parent_bary[g][cb]);
+    return &out;
+  }
+  return nullptr;
 }
 
 // Whether a face of the local overlay is folded (or flat) in its target face at the target points
@@ -872,6 +924,11 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         const auto u = static_cast<std::uint32_t>(m.source_vertex[v]);
         m.source_point[v] = {sf.idx, {sv[0].idx == u ? 1.0 : 0.0, sv[1].idx == u ? 1.0 : 0.0, sv[2].idx == u ? 1.0 : 0.0}};
         m.source_position[v] = s_.positions[u];
+      } else if (const auto& lv = local.vertices[local.faces[fi][k]]; lv.source_piece != none && on_edge_weights((*local_pieces_)[lv.source_piece], lv.source_t, sv, m.source_point[v].bary)) {
+        // A crossing: on its fine edge, at the parameter along it.
+        const Vec3 w = m.source_point[v].bary;
+        m.source_point[v].face = sf.idx;
+        m.source_position[v] = w.x * s_.positions[sv[0].idx] + w.y * s_.positions[sv[1].idx] + w.z * s_.positions[sv[2].idx];
       } else {
         Vec2 corner[3];
         bool found = false;
