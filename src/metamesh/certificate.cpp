@@ -146,9 +146,9 @@ Certificate certify(const Mesh& source, const Mesh& target, const Metamesh& m, c
   soup.positions = m.source_position;
   soup.triangles = m.faces;
   soup.face_line.assign(nf, 0);
-  const Diagnosis d = diagnose(soup);
+  const Diagnosis d = diagnose(soup, false);
   PolygonSoup ssoup = to_soup(source);
-  const Diagnosis ds = diagnose(ssoup);
+  const Diagnosis ds = diagnose(ssoup, false);
   c.manifold = d.manifold() && d.orientable && d.faces_reoriented == 0;
   c.euler_characteristic = d.euler_characteristic;
   c.expected_euler_characteristic = ds.euler_characteristic;
