@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <map>
 
 #include "meshmorph/correspond/correspond.h"
 #include "meshmorph/maps/feature_file.h"
@@ -110,6 +111,59 @@ TEST(Metamesh, TheDemoPairStaysNearItsEstimate) {
   expect_certified(b, s, t);
   EXPECT_EQ(b.correspondence.initial, "sphere");
   EXPECT_LT(b.m.faces.size(), 2 * b.stats.estimate_faces);  // 1.59 (2.4 before the Möbius fit and the target-edge walls)
+}
+
+// The direct overlay (each base face's arrangement traced and ear-clipped) against the constrained
+// triangulation's, on one correspondence: both certified, the same vertices (input vertices and
+// crossings), and the same pieces of the surface: for every pair (source face, target face) the
+// metamesh faces labelled with it cover the same area at P_s (the triangulations of a piece
+// differ; where a redone overlay added refinement edges, so do its crossings, and then the vertex
+// count may too: checked on pairs where it does not). Every overlay of these pairs is direct, also
+// of a mesh against itself (its coincident vertices snapped into one each); three points at one
+// position, a point on a segment of the other side or overlapping segments would fall back to the
+// triangulation.
+TEST(Metamesh, TheDirectOverlayEqualsTheTriangulatedOne) {
+  struct Pair {
+    const char* source;
+    bool itself;
+  };
+  for (const Pair& p : {Pair{"knot1.off", false}, Pair{"mannequin-devil.off", false}, Pair{"cow.off", false}, Pair{"cow.off", true}}) {
+    SCOPED_TRACE(std::string(p.source) + (p.itself ? " against itself" : " against its remesh"));
+    const Mesh s = load(test::data_mesh(p.source)), t = p.itself ? s : load(remeshed(p.source));
+    const Correspondence c = correspond(s, t);
+    MetameshStats ds, ts;
+    MetameshOptions reference;
+    reference.direct = false;
+    const Metamesh d = build_metamesh(s, t, c, &ds), r = build_metamesh(s, t, c, &ts, reference);
+    EXPECT_TRUE(certify(s, t, d).holds());
+    EXPECT_TRUE(certify(s, t, r).holds());
+    EXPECT_EQ(ts.triangulated_overlays, c.source_param.base.faces.size() + ts.redone_faces);
+    EXPECT_EQ(ds.triangulated_overlays, 0u) << "these pairs need no fallback (the snapped coincident vertices are one vertex each)";
+    std::printf("  %s: %zu faces direct, %zu triangulated (overlays redone %zu, %zu)\n", p.source, d.faces.size(), r.faces.size(),
+                ds.redone_faces, ts.redone_faces);
+    auto pieces = [](const Metamesh& m) {
+      std::map<std::pair<std::uint32_t, std::uint32_t>, double> area;
+      for (std::size_t i = 0; i < m.faces.size(); ++i) {
+        const auto& f = m.faces[i];
+        area[{m.source_face[i], m.target_face[i]}] +=
+            norm(cross(m.source_position[f[1]] - m.source_position[f[0]], m.source_position[f[2]] - m.source_position[f[0]])) / 2;
+      }
+      return area;
+    };
+    const auto ad = pieces(d), ar = pieces(r);
+    EXPECT_EQ(ad.size(), ar.size());
+    double total = 0;
+    for (const auto& [k, a] : ar) total += a;
+    std::size_t differ = 0;
+    for (const auto& [k, a] : ar) {
+      const auto it = ad.find(k);
+      if (it == ad.end() || std::abs(it->second - a) > 1e-12 * total) ++differ;
+    }
+    EXPECT_EQ(differ, 0u) << "pieces (source face, target face) whose areas differ";
+    if (ds.redone_faces == ts.redone_faces) {
+      EXPECT_EQ(d.source_position.size(), r.source_position.size());
+    }
+  }
 }
 
 // The distortion of M on a flat square: the identity is an isometry; stretching x by 2 has angle

@@ -22,6 +22,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <numeric>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
@@ -139,7 +140,10 @@ class Overlay {
   template <class O>
   LocalOverlay overlay_local(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint64_t, Vec2>>& points,
                              bool exact) const;
+  LocalOverlay overlay_direct(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint64_t, Vec2>>& points) const;
   bool folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const;
+  Vec2 target_uv(std::uint32_t f, const LocalOverlay& local, std::uint32_t i, std::uint32_t tf) const;
+  bool folds(Vec2 a, Vec2 b, Vec2 c) const;
   int target_sign_ = 1;  // the orientation of the target faces' weights against the base face's
   void commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m);
   std::int32_t id_of(std::uint64_t key) const;
@@ -186,7 +190,7 @@ class Overlay {
   } locator_;
   void build_locator(std::uint32_t f);
   std::vector<std::vector<std::uint32_t>> region_tris_;  // per base face: its refined triangles
-  std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0, redone_ = 0;
+  std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0, redone_ = 0, triangulated_overlays_ = 0;
 };
 
 // The weights in a source face (corners sv) of the point at parameter t along a source piece, on
@@ -747,6 +751,350 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, const std::vector<Piece>& p
   return out;
 }
 
+// The overlay of base face f built directly as the arrangement of its pieces, without a
+// triangulation data structure: every vertex's edges in their exact angular order, the faces
+// (each a source triangle cut by a target triangle: convex) traced through them, labelled from
+// their walls and triangulated by ear clipping. Decisions are exact orientations of input points
+// (a crossing's edges are ordered by the orientation of the segments it joins); the rounded
+// crossings are only checked: every face corner must turn left in them. Throws FastPathFailed for
+// what it does not handle (a point on the other side's segment, overlapping segments, three
+// points at one position, a face the rounding bends), which the constrained triangulation then
+// overlays.
+LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint64_t, Vec2>>& points) const {
+  LocalOverlay out;
+  // Vertices: one per position (a source and a target point at one position are one vertex).
+  std::unordered_map<std::uint64_t, std::uint32_t> of_key;
+  of_key.reserve(points.size());
+  {
+    std::vector<std::uint32_t> order(points.size());
+    std::iota(order.begin(), order.end(), 0u);
+    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      const Vec2 p = points[a].second, q = points[b].second;
+      return p.x != q.x ? p.x < q.x : p.y != q.y ? p.y < q.y : points[a].first < points[b].first;
+    });
+    for (std::uint32_t i : order) {
+      const auto& [key, x] = points[i];
+      if (of_key.count(key)) continue;
+      if (out.vertices.empty() || out.vertices.back().x.x != x.x || out.vertices.back().x.y != x.y) {
+        out.vertices.push_back({{key, 0}, 1, x});
+      } else {
+        auto& v = out.vertices.back();
+        if (v.keys == 2 || (v.key[0] >> 62 == 1) == (key >> 62 == 1)) throw FastPathFailed{};  // three, or two of one side
+        v.key[v.keys++] = key;
+      }
+      of_key.emplace(key, static_cast<std::uint32_t>(out.vertices.size() - 1));
+    }
+  }
+  const std::size_t inputs = out.vertices.size();
+  auto end_vertex = [&](const Piece& p, int e) { return of_key.at(p.key[e]); };
+
+  // The face's boundary: per base edge (counter-clockwise: (0,0) -> (1,0) -> (0,1)), the vertices
+  // on it in order, and which pieces lie along it.
+  const Vec2 corner[3] = {{0, 0}, {1, 0}, {0, 1}};
+  auto on_edge = [&](Vec2 x, int k) { return orient2d(corner[k], corner[(k + 1) % 3], x) == 0; };
+  auto along = [](Vec2 x, int k) { return k == 0 ? x.x : k == 1 ? x.y : -x.y; };  // increasing counter-clockwise
+  std::vector<std::uint32_t> chain[3];
+  for (std::uint32_t v = 0; v < inputs; ++v)
+    for (int k = 0; k < 3; ++k)
+      if (on_edge(out.vertices[v].x, k)) chain[k].push_back(v);
+  struct Cover {
+    std::int32_t label[2] = {-2, -2};  // the inside triangle of the piece along it, per side (-2: none)
+  };
+  std::vector<Cover> cover[3];
+  for (int k = 0; k < 3; ++k) {
+    std::sort(chain[k].begin(), chain[k].end(), [&](std::uint32_t a, std::uint32_t b) { return along(out.vertices[a].x, k) < along(out.vertices[b].x, k); });
+    if (chain[k].size() < 2) throw FastPathFailed{};
+    cover[k].assign(chain[k].size() - 1, {});
+  }
+  auto chain_index = [&](int k, std::uint32_t v) {
+    const auto it = std::lower_bound(chain[k].begin(), chain[k].end(), v, [&](std::uint32_t a, std::uint32_t b) {
+      return along(out.vertices[a].x, k) < along(out.vertices[b].x, k);
+    });
+    if (it == chain[k].end() || *it != v) throw FastPathFailed{};
+    return static_cast<std::size_t>(it - chain[k].begin());
+  };
+  std::vector<std::uint32_t> interior;
+  for (std::uint32_t i = 0; i < pieces.size(); ++i) {
+    const Piece& p = pieces[i];
+    const std::uint32_t a = end_vertex(p, 0), b = end_vertex(p, 1);
+    if (a == b) throw FastPathFailed{};
+    int edge = -1;
+    for (int k = 0; k < 3 && edge < 0; ++k)
+      if (on_edge(p.x[0], k) && on_edge(p.x[1], k)) edge = k;
+    if (edge < 0) {
+      interior.push_back(i);
+      continue;
+    }
+    std::size_t ia = chain_index(edge, a), ib = chain_index(edge, b);
+    const std::int32_t inside = ia < ib ? p.left : p.right;
+    if (ia > ib) std::swap(ia, ib);
+    for (std::size_t j = ia; j < ib; ++j) {
+      auto& l = cover[edge][j].label[p.side];
+      if (l != -2 && l != inside) throw FastPathFailed{};
+      l = inside;
+    }
+  }
+
+  // Crossings of the interior pieces (source against target, found through a bucket grid).
+  std::vector<std::vector<std::pair<double, std::uint32_t>>> on(pieces.size());
+  std::vector<std::int8_t> turn;  // per crossing vertex (from `inputs` on): the orientation of its target piece's end against its source piece
+  std::vector<std::array<std::uint32_t, 2>> crossing_pieces;
+  {
+    std::vector<std::uint32_t> target;
+    for (std::uint32_t i : interior)
+      if (pieces[i].side == 1) target.push_back(i);
+    const auto k = static_cast<std::uint32_t>(std::clamp(std::sqrt(double(target.size()) / 2.0), 1.0, 512.0));
+    auto cells = [&](const Piece& p, auto&& fn) {
+      for_each_covered_cell(std::span<const Vec2>(p.x, 2), k, 1e-9, [&](std::uint32_t i, std::uint32_t j) { fn(j * k + i); });
+    };
+    std::vector<std::uint32_t> begin(std::size_t(k) * k + 1, 0);
+    for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { ++begin[c + 1]; });
+    for (std::size_t c = 1; c < begin.size(); ++c) begin[c] += begin[c - 1];
+    std::vector<std::uint32_t> entries(begin.back()), fill(begin.begin(), begin.end() - 1);
+    for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { entries[fill[c]++] = t; });
+    std::vector<std::uint32_t> seen(pieces.size(), none);
+    for (std::uint32_t i : interior) {
+      const Piece& s = pieces[i];
+      if (s.side != 0) continue;
+      const std::uint32_t s0 = end_vertex(s, 0), s1 = end_vertex(s, 1);
+      cells(s, [&](std::uint32_t c) {
+        for (std::uint32_t e = begin[c]; e < begin[c + 1]; ++e) {
+          const std::uint32_t t = entries[e];
+          if (seen[t] == i) continue;
+          seen[t] = i;
+          const Piece& p = pieces[t];
+          const int a = orient2d(s.x[0], s.x[1], p.x[0]), b = orient2d(s.x[0], s.x[1], p.x[1]);
+          if (a * b > 0) continue;
+          const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
+          if (d * e2 > 0) continue;
+          if (a * b < 0 && d * e2 < 0) {
+            const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
+            const double den = cross(ds, dp);
+            const double us = cross(p.x[0] - s.x[0], dp) / den, up = cross(p.x[0] - s.x[0], ds) / den;
+            if (!(us > 0 && us < 1 && up > 0 && up < 1)) throw FastPathFailed{};
+            const auto v = static_cast<std::uint32_t>(out.vertices.size());
+            LocalOverlay::Vertex cv{{0, 0}, 0, s.x[0] + us * ds};
+            cv.target_piece = t, cv.target_t = up, cv.source_piece = i, cv.source_t = us;
+            out.vertices.push_back(cv);
+            turn.push_back(static_cast<std::int8_t>(b));
+            crossing_pieces.push_back({i, t});
+            on[i].push_back({us, v});
+            on[t].push_back({up, v});
+            ++out.crossings;
+            continue;
+          }
+          // They touch: fine at a shared end when not collinear; anything else is for the triangulation.
+          const std::uint32_t p0 = end_vertex(p, 0), p1 = end_vertex(p, 1);
+          const bool shared = s0 == p0 || s0 == p1 || s1 == p0 || s1 == p1;
+          if (!shared || (a == 0 && b == 0)) throw FastPathFailed{};
+        }
+      });
+    }
+  }
+
+  local_weights_.assign(out.vertices.size(), {none, {}});  // (the ears' target weights, kept for the checks after)
+
+  // Half-edges in twin pairs (2i, 2i + 1); each may be a wall of either side with a triangle on its left.
+  struct HalfEdge {
+    std::uint32_t from, to;
+    std::int32_t wall[2];  // per side: the triangle on its left (-2: not a wall of that side)
+    std::uint32_t piece;   // interior: the piece it runs along (none: the boundary)
+    std::uint8_t forward;  // along the piece's direction
+  };
+  std::vector<HalfEdge> he;
+  he.reserve(2 * (pieces.size() + 2 * out.crossings) + 6);
+  for (std::uint32_t i : interior) {
+    const Piece& p = pieces[i];
+    auto& list = on[i];
+    std::sort(list.begin(), list.end());
+    std::uint32_t a = end_vertex(p, 0);
+    double last = 0;
+    auto edge = [&](std::uint32_t b) {
+      HalfEdge h{a, b, {-2, -2}, i, 1};
+      h.wall[p.side] = p.left;
+      he.push_back(h);
+      HalfEdge r{b, a, {-2, -2}, i, 0};
+      r.wall[p.side] = p.right;
+      he.push_back(r);
+      a = b;
+    };
+    for (const auto& [u, v] : list) {
+      if (!(u > last)) throw FastPathFailed{};  // two crossings at one parameter
+      last = u;
+      edge(v);
+    }
+    edge(end_vertex(p, 1));
+  }
+  for (int k = 0; k < 3; ++k)
+    for (std::size_t j = 0; j + 1 < chain[k].size(); ++j) {
+      he.push_back({chain[k][j], chain[k][j + 1], {cover[k][j].label[0], cover[k][j].label[1]}, none, 1});
+      he.push_back({chain[k][j + 1], chain[k][j], {-2, -2}, none, 0});  // outside
+    }
+
+  // Each vertex's outgoing half-edges, counter-clockwise.
+  const std::size_t nv = out.vertices.size();
+  std::vector<std::uint32_t> first(nv + 1, 0), outgoing(he.size());
+  for (const auto& h : he) ++first[h.from + 1];
+  for (std::size_t v = 0; v < nv; ++v) first[v + 1] += first[v];
+  {
+    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+    for (std::uint32_t h = 0; h < he.size(); ++h) outgoing[fill[he[h].from]++] = h;
+  }
+  // The exact direction of a half-edge leaving an input vertex: toward the far end of its piece,
+  // or of its boundary edge.
+  auto toward = [&](std::uint32_t h) {
+    const HalfEdge& e = he[h];
+    if (e.piece == none) return out.vertices[e.to].x;
+    const Piece& p = pieces[e.piece];
+    return e.forward ? p.x[1] : p.x[0];
+  };
+  std::vector<std::uint32_t> position(he.size());
+  for (std::uint32_t v = 0; v < nv; ++v) {
+    auto* b = outgoing.data() + first[v];
+    auto* e = outgoing.data() + first[v + 1];
+    if (v >= inputs) {
+      // A crossing: along s and p both ways; p's forward direction turns from s's by `turn`.
+      if (e - b != 4) throw FastPathFailed{};
+      const auto [si, pi] = crossing_pieces[v - inputs];
+      std::uint32_t sf = none, sb = none, pf = none, pb = none;
+      for (auto* q = b; q != e; ++q) {
+        const HalfEdge& h = he[*q];
+        (h.piece == si ? (h.forward ? sf : sb) : (h.forward ? pf : pb)) = *q;
+      }
+      if (sf == none || sb == none || pf == none || pb == none) throw FastPathFailed{};
+      const bool ccw = turn[v - inputs] > 0;
+      b[0] = sf, b[1] = ccw ? pf : pb, b[2] = sb, b[3] = ccw ? pb : pf;
+    } else {
+      const Vec2 o = out.vertices[v].x;
+      auto half = [&](Vec2 d) { return d.y > o.y || (d.y == o.y && d.x > o.x) ? 0 : 1; };
+      bool tie = false;
+      std::sort(b, e, [&](std::uint32_t x, std::uint32_t y) {
+        const Vec2 dx = toward(x), dy = toward(y);
+        const int hx = half(dx), hy = half(dy);
+        if (hx != hy) return hx < hy;
+        const int s = orient2d(o, dx, dy);
+        if (s == 0 && x != y) tie = true;
+        return s > 0;
+      });
+      if (tie) throw FastPathFailed{};  // two edges leave in one direction: overlapping segments
+    }
+    for (auto* q = b; q != e; ++q) position[*q] = static_cast<std::uint32_t>(q - b);
+  }
+
+  // Faces: to the left of each half-edge, traced by turning to the clockwise-next edge at its end.
+  std::vector<std::uint32_t> face_of(he.size(), none);
+  std::vector<std::uint32_t> face_begin{0}, face_edges;
+  face_edges.reserve(he.size());
+  for (std::uint32_t h0 = 0; h0 < he.size(); ++h0) {
+    if (face_of[h0] != none) continue;
+    const auto id = static_cast<std::uint32_t>(face_begin.size() - 1);
+    std::uint32_t h = h0;
+    bool outside = false, inside = false;
+    for (std::size_t steps = 0;; ++steps) {
+      if (steps > he.size()) throw FastPathFailed{};
+      face_of[h] = id;
+      face_edges.push_back(h);
+      (he[h].piece == none && !he[h].forward ? outside : inside) = true;
+      const std::uint32_t w = he[h].to, t = h ^ 1u;
+      const std::uint32_t deg = first[w + 1] - first[w];
+      h = outgoing[first[w] + (position[t] + deg - 1) % deg];
+      if (h == h0) break;
+      if (face_of[h] != none) throw FastPathFailed{};
+    }
+    if (outside && inside) throw FastPathFailed{};
+    if (outside) {  // the outer face: not kept (its half-edges get an id past the faces)
+      for (std::uint32_t q = face_begin.back(); q < face_edges.size(); ++q) face_of[face_edges[q]] = none - 1;
+      face_edges.resize(face_begin.back());
+      continue;
+    }
+    face_begin.push_back(static_cast<std::uint32_t>(face_edges.size()));
+  }
+  const std::size_t nf = face_begin.size() - 1;
+
+  // Labels from the walls, then across the edges that are not walls of that side.
+  std::vector<std::array<std::int32_t, 2>> label(nf, {-2, -2});
+  for (std::size_t fi = 0; fi < nf; ++fi)
+    for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q)
+      for (int side = 0; side < 2; ++side) {
+        const std::int32_t w = he[face_edges[q]].wall[side];
+        if (w == -2) continue;
+        if (w < 0 || (label[fi][side] != -2 && label[fi][side] != w)) throw FastPathFailed{};
+        label[fi][side] = w;
+      }
+  for (int side = 0; side < 2; ++side) {
+    std::vector<std::uint32_t> queue;
+    for (std::uint32_t fi = 0; fi < nf; ++fi)
+      if (label[fi][side] != -2) queue.push_back(fi);
+    for (std::size_t qi = 0; qi < queue.size(); ++qi) {
+      const std::uint32_t fi = queue[qi];
+      for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) {
+        const std::uint32_t h = face_edges[q];
+        if (he[h].wall[side] != -2) continue;
+        const std::uint32_t g = face_of[h ^ 1u];
+        if (g >= nf || label[g][side] != -2) continue;
+        label[g][side] = label[fi][side];
+        queue.push_back(g);
+      }
+    }
+  }
+
+  // Each face, a simple polygon (a source triangle cut by a target face, whose edges bend at
+  // refinement vertices), cut into triangles by ear clipping, the best-shaped ear first. In the
+  // rounded coordinates: a crossing's corners must turn left; no other vertex may lie in an ear.
+  std::vector<std::uint32_t> poly;
+  std::vector<int> turns;
+  auto X = [&](std::uint32_t v) { return out.vertices[v].x; };
+  for (std::size_t fi = 0; fi < nf; ++fi) {
+    if (label[fi][0] < 0 || label[fi][1] < 0) throw FastPathFailed{};
+    poly.clear();
+    for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) poly.push_back(he[face_edges[q]].from);
+    if (poly.size() < 3 || poly.size() > 64) throw FastPathFailed{};
+    while (true) {
+      const std::size_t n = poly.size();
+      turns.resize(n);
+      bool all_left = true;
+      for (std::size_t i = 0; i < n; ++i) {
+        const Vec2 a = X(poly[(i + n - 1) % n]), b = X(poly[i]), c = X(poly[(i + 1) % n]);
+        turns[i] = orient2d(a, b, c);
+        if (turns[i] <= 0 && (poly[i] >= inputs || (turns[i] == 0 && dot(b - a, c - b) <= 0))) throw FastPathFailed{};
+        all_left = all_left && turns[i] > 0;
+      }
+      if (n == 3) {
+        if (!all_left) throw FastPathFailed{};
+        out.faces.push_back({poly[0], poly[1], poly[2]});
+        out.labels.push_back(label[fi]);
+        break;
+      }
+      std::size_t best = n;
+      double quality = -1;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (turns[i] <= 0) continue;
+        const std::size_t ia = (i + n - 1) % n, ic = (i + 1) % n;
+        const Vec2 a = X(poly[ia]), b = X(poly[i]), c = X(poly[ic]);
+        bool empty = true;
+        if (!all_left)
+          for (std::size_t j = 0; j < n && empty; ++j) {
+            if (turns[j] > 0 || j == ia || j == i || j == ic) continue;  // only corners that do not turn left can lie in an ear
+            const Vec2 x = X(poly[j]);
+            empty = !(orient2d(a, b, x) >= 0 && orient2d(b, c, x) >= 0 && orient2d(c, a, x) >= 0);
+          }
+        if (!empty) continue;
+        // Better shaped first, but an ear that folds in its target face (whose map bends at
+        // refinement edges inside the polygon) last: it would make the overlay be redone.
+        const auto tf = static_cast<std::uint32_t>(label[fi][1]);
+        const bool fold = folds(target_uv(f, out, poly[ia], tf), target_uv(f, out, poly[i], tf), target_uv(f, out, poly[ic], tf));
+        const double q = cross(b - a, c - a) / std::max({dot(b - a, b - a), dot(c - b, c - b), dot(a - c, a - c)}) + (fold ? 0.0 : 1.0);
+        if (q > quality) quality = q, best = i;
+      }
+      if (best == n) throw FastPathFailed{};
+      out.faces.push_back({poly[(best + n - 1) % n], poly[best], poly[(best + 1) % n]});
+      out.labels.push_back(label[fi]);
+      poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
+    }
+  }
+  return out;
+}
+
 void Overlay::build_locator(std::uint32_t f) {
   Locator& l = locator_;
   l.tri = region_tris_[f];
@@ -788,12 +1136,20 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
   std::vector<std::pair<std::uint64_t, Vec2>> points = points_[f];
   std::vector<char> added(interior_[f].size(), 0);
   auto overlay = [&] {
+    if (options_.direct) try {
+        return overlay_direct(f, pieces, points);
+      } catch (const FastPathFailed&) {
+      }
+    ++triangulated_overlays_;
+    LocalOverlay l;
     try {
-      return overlay_local<Fast>(f, pieces, points, false);
+      l = overlay_local<Fast>(f, pieces, points, false);
     } catch (const FastPathFailed&) {
       ++exact_faces_;
-      return overlay_local<Exact>(f, pieces, points, true);
+      l = overlay_local<Exact>(f, pieces, points, true);
     }
+    local_weights_.assign(l.vertices.size(), {none, {}});
+    return l;
   };
   auto add_cells = [&](auto&& wanted) {
     bool any = false;
@@ -851,29 +1207,32 @@ const Vec3* Overlay::crossing_target_weights(const Piece& p, double t, std::uint
 
 // Whether a face of the local overlay is folded (or flat) in its target face at the target points
 // its vertices will get; `cells` gets those target faces.
+// The weights (w1, w2) in target face tf of vertex i of a local overlay.
+Vec2 Overlay::target_uv(std::uint32_t f, const LocalOverlay& local, std::uint32_t i, std::uint32_t tf) const {
+  const auto& v = local.vertices[i];
+  for (int j = 0; j < v.keys; ++j) {
+    const std::uint64_t kind = v.key[j] >> 62, idx = v.key[j] & ((std::uint64_t(1) << 62) - 1);
+    if (kind == 1 && idx < t_.positions.size()) {  // a target vertex: a corner of tf
+      const auto tv = t_.topology.face_vertices(Face(tf));
+      return {tv[1].idx == idx ? 1.0 : 0.0, tv[2].idx == idx ? 1.0 : 0.0};
+    }
+  }
+  const Vec3 b = local_target_weights(f, local, i, tf);
+  return {b.y, b.z};
+}
+
+// Folded, or flat: all three on one target edge where its polyline bends in the base face (a
+// refinement vertex on the edge), which rounds either way in 3D.
+bool Overlay::folds(Vec2 a, Vec2 b, Vec2 c) const {
+  return target_sign_ * orient2d(a, b, c) <= 0 || target_sign_ * cross(b - a, c - a) <= 1e-13;
+}
+
 bool Overlay::folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const {
   cells.clear();
-  local_weights_.assign(local.vertices.size(), {none, {}});
   for (std::size_t i = 0; i < local.faces.size(); ++i) {
     const auto tf = static_cast<std::uint32_t>(local.labels[i][1]);
-    const auto tv = t_.topology.face_vertices(Face(tf));
-    Vec2 w[3];
-    for (int k = 0; k < 3; ++k) {
-      const auto& v = local.vertices[local.faces[i][k]];
-      std::int64_t corner = -1;
-      for (int j = 0; j < v.keys; ++j) {
-        const std::uint64_t kind = v.key[j] >> 62, idx = v.key[j] & ((std::uint64_t(1) << 62) - 1);
-        if (kind == 1 && idx < t_.positions.size()) corner = static_cast<std::int64_t>(idx);
-      }
-      Vec3 b;
-      if (corner >= 0) b = {tv[0].idx == corner ? 1.0 : 0.0, tv[1].idx == corner ? 1.0 : 0.0, tv[2].idx == corner ? 1.0 : 0.0};
-      else b = local_target_weights(f, local, local.faces[i][k], tf);
-      w[k] = {b.y, b.z};
-    }
-    // Folded, or flat: all three on one target edge where its polyline bends in the base face (a
-    // refinement vertex on the edge), which rounds either way in 3D.
-    const double area = target_sign_ * cross(w[1] - w[0], w[2] - w[0]);
-    if (target_sign_ * orient2d(w[0], w[1], w[2]) <= 0 || area <= 1e-13) cells.push_back(tf);
+    const auto& c = local.faces[i];
+    if (folds(target_uv(f, local, c[0], tf), target_uv(f, local, c[1], tf), target_uv(f, local, c[2], tf))) cells.push_back(tf);
   }
   return !cells.empty();
 }
@@ -993,6 +1352,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
     stats->intersections = intersections_;
     stats->coincident = coincident_;
     stats->exact_faces = exact_faces_;
+    stats->triangulated_overlays = triangulated_overlays_;
     stats->redone_faces = redone_;
     const double ns = double(s_.topology.n_faces()), nt = double(t_.topology.n_faces());
     stats->estimate_faces = static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));

@@ -25,7 +25,8 @@ struct Metamesh {
 struct MetameshStats {
   std::size_t intersections = 0;  // vertices where a source edge crosses a target edge
   std::size_t coincident = 0;     // vertices that are a source and a target vertex at once
-  std::size_t exact_faces = 0;    // base faces whose overlay needed exact crossings (the rest: rounded, checked)
+  std::size_t triangulated_overlays = 0;  // base-face overlays (first and redone) made by a constrained triangulation (the rest: the arrangement directly; docs/morph.md)
+  std::size_t exact_faces = 0;    // of them, those whose overlay needed exact crossings (the rest: rounded, checked)
   std::size_t redone_faces = 0;   // overlays redone with refinement edges where the target's map folded a face (docs/morph.md)
   std::size_t welded = 0;         // vertices joined across a sub-precision edge (see docs/morph.md, "Weld")
   std::size_t flaps_removed = 0;  // pairs of opposite faces on the same three vertices the weld left (docs/morph.md)
@@ -36,6 +37,10 @@ struct MetameshStats {
 
 struct MetameshOptions {
   std::function<void(double fraction)> on_progress;  // called now and then with the share done
+  /// Each base face's overlay as the arrangement of its segments, traced and ear-clipped directly,
+  /// where that is exact (docs/morph.md); false: every base face by a constrained triangulation,
+  /// the reference the direct overlay is tested against.
+  bool direct = true;
 };
 
 /// Overlays the source (by Π_s) and the target (by its embedding in the source base faces) face by
