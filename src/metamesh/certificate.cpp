@@ -47,11 +47,25 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
   std::vector<long double> sum(nf, 0);
   std::vector<int> sign(faces.size(), 0);
   long double total = 0;
+  // Per vertex, its coordinates and distance in the input face it was last seen in (most of its
+  // faces lie in one).
+  struct Seen {
+    std::uint32_t face = 0xffffffffu;
+    Vec2 p;
+    double off = 0;
+  };
+  std::vector<Seen> seen(pos.size());
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const Frame& fr = frame[face_of[i]];
     Vec2 p[3];
     bool outside = fr.area == 0;
     for (int k = 0; k < 3; ++k) {
+      Seen& sv = seen[faces[i][k]];
+      if (sv.face == face_of[i]) {
+        p[k] = sv.p;
+        if (sv.off > kCertificateTolerance) outside = true;
+        continue;
+      }
       const Vec3 d = pos[faces[i][k]] - fr.corner[0];
       p[k] = {dot(d, fr.e1), dot(d, fr.e2)};
       // Outside: the distance to the input triangle relative to its longest edge: to its plane
@@ -69,6 +83,7 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
       const double off = dist / std::max(fr.scale, 1e-300);
       out.max_outside = std::max(out.max_outside, off);
       if (off > kCertificateTolerance) outside = true;
+      sv = {face_of[i], p[k], off};
     }
     if (outside) ++out.faces_outside;
     sign[i] = orient2d(p[0], p[1], p[2]);

@@ -70,6 +70,7 @@ struct LocalOverlay {
     // parameter along it, which give its target point without locating it.
     std::uint32_t target_piece = 0xffffffffu, source_piece = 0xffffffffu;
     double target_t = 0, source_t = 0;
+    std::uint32_t target_end = 0xffffffffu;  // an input point that ends a target piece: 2 * piece + end (its weights are the piece's)
   };
   std::vector<Vertex> vertices;
   std::vector<std::array<std::uint32_t, 3>> faces;
@@ -787,6 +788,12 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
   }
   const std::size_t inputs = out.vertices.size();
   auto end_vertex = [&](const Piece& p, int e) { return of_key.at(p.key[e]); };
+  for (std::uint32_t i = 0; i < pieces.size(); ++i)
+    if (pieces[i].side == 1)
+      for (int e = 0; e < 2; ++e) {
+        auto& v = out.vertices[end_vertex(pieces[i], e)];
+        if (v.target_end == none) v.target_end = 2 * i + static_cast<std::uint32_t>(e);
+      }
 
   // The face's boundary: per base edge (counter-clockwise: (0,0) -> (1,0) -> (0,1)), the vertices
   // on it in order, and which pieces lie along it.
@@ -1182,6 +1189,7 @@ Vec3 Overlay::local_target_weights(std::uint32_t f, const LocalOverlay& local, s
     const auto& v = local.vertices[i];
     const Vec3* w = nullptr;
     if (v.target_piece != none) w = crossing_target_weights((*local_pieces_)[v.target_piece], v.target_t, tf, cached.second);
+    else if (v.target_end != none) w = crossing_target_weights((*local_pieces_)[v.target_end / 2], double(v.target_end % 2), tf, cached.second);
     if (!w) cached.second = target_weights(f, tf, v.x);
     cached.first = tf;
   }
