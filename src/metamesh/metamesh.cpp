@@ -1050,12 +1050,17 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
   // rounded coordinates: a crossing's corners must turn left; no other vertex may lie in an ear.
   std::vector<std::uint32_t> poly;
   std::vector<int> turns;
+  std::vector<Vec2> uv;
   auto X = [&](std::uint32_t v) { return out.vertices[v].x; };
   for (std::size_t fi = 0; fi < nf; ++fi) {
     if (label[fi][0] < 0 || label[fi][1] < 0) throw FastPathFailed{};
     poly.clear();
     for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) poly.push_back(he[face_edges[q]].from);
     if (poly.size() < 3 || poly.size() > 64) throw FastPathFailed{};
+    const auto tf = static_cast<std::uint32_t>(label[fi][1]);
+    uv.clear();  // the corners' weights in the target face, for the ears' fold test
+    if (poly.size() > 3)
+      for (std::uint32_t v : poly) uv.push_back(target_uv(f, out, v, tf));
     while (true) {
       const std::size_t n = poly.size();
       turns.resize(n);
@@ -1088,8 +1093,7 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
         if (!empty) continue;
         // Better shaped first, but an ear that folds in its target face (whose map bends at
         // refinement edges inside the polygon) last: it would make the overlay be redone.
-        const auto tf = static_cast<std::uint32_t>(label[fi][1]);
-        const bool fold = folds(target_uv(f, out, poly[ia], tf), target_uv(f, out, poly[i], tf), target_uv(f, out, poly[ic], tf));
+        const bool fold = folds(uv[ia], uv[i], uv[ic]);
         const double q = cross(b - a, c - a) / std::max({dot(b - a, b - a), dot(c - b, c - b), dot(a - c, a - c)}) + (fold ? 0.0 : 1.0);
         if (q > quality) quality = q, best = i;
       }
@@ -1097,6 +1101,7 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
       out.faces.push_back({poly[(best + n - 1) % n], poly[best], poly[(best + 1) % n]});
       out.labels.push_back(label[fi]);
       poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
+      uv.erase(uv.begin() + static_cast<std::ptrdiff_t>(best));
     }
   }
   return out;
