@@ -169,7 +169,9 @@ class Overlay {
   // Per (source base face, target face): the refined triangles there. The overlay takes the target
   // faces' edges only (a refined edge inside a target face is no constraint), so a vertex's target
   // point is found among these.
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> cells_;
+  // (In the locator: per base face, its refined triangles by target face.)
+  std::vector<std::uint32_t> across_;    // 3 #RF: the refined triangle across edge k (corner k to k + 1) of each, or none
+  std::vector<std::uint32_t> local_of_;  // #RF: a refined triangle's index in the locator of its base face
   Vec3 target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const;
   // target_weights of vertex i of the local overlay being checked and committed, in target face tf:
   // each is located once per target face (its faces ask for it several times), kept until the next
@@ -187,6 +189,7 @@ class Overlay {
     std::vector<std::uint32_t> tri;                 // refined triangles of the region
     std::vector<std::array<std::uint32_t, 3>> across;  // per triangle, edge k (corner k to k + 1): the neighbour's index, or none
     std::vector<std::array<Vec2, 3>> xy;               // per triangle: its corners (target_xy)
+    std::vector<std::uint32_t> by_parent;              // the region's refined triangles (ids) ordered by their target face
     mutable std::uint32_t hint = 0;
   } locator_;
   void build_locator(std::uint32_t f);
@@ -440,33 +443,51 @@ void Overlay::target_pieces() {
   const auto& te = c_.target;
   snap_ = snap_targets();
   auto xy = [&](std::uint32_t g, int c) { return target_xy(g, c); };
-  std::unordered_map<std::uint64_t, std::uint32_t> half;  // directed refined edge -> face
-  half.reserve(te.faces.size() * 3);
-  for (std::uint32_t g = 0; g < te.faces.size(); ++g)
-    for (int k = 0; k < 3; ++k) half.emplace((std::uint64_t(te.faces[g][k]) << 32) | te.faces[g][(k + 1) % 3], g);
+  {  // across_, through each refined vertex's outgoing edges (the first triangle of a directed edge)
+    const std::size_t nr = te.position.size(), nf = te.faces.size();
+    std::vector<std::uint32_t> first(nr + 1, 0), slot(3 * nf);
+    for (const auto& t : te.faces)
+      for (int k = 0; k < 3; ++k) ++first[t[k] + 1];
+    for (std::size_t v = 0; v < nr; ++v) first[v + 1] += first[v];
+    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+    for (std::uint32_t g = 0; g < nf; ++g)
+      for (std::uint32_t k = 0; k < 3; ++k) slot[fill[te.faces[g][k]]++] = 3 * g + k;
+    across_.assign(3 * nf, none);
+    for (std::uint32_t g = 0; g < nf; ++g)
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = te.faces[g][k], b = te.faces[g][(k + 1) % 3];
+        for (std::uint32_t i = first[b]; i < first[b + 1]; ++i) {  // b -> a
+          const std::uint32_t h = slot[i], o = h / 3;
+          if (te.faces[o][(h % 3 + 1) % 3] == a) {
+            across_[3 * g + k] = o;
+            break;
+          }
+        }
+      }
+    local_of_.assign(nf, none);
+  }
   // The walls are the target faces' edges, cut by the base edges: refined edges between two refined
   // triangles of one target face in one region are left out (the refinement's own splits are not
   // the target's edges; as constraints they would only add crossings). Labels are target faces.
   for (std::uint32_t g = 0; g < te.faces.size(); ++g) {
     const std::uint32_t f = te.region[g];
-    cells_[(std::uint64_t(f) << 32) | te.parent[g]].push_back(g);
     region_tris_[f].push_back(g);
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = te.faces[g][k], b = te.faces[g][(k + 1) % 3];
-      const auto it = half.find((std::uint64_t(b) << 32) | a);
+      const std::uint32_t o = across_[3 * g + k];
       std::int32_t right = -1;
-      if (it != half.end() && te.region[it->second] == f) {
+      if (o != none && te.region[o] == f) {
         if (a > b) continue;  // inserted from the other face
-        if (te.parent[it->second] == te.parent[g]) {  // inside one target face
+        if (te.parent[o] == te.parent[g]) {  // inside one target face
           interior_[f].push_back({te.parent[g], Piece{1, static_cast<std::int32_t>(te.parent[g]), static_cast<std::int32_t>(te.parent[g]),
-                                                      {key_refined(a), key_refined(b)}, {xy(g, k), xy(g, (k + 1) % 3)}, {g, it->second}}});
+                                                      {key_refined(a), key_refined(b)}, {xy(g, k), xy(g, (k + 1) % 3)}, {g, o}}});
           continue;
         }
-        right = static_cast<std::int32_t>(te.parent[it->second]);
+        right = static_cast<std::int32_t>(te.parent[o]);
       }
       const Vec2 xa = xy(g, k), xb = xy(g, (k + 1) % 3);
       pieces_[f].push_back({1, static_cast<std::int32_t>(te.parent[g]), right, {key_refined(a), key_refined(b)}, {xa, xb},
-                            {g, right >= 0 ? it->second : none}});
+                            {g, right >= 0 ? o : none}});
       points_[f].push_back({key_refined(a), xa});
       points_[f].push_back({key_refined(b), xb});
     }
@@ -484,14 +505,18 @@ void Overlay::target_pieces() {
 // The weights in target face `target_face` of the point x of base face f: through the refined
 // triangle there that holds x best.
 Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const {
-  const auto it = cells_.find((std::uint64_t(f) << 32) | target_face);
-  if (it == cells_.end()) throw InvariantError("metamesh: a target face label with no refined triangle in its base face");
+  const auto& te = c_.target;
+  const Locator& l = locator_;
+  const std::pair cell_range{
+      std::lower_bound(l.by_parent.begin(), l.by_parent.end(), target_face, [&](std::uint32_t g, std::uint32_t tf) { return te.parent[g] < tf; }),
+      std::upper_bound(l.by_parent.begin(), l.by_parent.end(), target_face, [&](std::uint32_t tf, std::uint32_t g) { return tf < te.parent[g]; })};
+  if (cell_range.first == cell_range.second)
+    throw InvariantError("metamesh: a target face label with no refined triangle in base face " + std::to_string(f));
   BestTriangle best;
   auto consider = [&](std::uint32_t g) { best.consider(g, x, target_xy(g, 0), target_xy(g, 1), target_xy(g, 2)); };
   // Walk from the last triangle found toward x (across the edge whose weight is most negative),
   // then take the best of that triangle and its neighbours in the target face; the whole list of
   // the target face's refined triangles there when that fails.
-  const Locator& l = locator_;
   const auto cell = [&](double v) { return static_cast<std::uint32_t>(std::clamp(std::floor(v * l.k), 0.0, double(l.k - 1))); };
   std::uint32_t i = l.start[std::size_t(cell(x.x)) * l.k + cell(x.y)];
   if (i == none) i = l.hint < l.tri.size() ? l.hint : 0;
@@ -506,7 +531,6 @@ Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x)
     i = j;
   }
   l.hint = i;
-  const auto& te = c_.target;
   auto consider_near = [&](std::uint32_t j) {  // a locator triangle, by its index there
     if (te.parent[l.tri[j]] == target_face) best.consider(l.tri[j], x, l.xy[j][0], l.xy[j][1], l.xy[j][2]);
   };
@@ -518,9 +542,9 @@ Vec3 Overlay::target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x)
         if (q != none) consider_near(q);
     }
   if (best.score < -1e-6)  // (rounded crossings lie up to about 1e-9 outside tiny triangles: that is found)
-    for (const std::uint32_t g : it->second) consider(g);
+    for (auto g = cell_range.first; g != cell_range.second; ++g) consider(*g);
   const Vec3 b = clamp_normalize(best.weights);
-  const auto& pb = c_.target.parent_bary[best.id != BestTriangle::none ? best.id : it->second.front()];
+  const auto& pb = c_.target.parent_bary[best.id != BestTriangle::none ? best.id : *cell_range.first];
   return clamp_normalize(b.x * pb[0] + b.y * pb[1] + b.z * pb[2]);
 }
 
@@ -1113,14 +1137,12 @@ void Overlay::build_locator(std::uint32_t f) {
   l.across.assign(l.tri.size(), {none, none, none});
   l.hint = 0;
   const auto& te = c_.target;
-  auto directed = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
-  std::unordered_map<std::uint64_t, std::uint32_t> half;
-  half.reserve(3 * l.tri.size());
-  for (std::uint32_t i = 0; i < l.tri.size(); ++i)
-    for (int k = 0; k < 3; ++k) half.emplace(directed(te.faces[l.tri[i]][k], te.faces[l.tri[i]][(k + 1) % 3]), i);
+  for (std::uint32_t i = 0; i < l.tri.size(); ++i) local_of_[l.tri[i]] = i;
   for (std::uint32_t i = 0; i < l.tri.size(); ++i)
     for (int k = 0; k < 3; ++k)
-      if (const auto it = half.find(directed(te.faces[l.tri[i]][(k + 1) % 3], te.faces[l.tri[i]][k])); it != half.end()) l.across[i][k] = it->second;
+      if (const std::uint32_t o = across_[3 * l.tri[i] + k]; o != none && te.region[o] == f) l.across[i][k] = local_of_[o];
+  l.by_parent = l.tri;
+  std::stable_sort(l.by_parent.begin(), l.by_parent.end(), [&](std::uint32_t a, std::uint32_t b) { return te.parent[a] < te.parent[b]; });
   // The grid: per cell, the smallest triangle that covers it (a crowded cell starts in its crowd).
   l.k = std::clamp<std::uint32_t>(static_cast<std::uint32_t>(std::sqrt(double(l.tri.size()))), 1, 1024);
   l.start.assign(std::size_t(l.k) * l.k, none);
@@ -1350,8 +1372,16 @@ Metamesh Overlay::run(MetameshStats* stats) {
   source_pieces();
   target_pieces();
   Metamesh m;
-  const std::size_t expect = 2 * (s_.topology.n_faces() + c_.target.faces.size());
-  m.faces.reserve(expect), m.source_face.reserve(expect), m.target_face.reserve(expect);
+  // Room for the size the crossing estimate predicts and a margin (similar pairs come within 1.12
+  // of it): growing these arrays by doubling touched twice the memory, and fresh pages cost their
+  // zeroing.
+  const double ns = double(s_.topology.n_faces()), nt = double(t_.topology.n_faces());
+  const auto estimate = static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));
+  const std::size_t faces = estimate + estimate / 4, vertices = faces / 2 + 64;
+  m.faces.reserve(faces), m.source_face.reserve(faces), m.target_face.reserve(faces);
+  m.source_position.reserve(vertices), m.target_position.reserve(vertices), m.source_point.reserve(vertices);
+  m.target_point.reserve(vertices), m.source_vertex.reserve(vertices), m.target_vertex.reserve(vertices);
+  done_.reserve(vertices);
   for (std::uint32_t f = 0; f < nb; ++f) {
     overlay_face(f, m);
     pieces_[f] = {}, points_[f] = {}, interior_[f] = {}, region_tris_[f] = {};
@@ -1367,8 +1397,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
     stats->exact_faces = exact_faces_;
     stats->triangulated_overlays = triangulated_overlays_;
     stats->redone_faces = redone_;
-    const double ns = double(s_.topology.n_faces()), nt = double(t_.topology.n_faces());
-    stats->estimate_faces = static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));
+    stats->estimate_faces = estimate;
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return m;
