@@ -118,16 +118,17 @@ TEST(Metamesh, TheDemoPairStaysNearItsEstimate) {
 // crossings), and the same pieces of the surface: for every pair (source face, target face) the
 // metamesh faces labelled with it cover the same area at P_s (the triangulations of a piece
 // differ; where a redone overlay added refinement edges, so do its crossings, and then the vertex
-// count may too: checked on pairs where it does not). Every overlay of these pairs is direct, also
-// of a mesh against itself (its coincident vertices snapped into one each); three points at one
-// position, a point on a segment of the other side or overlapping segments would fall back to the
-// triangulation.
+// count may too: checked on pairs where it does not). Every overlay of the remeshes is direct, and
+// of cow against itself (its coincident vertices snapped into one each); mannequin-devil against
+// itself has edges of both sides on one another (both ends snapped), and those base faces fall
+// back to the triangulation inside the direct run, which is certified all the same.
 TEST(Metamesh, TheDirectOverlayEqualsTheTriangulatedOne) {
   struct Pair {
     const char* source;
-    bool itself;
+    bool itself, falls_back;
   };
-  for (const Pair& p : {Pair{"knot1.off", false}, Pair{"mannequin-devil.off", false}, Pair{"cow.off", false}, Pair{"cow.off", true}}) {
+  for (const Pair& p : {Pair{"knot1.off", false, false}, Pair{"mannequin-devil.off", false, false}, Pair{"cow.off", false, false},
+                        Pair{"cow.off", true, false}, Pair{"mannequin-devil.off", true, true}}) {
     SCOPED_TRACE(std::string(p.source) + (p.itself ? " against itself" : " against its remesh"));
     const Mesh s = load(test::data_mesh(p.source)), t = p.itself ? s : load(remeshed(p.source));
     const Correspondence c = correspond(s, t);
@@ -138,9 +139,14 @@ TEST(Metamesh, TheDirectOverlayEqualsTheTriangulatedOne) {
     EXPECT_TRUE(certify(s, t, d).holds());
     EXPECT_TRUE(certify(s, t, r).holds());
     EXPECT_EQ(ts.triangulated_overlays, c.source_param.base.faces.size() + ts.redone_faces);
-    EXPECT_EQ(ds.triangulated_overlays, 0u) << "these pairs need no fallback (the snapped coincident vertices are one vertex each)";
-    std::printf("  %s: %zu faces direct, %zu triangulated (overlays redone %zu, %zu)\n", p.source, d.faces.size(), r.faces.size(),
-                ds.redone_faces, ts.redone_faces);
+    if (p.falls_back) {
+      EXPECT_GT(ds.triangulated_overlays, 0u);
+      EXPECT_LT(ds.triangulated_overlays, ts.triangulated_overlays / 10);
+    } else {
+      EXPECT_EQ(ds.triangulated_overlays, 0u);
+    }
+    std::printf("  %s: %zu faces direct, %zu triangulated (overlays redone %zu, %zu; %zu fell back)\n", p.source, d.faces.size(), r.faces.size(),
+                ds.redone_faces, ts.redone_faces, ds.triangulated_overlays);
     auto pieces = [](const Metamesh& m) {
       std::map<std::pair<std::uint32_t, std::uint32_t>, double> area;
       for (std::size_t i = 0; i < m.faces.size(); ++i) {
