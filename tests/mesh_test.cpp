@@ -193,18 +193,6 @@ TEST(Diagnosis, DefectCounts) {
   EXPECT_EQ(d.degenerate_face_count, 1u);
   EXPECT_EQ(d.degenerate_faces, std::vector<std::uint32_t>{2});
   EXPECT_EQ(d.bounding_box.max, (Vec3{2, 2, 0}));
-
-  // Topology only (the certificate's): the same topology, no geometric defects looked for.
-  PolygonSoup t = s;
-  const Diagnosis dt = diagnose(t, false);
-  EXPECT_EQ(dt.unreferenced_vertices, 1u);
-  EXPECT_EQ(dt.vertices, 6u);
-  EXPECT_EQ(dt.edges, d.edges);
-  EXPECT_EQ(dt.euler_characteristic, d.euler_characteristic);
-  EXPECT_EQ(dt.boundary_loop_lengths, d.boundary_loop_lengths);
-  EXPECT_EQ(dt.manifold(), d.manifold());
-  EXPECT_EQ(dt.duplicate_vertices, 0u);
-  EXPECT_EQ(dt.degenerate_face_count, 0u);
 }
 
 TEST(Diagnosis, MorphIncompatibilityNamesBothValues) {

@@ -290,6 +290,54 @@ TEST(Certificate, CatchesEveryKindOfDamage) {
     for (auto& f : m.faces) std::swap(f[1], f[2]);
     EXPECT_FALSE(certify(s, t, m).holds());
   }
+  // Topology, where the geometry stays right.
+  EXPECT_TRUE(b.cert.manifold);
+  EXPECT_EQ(b.cert.euler_characteristic, 0);
+  EXPECT_EQ(b.cert.expected_euler_characteristic, 0);
+  EXPECT_EQ(b.cert.components, 1u);
+  {  // one face flipped: its edges run the same way as its neighbours'
+    Metamesh m = b.m;
+    std::swap(m.faces[7][1], m.faces[7][2]);
+    const Certificate c = certify(s, t, m);
+    EXPECT_FALSE(c.manifold);
+    EXPECT_FALSE(c.holds());
+  }
+  {  // two copies of the metamesh joined at one vertex: closed fans, two of them there
+    Metamesh m = b.m;
+    const auto n = static_cast<std::uint32_t>(m.source_position.size());
+    const std::uint32_t v = m.faces[0][0];
+    m.source_position.insert(m.source_position.end(), b.m.source_position.begin(), b.m.source_position.end());
+    m.target_position.insert(m.target_position.end(), b.m.target_position.begin(), b.m.target_position.end());
+    m.source_point.insert(m.source_point.end(), b.m.source_point.begin(), b.m.source_point.end());
+    m.target_point.insert(m.target_point.end(), b.m.target_point.begin(), b.m.target_point.end());
+    m.source_vertex.resize(2 * n, -1), m.target_vertex.resize(2 * n, -1);
+    for (std::size_t i = 0; i < b.m.faces.size(); ++i) {
+      std::array<std::uint32_t, 3> f = b.m.faces[i];
+      for (auto& x : f) x = x == v ? v : x + n;
+      m.faces.push_back(f), m.source_face.push_back(b.m.source_face[i]), m.target_face.push_back(b.m.target_face[i]);
+    }
+    const Certificate c = certify(s, t, m);
+    EXPECT_FALSE(c.manifold);
+    EXPECT_EQ(c.components, 1u);
+    EXPECT_EQ(c.boundary_loops, 0u);
+    EXPECT_FALSE(c.holds());
+  }
+  {  // a second component (a copy of face 0 on new vertices) and a vertex in no face
+    Metamesh m = b.m;
+    const auto n = static_cast<std::uint32_t>(m.source_position.size());
+    for (int k = 0; k < 4; ++k) {
+      const std::uint32_t x = m.faces[0][k % 3];
+      m.source_position.push_back(m.source_position[x]), m.target_position.push_back(m.target_position[x]);
+      m.source_point.push_back(m.source_point[x]), m.target_point.push_back(m.target_point[x]);
+      m.source_vertex.push_back(-1), m.target_vertex.push_back(-1);
+    }
+    m.faces.push_back({n, n + 1, n + 2}), m.source_face.push_back(m.source_face[0]), m.target_face.push_back(m.target_face[0]);
+    const Certificate c = certify(s, t, m);
+    EXPECT_EQ(c.components, 2u);
+    EXPECT_EQ(c.unreferenced_vertices, 1u);
+    EXPECT_EQ(c.boundary_loops, 1u);
+    EXPECT_FALSE(c.holds());
+  }
   {  // a feature pair that does not coincide
     FeaturePairs fp;
     fp.source.points = {0};

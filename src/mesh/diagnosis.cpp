@@ -68,7 +68,7 @@ EdgeTable build_edges(const PolygonSoup& soup) {
 
 }  // namespace
 
-Diagnosis diagnose(PolygonSoup& soup, bool geometry) {
+Diagnosis diagnose(PolygonSoup& soup) {
   Diagnosis d;
   d.path = soup.path;
   d.format = soup.format;
@@ -87,11 +87,11 @@ Diagnosis diagnose(PolygonSoup& soup, bool geometry) {
   for (std::size_t v = 0; v < nv; ++v) {
     if (used[v]) {
       ++d.vertices;
-      if (geometry) d.bounding_box.add(soup.positions[v]);
+      d.bounding_box.add(soup.positions[v]);
     }
   }
   d.unreferenced_vertices = nv - d.vertices;
-  if (geometry) {
+  {
     std::vector<std::uint32_t> order;
     order.reserve(d.vertices);
     for (std::uint32_t v = 0; v < nv; ++v)
@@ -104,7 +104,7 @@ Diagnosis diagnose(PolygonSoup& soup, bool geometry) {
     for (std::size_t i = 1; i < order.size(); ++i)
       if (key(order[i]) == key(order[i - 1])) ++d.duplicate_vertices;
   }
-  for (std::uint32_t f = 0; f < (geometry ? nf : 0); ++f) {
+  for (std::uint32_t f = 0; f < nf; ++f) {
     const auto& t = soup.triangles[f];
     const Vec3 a = soup.positions[t[0]], b = soup.positions[t[1]], c = soup.positions[t[2]];
     const double longest = std::max({squared_norm(b - a), squared_norm(c - b), squared_norm(a - c)});

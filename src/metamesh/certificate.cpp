@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <sstream>
 
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/geometry/predicates.h"
-#include "meshmorph/mesh/diagnosis.h"
 
 namespace meshmorph {
 namespace {
@@ -113,6 +113,103 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
     if (c != 1) ++out.vertices_missing;
 }
 
+// The topology of a triangle mesh given as vertex triples, oriented as given: whether it is a
+// manifold surface oriented consistently (every directed edge in one face at most, every vertex's
+// faces one fan), its Euler characteristic, boundary loops, components and unused vertices.
+struct Topology {
+  bool manifold = true;
+  long euler_characteristic = 0;
+  std::size_t boundary_loops = 0, components = 0, unreferenced = 0;
+};
+
+Topology topology(const std::vector<std::array<std::uint32_t, 3>>& faces, std::size_t nv) {
+  constexpr std::uint32_t none = 0xffffffffu;
+  Topology t;
+  // Per vertex v, its faces' corners (v, a, b) as the pairs (a, b): the directed edge v -> a and
+  // the link edge a -> b.
+  std::vector<std::uint32_t> first(nv + 1, 0);
+  for (const auto& f : faces)
+    for (std::uint32_t v : f) ++first[v + 1];
+  for (std::size_t v = 0; v < nv; ++v) first[v + 1] += first[v];
+  std::vector<std::array<std::uint32_t, 2>> link(3 * faces.size());
+  {
+    std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+    for (const auto& f : faces)
+      for (int k = 0; k < 3; ++k) link[fill[f[k]]++] = {f[(k + 1) % 3], f[(k + 2) % 3]};
+  }
+  auto has_edge = [&](std::uint32_t v, std::uint32_t w) {  // the directed edge v -> w
+    for (std::uint32_t i = first[v]; i < first[v + 1]; ++i)
+      if (link[i][0] == w) return true;
+    return false;
+  };
+  std::vector<std::uint32_t> next_boundary(nv, none);  // the hole beside edge v -> w is walked w -> v
+  std::size_t edges = 0, used = 0;
+  std::vector<char> seen;
+  for (std::uint32_t v = 0; v < nv; ++v) {
+    const std::uint32_t b = first[v], e = first[v + 1];
+    if (b == e) {
+      ++t.unreferenced;
+      continue;
+    }
+    ++used;
+    for (std::uint32_t i = b; i < e; ++i) {
+      const std::uint32_t w = link[i][0];
+      for (std::uint32_t j = i + 1; j < e; ++j)
+        if (link[j][0] == w) t.manifold = false;  // v -> w twice: a third face or a flipped one
+      if (!has_edge(w, v)) {
+        ++edges;
+        if (next_boundary[w] != none) t.manifold = false;  // two boundary edges into w
+        next_boundary[w] = v;
+      } else if (v < w) {
+        ++edges;
+      }
+    }
+    // One fan: the link edges a -> b chain into one path or one cycle.
+    std::uint32_t start = b;  // a link edge no other ends at, if there is one
+    for (std::uint32_t i = b; i < e; ++i) {
+      bool ends_here = false;
+      for (std::uint32_t j = b; j < e && !ends_here; ++j) ends_here = link[j][1] == link[i][0];
+      if (!ends_here) {
+        start = i;
+        break;
+      }
+    }
+    std::size_t walked = 0;
+    for (std::uint32_t i = start; i != none && walked <= e - b;) {
+      ++walked;
+      std::uint32_t next = none;
+      for (std::uint32_t j = b; j < e && next == none; ++j)
+        if (link[j][0] == link[i][1]) next = j;
+      if (next == start) break;  // a cycle, closed
+      i = next;
+    }
+    if (walked != e - b) t.manifold = false;  // more than one fan
+  }
+  t.euler_characteristic = static_cast<long>(used) - static_cast<long>(edges) + static_cast<long>(faces.size());
+  if (t.manifold) {
+    seen.assign(nv, 0);
+    for (std::uint32_t v = 0; v < nv; ++v) {
+      if (next_boundary[v] == none || seen[v]) continue;
+      for (std::uint32_t w = v; w != none && !seen[w]; w = next_boundary[w]) seen[w] = 1;
+      ++t.boundary_loops;
+    }
+  }
+  std::vector<std::uint32_t> parent(nv);
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](std::uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const auto& f : faces)
+    for (int k = 1; k < 3; ++k) {
+      const std::uint32_t a = find(f[0]), c = find(f[k]);
+      if (a != c) parent[std::max(a, c)] = std::min(a, c);
+    }
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (first[v] != first[v + 1] && find(v) == v) ++t.components;
+  return t;
+}
+
 void report_side(const char* name, const CertificateSide& s, std::vector<std::string>& failures) {
   const std::string n = name;
   if (s.faces_outside)
@@ -157,20 +254,20 @@ Certificate certify(const Mesh& source, const Mesh& target, const Metamesh& m, c
   check_side(target, m.target_position, m.faces, m.target_face, m.target_vertex, c.target);
 
   // Topology of the metamesh against the source's.
-  PolygonSoup soup;
-  soup.positions = m.source_position;
-  soup.triangles = m.faces;
-  soup.face_line.assign(nf, 0);
-  const Diagnosis d = diagnose(soup, false);
-  PolygonSoup ssoup = to_soup(source);
-  const Diagnosis ds = diagnose(ssoup, false);
-  c.manifold = d.manifold() && d.orientable && d.faces_reoriented == 0;
+  std::vector<std::array<std::uint32_t, 3>> source_faces;
+  source_faces.reserve(source.topology.n_faces());
+  for (Face f : source.topology.faces()) {
+    const auto v = source.topology.face_vertices(f);
+    source_faces.push_back({v[0].idx, v[1].idx, v[2].idx});
+  }
+  const Topology d = topology(m.faces, nv), ds = topology(source_faces, source.positions.size());
+  c.manifold = d.manifold;
   c.euler_characteristic = d.euler_characteristic;
   c.expected_euler_characteristic = ds.euler_characteristic;
-  c.boundary_loops = d.boundary_loop_lengths.size();
-  c.expected_boundary_loops = ds.boundary_loop_lengths.size();
-  c.components = d.components.size();
-  c.unreferenced_vertices = d.unreferenced_vertices;
+  c.boundary_loops = d.boundary_loops;
+  c.expected_boundary_loops = ds.boundary_loops;
+  c.components = d.components;
+  c.unreferenced_vertices = d.unreferenced;
 
   if (features) {
     std::vector<std::int32_t> target_of_source(source.positions.size(), -1);

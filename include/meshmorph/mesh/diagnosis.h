@@ -57,9 +57,8 @@ struct Diagnosis {
 
 /// Diagnoses a soup and, where the surface is orientable, makes its orientation consistent by
 /// flipping the fewest faces per component (reported as faces_reoriented). Never throws for bad
-/// topology: everything is reported. With `geometry` false only the topology is diagnosed: no
-/// bounding box, duplicate positions or degenerate faces (the certificate's check of a metamesh).
-Diagnosis diagnose(PolygonSoup& soup, bool geometry = true);
+/// topology: everything is reported.
+Diagnosis diagnose(PolygonSoup& soup);
 
 /// Whether a source and a target can be morphed: both usable, one component each, the same genus
 /// and number of boundary loops. Returns "" when they can, else one sentence naming both values,
