@@ -92,6 +92,35 @@ std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
 // is a quantized parameter.
 Vec2 edge_point(int k, double u) { return k == 0 ? Vec2{u, 0} : k == 1 ? Vec2{1 - u, u} : Vec2{0, 1 - u}; }
 
+// Every pair (source piece s, target piece t) whose segments may meet: near(s, t) once per pair
+// whose boxes share a cell of a bucket grid over the target pieces, then done(s) after each s.
+// Pieces are the entries of `pieces` listed in `sources` and `targets` (anything with x[2]).
+template <class P, class Near, class Done>
+void for_each_candidate(const std::vector<P>& pieces, const std::vector<std::uint32_t>& sources, const std::vector<std::uint32_t>& targets,
+                        Near&& near, Done&& done) {
+  const auto k = static_cast<std::uint32_t>(std::clamp(std::sqrt(double(targets.size()) / 2.0), 1.0, 512.0));
+  auto cells = [&](const P& p, auto&& fn) {
+    for_each_covered_cell(std::span<const Vec2>(p.x, 2), k, 1e-9, [&](std::uint32_t i, std::uint32_t j) { fn(j * k + i); });
+  };
+  std::vector<std::uint32_t> begin(std::size_t(k) * k + 1, 0);
+  for (std::uint32_t t : targets) cells(pieces[t], [&](std::uint32_t c) { ++begin[c + 1]; });
+  for (std::size_t c = 1; c < begin.size(); ++c) begin[c] += begin[c - 1];
+  std::vector<std::uint32_t> entries(begin.back()), fill(begin.begin(), begin.end() - 1);
+  for (std::uint32_t t : targets) cells(pieces[t], [&](std::uint32_t c) { entries[fill[c]++] = t; });
+  std::vector<std::uint32_t> seen(pieces.size(), 0xffffffffu);
+  for (std::uint32_t i : sources) {
+    cells(pieces[i], [&](std::uint32_t c) {
+      for (std::uint32_t e = begin[c]; e < begin[c + 1]; ++e) {
+        const std::uint32_t t = entries[e];
+        if (seen[t] == i) continue;
+        seen[t] = i;
+        near(i, t);
+      }
+    });
+    done(i);
+  }
+}
+
 // Where a source vertex is on the base domain: inside a face, on a base edge (a -> b at t, a < b),
 // or a base vertex.
 struct Location {
@@ -584,45 +613,29 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, const std::vector<Piece>& p
 
   // Crossings: per piece, the crossing vertices on it with their parameter along it.
   std::vector<std::vector<std::pair<double, VH>>> on(pieces.size());
-  std::vector<std::uint32_t> target;
-  for (std::uint32_t i = 0; i < pieces.size(); ++i)
-    if (pieces[i].side == 1) target.push_back(i);
-  const auto k = static_cast<std::uint32_t>(std::clamp(std::sqrt(double(target.size()) / 2.0), 1.0, 512.0));
-  auto cells = [&](const Piece& p, auto&& fn) {
-    for_each_covered_cell(std::span<const Vec2>(p.x, 2), k, 1e-9, [&](std::uint32_t i, std::uint32_t j) { fn(j * k + i); });
+  std::vector<std::uint32_t> source, target;
+  for (std::uint32_t i = 0; i < pieces.size(); ++i) (pieces[i].side == 1 ? target : source).push_back(i);
+  // The crossings of each source piece, found through the grid, then inserted in their order
+  // along it (each next to the one before: short point-location walks).
+  struct Hit {
+    double us, up;
+    std::uint32_t t;
   };
-  std::vector<std::uint32_t> begin(std::size_t(k) * k + 1, 0);
-  for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { ++begin[c + 1]; });
-  for (std::size_t c = 1; c < begin.size(); ++c) begin[c] += begin[c - 1];
-  std::vector<std::uint32_t> entries(begin.back()), fill(begin.begin(), begin.end() - 1);
-  for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { entries[fill[c]++] = t; });
-  std::vector<std::uint32_t> seen(pieces.size(), none);
-  for (std::uint32_t i = 0; i < pieces.size(); ++i) {
+  std::vector<Hit> hits;
+  auto near_pair = [&](std::uint32_t i, std::uint32_t t) {
     const Piece& s = pieces[i];
-    if (s.side != 0) continue;
-    // The crossings of s, found through the grid, then inserted in their order along s (each
-    // next to the one before: short point-location walks).
-    struct Hit {
-      double us, up;
-      std::uint32_t t;
-    };
-    std::vector<Hit> hits;
-    cells(s, [&](std::uint32_t c) {
-      for (std::uint32_t e = begin[c]; e < begin[c + 1]; ++e) {
-        const std::uint32_t t = entries[e];
-        if (seen[t] == i) continue;
-        seen[t] = i;
-        const Piece& p = pieces[t];
-        const int a = orient2d(s.x[0], s.x[1], p.x[0]), b = orient2d(s.x[0], s.x[1], p.x[1]);
-        if (a * b >= 0) continue;
-        const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
-        if (d * e2 >= 0) continue;
-        // Parameters along both segments, in doubles (for the order along them and the rounded point).
-        const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
-        const double den = cross(ds, dp);
-        hits.push_back({std::clamp(cross(p.x[0] - s.x[0], dp) / den, 0.0, 1.0), std::clamp(cross(p.x[0] - s.x[0], ds) / den, 0.0, 1.0), t});
-      }
-    });
+    const Piece& p = pieces[t];
+    const int a = orient2d(s.x[0], s.x[1], p.x[0]), b = orient2d(s.x[0], s.x[1], p.x[1]);
+    if (a * b >= 0) return;
+    const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
+    if (d * e2 >= 0) return;
+    // Parameters along both segments, in doubles (for the order along them and the rounded point).
+    const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
+    const double den = cross(ds, dp);
+    hits.push_back({std::clamp(cross(p.x[0] - s.x[0], dp) / den, 0.0, 1.0), std::clamp(cross(p.x[0] - s.x[0], ds) / den, 0.0, 1.0), t});
+  };
+  auto insert_hits = [&](std::uint32_t i) {
+    const Piece& s = pieces[i];
     std::sort(hits.begin(), hits.end(), [](const Hit& x, const Hit& y) { return x.us < y.us; });
     FH near = vh.at(s.key[0])->face();
     for (const Hit& h : hits) {
@@ -649,7 +662,9 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, const std::vector<Piece>& p
       on[i].push_back({h.us, v});
       on[h.t].push_back({h.up, v});
     }
-  }
+    hits.clear();
+  };
+  for_each_candidate(pieces, source, target, near_pair, insert_hits);
 
   // Constraints: each piece, through its crossings in order.
   struct Wall {
@@ -871,56 +886,37 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
   std::vector<std::int8_t> turn;  // per crossing vertex (from `inputs` on): the orientation of its target piece's end against its source piece
   std::vector<std::array<std::uint32_t, 2>> crossing_pieces;
   {
-    std::vector<std::uint32_t> target;
-    for (std::uint32_t i : interior)
-      if (pieces[i].side == 1) target.push_back(i);
-    const auto k = static_cast<std::uint32_t>(std::clamp(std::sqrt(double(target.size()) / 2.0), 1.0, 512.0));
-    auto cells = [&](const Piece& p, auto&& fn) {
-      for_each_covered_cell(std::span<const Vec2>(p.x, 2), k, 1e-9, [&](std::uint32_t i, std::uint32_t j) { fn(j * k + i); });
-    };
-    std::vector<std::uint32_t> begin(std::size_t(k) * k + 1, 0);
-    for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { ++begin[c + 1]; });
-    for (std::size_t c = 1; c < begin.size(); ++c) begin[c] += begin[c - 1];
-    std::vector<std::uint32_t> entries(begin.back()), fill(begin.begin(), begin.end() - 1);
-    for (std::uint32_t t : target) cells(pieces[t], [&](std::uint32_t c) { entries[fill[c]++] = t; });
-    std::vector<std::uint32_t> seen(pieces.size(), none);
-    for (std::uint32_t i : interior) {
+    std::vector<std::uint32_t> source, target;
+    for (std::uint32_t i : interior) (pieces[i].side == 1 ? target : source).push_back(i);
+    auto near_pair = [&](std::uint32_t i, std::uint32_t t) {
       const Piece& s = pieces[i];
-      if (s.side != 0) continue;
-      const std::uint32_t s0 = end_vertex(s, 0), s1 = end_vertex(s, 1);
-      cells(s, [&](std::uint32_t c) {
-        for (std::uint32_t e = begin[c]; e < begin[c + 1]; ++e) {
-          const std::uint32_t t = entries[e];
-          if (seen[t] == i) continue;
-          seen[t] = i;
-          const Piece& p = pieces[t];
-          const int a = orient2d(s.x[0], s.x[1], p.x[0]), b = orient2d(s.x[0], s.x[1], p.x[1]);
-          if (a * b > 0) continue;
-          const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
-          if (d * e2 > 0) continue;
-          if (a * b < 0 && d * e2 < 0) {
-            const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
-            const double den = cross(ds, dp);
-            const double us = cross(p.x[0] - s.x[0], dp) / den, up = cross(p.x[0] - s.x[0], ds) / den;
-            if (!(us > 0 && us < 1 && up > 0 && up < 1)) throw FastPathFailed{};
-            const auto v = static_cast<std::uint32_t>(out.vertices.size());
-            LocalOverlay::Vertex cv{{0, 0}, 0, s.x[0] + us * ds};
-            cv.target_piece = t, cv.target_t = up, cv.source_piece = i, cv.source_t = us;
-            out.vertices.push_back(cv);
-            turn.push_back(static_cast<std::int8_t>(b));
-            crossing_pieces.push_back({i, t});
-            on[i].push_back({us, v});
-            on[t].push_back({up, v});
-            ++out.crossings;
-            continue;
-          }
-          // They touch: fine at a shared end when not collinear; anything else is for the triangulation.
-          const std::uint32_t p0 = end_vertex(p, 0), p1 = end_vertex(p, 1);
-          const bool shared = s0 == p0 || s0 == p1 || s1 == p0 || s1 == p1;
-          if (!shared || (a == 0 && b == 0)) throw FastPathFailed{};
-        }
-      });
-    }
+      const Piece& p = pieces[t];
+      const int a = orient2d(s.x[0], s.x[1], p.x[0]), b = orient2d(s.x[0], s.x[1], p.x[1]);
+      if (a * b > 0) return;
+      const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
+      if (d * e2 > 0) return;
+      if (a * b < 0 && d * e2 < 0) {
+        const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
+        const double den = cross(ds, dp);
+        const double us = cross(p.x[0] - s.x[0], dp) / den, up = cross(p.x[0] - s.x[0], ds) / den;
+        if (!(us > 0 && us < 1 && up > 0 && up < 1)) throw FastPathFailed{};
+        const auto v = static_cast<std::uint32_t>(out.vertices.size());
+        LocalOverlay::Vertex cv{{0, 0}, 0, s.x[0] + us * ds};
+        cv.target_piece = t, cv.target_t = up, cv.source_piece = i, cv.source_t = us;
+        out.vertices.push_back(cv);
+        turn.push_back(static_cast<std::int8_t>(b));
+        crossing_pieces.push_back({i, t});
+        on[i].push_back({us, v});
+        on[t].push_back({up, v});
+        ++out.crossings;
+        return;
+      }
+      // They touch: fine at a shared end when not collinear; anything else is for the triangulation.
+      const std::uint32_t s0 = end_vertex(s, 0), s1 = end_vertex(s, 1), p0 = end_vertex(p, 0), p1 = end_vertex(p, 1);
+      const bool shared = s0 == p0 || s0 == p1 || s1 == p0 || s1 == p1;
+      if (!shared || (a == 0 && b == 0)) throw FastPathFailed{};
+    };
+    for_each_candidate(pieces, source, target, near_pair, [](std::uint32_t) {});
   }
 
   local_weights_.assign(out.vertices.size(), {none, {}});  // (the ears' target weights, kept for the checks after)
