@@ -66,11 +66,15 @@ struct LocalOverlay {
     std::uint64_t key[2];  // the input points it is (source and/or target side), or none
     int keys = 0;
     Vec2 x;
-    // A crossing: the target piece it lies on (an index into the overlay's pieces) and its
-    // parameter along it, which give its target point without locating it.
+    // A crossing: the target and the source piece it lies on (indices into the overlay's pieces)
+    // and its parameters along them, which give its points on both inputs without locating it.
     std::uint32_t target_piece = 0xffffffffu, source_piece = 0xffffffffu;
     double target_t = 0, source_t = 0;
     std::uint32_t target_end = 0xffffffffu;  // an input point that ends a target piece: 2 * piece + end (its weights are the piece's)
+    // Its weights in the target face asked for last (the fold checks and the commit ask once per
+    // face around it), or none yet.
+    mutable std::uint32_t weights_face = 0xffffffffu;
+    mutable Vec3 weights{};
   };
   std::vector<Vertex> vertices;
   std::vector<std::array<std::uint32_t, 3>> faces;
@@ -91,6 +95,14 @@ std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
 // The point at parameter u from corner k to corner k+1 of a base face, in its frame; exact when u
 // is a quantized parameter.
 Vec2 edge_point(int k, double u) { return k == 0 ? Vec2{u, 0} : k == 1 ? Vec2{1 - u, u} : Vec2{0, 1 - u}; }
+
+// Where segments s0 s1 and p0 p1 cross, by parameter along each (in doubles: for the order along
+// them and the rounded point).
+std::pair<double, double> crossing_parameters(const Vec2 (&s)[2], const Vec2 (&p)[2]) {
+  const Vec2 ds = s[1] - s[0], dp = p[1] - p[0];
+  const double den = cross(ds, dp);
+  return {cross(p[0] - s[0], dp) / den, cross(p[0] - s[0], ds) / den};
+}
 
 // Every pair (source piece s, target piece t) whose segments may meet: near(s, t) once per pair
 // whose boxes share a cell of a bucket grid over the target pieces, then done(s) after each s.
@@ -195,18 +207,12 @@ class Overlay {
   std::unordered_map<std::uint64_t, std::int32_t> crossing_id_;
   std::vector<char> done_;  // per metamesh vertex: points computed
   std::unordered_map<std::uint32_t, Vec2> snap_;  // refined target vertices moved onto a source vertex
-  // Per (source base face, target face): the refined triangles there. The overlay takes the target
-  // faces' edges only (a refined edge inside a target face is no constraint), so a vertex's target
-  // point is found among these.
-  // (In the locator: per base face, its refined triangles by target face.)
   std::vector<std::uint32_t> across_;    // 3 #RF: the refined triangle across edge k (corner k to k + 1) of each, or none
   std::vector<std::uint32_t> local_of_;  // #RF: a refined triangle's index in the locator of its base face
   Vec3 target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const;
-  // target_weights of vertex i of the local overlay being checked and committed, in target face tf:
-  // each is located once per target face (its faces ask for it several times), kept until the next
-  // overlay is checked.
+  // The weights of vertex i of a local overlay in target face tf: from its piece, else located
+  // (target_weights); kept in the vertex for the next ask.
   Vec3 local_target_weights(std::uint32_t f, const LocalOverlay& local, std::size_t i, std::uint32_t tf) const;
-  mutable std::vector<std::pair<std::uint32_t, Vec3>> local_weights_;  // per local vertex: (target face, weights)
   const std::vector<Piece>* local_pieces_ = nullptr;  // the pieces of the local overlay being checked and committed
   const Vec3* crossing_target_weights(const Piece& p, double t, std::uint32_t tf, Vec3& out) const;
   static bool on_edge_weights(const Piece& p, double t, const std::array<Vertex, 3>& sv, Vec3& out);
@@ -629,10 +635,8 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, const std::vector<Piece>& p
     if (a * b >= 0) return;
     const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
     if (d * e2 >= 0) return;
-    // Parameters along both segments, in doubles (for the order along them and the rounded point).
-    const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
-    const double den = cross(ds, dp);
-    hits.push_back({std::clamp(cross(p.x[0] - s.x[0], dp) / den, 0.0, 1.0), std::clamp(cross(p.x[0] - s.x[0], ds) / den, 0.0, 1.0), t});
+    const auto [us, up] = crossing_parameters(s.x, p.x);
+    hits.push_back({std::clamp(us, 0.0, 1.0), std::clamp(up, 0.0, 1.0), t});
   };
   auto insert_hits = [&](std::uint32_t i) {
     const Piece& s = pieces[i];
@@ -793,13 +797,13 @@ LocalOverlay Overlay::overlay_local(std::uint32_t f, const std::vector<Piece>& p
 
 // The overlay of base face f built directly as the arrangement of its pieces, without a
 // triangulation data structure: every vertex's edges in their exact angular order, the faces
-// (each a source triangle cut by a target triangle: convex) traced through them, labelled from
-// their walls and triangulated by ear clipping. Decisions are exact orientations of input points
-// (a crossing's edges are ordered by the orientation of the segments it joins); the rounded
-// crossings are only checked: every face corner must turn left in them. Throws FastPathFailed for
-// what it does not handle (a point on the other side's segment, overlapping segments, three
-// points at one position, a face the rounding bends), which the constrained triangulation then
-// overlays.
+// (each a source triangle cut by a target face, a simple polygon) traced through them, labelled
+// from their walls and triangulated by ear clipping. Decisions are exact orientations of input
+// points (a crossing's edges are ordered by the orientation of the segments it joins); the rounded
+// crossings are only checked: a face must turn left at every crossing, and every ear be positive
+// and empty. Throws FastPathFailed for what it does not handle (a point on the other side's
+// segment, overlapping segments, three points at one position, a face the rounding bends), which
+// the constrained triangulation then overlays.
 LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint64_t, Vec2>>& points) const {
   LocalOverlay out;
   // Vertices: one per position (a source and a target point at one position are one vertex).
@@ -896,12 +900,10 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
       const int d = orient2d(p.x[0], p.x[1], s.x[0]), e2 = orient2d(p.x[0], p.x[1], s.x[1]);
       if (d * e2 > 0) return;
       if (a * b < 0 && d * e2 < 0) {
-        const Vec2 ds = s.x[1] - s.x[0], dp = p.x[1] - p.x[0];
-        const double den = cross(ds, dp);
-        const double us = cross(p.x[0] - s.x[0], dp) / den, up = cross(p.x[0] - s.x[0], ds) / den;
+        const auto [us, up] = crossing_parameters(s.x, p.x);
         if (!(us > 0 && us < 1 && up > 0 && up < 1)) throw FastPathFailed{};
         const auto v = static_cast<std::uint32_t>(out.vertices.size());
-        LocalOverlay::Vertex cv{{0, 0}, 0, s.x[0] + us * ds};
+        LocalOverlay::Vertex cv{{0, 0}, 0, s.x[0] + us * (s.x[1] - s.x[0])};
         cv.target_piece = t, cv.target_t = up, cv.source_piece = i, cv.source_t = us;
         out.vertices.push_back(cv);
         turn.push_back(static_cast<std::int8_t>(b));
@@ -918,8 +920,6 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
     };
     for_each_candidate(pieces, source, target, near_pair, [](std::uint32_t) {});
   }
-
-  local_weights_.assign(out.vertices.size(), {none, {}});  // (the ears' target weights, kept for the checks after)
 
   // Half-edges in twin pairs (2i, 2i + 1); each may be a wall of either side with a triangle on its left.
   struct HalfEdge {
@@ -1171,15 +1171,12 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
       } catch (const FastPathFailed&) {
       }
     ++triangulated_overlays_;
-    LocalOverlay l;
     try {
-      l = overlay_local<Fast>(f, pieces, points, false);
+      return overlay_local<Fast>(f, pieces, points, false);
     } catch (const FastPathFailed&) {
       ++exact_faces_;
-      l = overlay_local<Exact>(f, pieces, points, true);
+      return overlay_local<Exact>(f, pieces, points, true);
     }
-    local_weights_.assign(l.vertices.size(), {none, {}});
-    return l;
   };
   auto add_cells = [&](auto&& wanted) {
     bool any = false;
@@ -1207,16 +1204,15 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
 }
 
 Vec3 Overlay::local_target_weights(std::uint32_t f, const LocalOverlay& local, std::size_t i, std::uint32_t tf) const {
-  auto& cached = local_weights_[i];
-  if (cached.first != tf) {
-    const auto& v = local.vertices[i];
+  const auto& v = local.vertices[i];
+  if (v.weights_face != tf) {
     const Vec3* w = nullptr;
-    if (v.target_piece != none) w = crossing_target_weights((*local_pieces_)[v.target_piece], v.target_t, tf, cached.second);
-    else if (v.target_end != none) w = crossing_target_weights((*local_pieces_)[v.target_end / 2], double(v.target_end % 2), tf, cached.second);
-    if (!w) cached.second = target_weights(f, tf, v.x);
-    cached.first = tf;
+    if (v.target_piece != none) w = crossing_target_weights((*local_pieces_)[v.target_piece], v.target_t, tf, v.weights);
+    else if (v.target_end != none) w = crossing_target_weights((*local_pieces_)[v.target_end / 2], double(v.target_end % 2), tf, v.weights);
+    if (!w) v.weights = target_weights(f, tf, v.x);
+    v.weights_face = tf;
   }
-  return cached.second;
+  return v.weights;
 }
 
 // A point at parameter t along a target piece (a refined edge a -> b), in target face tf (a face
@@ -1236,8 +1232,6 @@ const Vec3* Overlay::crossing_target_weights(const Piece& p, double t, std::uint
   return nullptr;
 }
 
-// Whether a face of the local overlay is folded (or flat) in its target face at the target points
-// its vertices will get; `cells` gets those target faces.
 // The weights (w1, w2) in target face tf of vertex i of a local overlay.
 Vec2 Overlay::target_uv(std::uint32_t f, const LocalOverlay& local, std::uint32_t i, std::uint32_t tf) const {
   const auto& v = local.vertices[i];
@@ -1258,6 +1252,8 @@ bool Overlay::folds(Vec2 a, Vec2 b, Vec2 c) const {
   return target_sign_ * orient2d(a, b, c) <= 0 || target_sign_ * cross(b - a, c - a) <= 1e-13;
 }
 
+// Whether a face of the local overlay is folded (or flat) in its target face at the target points
+// its vertices will get; `cells` gets those target faces.
 bool Overlay::folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const {
   cells.clear();
   for (std::size_t i = 0; i < local.faces.size(); ++i) {
