@@ -165,13 +165,16 @@ void BM_ReSolveAfterFeatureRemoval(benchmark::State& state, const char* name, in
   time_resolves(state, s, t, first, fewer, {});
 }
 
-// The editor's re-solve after a feature point is added (issue 4 point 5): one feature pair, then
-// a second at a vertex that is no base vertex. Incremental (Arg 1) splits the base face holding it
-// in three (insert_base_vertex) and traces the three new paths inside that face's region, when the
-// split keeps every chart valid and the target vertex is off the traced paths — otherwise, and with
-// Arg 0, MAPS anew and the full solve. The vertex: the first from a fifth of the way through the
-// file for which that holds, so that the local case is timed; the label says which ran.
-void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+// The editor's re-solve after feature points are added (issue 4 point 5): one feature pair, then
+// `count` more at vertices that are no base vertices. Incremental (Arg 1) splits the base face
+// holding each in three (insert_base_vertex), one after the other, and traces the three new paths
+// inside that face's region, when the split keeps every chart valid and the target vertex is off
+// the traced paths; Arg 0 makes MAPS anew and solves in full. The vertices: the first from a fifth
+// of the way through the file (then every 97th on) for which that holds, so that the local case is
+// timed; the label says which ran. With `far`, each is paired with a target vertex 2-4 % of the
+// diagonal away, outside the region its split makes: out of the star's reach, so incremental solves
+// M0 in full on the kept MAPS with the splits.
+void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, int source_faces, int target_faces, int count, bool far) {
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
   auto nearest = [&](Vec3 x) { return nearest_vertex(t, x); };
   FeaturePairs f;
@@ -182,16 +185,39 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
   const Correspondence first = correspond(s, t, f, {}, keep);
   std::set<std::uint32_t> on_paths;
   for (const auto& path : first.target.paths) on_paths.insert(path.begin(), path.end());
+  const double diag = t.bounding_box().diagonal();
+  // The target of v: the nearest vertex, or with `far` one 2-4 % away outside v's base face's region.
+  auto target_of = [&](std::uint32_t v) -> std::uint32_t {
+    const std::uint32_t near = nearest(s.positions[v]);
+    if (!far) return on_paths.count(near) ? std::uint32_t(-1) : near;
+    const std::uint32_t face = first.source_param.point[v].face;
+    for (std::uint32_t w = 0; w < t.positions.size(); ++w) {
+      const double d = norm(t.positions[w] - s.positions[v]) / diag;
+      if (d < 0.02 || d > 0.04 || on_paths.count(w) || t.topology.is_boundary(Vertex(w))) continue;
+      for (std::size_t g = 0; g < first.target.faces.size(); ++g) {
+        const auto& c = first.target.faces[g];
+        if (c[0] == w || c[1] == w || c[2] == w) {
+          if (first.target.region[g] != face) return w;
+          break;
+        }
+      }
+    }
+    return std::uint32_t(-1);
+  };
+  FeaturePairs more = f;
   auto v = static_cast<std::uint32_t>(s.positions.size() / 5);
   std::size_t skipped = 0;
-  for (;; ++v, ++skipped) {
-    if (first.source_param.base_vertex_of[v] >= 0 || on_paths.count(nearest(s.positions[v]))) continue;
+  for (int added = 0; added < count; v += 97) {
+    std::uint32_t w;
     Parameterization p = first.source_param;
-    if (insert_base_vertex(s, p, v)) break;
+    if (first.source_param.base_vertex_of[v] >= 0 || (w = target_of(v)) == std::uint32_t(-1) || !insert_base_vertex(s, p, v)) {
+      ++skipped, v -= 96;
+      continue;
+    }
+    more.source.points.push_back(v);
+    more.target.points.push_back(w);
+    ++added;
   }
-  FeaturePairs more = f;
-  more.source.points.push_back(v);
-  more.target.points.push_back(nearest(s.positions[v]));
   state.counters["vertices_skipped"] = double(skipped);
   time_resolves(state, s, t, first, more, {});
 }
@@ -200,7 +226,9 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
 BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureRemoval, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
-BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000, 1, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, two_bunny_21k_21k, "bunny00.off", 21000, 22000, 2, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, far_bunny_21k_21k, "bunny00.off", 21000, 22000, 1, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);

@@ -641,7 +641,8 @@ TEST(Correspond, IncrementalPinResolvesOnlyItsStar) {
 // to the closest-point guess, its star is traced and embedded again, the rest of the map is kept,
 // valid and certified. Adding the feature back is local too (its vertex is a base vertex), exact;
 // so is adding one at a vertex that is no base vertex (its base face split in three) and moving a
-// feature's source vertex. Two added at once: MAPS anew.
+// feature's source vertex, and adding two at once. One whose target is out of its star's reach:
+// solved in full on the kept MAPS with the split.
 TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
   const double diag = t.bounding_box().diagonal();
@@ -753,14 +754,66 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   expect_valid(s, t, shifted);
   EXPECT_LT(norm(surface_position(t, shifted.map[moved_to]) - t.positions[source_moved.target.points[1]]) / diag, 1e-12);
   EXPECT_LT(norm(surface_position(t, shifted.map[2500]) - s.positions[2500]) / diag, 0.005);  // released
-  // Two at once: MAPS anew, full.
-  const std::uint32_t fresh2 = next_new(fresh + 1, [](std::uint32_t) { return true; });
+  // Two at once: both inserted into the kept MAPS, one after the other; local, both exact, valid,
+  // certified.
+  const std::uint32_t fresh2 = next_new(fresh + 1, [&](std::uint32_t v) { return in_its_region(v) && splits(v); });
   ASSERT_LT(fresh2, s.positions.size());
   const FeaturePairs two_more = with_point(more, fresh2, nearest(s.positions[fresh2]));
-  const Correspondence full = correspond(s, t, two_more, {}, inc);
-  EXPECT_EQ(full.stats.resolve, "full");
-  EXPECT_GT(full.stats.seconds_maps, 0.0);
-  expect_valid(s, t, full);
+  const Correspondence both = correspond(s, t, two_more, {}, inc);
+  EXPECT_EQ(both.stats.resolve, "local");
+  EXPECT_EQ(both.stats.seconds_maps, 0.0);
+  EXPECT_EQ(both.source_param.base.vertex.size(), first.source_param.base.vertex.size() + 2);
+  EXPECT_EQ(count_inverted_triangles(s, both.source_param), 0u);
+  expect_valid(s, t, both);
+  for (std::size_t i = 2; i < 4; ++i)
+    EXPECT_LT(norm(surface_position(t, both.map[two_more.source.points[i]]) - t.positions[two_more.target.points[i]]) / diag, 1e-12);
+  expect_certified(s, t, both, two_more);
+  // Targets in another base face's region (2-6 % of the diagonal off the vertex, off the paths).
+  // In a neighbouring face's region: the path of the edge they share is traced again around the
+  // new image; local, exact, valid, certified. Farther: out of reach, so M0 is solved in full, but
+  // on the kept MAPS with the split (no new hierarchy); exact, valid, certified.
+  {
+    auto region_of = [&](std::uint32_t w) {
+      for (std::size_t g = 0; g < first.target.faces.size(); ++g)
+        if (first.target.faces[g][0] == w || first.target.faces[g][1] == w || first.target.faces[g][2] == w) return first.target.region[g];
+      return std::uint32_t(-1);
+    };
+    auto neighbours = [&](std::uint32_t f, std::uint32_t g) {
+      int shared = 0;
+      for (std::uint32_t x : first.source_param.base.faces[f])
+        for (std::uint32_t y : first.source_param.base.faces[g]) shared += x == y;
+      return shared == 2;
+    };
+    auto on_a_path = [&](std::uint32_t w) {
+      return std::any_of(first.target.paths.begin(), first.target.paths.end(),
+                         [&](const auto& path) { return std::find(path.begin(), path.end(), w) != path.end(); });
+    };
+    // A target for v in a region other than its face's, neighbouring it or not.
+    auto target_elsewhere = [&](std::uint32_t v, bool neighbouring) {
+      const std::uint32_t face = first.source_param.point[v].face;
+      for (std::uint32_t w = 0; w < t.positions.size(); ++w) {
+        const double d = norm(t.positions[w] - s.positions[v]) / diag;
+        if (d < 0.02 || d > 0.06 || t.topology.is_boundary(Vertex(w)) || on_a_path(w)) continue;
+        const std::uint32_t g = region_of(w);
+        if (g != face && neighbours(face, g) == neighbouring) return w;
+      }
+      return std::uint32_t(t.positions.size());
+    };
+    for (const bool neighbouring : {true, false}) {
+      SCOPED_TRACE(neighbouring ? "in a neighbouring region" : "farther");
+      const std::uint32_t u = next_new(0, [&](std::uint32_t v) { return splits(v) && target_elsewhere(v, neighbouring) < t.positions.size(); });
+      ASSERT_LT(u, s.positions.size());
+      const FeaturePairs elsewhere = with_point(f, u, target_elsewhere(u, neighbouring));
+      const Correspondence c = correspond(s, t, elsewhere, {}, inc);
+      EXPECT_EQ(c.stats.resolve, neighbouring ? "local" : "full");
+      EXPECT_TRUE(c.stats.reused);
+      ASSERT_EQ(c.source_param.base.vertex.size(), first.source_param.base.vertex.size() + 1);
+      EXPECT_EQ(c.source_param.base_vertex_of[u], std::int32_t(first.source_param.base.vertex.size()));
+      expect_valid(s, t, c);
+      EXPECT_LT(norm(surface_position(t, c.map[u]) - t.positions[elsewhere.target.points[2]]) / diag, 1e-12);
+      expect_certified(s, t, c, elsewhere);
+    }
+  }
   // An editor pin, then removed: both local; released, the vertex is back at the same guess.
   std::uint32_t c = 0;
   while (first.source_param.base.vertex[c] == 700 || first.source_param.base.vertex[c] == 2500) ++c;

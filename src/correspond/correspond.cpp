@@ -64,6 +64,10 @@ bool maps_keeps(const Parameterization& param, const FeaturePairs& kept, const F
   return static_cast<std::size_t>(absent) <= missing;
 }
 
+// At most this many feature points added at once at vertices that are no base vertices are
+// inserted into a kept MAPS (the editor's re-solve); more make MAPS anew.
+constexpr std::size_t kMaxInserted = 4;
+
 using detail::RefinedMesh;
 constexpr std::uint32_t none = RefinedMesh::none;
 
@@ -262,6 +266,10 @@ class Builder {
 
   const detail::CorrespondState* reused_ = nullptr;  // the reused result's state, when it fits
   bool kept_maps_ = false;  // reusing a MAPS made for more feature points (incremental)
+  // Feature points added at vertices that are no base vertices, whose local re-solve failed: the
+  // full solve splits them into the kept MAPS (when the splits are valid) rather than making it anew.
+  std::vector<std::uint32_t> split_points_;
+  bool split_maps_ = false;  // the full solve runs on the kept MAPS with those splits
   std::shared_ptr<const detail::ClosestPoint> closest_;
   std::shared_ptr<const Parameterization> source_param_;     // a copy of out_.source_param that source_index_ refers to
   std::shared_ptr<const ParameterizationIndex> source_index_;
@@ -330,7 +338,7 @@ void Builder::align() {
   Similarity start;
   // (A reused result of other feature targets is aligned anew, the features take part — unless
   // incremental, the editor's re-solve, which keeps what it can: a dragged target moves it little.)
-  if (options_.reuse && ((options_.incremental && reused_) || same_feature_targets())) {
+  if (options_.reuse && ((options_.incremental && (reused_ || split_maps_)) || same_feature_targets())) {
     start = options_.reuse->alignment;
     out_.stats.alignment = options_.reuse->stats.alignment;
     out_.stats.icp_rms = options_.reuse->stats.icp_rms;
@@ -1526,11 +1534,12 @@ void Builder::run() {
   // MAPS still has every feature point as a base vertex, so the re-solve keeps it, local or full
   // (and the editor's pins, ids of its base vertices, stay meaningful).
   const bool kept_maps = !same_maps && same_meshes && options_.incremental && maps_keeps(reuse->source_param, reuse->state->features, features_);
-  // One feature point added at a vertex that is no base vertex: the local re-solve may insert it
-  // into the kept MAPS; a full solve makes MAPS anew.
-  const bool insert_one = !same_maps && !kept_maps && same_meshes && options_.incremental && pins_.empty() &&
-                          maps_keeps(reuse->source_param, reuse->state->features, features_, 1);
-  if (same_maps || kept_maps || insert_one) {
+  // Feature points added at vertices that are no base vertices (up to kMaxInserted): the local
+  // re-solve inserts them into the kept MAPS one by one; when it fails, the full solve splits them
+  // into the kept MAPS too, and makes MAPS anew only when a split is refused.
+  const bool insert_some = !same_maps && !kept_maps && same_meshes && options_.incremental && pins_.empty() &&
+                           maps_keeps(reuse->source_param, reuse->state->features, features_, kMaxInserted);
+  if (same_maps || kept_maps || insert_some) {
     reused_ = reuse->state.get();
     source_param_ = reused_->source_param;
     source_index_ = reused_->source_index;
@@ -1540,7 +1549,9 @@ void Builder::run() {
   }
   kept_maps_ = kept_maps;
   if (!(reused_ && options_.incremental && resolve_locally())) {
-    if (insert_one) {  // (the reused MAPS lacks the new point)
+    if (insert_some) {  // (the reused MAPS lacks the new points)
+      for (std::uint32_t v : features_.source.points)
+        if (reuse->source_param.base_vertex_of[v] < 0) split_points_.push_back(v);
       reused_ = nullptr;
       source_param_.reset();
       source_index_.reset();
@@ -1563,7 +1574,20 @@ void Builder::full_solve() {
   // (A reused result with a kept state says what it was solved for: other source features need
   // MAPS anew. Without a state the caller vouches for the same features.)
   const auto* kept_state = options_.reuse ? options_.reuse->state.get() : nullptr;
-  if (options_.reuse && (!kept_state || kept_maps_ || (same_side(kept_state->features.source, features_.source) && same_pinned_vertices(kept_state->features, features_)))) {
+  std::optional<Parameterization> split;
+  if (!split_points_.empty()) {
+    split = options_.reuse->source_param;
+    for (std::uint32_t v : split_points_)
+      if (!insert_base_vertex(s_, *split, v)) {
+        split.reset();
+        break;
+      }
+  }
+  if (split) {
+    out_.source_param = std::move(*split);
+    out_.stats.reused = true;
+    split_maps_ = true;
+  } else if (options_.reuse && (!kept_state || kept_maps_ || (same_side(kept_state->features.source, features_.source) && same_pinned_vertices(kept_state->features, features_)))) {
     out_.source_param = options_.reuse->source_param;
     out_.stats.reused = true;
   } else {
@@ -1659,7 +1683,7 @@ bool Builder::resolve_locally() {
   std::vector<std::uint32_t> added, released;  // base vertices: feature points added, removed
   std::vector<std::array<std::uint32_t, 2>> inserted;  // feature points at new base vertices
   if (!feature_changes(moved_features, added, released, inserted)) return false;
-  if (inserted.size() > 1 || (!inserted.empty() && !pins_.empty())) return false;
+  if (inserted.size() > kMaxInserted || (!inserted.empty() && !pins_.empty())) return false;
   if (!moved_features.empty() || !released.empty() || !inserted.empty()) {  // as a full solve checks them
     validate_features(s_, features_.source);
     validate_features(t_, features_.target);
@@ -1890,8 +1914,15 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
     const std::uint32_t e = path_through(w, {g_.edge(c[0], c[1]), g_.edge(c[1], c[2]), g_.edge(c[2], c[0])});
     if (e == none) return false;
     reroute = g_.edges[e];
-  } else if (region_[locate(tp)] != face) {
-    return false;
+  } else if (const std::uint32_t g = region_[locate(tp)]; g != face) {
+    // In the region of a neighbouring base face: the path of the edge they share is traced again,
+    // last, around the new image (the two regions are solved again).
+    const auto& c = out_.source_param.base.faces[face];
+    const auto& d = out_.source_param.base.faces[g];
+    auto corner_of_g = [&](std::uint32_t x) { return d[0] == x || d[1] == x || d[2] == x; };
+    for (int k = 0; k < 3 && reroute[0] == none; ++k)
+      if (corner_of_g(c[k]) && corner_of_g(c[(k + 1) % 3])) reroute = {c[k], c[(k + 1) % 3]};
+    if (reroute[0] == none) return false;
   }
   Parameterization param = out_.source_param;
   if (!insert_base_vertex(s_, param, v)) return false;
@@ -2097,7 +2128,7 @@ bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features
 }
 
 bool may_resolve_locally(const Correspondence& reuse, const FeaturePairs& features) {
-  return keeps_base_domain(reuse, features) || (reuse.state && maps_keeps(reuse.source_param, reuse.state->features, features, 1));
+  return keeps_base_domain(reuse, features) || (reuse.state && maps_keeps(reuse.source_param, reuse.state->features, features, kMaxInserted));
 }
 
 Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,

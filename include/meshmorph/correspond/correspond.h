@@ -72,8 +72,12 @@ struct CorrespondOptions {
   /// earlier map. So are feature points whose target moved, feature points removed and pins
   /// removed (the vertex goes back to the closest-point guess; not in sphere mode), and feature
   /// points added at a base vertex: the reused MAPS is kept whenever it has every feature point
-  /// as a base vertex (keeps_base_domain). A pin moved out of its star, or a local trace that
-  /// fails: M0 is recomputed as without `incremental`. CorrespondStats::resolve says which.
+  /// as a base vertex (keeps_base_domain). Up to four feature points added at vertices that are
+  /// no base vertices are inserted into the reused MAPS (insert_base_vertex), each traced inside
+  /// the region of the base face it splits, or of that face and the neighbour whose region holds
+  /// its target. A pin moved out of its star, or a local trace that fails: M0 is recomputed as
+  /// without `incremental` (on the reused MAPS with the insertions, when they are valid, and with
+  /// the reused alignment). CorrespondStats::resolve says which.
   bool incremental = false;
 };
 
@@ -133,8 +137,8 @@ Correspondence correspond(const Mesh& source, const Mesh& target, const FeatureP
 /// features-file pins the same).
 bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features);
 /// Whether an incremental re-solve from `reuse` with `features` and no pins may still be local:
-/// keeps_base_domain, or exactly one feature point added at a vertex that is no base vertex
-/// (inserted into reuse's base domain, which gains that vertex: the other ids stay).
+/// keeps_base_domain, or up to four feature points added at vertices that are no base vertices
+/// (inserted into reuse's base domain one by one, which gains those vertices: the other ids stay).
 bool may_resolve_locally(const Correspondence& reuse, const FeaturePairs& features);
 
 /// The position of a target surface point.
