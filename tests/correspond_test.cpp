@@ -18,6 +18,7 @@
 #include "meshmorph/geometry/predicates.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/maps/feature_file.h"
+#include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh.h"
 #include "remeshed.h"
@@ -354,6 +355,75 @@ TEST(Correspond, MovedCowWithSixLandmarksMeetsTheAccuracyTargets) {
   const Accuracy a = accuracy(s, t, m, motion, norm(bb.max - bb.min));
   EXPECT_LE(a.mean, 0.005);  // measured 0.44 %
   EXPECT_LE(a.p95, 0.015);   // measured 1.44 %
+}
+
+// The path along mesh edges from a to b (Dijkstra by edge length).
+std::vector<std::uint32_t> edge_path(const Mesh& m, std::uint32_t a, std::uint32_t b) {
+  const EdgePaths p = edge_paths(m, {a}, HUGE_VAL, b);
+  std::vector<std::uint32_t> out{b};
+  while (out.back() != a) out.push_back(p.previous[out.back()]);
+  std::reverse(out.begin(), out.end());
+  return out;
+}
+
+// Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired
+// with the path of remesh edges through the remesh vertices nearest to its vertices. Every source vertex of a line
+// maps onto its target polyline, in order along it, the ends exactly; the map is valid, close to
+// the truth, and the metamesh is certified.
+TEST(Correspond, FeatureLinesMapOntoTheirTargetLines) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  const double diag = t.bounding_box().diagonal();
+  FeaturePairs f;
+  for (const auto& [a, b] : {std::pair<std::uint32_t, std::uint32_t>{700, 1300}, {2500, 2900}}) {
+    f.source.lines.push_back({edge_path(s, a, b), "line " + std::to_string(a)});
+    // The target line follows the source line's own curve: through the remesh vertices nearest
+    // to its vertices, joined by edge paths.
+    std::vector<std::uint32_t> target{nearest_vertex(t, s.positions[a])};
+    for (std::uint32_t v : f.source.lines.back().vertices) {
+      const std::uint32_t w = nearest_vertex(t, s.positions[v]);
+      if (w == target.back() || std::find(target.begin(), target.end(), w) != target.end()) continue;
+      const auto step = edge_path(t, target.back(), w);
+      target.insert(target.end(), step.begin() + 1, step.end());
+    }
+    ASSERT_EQ(std::set<std::uint32_t>(target.begin(), target.end()).size(), target.size()) << "the target line is not simple";
+    f.target.lines.push_back({target, "line " + std::to_string(a)});
+    ASSERT_GE(f.source.lines.back().vertices.size(), 6u);
+  }
+  const Correspondence c = correspond(s, t, f);
+  expect_valid(s, t, c);
+  EXPECT_GT(c.stats.forced_paths, 0u);
+  for (std::size_t l = 0; l < f.source.lines.size(); ++l) {
+    SCOPED_TRACE(f.source.lines[l].name);
+    std::vector<Vec3> line;
+    for (std::uint32_t w : f.target.lines[l].vertices) line.push_back(t.positions[w]);
+    double last = -1;
+    for (std::uint32_t v : f.source.lines[l].vertices) {
+      const Vec3 x = surface_position(t, c.map[v]);
+      double best = 1e300, at = 0;
+      for (std::size_t k = 0; k + 1 < line.size(); ++k) {
+        const Vec3 d = line[k + 1] - line[k];
+        const double u = std::clamp(dot(x - line[k], d) / dot(d, d), 0.0, 1.0);
+        if (const double e = norm(line[k] + u * d - x); e < best) best = e, at = double(k) + u;
+      }
+      EXPECT_LT(best / diag, 1e-9) << "vertex " << v << " is off its target line";
+      EXPECT_GE(at, last) << "vertex " << v << " is out of order along its target line";
+      last = at;
+    }
+    EXPECT_LT(norm(surface_position(t, c.map[f.source.lines[l].vertices.front()]) - line.front()) / diag, 1e-12);
+    EXPECT_LT(norm(surface_position(t, c.map[f.source.lines[l].vertices.back()]) - line.back()) / diag, 1e-12);
+  }
+  // Close to the truth: the line vertices near their own places (the target line is a zigzag of
+  // remesh edges along the same curve), the whole map about as close as without lines
+  // (0.65 % mean, 1.9 % p95 on this pair, docs/correspond.md).
+  double worst_on_lines = 0;
+  for (const auto& line : f.source.lines)
+    for (std::uint32_t v : line.vertices) worst_on_lines = std::max(worst_on_lines, norm(surface_position(t, c.map[v]) - s.positions[v]) / diag);
+  std::printf("  line vertices: at most %.3f%% of the diagonal off their truth\n", 100 * worst_on_lines);
+  EXPECT_LT(worst_on_lines, 0.02);  // measured 1.26 %: arc length along two zigzags (an edge is 1.7 %)
+  const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
+  EXPECT_LE(a.mean, 0.0075);
+  EXPECT_LE(a.p95, 0.025);
+  expect_certified(s, t, c, f);
 }
 
 // Pins from the features file: the source vertex becomes a base vertex and lands exactly on its
