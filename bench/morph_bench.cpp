@@ -15,6 +15,7 @@
 
 #include "bench_meshes.h"
 #include "meshmorph/correspond/correspond.h"
+#include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh.h"
 #include "meshmorph/morph/morph.h"
@@ -222,10 +223,48 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
   time_resolves(state, s, t, first, more, {});
 }
 
+// The path along mesh edges from a to b.
+std::vector<std::uint32_t> edge_path(const Mesh& m, std::uint32_t a, std::uint32_t b) {
+  const EdgePaths p = edge_paths(m, {a}, HUGE_VAL, b);
+  std::vector<std::uint32_t> out{b};
+  while (out.back() != a) out.push_back(p.previous[out.back()]);
+  std::reverse(out.begin(), out.end());
+  return out;
+}
+
+// The editor's re-solve after a feature line's target side changed (issue 4 point 5): one line
+// along source edges (from a vertex a third of the way through the file, about 20 edges), paired
+// with the target's edge path between the vertices nearest its ends; then the target side ends
+// one vertex earlier. The source features are the same, so MAPS is reused; M0 is solved in full
+// (with the kept alignment under incremental, Arg 1; aligned anew with Arg 0).
+void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
+  const auto a = static_cast<std::uint32_t>(s.positions.size() / 3);
+  const EdgePaths from_a = edge_paths(s, {a});
+  double edge = 0;  // the mean edge length at a
+  std::size_t valence = 0;
+  s.topology.for_each_outgoing(Vertex(a), [&](Halfedge h) { edge += norm(s.positions[s.topology.to_vertex(h).idx] - s.positions[a]), ++valence; });
+  edge /= double(valence);
+  std::uint32_t b = a;
+  for (std::uint32_t v = 0; v < s.positions.size(); ++v)  // the vertex about 20 edges away
+    if (std::abs(from_a.distance[v] - 20 * edge) < std::abs(from_a.distance[b] - 20 * edge)) b = v;
+  FeaturePairs f;
+  f.source.lines.push_back({edge_path(s, a, b), "line"});
+  f.target.lines.push_back({edge_path(t, nearest_vertex(t, s.positions[a]), nearest_vertex(t, s.positions[b])), "line"});
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  FeaturePairs changed = f;
+  changed.target.lines[0].vertices.pop_back();
+  state.counters["line_edges"] = double(f.source.lines[0].vertices.size() - 1);
+  time_resolves(state, s, t, first, changed, {});
+}
+
 // Arg 1: incremental (the editor's default), 0: M0 from the start with MAPS, alignment and trees reused.
 BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(40);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureRemoval, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000, 1, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, two_bunny_21k_21k, "bunny00.off", 21000, 22000, 2, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, far_bunny_21k_21k, "bunny00.off", 21000, 22000, 1, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
