@@ -366,6 +366,32 @@ std::vector<std::uint32_t> edge_path(const Mesh& m, std::uint32_t a, std::uint32
   return out;
 }
 
+// Every source vertex of each feature line maps onto its target polyline, in order along it, the
+// ends exactly.
+void expect_on_target_lines(const Mesh& t, const Correspondence& c, const FeaturePairs& f) {
+  const double diag = t.bounding_box().diagonal();
+  for (std::size_t l = 0; l < f.source.lines.size(); ++l) {
+    SCOPED_TRACE(f.source.lines[l].name);
+    std::vector<Vec3> line;
+    for (std::uint32_t w : f.target.lines[l].vertices) line.push_back(t.positions[w]);
+    double last = -1;
+    for (std::uint32_t v : f.source.lines[l].vertices) {
+      const Vec3 x = surface_position(t, c.map[v]);
+      double best = 1e300, at = 0;
+      for (std::size_t k = 0; k + 1 < line.size(); ++k) {
+        const Vec3 d = line[k + 1] - line[k];
+        const double u = std::clamp(dot(x - line[k], d) / dot(d, d), 0.0, 1.0);
+        if (const double e = norm(line[k] + u * d - x); e < best) best = e, at = double(k) + u;
+      }
+      EXPECT_LT(best / diag, 1e-9) << "vertex " << v << " is off its target line";
+      EXPECT_GE(at, last) << "vertex " << v << " is out of order along its target line";
+      last = at;
+    }
+    EXPECT_LT(norm(surface_position(t, c.map[f.source.lines[l].vertices.front()]) - line.front()) / diag, 1e-12);
+    EXPECT_LT(norm(surface_position(t, c.map[f.source.lines[l].vertices.back()]) - line.back()) / diag, 1e-12);
+  }
+}
+
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired
 // with the path of remesh edges through the remesh vertices nearest to its vertices. Every source vertex of a line
 // maps onto its target polyline, in order along it, the ends exactly; the map is valid, close to
@@ -392,26 +418,7 @@ TEST(Correspond, FeatureLinesMapOntoTheirTargetLines) {
   const Correspondence c = correspond(s, t, f);
   expect_valid(s, t, c);
   EXPECT_GT(c.stats.forced_paths, 0u);
-  for (std::size_t l = 0; l < f.source.lines.size(); ++l) {
-    SCOPED_TRACE(f.source.lines[l].name);
-    std::vector<Vec3> line;
-    for (std::uint32_t w : f.target.lines[l].vertices) line.push_back(t.positions[w]);
-    double last = -1;
-    for (std::uint32_t v : f.source.lines[l].vertices) {
-      const Vec3 x = surface_position(t, c.map[v]);
-      double best = 1e300, at = 0;
-      for (std::size_t k = 0; k + 1 < line.size(); ++k) {
-        const Vec3 d = line[k + 1] - line[k];
-        const double u = std::clamp(dot(x - line[k], d) / dot(d, d), 0.0, 1.0);
-        if (const double e = norm(line[k] + u * d - x); e < best) best = e, at = double(k) + u;
-      }
-      EXPECT_LT(best / diag, 1e-9) << "vertex " << v << " is off its target line";
-      EXPECT_GE(at, last) << "vertex " << v << " is out of order along its target line";
-      last = at;
-    }
-    EXPECT_LT(norm(surface_position(t, c.map[f.source.lines[l].vertices.front()]) - line.front()) / diag, 1e-12);
-    EXPECT_LT(norm(surface_position(t, c.map[f.source.lines[l].vertices.back()]) - line.back()) / diag, 1e-12);
-  }
+  expect_on_target_lines(t, c, f);
   // Close to the truth: the line vertices near their own places (the target line is a zigzag of
   // remesh edges along the same curve), the whole map about as close as without lines
   // (0.65 % mean, 1.9 % p95 on this pair, docs/correspond.md).
@@ -999,6 +1006,106 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   expect_valid(s, t, onto_map);
   EXPECT_LT(norm(surface_position(t, onto_map.map[117]) - t.positions[on_path]) / diag, 1e-12);
   expect_certified(s, t, onto_map, onto);
+}
+
+// The editor redrawing a feature line's target side (cow against its remesh, one line): the
+// source features are the same, so MAPS stays, and the stars of the chain's base vertices are
+// solved again: the chain placed on the new target polyline, the other paths from it traced again
+// inside those stars. Local, valid, the line on its new target, the map outside the stars kept,
+// certified: the line's end moved one vertex back along it, then back again, and the line redrawn
+// with a detour round one vertex. A target line elsewhere (out of the stars' reach): solved in
+// full.
+TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  FeaturePairs f;
+  f.source.lines.push_back({edge_path(s, 700, 1300), "back"});
+  std::vector<std::uint32_t> target{nearest_vertex(t, s.positions[700])};
+  for (std::uint32_t v : f.source.lines[0].vertices) {
+    const std::uint32_t w = nearest_vertex(t, s.positions[v]);
+    if (std::find(target.begin(), target.end(), w) != target.end()) continue;
+    const auto step = edge_path(t, target.back(), w);
+    target.insert(target.end(), step.begin() + 1, step.end());
+  }
+  f.target.lines.push_back({target, "back"});
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  expect_on_target_lines(t, first, f);
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  std::vector<char> stars(first.source_param.base.faces.size(), 0);
+  for (std::uint32_t v : f.source.lines[0].vertices)
+    if (const std::int32_t b = first.source_param.base_vertex_of[v]; b >= 0) {
+      const auto star = star_of(first, static_cast<std::uint32_t>(b));
+      for (std::size_t g = 0; g < stars.size(); ++g) stars[g] |= star[g];
+    }
+  auto expect_local = [&](const Correspondence& from, const FeaturePairs& changed) {
+    inc.reuse = &from;
+    const Correspondence c = correspond(s, t, changed, {}, inc);
+    EXPECT_EQ(c.stats.resolve, "local");
+    EXPECT_EQ(c.stats.seconds_maps, 0.0);
+    EXPECT_EQ(c.source_param.base.faces, first.source_param.base.faces);
+    expect_valid(s, t, c);
+    expect_on_target_lines(t, c, changed);
+    const Kept kept = kept_outside(from, c, stars);
+    EXPECT_GE(kept.kept, kept.outside * 9 / 10);
+    expect_certified(s, t, c, changed);
+    return c;
+  };
+  // Its end one vertex back along it.
+  FeaturePairs shorter = f;
+  shorter.target.lines[0].vertices.pop_back();
+  const Correspondence one = [&] {
+    SCOPED_TRACE("shortened");
+    return expect_local(first, shorter);
+  }();
+  // From there, back to the first line; then redrawn with a detour: one vertex in the middle of the
+  // line replaced by another neighbour of the vertices before and after it.
+  {
+    SCOPED_TRACE("back");
+    expect_local(one, f);
+  }
+  FeaturePairs redrawn = f;
+  {
+    auto neighbours = [&](std::uint32_t v) {
+      std::vector<std::uint32_t> n;
+      t.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) { n.push_back(t.topology.to_vertex(h).idx); });
+      return n;
+    };
+    auto& line = redrawn.target.lines[0].vertices;
+    bool done = false;
+    for (std::size_t m = line.size() / 2; m + 1 < line.size() && !done; ++m)
+      for (std::uint32_t q : neighbours(line[m - 1])) {
+        const auto after = neighbours(line[m + 1]);
+        if (q == line[m] || std::find(line.begin(), line.end(), q) != line.end() || std::find(after.begin(), after.end(), q) == after.end()) continue;
+        line[m] = q;
+        done = true;
+        break;
+      }
+    ASSERT_TRUE(done);
+  }
+  {
+    SCOPED_TRACE("redrawn");
+    expect_local(first, redrawn);
+  }
+  // Elsewhere: the line's target side on the other side of the cow (its mirror in z).
+  FeaturePairs far = f;
+  {
+    auto mirror = [](Vec3 x) { return Vec3{x.x, x.y, -x.z}; };
+    std::vector<std::uint32_t> mirrored{nearest_vertex(t, mirror(s.positions[700]))};
+    for (std::uint32_t v : f.source.lines[0].vertices) {
+      const std::uint32_t w = nearest_vertex(t, mirror(s.positions[v]));
+      if (std::find(mirrored.begin(), mirrored.end(), w) != mirrored.end()) continue;
+      const auto step = edge_path(t, mirrored.back(), w);
+      mirrored.insert(mirrored.end(), step.begin() + 1, step.end());
+    }
+    far.target.lines[0].vertices = mirrored;
+  }
+  inc.reuse = &first;
+  const Correspondence full = correspond(s, t, far, {}, inc);
+  EXPECT_EQ(full.stats.resolve, "full");
+  expect_valid(s, t, full);
+  expect_on_target_lines(t, full, far);
 }
 
 TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {

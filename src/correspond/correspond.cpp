@@ -219,7 +219,10 @@ class Builder {
   void full_solve();
   bool resolve_locally();
   bool feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
-                       std::vector<std::array<std::uint32_t, 2>>& inserted) const;
+                       std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines) const;
+  Chain line_chain(std::size_t i) const;
+  bool move_chain(std::size_t line, std::vector<char>& dirty);
+  std::vector<std::pair<double, std::uint32_t>> refined_on_edge(std::uint32_t a, std::uint32_t b) const;
   bool insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty);
   void clear_path(std::uint32_t e, std::vector<char>& dirty);
   bool trace_spokes(std::uint32_t b, std::uint32_t rerouted);
@@ -382,18 +385,21 @@ void Builder::align() {
   out_.stats.seconds_align = seconds_since(t0);
 }
 
+// Feature line i's chain: its source and target polylines, anchored at their ends.
+Chain Builder::line_chain(std::size_t i) const {
+  Chain c;
+  c.source = features_.source.lines[i].vertices;
+  c.target = features_.target.lines[i].vertices;
+  c.name = features_.source.lines[i].name;
+  const auto as = arc_lengths(s_, c.source, false), at = arc_lengths(t_, c.target, false);
+  c.anchors = {{0.0, 0.0}, {as.back(), at.back()}};
+  return c;
+}
+
 void Builder::build_chains() {
   const auto& fs = features_.source;
   const auto& ft = features_.target;
-  for (std::size_t i = 0; i < fs.lines.size(); ++i) {
-    Chain c;
-    c.source = fs.lines[i].vertices;
-    c.target = ft.lines[i].vertices;
-    c.name = fs.lines[i].name;
-    const auto as = arc_lengths(s_, c.source, false), at = arc_lengths(t_, c.target, false);
-    c.anchors = {{0.0, 0.0}, {as.back(), at.back()}};
-    chains_.push_back(std::move(c));
-  }
+  for (std::size_t i = 0; i < fs.lines.size(); ++i) chains_.push_back(line_chain(i));
   auto ls = boundary_loops(s_), lt = boundary_loops(t_);
   if (out_.stats.target_reversed)
     for (auto& l : lt) std::reverse(l.begin(), l.end());
@@ -454,6 +460,9 @@ void Builder::place_chain(const Chain& c) {
   const std::size_t nseg = c.target.size() - (c.closed ? 0 : 1);
   // Inserted refined vertices per target segment, by segment parameter.
   std::vector<std::vector<std::pair<double, std::uint32_t>>> on(nseg);
+  // (On a refined mesh that was cut before, a local re-solve's, the segments' refined vertices.)
+  for (std::size_t k = 0; k < nseg; ++k) on[k] = refined_on_edge(c.target[k], c.target[(k + 1) % c.target.size()]);
+  const auto existing = on;
   std::vector<std::pair<std::uint32_t, std::pair<std::size_t, double>>> placed;  // base vertex, (segment, u)
   std::vector<std::size_t> placed_source;  // its index in c.source
   for (std::size_t i = 0; i < c.source.size(); ++i) {
@@ -476,6 +485,14 @@ void Builder::place_chain(const Chain& c) {
     const std::uint32_t a0 = c.target[k], a1 = c.target[(k + 1) % c.target.size()];
     if (u < 0.05 && (!blocked_[a0] || image_[b] == a0)) v = a0, u = 0;
     else if (u > 0.95 && (!blocked_[a1] || image_[b] == a1)) v = a1, u = 1;
+    // Or to the nearest free refined vertex the segment had, within 5% of it (a re-solve's: a
+    // vertex split next to one would make slivers).
+    if (v == none) {
+      double nearest = 0.05, at = u;
+      for (const auto& [uu, vv] : existing[k])
+        if (!blocked_[vv] && std::abs(uu - u) < nearest) nearest = std::abs(uu - u), v = vv, at = uu;
+      u = at;
+    }
     if (v == none) {
       auto& list = on[k];
       double ulo = 0, uhi = 1;
@@ -1682,9 +1699,11 @@ bool Builder::resolve_locally() {
   std::vector<Pin> moved_features;
   std::vector<std::uint32_t> added, released;  // base vertices: feature points added, removed
   std::vector<std::array<std::uint32_t, 2>> inserted;  // feature points at new base vertices
-  if (!feature_changes(moved_features, added, released, inserted)) return false;
+  std::vector<std::size_t> moved_lines;                 // feature lines whose target side changed
+  if (!feature_changes(moved_features, added, released, inserted, moved_lines)) return false;
   if (inserted.size() > kMaxInserted || (!inserted.empty() && !pins_.empty())) return false;
-  if (!moved_features.empty() || !released.empty() || !inserted.empty()) {  // as a full solve checks them
+  if (!moved_lines.empty() && (!inserted.empty() || reused_->sphere)) return false;
+  if (!moved_features.empty() || !released.empty() || !inserted.empty() || !moved_lines.empty()) {  // as a full solve checks them
     validate_features(s_, features_.source);
     validate_features(t_, features_.target);
   }
@@ -1721,7 +1740,7 @@ bool Builder::resolve_locally() {
     moved.push_back({b, closest_->closest_facing(detail::apply(old.alignment, s_.positions[v]), old.stats.target_reversed ? -1.0 * n : n, &x)});
   }
   const auto t0 = std::chrono::steady_clock::now();
-  if (moved.empty() && inserted.empty()) {
+  if (moved.empty() && inserted.empty() && moved_lines.empty()) {
     out_ = old;
   } else {  // (what the re-solve makes anew is not copied)
     out_.source_param = old.source_param;
@@ -1737,7 +1756,7 @@ bool Builder::resolve_locally() {
   st.seconds_maps = st.seconds_align = st.seconds_trace = st.seconds_embed = st.seconds_dense = 0;
   st.icp_iterations = 0;
   st.resolved_regions = 0;
-  if (moved.empty() && inserted.empty()) {
+  if (moved.empty() && inserted.empty() && moved_lines.empty()) {
     st.resolve = "unchanged";
     return true;
   }
@@ -1766,6 +1785,10 @@ bool Builder::resolve_locally() {
   try {
     for (const auto& [v, w] : inserted)
       if (!insert_vertex(v, w, dirty)) return false;
+    for (std::size_t i : moved_lines) {
+      if (!move_chain(i, dirty)) return false;
+      region_ = assign_regions();
+    }
     for (const Pin& p : moved) {
       if (!move_image(p, dirty)) return false;
       region_ = assign_regions();
@@ -1809,7 +1832,9 @@ bool Builder::same_feature_targets() const {
   std::vector<Pin> moved;
   std::vector<std::uint32_t> added, removed;
   std::vector<std::array<std::uint32_t, 2>> inserted;
-  return feature_changes(moved, added, removed, inserted) && moved.empty() && removed.empty() && inserted.empty();
+  std::vector<std::size_t> moved_lines;
+  return feature_changes(moved, added, removed, inserted, moved_lines) && moved.empty() && removed.empty() && inserted.empty() &&
+         moved_lines.empty();
 }
 
 // The feature points changed since the reused solve: those whose target moved or that were added
@@ -1819,13 +1844,23 @@ bool Builder::same_feature_targets() const {
 // point is not a lone one (a line's end, on a boundary: its chain moves with it), which a local
 // re-solve cannot follow.
 bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
-                              std::vector<std::array<std::uint32_t, 2>>& inserted) const {
+                              std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines) const {
   const FeaturePairs& a = options_.reuse->state->features;
   const FeaturePairs& f = features_;
   const Parameterization& param = options_.reuse->source_param;
   if (a.source.lines.size() != f.source.lines.size() || a.target.lines.size() != f.target.lines.size()) return false;
-  for (std::size_t i = 0; i < f.source.lines.size(); ++i)
-    if (a.source.lines[i].vertices != f.source.lines[i].vertices || a.target.lines[i].vertices != f.target.lines[i].vertices) return false;
+  moved_lines.clear();
+  for (std::size_t i = 0; i < f.source.lines.size(); ++i) {
+    if (a.source.lines[i].vertices != f.source.lines[i].vertices) return false;
+    if (a.target.lines[i].vertices != f.target.lines[i].vertices) moved_lines.push_back(i);  // its target side only
+  }
+  // A point at an end of a moved line moves with its chain (validate_features checks that it
+  // still pairs the two ends).
+  auto on_moved_line = [&](std::uint32_t v) {
+    for (std::size_t i : moved_lines)
+      if (f.source.lines[i].vertices.front() == v || f.source.lines[i].vertices.back() == v) return true;
+    return false;
+  };
   if (a.pins.size() != f.pins.size()) return false;
   for (std::size_t i = 0; i < f.pins.size(); ++i)
     if (a.pins[i].source_vertex != f.pins[i].source_vertex || a.pins[i].target_vertex != f.pins[i].target_vertex ||
@@ -1849,6 +1884,7 @@ bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t
     const auto j = std::find(a.source.points.begin(), a.source.points.end(), v);
     const bool kept = j != a.source.points.end();
     if (kept && a.target.points[static_cast<std::size_t>(j - a.source.points.begin())] == w) continue;
+    if (kept && on_moved_line(v)) continue;
     if (!kept && lone(v) && param.base_vertex_of[v] < 0 && !t_.topology.is_boundary(Vertex(w))) {
       inserted.push_back({v, w});  // a new base vertex
       continue;
@@ -1896,6 +1932,149 @@ void Builder::clear_path(std::uint32_t e, std::vector<char>& dirty) {
     auto has = [&](std::uint32_t x) { return faces[g][0] == x || faces[g][1] == x || faces[g][2] == x; };
     if (has(a) && has(b)) dirty[g] = 1;
   }
+}
+
+// The refined vertices strictly inside target edge a-b, in order from a, with their parameters
+// along it (none on a refined mesh that did not cut it).
+std::vector<std::pair<double, std::uint32_t>> Builder::refined_on_edge(std::uint32_t a, std::uint32_t b) const {
+  std::vector<std::pair<double, std::uint32_t>> out;
+  if (r_->find_halfedge(a, b) != none || r_->find_halfedge(b, a) != none) return out;
+  const Vec3 pa = r_->position(a), d = r_->position(b) - pa;
+  const double l2 = dot(d, d);
+  if (!(l2 > 0)) return out;
+  std::vector<std::uint32_t> ring;
+  std::uint32_t x = a;
+  double at = 0;
+  for (std::size_t guard = 0; guard < r_->n_vertices(); ++guard) {
+    r_->ring(x, ring);
+    if (std::find(ring.begin(), ring.end(), b) != ring.end()) return out;
+    // The next one along the edge: ahead of x, on the segment (to rounding).
+    std::uint32_t next = none;
+    double best = 1e-9 * std::sqrt(l2), next_at = 0;
+    for (std::uint32_t y : ring) {
+      const Vec3 q = r_->position(y) - pa;
+      const double u = dot(q, d) / l2;
+      if (!(u > at && u < 1)) continue;
+      const double off = norm(q - u * d);
+      if (off <= best) best = off, next = y, next_at = u;
+    }
+    if (next == none) break;
+    out.push_back({next_at, next});
+    x = next, at = next_at;
+  }
+  throw InvariantError("correspondence: a target edge's refined vertices do not lead along it");
+}
+
+// Feature line i whose target side changed (the same source path; the editor redrawing it): its
+// chain's base vertices are placed anew on the new target polyline, when every vertex of that
+// polyline lies in the regions around them (the stars of the chain's base vertices, enclosed by
+// the paths of their links) and off the paths that stay: the paths from those base vertices are
+// removed, the chain placed and its forced paths recorded as a full solve does, and the other
+// paths from them traced again inside those regions. Marks the stars' base faces dirty.
+bool Builder::move_chain(std::size_t line, std::vector<char>& dirty) {
+  const Chain c = line_chain(line);
+  const auto& base = out_.source_param.base;
+  const auto& base_of = out_.source_param.base_vertex_of;
+  std::vector<char> in_chain(base.vertex.size(), 0);
+  std::vector<std::uint32_t> chain;
+  for (std::uint32_t v : c.source)
+    if (base_of[v] >= 0) in_chain[base_of[v]] = 1, chain.push_back(static_cast<std::uint32_t>(base_of[v]));
+  // Alone: no other line or boundary holds a vertex of it, on either side.
+  for (std::size_t j = 0; j < features_.source.lines.size(); ++j) {
+    if (j == line) continue;
+    for (std::uint32_t v : features_.source.lines[j].vertices)
+      if (std::find(c.source.begin(), c.source.end(), v) != c.source.end()) return false;
+    for (std::uint32_t w : features_.target.lines[j].vertices)
+      if (std::find(c.target.begin(), c.target.end(), w) != c.target.end()) return false;
+  }
+  for (std::uint32_t v : c.source)
+    if (s_.topology.is_boundary(Vertex(v))) return false;
+  for (std::uint32_t w : c.target)
+    if (t_.topology.is_boundary(Vertex(w))) return false;
+  std::vector<char> star(base.faces.size(), 0);
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
+    star[f] = in_chain[base.faces[f][0]] || in_chain[base.faces[f][1]] || in_chain[base.faces[f][2]];
+  std::vector<std::uint32_t> own;  // the paths from the chain's base vertices, cleared below
+  for (std::uint32_t b : chain)
+    for (std::uint32_t n : g_.rotation[b]) {
+      const std::uint32_t e = g_.edge(b, n);
+      if (std::find(own.begin(), own.end(), e) == own.end()) own.push_back(e);
+    }
+  // Every refined vertex of the new polyline: an image of the chain, on one of its paths, or free
+  // inside the star.
+  std::vector<std::uint32_t> ring;
+  auto reachable = [&](std::uint32_t x) {
+    if (x < blocked_.size() && blocked_[x] == 1) return std::any_of(chain.begin(), chain.end(), [&](std::uint32_t b) { return image_[b] == x; });
+    if (x < blocked_.size() && blocked_[x] == 2) return path_through(x, own) != none;
+    r_->ring(x, ring);
+    const std::uint32_t h = r_->find_halfedge(x, ring.front());
+    return h != none && star[region_[h / 3]];
+  };
+  for (std::size_t k = 0; k < c.target.size(); ++k) {
+    if (!reachable(c.target[k])) return false;
+    if (k + 1 < c.target.size())
+      for (const auto& [u, x] : refined_on_edge(c.target[k], c.target[k + 1]))
+        if (!reachable(x)) return false;
+  }
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) dirty[f] |= star[f];
+  std::size_t forced = 0;
+  for (std::uint32_t e : own) {
+    forced += e < forced_t_.size() && !forced_t_[e].empty();
+    auto& path = paths_[e];
+    for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 0;
+    for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.erase(edge_key(path[i], path[i + 1]));
+    for (std::uint32_t end : g_.edges[e]) {
+      auto& steps = first_steps_[end];
+      const std::uint32_t other = end == g_.edges[e][0] ? g_.edges[e][1] : g_.edges[e][0];
+      steps.erase(std::remove_if(steps.begin(), steps.end(), [&](const auto& st) { return st.second == other; }), steps.end());
+    }
+    path.clear();
+    traced_[e] = 0;
+  }
+  forced_t_.resize(g_.edges.size());
+  for (std::uint32_t e : own) forced_t_[e].clear();
+  for (std::uint32_t b : chain) {
+    blocked_[image_[b]] = 0;
+    image_[b] = none;
+  }
+  // Next-to-a-path marks inside the star: from the paths that bound it only.
+  for (std::uint32_t g = 0; g < region_.size(); ++g)
+    if (star[region_[g]])
+      for (std::uint32_t v : r_->face(g)) near_[v] = 0;
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
+    if (!star[f]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t x = base.faces[f][k], y = base.faces[f][(k + 1) % 3];
+      if (in_chain[x] || in_chain[y]) continue;
+      for (std::uint32_t p : paths_[g_.edge(x, y)]) {
+        r_->ring(p, ring);
+        for (std::uint32_t w : ring) near_[w] = 1;
+      }
+    }
+  }
+  out_.stats.forced_paths -= forced;
+  try {
+    place_chain(c);
+  } catch (const InputError&) {
+    return false;
+  }
+  blocked_.resize(r_->n_vertices(), 0);
+  std::vector<std::uint32_t> on_chain;
+  for (std::uint32_t e : own)
+    if (traced_[e]) on_chain.insert(on_chain.end(), paths_[e].begin(), paths_[e].end());
+  for (std::uint32_t b : chain) ensure_room(b);
+  split_chords(on_chain);
+  near_.resize(r_->n_vertices(), 0);
+  // The other paths from the chain, shortest first.
+  std::vector<std::pair<double, std::uint32_t>> todo;
+  for (std::uint32_t e : own)
+    if (!traced_[e]) todo.push_back({norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])), e});
+  std::sort(todo.begin(), todo.end());
+  for (const auto& [l, e] : todo) build_guide(e);
+  for (const auto& [l, e] : todo)
+    if (!trace_or_refine(e)) return false;
+  for (std::uint32_t e : own) edge_t_[e] = edge_parameter(e);
+  return true;
 }
 
 // A feature point added at a source vertex v that is no base vertex (the editor's new feature,
