@@ -240,12 +240,9 @@ TEST(Correspond, PollStopsTheSolveWithinTheTraceAndTheEmbedding) {
   }
 }
 
-TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {
-  const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
-  const Correspondence c = correspond(s, t);
-  expect_valid(s, t, c);
-  EXPECT_GT(c.stats.forced_paths, 0u);
-  // Every source boundary vertex lands on a target boundary edge: a zero weight opposite it.
+// How many source boundary vertices do not land on a target boundary edge (a zero weight opposite
+// it) or vertex.
+std::size_t off_the_boundary(const Mesh& s, const Mesh& t, const Correspondence& c) {
   std::size_t off = 0, total = 0;
   for (Vertex v : s.topology.vertices()) {
     if (!s.topology.is_boundary(v)) continue;
@@ -261,7 +258,15 @@ TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {
     off += !on;
   }
   EXPECT_GT(total, 0u);
-  EXPECT_EQ(off, 0u);
+  return off;
+}
+
+TEST(Correspond, DiskBoundaryMapsOntoTheBoundary) {
+  const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
+  const Correspondence c = correspond(s, t);
+  expect_valid(s, t, c);
+  EXPECT_GT(c.stats.forced_paths, 0u);
+  EXPECT_EQ(off_the_boundary(s, t, c), 0u);
   const Accuracy a = accuracy(s, t, c, [](Vec3 x) { return x; });
   EXPECT_LE(a.mean, 0.005);  // measured 0.41% (p95 1.82%)
   EXPECT_LE(a.p95, 0.02);
@@ -1106,6 +1111,58 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
   EXPECT_EQ(full.stats.resolve, "full");
   expect_valid(s, t, full);
   expect_on_target_lines(t, full, far);
+}
+
+// The editor moving a feature point along a boundary (mannequin-devil against its remesh, one
+// point on its boundary loop): the loop's chain is placed anew, anchored at the new target, and
+// the stars of its base vertices solved again. Local, valid, the boundary on the boundary, the
+// feature exact, certified; the target moved two boundary vertices along, then back.
+TEST(Correspond, AFeatureMovedAlongTheBoundaryResolvesTheLoopsStars) {
+  const Mesh s = load(test::data_mesh("mannequin-devil.off")), t = load(remeshed("mannequin-devil.off"));
+  const double diag = t.bounding_box().diagonal();
+  std::uint32_t v = 0;
+  while (!s.topology.is_boundary(Vertex(v))) ++v;
+  std::uint32_t w = 0;
+  for (std::uint32_t x = 0; x < t.positions.size(); ++x)
+    if (t.topology.is_boundary(Vertex(x)) && (!t.topology.is_boundary(Vertex(w)) || norm(t.positions[x] - s.positions[v]) < norm(t.positions[w] - s.positions[v])))
+      w = x;
+  FeaturePairs f;
+  f.source.points = {v};
+  f.target.points = {w};
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  expect_valid(s, t, first);
+  // The boundary vertex two along the loop.
+  auto along = [&](std::uint32_t x) {
+    std::uint32_t next = x;
+    t.topology.for_each_outgoing(Vertex(x), [&](Halfedge h) {
+      if (t.topology.is_boundary(h)) next = t.topology.to_vertex(h).idx;
+    });
+    return next;
+  };
+  FeaturePairs moved = f;
+  moved.target.points[0] = along(along(w));
+  ASSERT_TRUE(t.topology.is_boundary(Vertex(moved.target.points[0])));
+  ASSERT_NE(moved.target.points[0], w);
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &first;
+  const Correspondence c = correspond(s, t, moved, {}, inc);
+  EXPECT_EQ(c.stats.resolve, "local");
+  EXPECT_EQ(c.stats.seconds_maps, 0.0);
+  expect_valid(s, t, c);
+  EXPECT_EQ(off_the_boundary(s, t, c), 0u);
+  EXPECT_LT(norm(surface_position(t, c.map[v]) - t.positions[moved.target.points[0]]) / diag, 1e-12);
+  expect_certified(s, t, c, moved);
+  // And back.
+  inc.reuse = &c;
+  const Correspondence back = correspond(s, t, f, {}, inc);
+  EXPECT_EQ(back.stats.resolve, "local");
+  expect_valid(s, t, back);
+  EXPECT_EQ(off_the_boundary(s, t, back), 0u);
+  EXPECT_LT(norm(surface_position(t, back.map[v]) - t.positions[w]) / diag, 1e-12);
+  expect_certified(s, t, back, f);
 }
 
 TEST(Correspond, AFeatureAddedInSphereModeIsInserted) {

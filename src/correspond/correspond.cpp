@@ -219,9 +219,10 @@ class Builder {
   void full_solve();
   bool resolve_locally();
   bool feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
-                       std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines) const;
+                       std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines,
+                       std::vector<std::uint32_t>& moved_loops) const;
   Chain line_chain(std::size_t i) const;
-  bool move_chain(std::size_t line, std::vector<char>& dirty);
+  bool move_chain(const Chain& c, std::size_t line, std::vector<char>& dirty);
   std::vector<std::pair<double, std::uint32_t>> refined_on_edge(std::uint32_t a, std::uint32_t b) const;
   bool insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty);
   void clear_path(std::uint32_t e, std::vector<char>& dirty);
@@ -1700,10 +1701,12 @@ bool Builder::resolve_locally() {
   std::vector<std::uint32_t> added, released;  // base vertices: feature points added, removed
   std::vector<std::array<std::uint32_t, 2>> inserted;  // feature points at new base vertices
   std::vector<std::size_t> moved_lines;                 // feature lines whose target side changed
-  if (!feature_changes(moved_features, added, released, inserted, moved_lines)) return false;
+  std::vector<std::uint32_t> moved_loops;               // feature points moved along a boundary loop
+  if (!feature_changes(moved_features, added, released, inserted, moved_lines, moved_loops)) return false;
   if (inserted.size() > kMaxInserted || (!inserted.empty() && !pins_.empty())) return false;
-  if (!moved_lines.empty() && (!inserted.empty() || reused_->sphere)) return false;
-  if (!moved_features.empty() || !released.empty() || !inserted.empty() || !moved_lines.empty()) {  // as a full solve checks them
+  const bool chains_moved = !moved_lines.empty() || !moved_loops.empty();
+  if (chains_moved && (!inserted.empty() || reused_->sphere)) return false;
+  if (!moved_features.empty() || !released.empty() || !inserted.empty() || chains_moved) {  // as a full solve checks them
     validate_features(s_, features_.source);
     validate_features(t_, features_.target);
   }
@@ -1740,7 +1743,7 @@ bool Builder::resolve_locally() {
     moved.push_back({b, closest_->closest_facing(detail::apply(old.alignment, s_.positions[v]), old.stats.target_reversed ? -1.0 * n : n, &x)});
   }
   const auto t0 = std::chrono::steady_clock::now();
-  if (moved.empty() && inserted.empty() && moved_lines.empty()) {
+  if (moved.empty() && inserted.empty() && !chains_moved) {
     out_ = old;
   } else {  // (what the re-solve makes anew is not copied)
     out_.source_param = old.source_param;
@@ -1756,7 +1759,7 @@ bool Builder::resolve_locally() {
   st.seconds_maps = st.seconds_align = st.seconds_trace = st.seconds_embed = st.seconds_dense = 0;
   st.icp_iterations = 0;
   st.resolved_regions = 0;
-  if (moved.empty() && inserted.empty() && moved_lines.empty()) {
+  if (moved.empty() && inserted.empty() && !chains_moved) {
     st.resolve = "unchanged";
     return true;
   }
@@ -1786,8 +1789,19 @@ bool Builder::resolve_locally() {
     for (const auto& [v, w] : inserted)
       if (!insert_vertex(v, w, dirty)) return false;
     for (std::size_t i : moved_lines) {
-      if (!move_chain(i, dirty)) return false;
+      if (!move_chain(line_chain(i), i, dirty)) return false;
       region_ = assign_regions();
+    }
+    if (!moved_loops.empty()) {  // the boundary loops' chains, anchored at the feature points now
+      chains_.clear();
+      build_chains();
+      for (const Chain& c : chains_) {
+        if (!c.closed || std::none_of(moved_loops.begin(), moved_loops.end(),
+                                      [&](std::uint32_t v) { return std::find(c.source.begin(), c.source.end(), v) != c.source.end(); }))
+          continue;
+        if (!move_chain(c, none, dirty)) return false;
+        region_ = assign_regions();
+      }
     }
     for (const Pin& p : moved) {
       if (!move_image(p, dirty)) return false;
@@ -1833,8 +1847,9 @@ bool Builder::same_feature_targets() const {
   std::vector<std::uint32_t> added, removed;
   std::vector<std::array<std::uint32_t, 2>> inserted;
   std::vector<std::size_t> moved_lines;
-  return feature_changes(moved, added, removed, inserted, moved_lines) && moved.empty() && removed.empty() && inserted.empty() &&
-         moved_lines.empty();
+  std::vector<std::uint32_t> moved_loops;
+  return feature_changes(moved, added, removed, inserted, moved_lines, moved_loops) && moved.empty() && removed.empty() && inserted.empty() &&
+         moved_lines.empty() && moved_loops.empty();
 }
 
 // The feature points changed since the reused solve: those whose target moved or that were added
@@ -1844,12 +1859,14 @@ bool Builder::same_feature_targets() const {
 // point is not a lone one (a line's end, on a boundary: its chain moves with it), which a local
 // re-solve cannot follow.
 bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
-                              std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines) const {
+                              std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines,
+                              std::vector<std::uint32_t>& moved_loops) const {
   const FeaturePairs& a = options_.reuse->state->features;
   const FeaturePairs& f = features_;
   const Parameterization& param = options_.reuse->source_param;
   if (a.source.lines.size() != f.source.lines.size() || a.target.lines.size() != f.target.lines.size()) return false;
   moved_lines.clear();
+  moved_loops.clear();
   for (std::size_t i = 0; i < f.source.lines.size(); ++i) {
     if (a.source.lines[i].vertices != f.source.lines[i].vertices) return false;
     if (a.target.lines[i].vertices != f.target.lines[i].vertices) moved_lines.push_back(i);  // its target side only
@@ -1885,6 +1902,14 @@ bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t
     const bool kept = j != a.source.points.end();
     if (kept && a.target.points[static_cast<std::size_t>(j - a.source.points.begin())] == w) continue;
     if (kept && on_moved_line(v)) continue;
+    // A point moved along a boundary loop: the loop's chain is placed anew (anchored at it).
+    if (kept && s_.topology.is_boundary(Vertex(v)) && t_.topology.is_boundary(Vertex(w)) &&
+        std::none_of(f.source.lines.begin(), f.source.lines.end(), [&](const FeatureLine& l) {
+          return std::find(l.vertices.begin(), l.vertices.end(), v) != l.vertices.end();
+        })) {
+      moved_loops.push_back(v);
+      continue;
+    }
     if (!kept && lone(v) && param.base_vertex_of[v] < 0 && !t_.topology.is_boundary(Vertex(w))) {
       inserted.push_back({v, w});  // a new base vertex
       continue;
@@ -1965,14 +1990,14 @@ std::vector<std::pair<double, std::uint32_t>> Builder::refined_on_edge(std::uint
   throw InvariantError("correspondence: a target edge's refined vertices do not lead along it");
 }
 
-// Feature line i whose target side changed (the same source path; the editor redrawing it): its
-// chain's base vertices are placed anew on the new target polyline, when every vertex of that
+// Feature line i whose target side changed (the same source path; the editor redrawing it), or a
+// boundary loop (line = none) whose feature points moved along the target's loop: the chain's
+// base vertices are placed anew on the target polyline, when every vertex of that
 // polyline lies in the regions around them (the stars of the chain's base vertices, enclosed by
 // the paths of their links) and off the paths that stay: the paths from those base vertices are
 // removed, the chain placed and its forced paths recorded as a full solve does, and the other
 // paths from them traced again inside those regions. Marks the stars' base faces dirty.
-bool Builder::move_chain(std::size_t line, std::vector<char>& dirty) {
-  const Chain c = line_chain(line);
+bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& dirty) {
   const auto& base = out_.source_param.base;
   const auto& base_of = out_.source_param.base_vertex_of;
   std::vector<char> in_chain(base.vertex.size(), 0);
@@ -1987,10 +2012,12 @@ bool Builder::move_chain(std::size_t line, std::vector<char>& dirty) {
     for (std::uint32_t w : features_.target.lines[j].vertices)
       if (std::find(c.target.begin(), c.target.end(), w) != c.target.end()) return false;
   }
-  for (std::uint32_t v : c.source)
-    if (s_.topology.is_boundary(Vertex(v))) return false;
-  for (std::uint32_t w : c.target)
-    if (t_.topology.is_boundary(Vertex(w))) return false;
+  if (!c.closed) {  // (a boundary loop's chain is all boundary)
+    for (std::uint32_t v : c.source)
+      if (s_.topology.is_boundary(Vertex(v))) return false;
+    for (std::uint32_t w : c.target)
+      if (t_.topology.is_boundary(Vertex(w))) return false;
+  }
   std::vector<char> star(base.faces.size(), 0);
   for (std::uint32_t f = 0; f < base.faces.size(); ++f)
     star[f] = in_chain[base.faces[f][0]] || in_chain[base.faces[f][1]] || in_chain[base.faces[f][2]];
@@ -2012,8 +2039,8 @@ bool Builder::move_chain(std::size_t line, std::vector<char>& dirty) {
   };
   for (std::size_t k = 0; k < c.target.size(); ++k) {
     if (!reachable(c.target[k])) return false;
-    if (k + 1 < c.target.size())
-      for (const auto& [u, x] : refined_on_edge(c.target[k], c.target[k + 1]))
+    if (k + 1 < c.target.size() || c.closed)
+      for (const auto& [u, x] : refined_on_edge(c.target[k], c.target[(k + 1) % c.target.size()]))
         if (!reachable(x)) return false;
   }
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) dirty[f] |= star[f];
