@@ -10,17 +10,10 @@ using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 K::Point_2 p(Vec2 v) { return {v.x, v.y}; }
 }  // namespace
 
-// A static filter first (Shewchuk's error bounds for the plain double determinant: when the
-// determinant is farther from zero than the bound, its sign is exact), CGAL's exact evaluation
-// otherwise. The filter is most of the speed: CGAL's interval filter switches rounding modes.
-int orient2d(Vec2 a, Vec2 b, Vec2 c) {
-  const double left = (a.x - c.x) * (b.y - c.y), right = (a.y - c.y) * (b.x - c.x);
-  const double det = left - right;
-  const double bound = 3.3306690738754716e-16 * (std::abs(left) + std::abs(right));
-  if (det > bound) return 1;
-  if (-det > bound) return -1;
-  return static_cast<int>(CGAL::orientation(p(a), p(b), p(c)));
-}
+// The filters are Shewchuk's error bounds for the plain double determinants (when the determinant
+// is farther from zero than the bound, its sign is exact), CGAL's exact evaluation otherwise. The
+// filter is most of the speed: CGAL's interval filter switches rounding modes.
+int detail::orient2d_exact(Vec2 a, Vec2 b, Vec2 c) { return static_cast<int>(CGAL::orientation(p(a), p(b), p(c))); }
 
 int incircle(Vec2 a, Vec2 b, Vec2 c, Vec2 d) {
   const double adx = a.x - d.x, ady = a.y - d.y, bdx = b.x - d.x, bdy = b.y - d.y, cdx = c.x - d.x, cdy = c.y - d.y;
