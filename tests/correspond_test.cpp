@@ -1050,6 +1050,7 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
     EXPECT_EQ(c.stats.resolve, "local");
     EXPECT_EQ(c.stats.seconds_maps, 0.0);
     EXPECT_EQ(c.source_param.base.faces, first.source_param.base.faces);
+    EXPECT_EQ(c.stats.forced_paths, first.stats.forced_paths);
     expect_valid(s, t, c);
     expect_on_target_lines(t, c, changed);
     const Kept kept = kept_outside(from, c, stars);

@@ -1854,10 +1854,12 @@ bool Builder::same_feature_targets() const {
 
 // The feature points changed since the reused solve: those whose target moved or that were added
 // at a base vertex of the kept MAPS, as pins of their base vertices (`added` lists the new ones),
-// and the base vertices of those removed. False when anything else about the features changed
-// (the lines, the file's pins), a point is added at a vertex that is no base vertex, or a changed
-// point is not a lone one (a line's end, on a boundary: its chain moves with it), which a local
-// re-solve cannot follow.
+// the base vertices of those removed, those added at vertices that are no base vertices
+// (`inserted`, with their targets), the lines whose target side changed (`moved_lines`; a point at
+// their ends moves with them) and the points moved along a boundary loop (`moved_loops`, their
+// source vertices: the loop's chain moves with them). False when anything else about the features
+// changed (a line's source side, the file's pins) or a changed point is held some other way,
+// which a local re-solve cannot follow.
 bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
                               std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines,
                               std::vector<std::uint32_t>& moved_loops) const {
@@ -2044,9 +2046,7 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
         if (!reachable(x)) return false;
   }
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) dirty[f] |= star[f];
-  std::size_t forced = 0;
   for (std::uint32_t e : own) {
-    forced += e < forced_t_.size() && !forced_t_[e].empty();
     auto& path = paths_[e];
     for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 0;
     for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.erase(edge_key(path[i], path[i + 1]));
@@ -2079,7 +2079,7 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
       }
     }
   }
-  out_.stats.forced_paths -= forced;
+  out_.stats.forced_paths -= c.closed ? chain.size() : chain.size() - 1;  // place_chain counts them again
   try {
     place_chain(c);
   } catch (const InputError&) {
