@@ -129,12 +129,21 @@ void BM_ReSolveAfterPin(benchmark::State& state, const char* name, int source_fa
 
 // The editor's re-solve after one feature change (issue 4 point 5): a feature point's target moved
 // one edge over. Its source vertex stays, so MAPS and the trees are reused; incremental (Arg 1)
-// re-solves the star of its base vertex, Arg 0 solves M0 (and the alignment) from the start.
-void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+// re-solves the star of its base vertex, Arg 0 solves M0 (and the alignment) from the start. With
+// `on_boundary` (a mesh with a boundary), the point is on the boundary and its target moves two
+// boundary vertices along: incremental places the loop's chain anew and re-solves the stars of
+// its base vertices.
+void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int source_faces, int target_faces, bool on_boundary) {
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
   // One feature pair: a source vertex and the target vertex nearest to it (the same surface).
-  const std::uint32_t v = static_cast<std::uint32_t>(s.positions.size() / 3);
-  const std::uint32_t w = nearest_vertex(t, s.positions[v]);
+  auto v = static_cast<std::uint32_t>(s.positions.size() / 3);
+  std::uint32_t w = nearest_vertex(t, s.positions[v]);
+  if (on_boundary) {  // the first boundary vertex, and the nearest target boundary vertex
+    for (v = 0; !s.topology.is_boundary(Vertex(v));) ++v;
+    for (std::uint32_t x = 0; x < t.positions.size(); ++x)
+      if (t.topology.is_boundary(Vertex(x)) && (!t.topology.is_boundary(Vertex(w)) || norm(t.positions[x] - s.positions[v]) < norm(t.positions[w] - s.positions[v])))
+        w = x;
+  }
   FeaturePairs f;
   f.source.points = {v};
   f.target.points = {w};
@@ -142,7 +151,18 @@ void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int s
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);
   FeaturePairs moved = f;
-  moved.target.points[0] = t.topology.to_vertex(t.topology.halfedge(Vertex(w))).idx;
+  if (on_boundary) {
+    auto along = [&](std::uint32_t x) {  // the next boundary vertex
+      std::uint32_t next = x;
+      t.topology.for_each_outgoing(Vertex(x), [&](Halfedge h) {
+        if (t.topology.is_boundary(h)) next = t.topology.to_vertex(h).idx;
+      });
+      return next;
+    };
+    moved.target.points[0] = along(along(w));
+  } else {
+    moved.target.points[0] = t.topology.to_vertex(t.topology.halfedge(Vertex(w))).idx;
+  }
   time_resolves(state, s, t, first, moved, {});
 }
 
@@ -260,41 +280,11 @@ void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int so
   time_resolves(state, s, t, first, changed, {});
 }
 
-// The editor's re-solve after a feature point on a boundary moved along it (issue 4 point 5):
-// mannequin-devil (a disk) remeshed to ~21k and ~22k faces, one feature pair on the boundary, its
-// target then two boundary vertices along. The source features are the same, so MAPS is reused;
-// incremental (Arg 1) places the loop's chain anew and re-solves the stars of its base vertices.
-void BM_ReSolveAfterBoundaryFeatureMove(benchmark::State& state, const char* name, int source_faces, int target_faces) {
-  const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
-  std::uint32_t v = 0;
-  while (!s.topology.is_boundary(Vertex(v))) ++v;
-  std::uint32_t w = 0;
-  for (std::uint32_t x = 0; x < t.positions.size(); ++x)
-    if (t.topology.is_boundary(Vertex(x)) && (!t.topology.is_boundary(Vertex(w)) || norm(t.positions[x] - s.positions[v]) < norm(t.positions[w] - s.positions[v])))
-      w = x;
-  FeaturePairs f;
-  f.source.points = {v};
-  f.target.points = {w};
-  CorrespondOptions keep;
-  keep.keep_state = true;
-  const Correspondence first = correspond(s, t, f, {}, keep);
-  auto along = [&](std::uint32_t x) {
-    std::uint32_t next = x;
-    t.topology.for_each_outgoing(Vertex(x), [&](Halfedge h) {
-      if (t.topology.is_boundary(h)) next = t.topology.to_vertex(h).idx;
-    });
-    return next;
-  };
-  FeaturePairs moved = f;
-  moved.target.points[0] = along(along(w));
-  time_resolves(state, s, t, first, moved, {});
-}
-
 // Arg 1: incremental (the editor's default), 0: M0 from the start with MAPS, alignment and trees reused.
 BENCHMARK_CAPTURE(BM_ReSolveAfterPin, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(40);
-BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 21000, 22000, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureRemoval, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
-BENCHMARK_CAPTURE(BM_ReSolveAfterBoundaryFeatureMove, mannequin_21k_22k, "mannequin-devil.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, boundary_mannequin_21k_22k, "mannequin-devil.off", 21000, 22000, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000, 1, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, two_bunny_21k_21k, "bunny00.off", 21000, 22000, 2, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);

@@ -226,6 +226,7 @@ class Builder {
   std::vector<std::pair<double, std::uint32_t>> refined_on_edge(std::uint32_t a, std::uint32_t b) const;
   bool insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty);
   void clear_path(std::uint32_t e, std::vector<char>& dirty);
+  void mark_near_link(const std::vector<char>& star, const std::vector<char>& centre);
   bool trace_spokes(std::uint32_t b, std::uint32_t rerouted);
   std::uint32_t path_through(std::uint32_t w, const std::vector<std::uint32_t>& edges) const;
   bool same_feature_targets() const;
@@ -1961,6 +1962,27 @@ void Builder::clear_path(std::uint32_t e, std::vector<char>& dirty) {
   }
 }
 
+// Next-to-a-path marks inside the base faces marked in `star` (around the base vertices marked in
+// `centre`, whose paths were removed): cleared, then set from the paths that bound it only.
+void Builder::mark_near_link(const std::vector<char>& star, const std::vector<char>& centre) {
+  const auto& base = out_.source_param.base;
+  for (std::uint32_t g = 0; g < region_.size(); ++g)
+    if (star[region_[g]])
+      for (std::uint32_t v : r_->face(g)) near_[v] = 0;
+  std::vector<std::uint32_t> ring;
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
+    if (!star[f]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t x = base.faces[f][k], y = base.faces[f][(k + 1) % 3];
+      if (centre[x] || centre[y]) continue;
+      for (std::uint32_t p : paths_[g_.edge(x, y)]) {
+        r_->ring(p, ring);
+        for (std::uint32_t w : ring) near_[w] = 1;
+      }
+    }
+  }
+}
+
 // The refined vertices strictly inside target edge a-b, in order from a, with their parameters
 // along it (none on a refined mesh that did not cut it).
 std::vector<std::pair<double, std::uint32_t>> Builder::refined_on_edge(std::uint32_t a, std::uint32_t b) const {
@@ -2046,39 +2068,14 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
         if (!reachable(x)) return false;
   }
   for (std::uint32_t f = 0; f < base.faces.size(); ++f) dirty[f] |= star[f];
-  for (std::uint32_t e : own) {
-    auto& path = paths_[e];
-    for (std::size_t i = 1; i + 1 < path.size(); ++i) blocked_[path[i]] = 0;
-    for (std::size_t i = 0; i + 1 < path.size(); ++i) path_edges_.erase(edge_key(path[i], path[i + 1]));
-    for (std::uint32_t end : g_.edges[e]) {
-      auto& steps = first_steps_[end];
-      const std::uint32_t other = end == g_.edges[e][0] ? g_.edges[e][1] : g_.edges[e][0];
-      steps.erase(std::remove_if(steps.begin(), steps.end(), [&](const auto& st) { return st.second == other; }), steps.end());
-    }
-    path.clear();
-    traced_[e] = 0;
-  }
+  for (std::uint32_t e : own) clear_path(e, dirty);
   forced_t_.resize(g_.edges.size());
   for (std::uint32_t e : own) forced_t_[e].clear();
   for (std::uint32_t b : chain) {
     blocked_[image_[b]] = 0;
     image_[b] = none;
   }
-  // Next-to-a-path marks inside the star: from the paths that bound it only.
-  for (std::uint32_t g = 0; g < region_.size(); ++g)
-    if (star[region_[g]])
-      for (std::uint32_t v : r_->face(g)) near_[v] = 0;
-  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
-    if (!star[f]) continue;
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t x = base.faces[f][k], y = base.faces[f][(k + 1) % 3];
-      if (in_chain[x] || in_chain[y]) continue;
-      for (std::uint32_t p : paths_[g_.edge(x, y)]) {
-        r_->ring(p, ring);
-        for (std::uint32_t w : ring) near_[w] = 1;
-      }
-    }
-  }
+  mark_near_link(star, in_chain);
   out_.stats.forced_paths -= c.closed ? chain.size() : chain.size() - 1;  // place_chain counts them again
   try {
     place_chain(c);
@@ -2228,22 +2225,9 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
   blocked_[image_[b]] = 0;
   image_[b] = none;
   if (rerouted != none) clear_path(rerouted, dirty);
-  // Next-to-a-path marks inside the star: from the paths that bound it only.
-  std::vector<std::uint32_t> ring;
-  for (std::uint32_t g = 0; g < region_.size(); ++g)
-    if (star[region_[g]])
-      for (std::uint32_t v : r_->face(g)) near_[v] = 0;
-  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
-    if (!star[f]) continue;
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t x = base.faces[f][k], y = base.faces[f][(k + 1) % 3];
-      if (x == b || y == b) continue;
-      for (std::uint32_t p : paths_[g_.edge(x, y)]) {
-        r_->ring(p, ring);
-        for (std::uint32_t w : ring) near_[w] = 1;
-      }
-    }
-  }
+  std::vector<char> centre(base.vertex.size(), 0);
+  centre[b] = 1;
+  mark_near_link(star, centre);
   const std::uint32_t v = insert_point(pin.target, true);
   // A target on a path that stays (the star's boundary) or at another image cannot be the image
   // here: insert_point nudged it. The full solve places it first, exactly.
