@@ -503,6 +503,50 @@ TEST(Serve, AnAddedFeaturePointIsInsertedIntoTheLastMap) {
   EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
 }
 
+// The editor redrawing a feature line on the target side (cow against its remesh, one line drawn
+// with the path tool on both sides): the base domain stays, and so do the pins; the next map
+// re-solves the stars of the line's base vertices from the last one, and its morph certifies.
+TEST(Serve, ALineRedrawnOnTheTargetIsReSolvedLocally) {
+  const Mesh cow = load_mesh(test::data_mesh("cow.off")).mesh;
+  const Mesh remesh = load_mesh(test::remeshed("cow.off")).mesh;
+  serve::ServerOptions o;
+  o.source = test::data_mesh("cow.off").string();
+  o.target = test::remeshed("cow.off").string();
+  Running s(o);
+  const std::uint32_t a = nearest_vertex(remesh, cow.positions[700]), b = nearest_vertex(remesh, cow.positions[1300]);
+  json f = s.get("/api/features")["features"];
+  f["lines"] = json::array({{{"name", "back"},
+                             {"source", s.send("POST", "/api/path", R"({"side": "source", "from": 700, "to": 1300})", 200)["path"]},
+                             {"target", s.send("POST", "/api/path", json{{"side", "target"}, {"from", a}, {"to", b}}.dump(), 200)["path"]}}});
+  s.send("PUT", "/api/features", f.dump(), 200);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  json j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  const json base = s.get("/api/result/base");
+  const json ids = base["source_base"]["vertex_ids"];
+  // A pin at the image of a base vertex off the line.
+  std::size_t pinned = 0;
+  const json& line = f["lines"][0]["source"];
+  while (std::find(line.begin(), line.end(), ids[pinned]) != line.end()) ++pinned;
+  const json& image = base["target_image_points"][pinned];
+  const json pin = {{"pins", {{{"base_vertex", pinned}, {"face", image["face"]}, {"bary", image["bary"]}}}}};
+  s.send("PUT", "/api/pins", pin.dump(), 200);
+  // The line's target end one vertex back along it.
+  ASSERT_GE(f["lines"][0]["target"].size(), 3u);
+  f["lines"][0]["target"].erase(f["lines"][0]["target"].size() - 1);
+  s.send("PUT", "/api/features", f.dump(), 200);
+  EXPECT_EQ(s.get("/api/pins")["pins"], pin["pins"]) << "pins belong to the base domain, which a target-side line change keeps";
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["correspondence"]["resolve"], "local") << "the line's stars re-solved";
+  EXPECT_EQ(s.get("/api/result/base")["source_base"]["vertex_ids"], ids) << "the base domain stays";
+  s.send("POST", "/api/morph", "{}", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
+}
+
 // A job that fails (a morph of camel -> cow without features: the base-domain map is too
 // distorted, the map folds, and no metamesh is built on it) ends "failed" with one clear line; the
 // server keeps its state and runs the next job (sphere -> cow, uploaded after).
