@@ -104,6 +104,76 @@ std::pair<double, double> crossing_parameters(const Vec2 (&s)[2], const Vec2 (&p
   return {cross(p[0] - s[0], dp) / den, cross(p[0] - s[0], ds) / den};
 }
 
+// A triangulation of the simple counter-clockwise polygon x (rounded coordinates) by its interior
+// diagonals with as few triangles that fold in the target face (`folds` of the corners' weights uv)
+// as there can be, and among those the one whose worst triangle is best shaped: dynamic programming
+// over the diagonals (exact orientations). Triangles as corner indices into x; false when no
+// triangulation was found (the polygon is not simple in the rounded coordinates).
+template <class Folds>
+bool least_folding_triangulation(const std::vector<Vec2>& x, const std::vector<Vec2>& uv, Folds&& folds,
+                                 std::vector<std::array<std::size_t, 3>>& out) {
+  const std::size_t n = x.size();
+  auto left = [&](std::size_t a, std::size_t b, std::size_t c) { return orient2d(x[a], x[b], x[c]) > 0; };
+  auto left_on = [&](std::size_t a, std::size_t b, std::size_t c) { return orient2d(x[a], x[b], x[c]) >= 0; };
+  // Whether a-b leaves a into the polygon's inside (O'Rourke's in-cone test).
+  auto in_cone = [&](std::size_t a, std::size_t b) {
+    const std::size_t a0 = (a + n - 1) % n, a1 = (a + 1) % n;
+    if (left_on(a, a1, a0)) return left(a, b, a0) && left(b, a, a1);
+    return !(left_on(a, b, a1) && left_on(b, a, a0));
+  };
+  // Whether a-b meets no edge it does not end on (touching counts).
+  auto clear = [&](std::size_t a, std::size_t b) {
+    for (std::size_t e = 0; e < n; ++e) {
+      const std::size_t e1 = (e + 1) % n;
+      if (e == a || e == b || e1 == a || e1 == b) continue;
+      const int p = orient2d(x[a], x[b], x[e]), q = orient2d(x[a], x[b], x[e1]);
+      const int r = orient2d(x[e], x[e1], x[a]), s = orient2d(x[e], x[e1], x[b]);
+      if (p * q <= 0 && r * s <= 0) return false;
+    }
+    return true;
+  };
+  std::vector<char> side(n * n, 0);  // a polygon edge or an interior diagonal
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b)
+      side[a * n + b] = b == a + 1 || (a == 0 && b == n - 1) || (in_cone(a, b) && in_cone(b, a) && clear(a, b));
+  struct Best {
+    int folds = 0;
+    double worst = HUGE_VAL;  // the worst triangle's shape
+    std::size_t split = 0;
+    bool ok = false;
+  };
+  auto better = [](const Best& p, const Best& q) { return !q.ok || p.folds < q.folds || (p.folds == q.folds && p.worst > q.worst); };
+  std::vector<Best> best(n * n);
+  for (std::size_t a = 0; a + 1 < n; ++a) best[a * n + a + 1] = {0, HUGE_VAL, 0, true};
+  for (std::size_t len = 2; len < n; ++len)
+    for (std::size_t a = 0; a + len < n; ++a) {
+      const std::size_t b = a + len;
+      if (!side[a * n + b]) continue;
+      Best& here = best[a * n + b];
+      for (std::size_t m = a + 1; m < b; ++m) {
+        const Best &l = best[a * n + m], &r = best[m * n + b];
+        if (!l.ok || !r.ok || !side[a * n + m] || !side[m * n + b] || !left(a, m, b)) continue;
+        const Vec2 p = x[a], q = x[m], s = x[b];
+        const double shape = cross(q - p, s - p) / std::max({dot(q - p, q - p), dot(s - q, s - q), dot(p - s, p - s)});
+        const Best c{l.folds + r.folds + (folds(uv[a], uv[m], uv[b]) ? 1 : 0), std::min({l.worst, r.worst, shape}), m, true};
+        if (better(c, here)) here = c;
+      }
+    }
+  if (!best[n - 1].ok) return false;
+  out.clear();
+  std::vector<std::pair<std::size_t, std::size_t>> todo{{0, n - 1}};
+  while (!todo.empty()) {
+    const auto [a, b] = todo.back();
+    todo.pop_back();
+    if (b == a + 1) continue;
+    const std::size_t m = best[a * n + b].split;
+    out.push_back({a, m, b});
+    todo.push_back({a, m});
+    todo.push_back({m, b});
+  }
+  return true;
+}
+
 // Every pair (source piece s, target piece t) whose segments may meet: near(s, t) once per pair
 // whose boxes share a cell of a bucket grid over the target pieces, then done(s) after each s.
 // Pieces are the entries of `pieces` listed in `sources` and `targets` (anything with x[2]).
@@ -1068,9 +1138,10 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
   // Each face, a simple polygon (a source triangle cut by a target face, whose edges bend at
   // refinement vertices), cut into triangles by ear clipping, the best-shaped ear first. In the
   // rounded coordinates: a crossing's corners must turn left; no other vertex may lie in an ear.
-  std::vector<std::uint32_t> poly;
+  std::vector<std::uint32_t> poly, all_poly;
   std::vector<int> turns;
-  std::vector<Vec2> uv;
+  std::vector<Vec2> uv, all_uv, xs;
+  std::vector<std::array<std::size_t, 3>> dp;
   auto X = [&](std::uint32_t v) { return out.vertices[v].x; };
   for (std::size_t fi = 0; fi < nf; ++fi) {
     if (label[fi][0] < 0 || label[fi][1] < 0) throw FastPathFailed{};
@@ -1081,6 +1152,8 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
     uv.clear();  // the corners' weights in the target face, for the ears' fold test
     if (poly.size() > 3)
       for (std::uint32_t v : poly) uv.push_back(target_uv(f, out, v, tf));
+    const std::size_t first_face = out.faces.size();
+    all_poly = poly, all_uv = uv;
     while (true) {
       const std::size_t n = poly.size();
       turns.resize(n);
@@ -1122,6 +1195,28 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
       out.labels.push_back(label[fi]);
       poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
       uv.erase(uv.begin() + static_cast<std::ptrdiff_t>(best));
+    }
+    // Greedy ears that fold in the target face would make the overlay be redone: the triangulation
+    // with the fewest folds instead, when it has fewer.
+    if (all_uv.size() > 3) {
+      std::size_t greedy = 0;
+      for (std::size_t t = first_face; t < out.faces.size(); ++t) {
+        const auto& c = out.faces[t];
+        greedy += folds(target_uv(f, out, c[0], tf), target_uv(f, out, c[1], tf), target_uv(f, out, c[2], tf));
+      }
+      if (greedy > 0) {
+        xs.clear();
+        for (std::uint32_t v : all_poly) xs.push_back(X(v));
+        if (least_folding_triangulation(xs, all_uv, [&](Vec2 a, Vec2 b, Vec2 c) { return folds(a, b, c); }, dp) &&
+            static_cast<std::size_t>(std::count_if(dp.begin(), dp.end(), [&](const auto& t) { return folds(all_uv[t[0]], all_uv[t[1]], all_uv[t[2]]); })) < greedy) {
+          out.faces.resize(first_face);
+          out.labels.resize(first_face);
+          for (const auto& t : dp) {
+            out.faces.push_back({all_poly[t[0]], all_poly[t[1]], all_poly[t[2]]});
+            out.labels.push_back(label[fi]);
+          }
+        }
+      }
     }
   }
   return out;
