@@ -3,7 +3,7 @@ project(meshmorph VERSION 0.1.0 LANGUAGES CXX)
 
 option(MESHMORPH_BUILD_TESTS "Build the tests" ON)
 option(MESHMORPH_BUILD_BENCH "Build the benchmarks" ON)
-option(MESHMORPH_JEMALLOC "Link the programs with jemalloc and transparent huge pages (off under sanitizers)" ON)
+option(MESHMORPH_JEMALLOC "Link the programs with jemalloc (off under sanitizers)" ON)
 
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
