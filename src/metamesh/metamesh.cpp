@@ -79,6 +79,9 @@ struct LocalOverlay {
   std::vector<Vertex> vertices;
   std::vector<std::array<std::uint32_t, 3>> faces;
   std::vector<std::array<std::int32_t, 2>> labels;  // per face: source fine face, target refined face
+  // Per face, whether it folds (or is flat) in its target face (Overlay::folds), when the overlay
+  // knows (the direct one tests its ears anyway); else empty.
+  std::vector<char> folds;
   std::size_t crossings = 0;
 };
 
@@ -1150,10 +1153,10 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
     if (poly.size() < 3 || poly.size() > 64) throw FastPathFailed{};
     const auto tf = static_cast<std::uint32_t>(label[fi][1]);
     uv.clear();  // the corners' weights in the target face, for the ears' fold test
-    if (poly.size() > 3)
-      for (std::uint32_t v : poly) uv.push_back(target_uv(f, out, v, tf));
+    for (std::uint32_t v : poly) uv.push_back(target_uv(f, out, v, tf));
     const std::size_t first_face = out.faces.size();
     all_poly = poly, all_uv = uv;
+    std::size_t greedy = 0;  // folding ears
     while (true) {
       const std::size_t n = poly.size();
       turns.resize(n);
@@ -1168,10 +1171,13 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
         if (!all_left) throw FastPathFailed{};
         out.faces.push_back({poly[0], poly[1], poly[2]});
         out.labels.push_back(label[fi]);
+        out.folds.push_back(folds(uv[0], uv[1], uv[2]));
+        greedy += out.folds.back();
         break;
       }
       std::size_t best = n;
       double quality = -1;
+      bool best_folds = false;
       for (std::size_t i = 0; i < n; ++i) {
         if (turns[i] <= 0) continue;
         const std::size_t ia = (i + n - 1) % n, ic = (i + 1) % n;
@@ -1188,33 +1194,31 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
         // refinement edges inside the polygon) last: it would make the overlay be redone.
         const bool fold = folds(uv[ia], uv[i], uv[ic]);
         const double q = cross(b - a, c - a) / std::max({dot(b - a, b - a), dot(c - b, c - b), dot(a - c, a - c)}) + (fold ? 0.0 : 1.0);
-        if (q > quality) quality = q, best = i;
+        if (q > quality) quality = q, best = i, best_folds = fold;
       }
       if (best == n) throw FastPathFailed{};
       out.faces.push_back({poly[(best + n - 1) % n], poly[best], poly[(best + 1) % n]});
       out.labels.push_back(label[fi]);
+      out.folds.push_back(best_folds);
+      greedy += best_folds;
       poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
       uv.erase(uv.begin() + static_cast<std::ptrdiff_t>(best));
     }
     // Greedy ears that fold in the target face would make the overlay be redone: the triangulation
     // with the fewest folds instead, when it has fewer.
-    if (all_uv.size() > 3) {
-      std::size_t greedy = 0;
-      for (std::size_t t = first_face; t < out.faces.size(); ++t) {
-        const auto& c = out.faces[t];
-        greedy += folds(target_uv(f, out, c[0], tf), target_uv(f, out, c[1], tf), target_uv(f, out, c[2], tf));
-      }
-      if (greedy > 0) {
-        xs.clear();
-        for (std::uint32_t v : all_poly) xs.push_back(X(v));
-        if (least_folding_triangulation(xs, all_uv, [&](Vec2 a, Vec2 b, Vec2 c) { return folds(a, b, c); }, dp) &&
-            static_cast<std::size_t>(std::count_if(dp.begin(), dp.end(), [&](const auto& t) { return folds(all_uv[t[0]], all_uv[t[1]], all_uv[t[2]]); })) < greedy) {
-          out.faces.resize(first_face);
-          out.labels.resize(first_face);
-          for (const auto& t : dp) {
-            out.faces.push_back({all_poly[t[0]], all_poly[t[1]], all_poly[t[2]]});
-            out.labels.push_back(label[fi]);
-          }
+    if (greedy > 0 && all_poly.size() > 3) {
+      xs.clear();
+      for (std::uint32_t v : all_poly) xs.push_back(X(v));
+      auto folds_at = [&](const std::array<std::size_t, 3>& t) { return folds(all_uv[t[0]], all_uv[t[1]], all_uv[t[2]]); };
+      if (least_folding_triangulation(xs, all_uv, [&](Vec2 a, Vec2 b, Vec2 c) { return folds(a, b, c); }, dp) &&
+          static_cast<std::size_t>(std::count_if(dp.begin(), dp.end(), folds_at)) < greedy) {
+        out.faces.resize(first_face);
+        out.labels.resize(first_face);
+        out.folds.resize(first_face);
+        for (const auto& t : dp) {
+          out.faces.push_back({all_poly[t[0]], all_poly[t[1]], all_poly[t[2]]});
+          out.labels.push_back(label[fi]);
+          out.folds.push_back(folds_at(t));
         }
       }
     }
@@ -1351,6 +1355,11 @@ bool Overlay::folds(Vec2 a, Vec2 b, Vec2 c) const {
 // its vertices will get; `cells` gets those target faces.
 bool Overlay::folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const {
   cells.clear();
+  if (local.folds.size() == local.faces.size()) {  // tested by the overlay already
+    for (std::size_t i = 0; i < local.faces.size(); ++i)
+      if (local.folds[i]) cells.push_back(static_cast<std::uint32_t>(local.labels[i][1]));
+    return !cells.empty();
+  }
   for (std::size_t i = 0; i < local.faces.size(); ++i) {
     const auto tf = static_cast<std::uint32_t>(local.labels[i][1]);
     const auto& c = local.faces[i];
