@@ -1,5 +1,6 @@
 #include "meshmorph/correspond/correspond.h"
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseLU>
 
@@ -67,6 +68,10 @@ bool maps_keeps(const Parameterization& param, const FeaturePairs& kept, const F
 // At most this many feature points added at once at vertices that are no base vertices are
 // inserted into a kept MAPS (the editor's re-solve); more make MAPS anew.
 constexpr std::size_t kMaxInserted = 4;
+
+// Region embedding systems up to this many unknowns are solved by a dense LU, larger ones by the
+// sparse LU.
+constexpr int kDenseEmbedding = 160;
 
 using detail::RefinedMesh;
 constexpr std::uint32_t none = RefinedMesh::none;
@@ -1377,12 +1382,26 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
         }
         trip.emplace_back(ri, ri, sum);
       }
-      Eigen::SparseMatrix<double> a(static_cast<int>(rows.size()), static_cast<int>(rows.size()));
-      a.setFromTriplets(trip.begin(), trip.end());
-      Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
-      lu.compute(a);
-      if (lu.info() != Eigen::Success) throw SolverError("correspondence: the region embedding system is singular");
-      const Eigen::VectorXd x = lu.solve(bx), y = lu.solve(by);
+      const int nr = static_cast<int>(rows.size());
+      Eigen::VectorXd x, y;
+      if (nr <= kDenseEmbedding) {
+        // Most regions are small: a dense LU is quicker there than the sparse one's analysis.
+        Eigen::MatrixXd a = Eigen::MatrixXd::Zero(nr, nr);
+        for (const auto& e : trip) a(e.row(), e.col()) += e.value();
+        const Eigen::PartialPivLU<Eigen::MatrixXd> lu(a);
+        Eigen::MatrixXd rhs(nr, 2);
+        rhs.col(0) = bx, rhs.col(1) = by;
+        const Eigen::MatrixXd sol = lu.solve(rhs);
+        x = sol.col(0), y = sol.col(1);
+        if (!sol.allFinite()) throw SolverError("correspondence: the region embedding system is singular");
+      } else {
+        Eigen::SparseMatrix<double> a(nr, nr);
+        a.setFromTriplets(trip.begin(), trip.end());
+        Eigen::SparseLU<Eigen::SparseMatrix<double>> lu;
+        lu.compute(a);
+        if (lu.info() != Eigen::Success) throw SolverError("correspondence: the region embedding system is singular");
+        x = lu.solve(bx), y = lu.solve(by);
+      }
       for (std::size_t r = 0; r < rows.size(); ++r) xy[inner[rows[r]]] = {x[static_cast<int>(r)], y[static_cast<int>(r)]};
     };
     auto positive = [&] {
