@@ -1345,10 +1345,9 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
       const std::size_t m = ring.size();
       const Vec3 pv = r_->position(v);
       std::vector<double> tan_half(m);
-      for (std::size_t j = 0; j < m; ++j) {
+      for (std::size_t j = 0; j < m; ++j) {  // tan(θ/2) = |a × c| / (|a| |c| + a · c), no trigonometry
         const Vec3 a = r_->position(ring[j]) - pv, c = r_->position(ring[(j + 1) % m]) - pv;
-        const double angle = std::atan2(norm(cross(a, c)), dot(a, c));
-        tan_half[j] = std::tan(angle / 2);
+        tan_half[j] = norm(cross(a, c)) / (norm(a) * norm(c) + dot(a, c));
       }
       for (std::size_t j = 0; j < m; ++j) {
         const double len = std::max(norm(r_->position(ring[j]) - pv), 1e-300);
