@@ -243,15 +243,6 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
   time_resolves(state, s, t, first, more, {});
 }
 
-// The path along mesh edges from a to b.
-std::vector<std::uint32_t> edge_path(const Mesh& m, std::uint32_t a, std::uint32_t b) {
-  const EdgePaths p = edge_paths(m, {a}, HUGE_VAL, b);
-  std::vector<std::uint32_t> out{b};
-  while (out.back() != a) out.push_back(p.previous[out.back()]);
-  std::reverse(out.begin(), out.end());
-  return out;
-}
-
 // The editor's re-solve after a feature line's target side changed (issue 4 point 5): one line
 // along source edges (from a vertex a third of the way through the file, about 20 edges), paired
 // with the target's edge path between the vertices nearest its ends; then the target side ends
@@ -269,8 +260,8 @@ void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int so
   for (std::uint32_t v = 0; v < s.positions.size(); ++v)  // the vertex about 20 edges away
     if (std::abs(from_a.distance[v] - 20 * edge) < std::abs(from_a.distance[b] - 20 * edge)) b = v;
   FeaturePairs f;
-  f.source.lines.push_back({edge_path(s, a, b), "line"});
-  f.target.lines.push_back({edge_path(t, nearest_vertex(t, s.positions[a]), nearest_vertex(t, s.positions[b])), "line"});
+  f.source.lines.push_back({shortest_edge_path(s, a, b), "line"});
+  f.target.lines.push_back({shortest_edge_path(t, nearest_vertex(t, s.positions[a]), nearest_vertex(t, s.positions[b])), "line"});
   CorrespondOptions keep;
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);

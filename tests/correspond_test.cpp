@@ -362,15 +362,6 @@ TEST(Correspond, MovedCowWithSixLandmarksMeetsTheAccuracyTargets) {
   EXPECT_LE(a.p95, 0.015);   // measured 1.44 %
 }
 
-// The path along mesh edges from a to b (Dijkstra by edge length).
-std::vector<std::uint32_t> edge_path(const Mesh& m, std::uint32_t a, std::uint32_t b) {
-  const EdgePaths p = edge_paths(m, {a}, HUGE_VAL, b);
-  std::vector<std::uint32_t> out{b};
-  while (out.back() != a) out.push_back(p.previous[out.back()]);
-  std::reverse(out.begin(), out.end());
-  return out;
-}
-
 // Every source vertex of each feature line maps onto its target polyline, in order along it, the
 // ends exactly.
 void expect_on_target_lines(const Mesh& t, const Correspondence& c, const FeaturePairs& f) {
@@ -406,14 +397,14 @@ TEST(Correspond, FeatureLinesMapOntoTheirTargetLines) {
   const double diag = t.bounding_box().diagonal();
   FeaturePairs f;
   for (const auto& [a, b] : {std::pair<std::uint32_t, std::uint32_t>{700, 1300}, {2500, 2900}}) {
-    f.source.lines.push_back({edge_path(s, a, b), "line " + std::to_string(a)});
+    f.source.lines.push_back({shortest_edge_path(s, a, b), "line " + std::to_string(a)});
     // The target line follows the source line's own curve: through the remesh vertices nearest
     // to its vertices, joined by edge paths.
     std::vector<std::uint32_t> target{nearest_vertex(t, s.positions[a])};
     for (std::uint32_t v : f.source.lines.back().vertices) {
       const std::uint32_t w = nearest_vertex(t, s.positions[v]);
       if (w == target.back() || std::find(target.begin(), target.end(), w) != target.end()) continue;
-      const auto step = edge_path(t, target.back(), w);
+      const auto step = shortest_edge_path(t, target.back(), w);
       target.insert(target.end(), step.begin() + 1, step.end());
     }
     ASSERT_EQ(std::set<std::uint32_t>(target.begin(), target.end()).size(), target.size()) << "the target line is not simple";
@@ -1023,12 +1014,12 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
 TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
   FeaturePairs f;
-  f.source.lines.push_back({edge_path(s, 700, 1300), "back"});
+  f.source.lines.push_back({shortest_edge_path(s, 700, 1300), "back"});
   std::vector<std::uint32_t> target{nearest_vertex(t, s.positions[700])};
   for (std::uint32_t v : f.source.lines[0].vertices) {
     const std::uint32_t w = nearest_vertex(t, s.positions[v]);
     if (std::find(target.begin(), target.end(), w) != target.end()) continue;
-    const auto step = edge_path(t, target.back(), w);
+    const auto step = shortest_edge_path(t, target.back(), w);
     target.insert(target.end(), step.begin() + 1, step.end());
   }
   f.target.lines.push_back({target, "back"});
@@ -1102,7 +1093,7 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
     for (std::uint32_t v : f.source.lines[0].vertices) {
       const std::uint32_t w = nearest_vertex(t, mirror(s.positions[v]));
       if (std::find(mirrored.begin(), mirrored.end(), w) != mirrored.end()) continue;
-      const auto step = edge_path(t, mirrored.back(), w);
+      const auto step = shortest_edge_path(t, mirrored.back(), w);
       mirrored.insert(mirrored.end(), step.begin() + 1, step.end());
     }
     far.target.lines[0].vertices = mirrored;

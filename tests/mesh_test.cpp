@@ -6,6 +6,7 @@
 
 #include "meshmorph/errors.h"
 #include "meshmorph/mesh/diagnosis.h"
+#include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/mesh/mesh.h"
 #include "test_meshes.h"
 
@@ -261,6 +262,38 @@ TEST(Triangulation, NonConvexPolygonIsCoveredExactly) {
     area += norm(n);
   }
   EXPECT_NEAR(area, 3.0, 1e-12);
+}
+
+// Shortest paths along edges (the editor's feature lines): on cow.off a path joins its ends through
+// edges, and its length is the Dijkstra distance, no longer than the path through any midpoint; on
+// a mesh of three components, vertices of different components have no path.
+TEST(EdgePaths, ShortestPathsJoinTheirEndsAlongEdges) {
+  PolygonSoup soup = read_soup(data_mesh("cow.off"));
+  diagnose(soup);
+  const Mesh cow = build_mesh(soup);
+  const std::vector<std::uint32_t> p = shortest_edge_path(cow, 0, 2000);
+  ASSERT_GE(p.size(), 3u);
+  EXPECT_EQ(p.front(), 0u);
+  EXPECT_EQ(p.back(), 2000u);
+  double length = 0;
+  for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+    bool edge = false;
+    cow.topology.for_each_outgoing(Vertex(p[i]), [&](Halfedge h) { edge = edge || cow.topology.to_vertex(h).idx == p[i + 1]; });
+    EXPECT_TRUE(edge) << p[i] << " - " << p[i + 1];
+    length += norm(cow.positions[p[i + 1]] - cow.positions[p[i]]);
+  }
+  EXPECT_NEAR(length, edge_paths(cow, {0}).distance[2000], 1e-12);
+  const std::uint32_t mid = 1000;
+  const double via = edge_paths(cow, {0}).distance[mid] + edge_paths(cow, {mid}).distance[2000];
+  EXPECT_LE(length, via + 1e-12);
+  EXPECT_EQ(shortest_edge_path(cow, 7, 7), std::vector<std::uint32_t>{7});
+  PolygonSoup three = read_soup(data_mesh("blobby_3cc.off"));
+  diagnose(three);
+  const Mesh m = build_mesh(three);
+  const std::vector<double> d = edge_paths(m, {0}).distance;
+  const auto other = static_cast<std::uint32_t>(std::find(d.begin(), d.end(), HUGE_VAL) - d.begin());
+  ASSERT_LT(other, m.positions.size());
+  EXPECT_TRUE(shortest_edge_path(m, 0, other).empty());
 }
 
 }  // namespace

@@ -167,11 +167,9 @@ std::string tar_header(const std::string& name, std::size_t size) {
 
 // Shortest path along mesh edges between two Mesh vertices.
 std::vector<std::uint32_t> edge_path(const Mesh& mesh, std::uint32_t from, std::uint32_t to) {
-  const EdgePaths p = edge_paths(mesh, {from}, HUGE_VAL, to);
-  if (p.distance[to] == HUGE_VAL) throw HttpError(400, "the two vertices are not connected by mesh edges");
-  std::vector<std::uint32_t> path{to};
-  while (path.back() != from) path.push_back(p.previous[path.back()]);
-  return {path.rbegin(), path.rend()};
+  std::vector<std::uint32_t> path = shortest_edge_path(mesh, from, to);
+  if (path.empty()) throw HttpError(400, "the two vertices are not connected by mesh edges");
+  return path;
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <functional>
 #include <queue>
 #include <utility>
+#include <vector>
 
 namespace meshmorph {
 
@@ -24,6 +25,14 @@ EdgePaths edge_paths(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, 
     });
   }
   return out;
+}
+
+std::vector<std::uint32_t> shortest_edge_path(const Mesh& mesh, std::uint32_t from, std::uint32_t to) {
+  const EdgePaths p = edge_paths(mesh, {from}, HUGE_VAL, to);
+  if (p.distance[to] == HUGE_VAL) return {};
+  std::vector<std::uint32_t> path{to};
+  while (path.back() != from) path.push_back(p.previous[path.back()]);
+  return {path.rbegin(), path.rend()};
 }
 
 }  // namespace meshmorph

@@ -20,4 +20,8 @@ struct EdgePaths {
 EdgePaths edge_paths(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, double max_distance = HUGE_VAL,
                      std::uint32_t target = UINT32_MAX);
 
+/// The shortest path along mesh edges from vertex `from` to vertex `to`, both ends included (a
+/// feature line); empty when no path joins them.
+std::vector<std::uint32_t> shortest_edge_path(const Mesh& mesh, std::uint32_t from, std::uint32_t to);
+
 }  // namespace meshmorph
