@@ -233,6 +233,7 @@ class Builder {
   void clear_path(std::uint32_t e, std::vector<char>& dirty);
   void mark_near_link(const std::vector<char>& star, const std::vector<char>& centre);
   bool trace_spokes(std::uint32_t b, std::uint32_t rerouted);
+  bool trace_shortest_first(const std::vector<std::uint32_t>& edges);
   std::uint32_t path_through(std::uint32_t w, const std::vector<std::uint32_t>& edges) const;
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
@@ -2107,14 +2108,11 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
   for (std::uint32_t b : chain) ensure_room(b);
   split_chords(on_chain);
   near_.resize(r_->n_vertices(), 0);
-  // The other paths from the chain, shortest first.
-  std::vector<std::pair<double, std::uint32_t>> todo;
+  // The other paths from the chain.
+  std::vector<std::uint32_t> todo;
   for (std::uint32_t e : own)
-    if (!traced_[e]) todo.push_back({norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])), e});
-  std::sort(todo.begin(), todo.end());
-  for (const auto& [l, e] : todo) build_guide(e);
-  for (const auto& [l, e] : todo)
-    if (!trace_or_refine(e)) return false;
+    if (!traced_[e]) todo.push_back(e);
+  if (!trace_shortest_first(todo)) return false;
   for (std::uint32_t e : own) edge_t_[e] = edge_parameter(e);
   return true;
 }
@@ -2264,25 +2262,32 @@ bool Builder::move_image(const Pin& pin, std::vector<char>& dirty) {
 // (or none) last, around their ends, and gives them their parameters.
 bool Builder::trace_spokes(std::uint32_t b, std::uint32_t rerouted) {
   std::vector<std::uint32_t> spokes;
-  std::vector<double> len;
   for (std::uint32_t n : g_.rotation[b]) {
     const std::uint32_t e = g_.edge(b, n);
     spokes.push_back(e);
     traced_[e] = 0;
-    len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
   }
-  std::vector<std::size_t> order(spokes.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return len[i] < len[j]; });
-  for (std::uint32_t e : spokes) build_guide(e);
-  for (std::size_t i : order)
-    if (!trace_or_refine(spokes[i])) return false;
+  if (!trace_shortest_first(spokes)) return false;
   if (rerouted != none) {
     build_guide(rerouted);
     if (!trace_or_refine(rerouted)) return false;
     spokes.push_back(rerouted);
   }
   for (std::uint32_t e : spokes) edge_t_[e] = edge_parameter(e);
+  return true;
+}
+
+// Traces the (cleared) base edges `edges`, shortest between its images first, every guide built
+// before the first trace. False when one cannot be traced.
+bool Builder::trace_shortest_first(const std::vector<std::uint32_t>& edges) {
+  std::vector<double> len;
+  for (std::uint32_t e : edges) len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
+  std::vector<std::size_t> order(edges.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t i, std::size_t j) { return len[i] < len[j]; });
+  for (std::uint32_t e : edges) build_guide(e);
+  for (std::size_t i : order)
+    if (!trace_or_refine(edges[i])) return false;
   return true;
 }
 
