@@ -138,11 +138,14 @@ void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int s
   // One feature pair: a source vertex and the target vertex nearest to it (the same surface).
   auto v = static_cast<std::uint32_t>(s.positions.size() / 3);
   std::uint32_t w = nearest_vertex(t, s.positions[v]);
-  if (on_boundary) {  // the first boundary vertex, and the nearest target boundary vertex
+  // With `on_boundary`: the first boundary vertex, and on the target's (first) loop the vertex nearest to it.
+  const std::vector<std::uint32_t> loop = on_boundary ? boundary_loops(t).front() : std::vector<std::uint32_t>{};
+  std::size_t at = 0;
+  if (on_boundary) {
     for (v = 0; !s.topology.is_boundary(Vertex(v));) ++v;
-    for (std::uint32_t x = 0; x < t.positions.size(); ++x)
-      if (t.topology.is_boundary(Vertex(x)) && (!t.topology.is_boundary(Vertex(w)) || norm(t.positions[x] - s.positions[v]) < norm(t.positions[w] - s.positions[v])))
-        w = x;
+    for (std::size_t i = 1; i < loop.size(); ++i)
+      if (norm(t.positions[loop[i]] - s.positions[v]) < norm(t.positions[loop[at]] - s.positions[v])) at = i;
+    w = loop[at];
   }
   FeaturePairs f;
   f.source.points = {v};
@@ -152,14 +155,7 @@ void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int s
   const Correspondence first = correspond(s, t, f, {}, keep);
   FeaturePairs moved = f;
   if (on_boundary) {
-    auto along = [&](std::uint32_t x) {  // the next boundary vertex
-      std::uint32_t next = x;
-      t.topology.for_each_outgoing(Vertex(x), [&](Halfedge h) {
-        if (t.topology.is_boundary(h)) next = t.topology.to_vertex(h).idx;
-      });
-      return next;
-    };
-    moved.target.points[0] = along(along(w));
+    moved.target.points[0] = loop[(at + loop.size() - 2) % loop.size()];  // two boundary vertices along
   } else {
     moved.target.points[0] = t.topology.to_vertex(t.topology.halfedge(Vertex(w))).idx;
   }

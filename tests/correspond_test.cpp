@@ -1114,10 +1114,12 @@ TEST(Correspond, AFeatureMovedAlongTheBoundaryResolvesTheLoopsStars) {
   const double diag = t.bounding_box().diagonal();
   std::uint32_t v = 0;
   while (!s.topology.is_boundary(Vertex(v))) ++v;
-  std::uint32_t w = 0;
-  for (std::uint32_t x = 0; x < t.positions.size(); ++x)
-    if (t.topology.is_boundary(Vertex(x)) && (!t.topology.is_boundary(Vertex(w)) || norm(t.positions[x] - s.positions[v]) < norm(t.positions[w] - s.positions[v])))
-      w = x;
+  // The target's loop (it has one), and on it the vertex nearest to v.
+  const std::vector<std::uint32_t> loop = boundary_loops(t).front();
+  std::size_t at = 0;
+  for (std::size_t i = 1; i < loop.size(); ++i)
+    if (norm(t.positions[loop[i]] - s.positions[v]) < norm(t.positions[loop[at]] - s.positions[v])) at = i;
+  const std::uint32_t w = loop[at];
   FeaturePairs f;
   f.source.points = {v};
   f.target.points = {w};
@@ -1126,15 +1128,8 @@ TEST(Correspond, AFeatureMovedAlongTheBoundaryResolvesTheLoopsStars) {
   const Correspondence first = correspond(s, t, f, {}, keep);
   expect_valid(s, t, first);
   // The boundary vertex two along the loop.
-  auto along = [&](std::uint32_t x) {
-    std::uint32_t next = x;
-    t.topology.for_each_outgoing(Vertex(x), [&](Halfedge h) {
-      if (t.topology.is_boundary(h)) next = t.topology.to_vertex(h).idx;
-    });
-    return next;
-  };
   FeaturePairs moved = f;
-  moved.target.points[0] = along(along(w));
+  moved.target.points[0] = loop[(at + loop.size() - 2) % loop.size()];
   ASSERT_TRUE(t.topology.is_boundary(Vertex(moved.target.points[0])));
   ASSERT_NE(moved.target.points[0], w);
   CorrespondOptions inc = keep;

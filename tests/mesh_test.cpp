@@ -296,5 +296,36 @@ TEST(EdgePaths, ShortestPathsJoinTheirEndsAlongEdges) {
   EXPECT_TRUE(shortest_edge_path(m, 0, other).empty());
 }
 
+// Boundary loops as vertex sequences: the loops the diagnosis measures (head.off has several, a
+// closed mesh none), every boundary vertex in exactly one, consecutive vertices joined by a
+// boundary edge with the surface on the left of each step.
+TEST(BoundaryLoops, EveryBoundaryVertexOnceInOrder) {
+  for (const char* name : {"head.off", "mannequin-devil.off", "cow.off"}) {
+    SCOPED_TRACE(name);
+    PolygonSoup soup = read_soup(data_mesh(name));
+    const Diagnosis d = diagnose(soup);
+    const Mesh m = build_mesh(soup);
+    const auto loops = boundary_loops(m);
+    std::vector<std::size_t> lengths, expected = d.boundary_loop_lengths;
+    for (const auto& loop : loops) lengths.push_back(loop.size());
+    std::sort(lengths.begin(), lengths.end());
+    std::sort(expected.begin(), expected.end());
+    EXPECT_EQ(lengths, expected);
+    EXPECT_EQ(d.boundary_loop_lengths.empty(), std::string(name) == "cow.off");
+    std::vector<int> times(m.positions.size(), 0);
+    for (const auto& loop : loops)
+      for (std::size_t i = 0; i < loop.size(); ++i) {
+        ++times[loop[i]];
+        const std::uint32_t a = loop[i], b = loop[(i + 1) % loop.size()];
+        bool step = false;  // a -> b borders a face on its left: the face's own halfedge a -> b
+        m.topology.for_each_outgoing(Vertex(a), [&](Halfedge h) {
+          step = step || (m.topology.to_vertex(h).idx == b && !m.topology.is_boundary(h) && m.topology.is_boundary(m.topology.opposite(h)));
+        });
+        EXPECT_TRUE(step) << a << " -> " << b;
+      }
+    for (Vertex v : m.topology.vertices()) EXPECT_EQ(times[v.idx], m.topology.is_boundary(v) ? 1 : 0) << v.idx;
+  }
+}
+
 }  // namespace
 }  // namespace meshmorph

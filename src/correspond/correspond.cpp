@@ -111,26 +111,6 @@ std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
   return (std::uint64_t(a) << 32) | b;
 }
 
-// Boundary loops as vertex sequences, the surface on the left of each step.
-std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh) {
-  const auto& t = mesh.topology;
-  std::vector<char> seen(t.n_halfedges(), 0);
-  std::vector<std::vector<std::uint32_t>> loops;
-  for (Halfedge h : t.halfedges()) {
-    if (!t.is_boundary(h) || seen[h.idx]) continue;
-    std::vector<std::uint32_t> loop;
-    Halfedge g = h;
-    do {  // faceless halfedges run with the surface on their right: walk them backwards
-      seen[g.idx] = 1;
-      loop.push_back(t.from_vertex(g).idx);
-      g = t.next(g);
-    } while (g != h);
-    std::reverse(loop.begin(), loop.end());
-    loops.push_back(std::move(loop));
-  }
-  return loops;
-}
-
 int euler_characteristic(const Mesh& m) {
   return static_cast<int>(m.topology.n_vertices()) - static_cast<int>(m.topology.n_edges()) + static_cast<int>(m.topology.n_faces());
 }

@@ -98,6 +98,25 @@ std::uint32_t nearest_vertex(const Mesh& mesh, Vec3 x) {
   return best;
 }
 
+std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh) {
+  const auto& t = mesh.topology;
+  std::vector<char> seen(t.n_halfedges(), 0);
+  std::vector<std::vector<std::uint32_t>> loops;
+  for (Halfedge h : t.halfedges()) {
+    if (!t.is_boundary(h) || seen[h.idx]) continue;
+    std::vector<std::uint32_t> loop;
+    Halfedge g = h;
+    do {  // faceless halfedges run with the surface on their right: walk them backwards
+      seen[g.idx] = 1;
+      loop.push_back(t.from_vertex(g).idx);
+      g = t.next(g);
+    } while (g != h);
+    std::reverse(loop.begin(), loop.end());
+    loops.push_back(std::move(loop));
+  }
+  return loops;
+}
+
 std::vector<std::int64_t> mesh_vertex_ids(const Mesh& mesh) {
   std::uint32_t top = 0;
   for (std::uint32_t f : mesh.input_vertex) top = std::max(top, f);

@@ -48,6 +48,9 @@ std::vector<std::int64_t> mesh_vertex_ids(const Mesh& mesh);
 /// ties go to the lower id).
 std::uint32_t nearest_vertex(const Mesh& mesh, Vec3 x);
 
+/// The boundary loops as vertex sequences, the surface on the left of each step.
+std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh);
+
 /// The soup of a mesh: positions, triangles in face order, corner attributes. Inverse of build_mesh
 /// up to unreferenced vertices.
 PolygonSoup to_soup(const Mesh& mesh);
