@@ -1,7 +1,7 @@
 // The morph end to end, single-threaded, from reading the files to writing the .glb: read,
 // correspond, metamesh, certificate, write. Pairs of different connectivity made by the remesh
-// tool (tests/tools/remesh.cpp, cached in the temp directory): issue 5's sizes, 21k <-> 21k,
-// bunny00 (75k) <-> a ~70k remesh, ~100k <-> ~100k. Counters: seconds per stage, metamesh size
+// tool (tests/tools/remesh.cpp, cached in the temp directory): issue 5's sizes, 21k <-> 22k,
+// bunny00 (75k) <-> a 70k remesh, 100k <-> 101k. Counters: seconds per stage, metamesh size
 // against the crossing estimate, peak memory.
 // Run: build/release/bin/morph_bench [--benchmark_filter=bunny]
 #include <benchmark/benchmark.h>
@@ -31,12 +31,12 @@ long peak_rss_mb() {
   return ru.ru_maxrss / 1024;
 }
 
-// A remesh of a libcgal-demo mesh with about `faces` faces, or the mesh itself for faces = 0.
+// A remesh of a libcgal-demo mesh with `faces` faces (within 1 %), or the mesh itself for faces = 0.
 std::string input(const std::string& name, int faces) {
   if (faces == 0) return bench::data_mesh(name);
-  const fs::path out = fs::temp_directory_path() / ("meshmorph_bench_" + std::to_string(faces) + "_" + name);
+  const fs::path out = fs::temp_directory_path() / ("meshmorph_bench_exact_" + std::to_string(faces) + "_" + name);
   if (!fs::exists(out)) {
-    const std::string cmd = std::string(MESHMORPH_REMESH) + " " + bench::data_mesh(name) + " " + out.string() + " " + std::to_string(faces) + " 2>/dev/null";
+    const std::string cmd = std::string(MESHMORPH_REMESH) + " " + bench::data_mesh(name) + " " + out.string() + " " + std::to_string(faces) + " --exact 2>/dev/null";
     if (std::system(cmd.c_str()) != 0) throw std::runtime_error("remesh failed: " + cmd);
   }
   return out.string();
@@ -279,7 +279,7 @@ BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, far_bunny_21k_21k, "bunny00.of
 
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK_CAPTURE(BM_Morph, mannequin_100k_100k, "mannequin-devil.off", 100000, 105000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_Morph, mannequin_100k_100k, "mannequin-devil.off", 100000, 101000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 

@@ -177,6 +177,19 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   EXPECT_TRUE(j["certificate"]["holds"].get<bool>());
   EXPECT_GT(j["metamesh"]["faces"].get<std::size_t>(), 4000u);
   EXPECT_GT(j["peak_memory_mb"].get<double>(), 0.0);
+  // Peak memory by the end of each stage, in order: read first, write last, never falling, the
+  // last one the overall peak.
+  const auto& by_stage = j["peak_memory_mb_by_stage_end"];
+  ASSERT_GE(by_stage.size(), 4u);
+  EXPECT_EQ(by_stage.front()["stage"], "read");
+  EXPECT_EQ(by_stage.back()["stage"], "write");
+  bool has_metamesh = false;
+  for (std::size_t i = 1; i < by_stage.size(); ++i) {
+    EXPECT_GE(by_stage[i]["mb"].get<double>(), by_stage[i - 1]["mb"].get<double>());
+    has_metamesh = has_metamesh || by_stage[i]["stage"] == "metamesh";
+  }
+  EXPECT_TRUE(has_metamesh);
+  EXPECT_NEAR(by_stage.back()["mb"].get<double>(), j["peak_memory_mb"].get<double>(), 1.0);  // (the report itself may add a little)
   // The distortion of M is reported: 1 at best (conformal), ordered mean <= p95 <= max. (Its value
   // here, mean 1.9, is far from the 1 a remesh of the same shape should give: issue 4.)
   EXPECT_GE(j["distortion"]["angle_mean"].get<double>(), 1.0);

@@ -123,11 +123,17 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
 
             MorphRunOptions ropts;
             ropts.base_size = o->base_size;
+            // Per stage, the peak memory by its end (the process's high-water mark: a stage's own
+            // peak is at most its figure, and above the stage before's only where it raised it).
+            nlohmann::json stage_peak = nlohmann::json::array({{{"stage", "read"}, {"mb", peak_megabytes()}}});
             std::string last_stage;
             ropts.on_progress = [&](std::string_view stage, double) {
-              if (stage != last_stage) progress(last_stage = stage);
+              if (stage == last_stage) return;
+              if (!last_stage.empty()) stage_peak.push_back({{"stage", last_stage}, {"mb", peak_megabytes()}});
+              progress(last_stage = stage);
             };
             MorphRun run = run_morph(ls.mesh, lt.mesh, features, ropts);
+            if (!last_stage.empty()) stage_peak.push_back({{"stage", last_stage}, {"mb", peak_megabytes()}});
             const Metamesh& m = run.metamesh;
             const Certificate& cert = run.certificate;
 
@@ -157,6 +163,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
               write_png(baked, o->bake);
             }
             const double t_write = seconds_since(t0);
+            stage_peak.push_back({{"stage", "write"}, {"mb", peak_megabytes()}});
 
             std::cout << "morph: " << ls.mesh.topology.n_faces() << " -> " << lt.mesh.topology.n_faces() << " faces; metamesh "
                       << m.source_position.size() << " vertices, " << m.faces.size() << " faces (" << run.metamesh_stats.intersections
@@ -176,6 +183,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
                   {"schedule", schedule.describe()},
                   {"spatial", o->spatial},
                   {"peak_memory_mb", peak_megabytes()},
+                  {"peak_memory_mb_by_stage_end", stage_peak},
               };
               if (texture) r["bake"] = {{"path", o->bake}, {"texels", bake_stats.texels}, {"padded", bake_stats.padded}};
               add_run_to_report(run, r);
