@@ -117,7 +117,7 @@ TEST(Metamesh, TheDemoPairStaysNearItsEstimate) {
 // triangulation's, on one correspondence: both certified, the same vertices (input vertices and
 // crossings), and the same pieces of the surface: for every pair (source face, target face) the
 // metamesh faces labelled with it cover the same area at P_s (the triangulations of a piece
-// differ; where a redone overlay added refinement edges, so do its crossings, and then the vertex
+// differ; where a redone overlay or a refined cell added refinement edges, so do its crossings, and then the vertex
 // count may too: checked on pairs where it does not). Every overlay of the remeshes is direct, and
 // of cow against itself (its coincident vertices snapped into one each); mannequin-devil against
 // itself has edges of both sides on one another (both ends snapped), and those base faces fall
@@ -145,8 +145,8 @@ TEST(Metamesh, TheDirectOverlayEqualsTheTriangulatedOne) {
     } else {
       EXPECT_EQ(ds.triangulated_overlays, 0u);
     }
-    std::printf("  %s: %zu faces direct, %zu triangulated (overlays redone %zu, %zu; %zu fell back)\n", p.source, d.faces.size(), r.faces.size(),
-                ds.redone_faces, ts.redone_faces, ds.triangulated_overlays);
+    std::printf("  %s: %zu faces direct, %zu triangulated (overlays redone %zu, %zu; %zu cells refined in place; %zu fell back)\n", p.source,
+                d.faces.size(), r.faces.size(), ds.redone_faces, ts.redone_faces, ds.refined_cells, ds.triangulated_overlays);
     auto pieces = [](const Metamesh& m) {
       std::map<std::pair<std::uint32_t, std::uint32_t>, double> area;
       for (std::size_t i = 0; i < m.faces.size(); ++i) {
@@ -166,8 +166,14 @@ TEST(Metamesh, TheDirectOverlayEqualsTheTriangulatedOne) {
       if (it == ad.end() || std::abs(it->second - a) > 1e-12 * total) ++differ;
     }
     EXPECT_EQ(differ, 0u) << "pieces (source face, target face) whose areas differ";
-    if (ds.redone_faces == ts.redone_faces) {
+    if (ds.redone_faces == ts.redone_faces && ds.refined_cells == 0) {
       EXPECT_EQ(d.source_position.size(), r.source_position.size());
+    }
+    // The direct overlay cuts folded cells by their refinement edges in place: on a remesh some
+    // fold (the triangulated run redid 166-371 overlays), and almost none is redone whole.
+    if (!p.itself) {
+      EXPECT_GT(ds.refined_cells, 0u);
+      EXPECT_LE(ds.redone_faces * 20, ts.redone_faces);
     }
   }
 }

@@ -83,6 +83,9 @@ struct LocalOverlay {
   // knows (the direct one tests its ears anyway); else empty.
   std::vector<char> folds;
   std::size_t crossings = 0;
+  // The direct overlay's: its input points are vertices [0, inputs), crossings follow; 0 for the
+  // triangulated one.
+  std::size_t inputs = 0;
 };
 
 struct FastPathFailed {};
@@ -256,6 +259,15 @@ class Overlay {
   LocalOverlay overlay_local(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint64_t, Vec2>>& points,
                              bool exact) const;
   LocalOverlay overlay_direct(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint64_t, Vec2>>& points) const;
+  struct EarScratch {
+    std::vector<std::uint32_t> poly, all_poly;
+    std::vector<int> turns;
+    std::vector<Vec2> uv, all_uv, xs;
+    std::vector<std::array<std::size_t, 3>> dp;
+  };
+  void triangulate_polygon(std::uint32_t f, LocalOverlay& out, std::array<std::int32_t, 2> label, EarScratch& s) const;
+  void refine_cells(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& added,
+                    LocalOverlay& local, const std::vector<std::uint32_t>& cells) const;
   bool folds_in_target(std::uint32_t f, const LocalOverlay& local, std::vector<std::uint32_t>& cells) const;
   Vec2 target_uv(std::uint32_t f, const LocalOverlay& local, std::uint32_t i, std::uint32_t tf) const;
   bool folds(Vec2 a, Vec2 b, Vec2 c) const;
@@ -302,7 +314,7 @@ class Overlay {
   } locator_;
   void build_locator(std::uint32_t f);
   std::vector<std::vector<std::uint32_t>> region_tris_;  // per base face: its refined triangles
-  std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0, redone_ = 0, triangulated_overlays_ = 0;
+  std::size_t intersections_ = 0, coincident_ = 0, exact_faces_ = 0, redone_ = 0, triangulated_overlays_ = 0, refined_cells_ = 0;
 };
 
 // The weights in a source face (corners sv) of the point at parameter t along a source piece, on
@@ -1139,19 +1151,33 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
   }
 
   // Each face, a simple polygon (a source triangle cut by a target face, whose edges bend at
-  // refinement vertices), cut into triangles by ear clipping, the best-shaped ear first. In the
-  // rounded coordinates: a crossing's corners must turn left; no other vertex may lie in an ear.
-  std::vector<std::uint32_t> poly, all_poly;
-  std::vector<int> turns;
-  std::vector<Vec2> uv, all_uv, xs;
-  std::vector<std::array<std::size_t, 3>> dp;
-  auto X = [&](std::uint32_t v) { return out.vertices[v].x; };
+  // refinement vertices), cut into triangles.
+  out.inputs = inputs;
+  EarScratch scratch;
   for (std::size_t fi = 0; fi < nf; ++fi) {
     if (label[fi][0] < 0 || label[fi][1] < 0) throw FastPathFailed{};
-    poly.clear();
-    for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) poly.push_back(he[face_edges[q]].from);
+    scratch.poly.clear();
+    for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) scratch.poly.push_back(he[face_edges[q]].from);
+    triangulate_polygon(f, out, label[fi], scratch);
+  }
+  return out;
+}
+
+// Polygon scratch.poly (counter-clockwise, in out's vertices) into out's faces by ear clipping,
+// the best-shaped ear first. In the rounded coordinates: a crossing's corners (vertices from
+// out.inputs on) must turn left; no other vertex may lie in an ear. When greedy ears fold in the
+// target face, the triangulation with the fewest folds instead (least_folding_triangulation).
+void Overlay::triangulate_polygon(std::uint32_t f, LocalOverlay& out, std::array<std::int32_t, 2> label, EarScratch& s) const {
+  std::vector<std::uint32_t>& poly = s.poly;
+  const std::size_t inputs = out.inputs;
+  auto X = [&](std::uint32_t v) { return out.vertices[v].x; };
+  {
     if (poly.size() < 3 || poly.size() > 64) throw FastPathFailed{};
-    const auto tf = static_cast<std::uint32_t>(label[fi][1]);
+    const auto tf = static_cast<std::uint32_t>(label[1]);
+    std::vector<std::uint32_t>& all_poly = s.all_poly;
+    std::vector<int>& turns = s.turns;
+    std::vector<Vec2>&uv = s.uv, &all_uv = s.all_uv, &xs = s.xs;
+    std::vector<std::array<std::size_t, 3>>& dp = s.dp;
     uv.clear();  // the corners' weights in the target face, for the ears' fold test
     for (std::uint32_t v : poly) uv.push_back(target_uv(f, out, v, tf));
     const std::size_t first_face = out.faces.size();
@@ -1170,7 +1196,7 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
       if (n == 3) {
         if (!all_left) throw FastPathFailed{};
         out.faces.push_back({poly[0], poly[1], poly[2]});
-        out.labels.push_back(label[fi]);
+        out.labels.push_back(label);
         out.folds.push_back(folds(uv[0], uv[1], uv[2]));
         greedy += out.folds.back();
         break;
@@ -1198,7 +1224,7 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
       }
       if (best == n) throw FastPathFailed{};
       out.faces.push_back({poly[(best + n - 1) % n], poly[best], poly[(best + 1) % n]});
-      out.labels.push_back(label[fi]);
+      out.labels.push_back(label);
       out.folds.push_back(best_folds);
       greedy += best_folds;
       poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
@@ -1217,13 +1243,287 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
         out.folds.resize(first_face);
         for (const auto& t : dp) {
           out.faces.push_back({all_poly[t[0]], all_poly[t[1]], all_poly[t[2]]});
-          out.labels.push_back(label[fi]);
+          out.labels.push_back(label);
           out.folds.push_back(folds_at(t));
         }
       }
     }
   }
-  return out;
+}
+
+// Where the direct overlay folds in target faces `cells` (the target's map bends at refinement
+// edges inside a face polygon), each such cell — the overlay's faces in that target face — is cut
+// again by the cell's refinement edges, pieces[added[i].first] for added[i].second == the cell:
+// the cell's boundary (target edges, base edges) and its source walls kept, their diagonals
+// dropped, the refinement edges crossed with the source walls (new crossings, each on its source
+// piece and refinement piece), the faces traced and labelled by flood fill from the walls, and
+// triangulated as the overlay's. The rest of the base face's overlay is kept as it is. Throws
+// FastPathFailed when the rounded geometry does not give a valid arrangement (the caller redoes
+// the whole face then).
+void Overlay::refine_cells(std::uint32_t f, const std::vector<Piece>& pieces, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& added,
+                           LocalOverlay& local, const std::vector<std::uint32_t>& cells) const {
+  if (local.inputs == 0 || local.folds.size() != local.faces.size()) throw FastPathFailed{};
+  auto X = [&](std::uint32_t v) { return local.vertices[v].x; };
+  std::unordered_map<std::uint64_t, std::uint32_t> of_key;
+  for (std::uint32_t v = 0; v < local.inputs; ++v)
+    for (int k = 0; k < local.vertices[v].keys; ++k) of_key.emplace(local.vertices[v].key[k], v);
+  auto vertex_of = [&](std::uint64_t key) {
+    const auto it = of_key.find(key);
+    if (it == of_key.end()) throw FastPathFailed{};
+    return it->second;
+  };
+  auto has_key = [&](std::uint32_t v, std::uint64_t key) {
+    const auto& x = local.vertices[v];
+    return (x.keys > 0 && x.key[0] == key) || (x.keys > 1 && x.key[1] == key);
+  };
+  std::vector<char> drop(local.faces.size(), 0);
+  struct Seg {
+    std::uint32_t a, b;
+    std::int32_t left, right;  // source faces on either side; right -2: the cell's boundary (outside on the right)
+    std::vector<std::pair<double, std::uint32_t>> cuts;
+  };
+  struct HalfEdge {
+    std::uint32_t from, to;
+    std::int32_t wall;  // the source face on its left (-2: not a source wall)
+    bool outside;       // the outside of the cell is on its left
+  };
+  std::vector<Seg> segs;
+  std::vector<HalfEdge> he;
+  std::unordered_map<std::uint64_t, std::uint32_t> edge_face;
+  std::vector<std::uint32_t> region, verts, first, outgoing, position, face_of, face_begin, face_edges, queue;
+  std::vector<std::int32_t> label;
+  std::vector<std::int8_t> turn;
+  EarScratch scratch;
+  auto directed = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
+  for (const std::uint32_t tf : cells) {
+    region.clear();
+    for (std::uint32_t i = 0; i < local.faces.size(); ++i)
+      if (local.labels[i][1] == static_cast<std::int32_t>(tf) && !drop[i]) region.push_back(i);
+    if (region.empty()) throw FastPathFailed{};
+    edge_face.clear();
+    for (std::uint32_t i : region)
+      for (int k = 0; k < 3; ++k) edge_face.emplace(directed(local.faces[i][k], local.faces[i][(k + 1) % 3]), i);
+    // The cell's boundary and its source walls (an edge between two source faces); edges inside
+    // one source face are the old triangulation's diagonals.
+    segs.clear();
+    for (std::uint32_t i : region)
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = local.faces[i][k], b = local.faces[i][(k + 1) % 3];
+        const auto twin = edge_face.find(directed(b, a));
+        if (twin == edge_face.end()) segs.push_back({a, b, local.labels[i][0], -2, {}});
+        else if (local.labels[twin->second][0] != local.labels[i][0] && a < b) segs.push_back({a, b, local.labels[i][0], local.labels[twin->second][0], {}});
+      }
+    // The refinement edges, crossed with the source walls.
+    struct Cut {
+      std::uint32_t piece, a, b;
+      std::vector<std::pair<double, std::uint32_t>> cuts;
+    };
+    std::vector<Cut> refinement;
+    // A refinement edge's end that is no point of the overlay (a refined vertex inside the target
+    // face, which only refinement edges reach) becomes one: its weights are the piece's end's.
+    for (const auto& [pi, cell] : added)
+      for (int e = 0; e < 2 && cell == tf; ++e)
+        if (!of_key.count(pieces[pi].key[e])) {
+          LocalOverlay::Vertex v{{pieces[pi].key[e], 0}, 1, pieces[pi].x[e]};
+          v.target_end = 2 * pi + static_cast<std::uint32_t>(e);
+          of_key.emplace(pieces[pi].key[e], static_cast<std::uint32_t>(local.vertices.size()));
+          local.vertices.push_back(v);
+        }
+    const std::size_t first_crossing = local.vertices.size();
+    turn.clear();  // per new crossing: which way its refinement edge turns from its wall a -> b
+    for (const auto& [pi, cell] : added) {
+      if (cell != tf) continue;
+      const Piece& r = pieces[pi];
+      if (r.side != 1) throw FastPathFailed{};
+      Cut c{pi, vertex_of(r.key[0]), vertex_of(r.key[1]), {}};
+      if (c.a == c.b) throw FastPathFailed{};
+      const Vec2 ra = X(c.a), rb = X(c.b);
+      for (Seg& sg : segs) {
+        const Vec2 a = X(sg.a), b = X(sg.b);
+        if (c.a == sg.a || c.a == sg.b || c.b == sg.a || c.b == sg.b) {  // sharing an end: not along it
+          const std::uint32_t shared = c.a == sg.a || c.a == sg.b ? c.a : c.b;
+          const Vec2 other = shared == c.a ? rb : ra;
+          if (orient2d(a, b, other) == 0) throw FastPathFailed{};
+          continue;
+        }
+        const int o1 = orient2d(ra, rb, a), o2 = orient2d(ra, rb, b);
+        if (o1 * o2 > 0) continue;
+        const int o3 = orient2d(a, b, ra), o4 = orient2d(a, b, rb);
+        if (o3 * o4 > 0) continue;
+        if (o1 == 0 || o2 == 0 || o3 == 0 || o4 == 0 || sg.right == -2) throw FastPathFailed{};  // touching, or across the cell's boundary
+        // A proper crossing of a source wall: on which source piece, and where along it.
+        std::uint32_t sp = none;
+        for (const std::uint32_t v : {sg.a, sg.b})
+          if (const std::uint32_t q = local.vertices[v].source_piece; q != none) {
+            if (sp != none && sp != q) throw FastPathFailed{};
+            sp = q;
+          }
+        if (sp == none)
+          for (std::uint32_t q = 0; q < pieces.size() && sp == none; ++q)
+            if (pieces[q].side == 0 && ((has_key(sg.a, pieces[q].key[0]) && has_key(sg.b, pieces[q].key[1])) ||
+                                        (has_key(sg.a, pieces[q].key[1]) && has_key(sg.b, pieces[q].key[0]))))
+              sp = q;
+        if (sp == none) throw FastPathFailed{};
+        const Piece& s = pieces[sp];
+        auto along = [&](std::uint32_t v) {
+          if (local.vertices[v].source_piece == sp) return local.vertices[v].source_t;
+          if (has_key(v, s.key[0])) return 0.0;
+          if (has_key(v, s.key[1])) return 1.0;
+          throw FastPathFailed{};
+        };
+        const double ta = along(sg.a), tb = along(sg.b);
+        const auto [us, ur] = crossing_parameters(s.x, r.x);
+        if (!(us > std::min(ta, tb) && us < std::max(ta, tb) && ur > 0 && ur < 1)) throw FastPathFailed{};
+        const auto v = static_cast<std::uint32_t>(local.vertices.size());
+        LocalOverlay::Vertex cv{{0, 0}, 0, s.x[0] + us * (s.x[1] - s.x[0])};
+        cv.target_piece = pi, cv.target_t = ur, cv.source_piece = sp, cv.source_t = us;
+        local.vertices.push_back(cv);
+        ++local.crossings;
+        sg.cuts.push_back({(us - ta) / (tb - ta), v});
+        c.cuts.push_back({ur, v});
+        turn.push_back(static_cast<std::int8_t>(o4));
+      }
+      refinement.push_back(std::move(c));
+    }
+    // Half-edges in twin pairs (2i, 2i + 1).
+    he.clear();
+    auto chain = [&](std::uint32_t a, std::uint32_t b, std::vector<std::pair<double, std::uint32_t>>& cuts, std::int32_t left, std::int32_t right,
+                     bool boundary) {
+      std::sort(cuts.begin(), cuts.end());
+      std::uint32_t from = a;
+      double last = 0;
+      auto edge = [&](std::uint32_t to) {
+        he.push_back({from, to, left, false});
+        he.push_back({to, from, boundary ? -2 : right, boundary});
+        from = to;
+      };
+      for (const auto& [u, v] : cuts) {
+        if (!(u > last && u < 1)) throw FastPathFailed{};  // two crossings at one point
+        last = u;
+        edge(v);
+      }
+      edge(b);
+    };
+    for (Seg& sg : segs) chain(sg.a, sg.b, sg.cuts, sg.left, sg.right, sg.right == -2);
+    for (Cut& c : refinement) chain(c.a, c.b, c.cuts, -2, -2, false);
+    // Each vertex's outgoing half-edges, counter-clockwise.
+    verts.clear();
+    for (const HalfEdge& h : he) verts.push_back(h.from);
+    std::sort(verts.begin(), verts.end());
+    verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
+    auto index_of = [&](std::uint32_t v) { return static_cast<std::uint32_t>(std::lower_bound(verts.begin(), verts.end(), v) - verts.begin()); };
+    first.assign(verts.size() + 1, 0);
+    for (const HalfEdge& h : he) ++first[index_of(h.from) + 1];
+    for (std::size_t i = 0; i < verts.size(); ++i) first[i + 1] += first[i];
+    outgoing.resize(he.size());
+    {
+      std::vector<std::uint32_t> fill(first.begin(), first.end() - 1);
+      for (std::uint32_t h = 0; h < he.size(); ++h) outgoing[fill[index_of(he[h].from)]++] = h;
+    }
+    position.resize(he.size());
+    for (std::uint32_t i = 0; i < verts.size(); ++i) {
+      auto* b = outgoing.data() + first[i];
+      auto* e = outgoing.data() + first[i + 1];
+      const std::uint32_t v = verts[i];
+      if (v >= first_crossing) {
+        // A new crossing: along its wall both ways and its refinement edge both ways.
+        if (e - b != 4) throw FastPathFailed{};
+        std::uint32_t wf = none, wb = none, rf = none, rb = none;
+        for (auto* q = b; q != e; ++q) {  // even: along a -> b (see chain)
+          const bool wall = he[*q].wall != -2;
+          ((*q & 1u) == 0 ? (wall ? wf : rf) : (wall ? wb : rb)) = *q;
+        }
+        if (wf == none || wb == none || rf == none || rb == none) throw FastPathFailed{};
+        const bool ccw = turn[v - first_crossing] > 0;
+        b[0] = wf, b[1] = ccw ? rf : rb, b[2] = wb, b[3] = ccw ? rb : rf;
+      } else {
+        const Vec2 o = X(v);
+        auto half = [&](Vec2 d) { return d.y > o.y || (d.y == o.y && d.x > o.x) ? 0 : 1; };
+        bool tie = false;
+        std::sort(b, e, [&](std::uint32_t x, std::uint32_t y) {
+          const Vec2 dx = X(he[x].to), dy = X(he[y].to);
+          const int hx = half(dx), hy = half(dy);
+          if (hx != hy) return hx < hy;
+          const int s = orient2d(o, dx, dy);
+          if (s == 0 && x != y) tie = true;
+          return s > 0;
+        });
+        if (tie) throw FastPathFailed{};
+      }
+      for (auto* q = b; q != e; ++q) position[*q] = static_cast<std::uint32_t>(q - b);
+    }
+    // Faces to the left of each half-edge; those outside the cell are not kept.
+    face_of.assign(he.size(), none);
+    face_begin.assign(1, 0);
+    face_edges.clear();
+    for (std::uint32_t h0 = 0; h0 < he.size(); ++h0) {
+      if (face_of[h0] != none) continue;
+      const auto id = static_cast<std::uint32_t>(face_begin.size() - 1);
+      std::uint32_t h = h0;
+      bool outside = false, inside = false;
+      for (std::size_t steps = 0;; ++steps) {
+        if (steps > he.size()) throw FastPathFailed{};
+        face_of[h] = id;
+        face_edges.push_back(h);
+        (he[h].outside ? outside : inside) = true;
+        const std::uint32_t w = index_of(he[h].to), t = h ^ 1u;
+        const std::uint32_t deg = first[w + 1] - first[w];
+        h = outgoing[first[w] + (position[t] + deg - 1) % deg];
+        if (h == h0) break;
+        if (face_of[h] != none) throw FastPathFailed{};
+      }
+      if (outside && inside) throw FastPathFailed{};
+      if (outside) {
+        for (std::uint32_t q = face_begin.back(); q < face_edges.size(); ++q) face_of[face_edges[q]] = none - 1;
+        face_edges.resize(face_begin.back());
+        continue;
+      }
+      face_begin.push_back(static_cast<std::uint32_t>(face_edges.size()));
+    }
+    const std::size_t nf = face_begin.size() - 1;
+    // Source labels from the walls, then across the refinement edges.
+    label.assign(nf, -2);
+    queue.clear();
+    for (std::uint32_t fi = 0; fi < nf; ++fi) {
+      for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) {
+        const std::int32_t w = he[face_edges[q]].wall;
+        if (w == -2) continue;
+        if (w < 0 || (label[fi] != -2 && label[fi] != w)) throw FastPathFailed{};
+        label[fi] = w;
+      }
+      if (label[fi] != -2) queue.push_back(fi);
+    }
+    for (std::size_t qi = 0; qi < queue.size(); ++qi) {
+      const std::uint32_t fi = queue[qi];
+      for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) {
+        const std::uint32_t h = face_edges[q];
+        if (he[h].wall != -2) continue;
+        const std::uint32_t g = face_of[h ^ 1u];
+        if (g >= nf) continue;
+        if (label[g] == -2) {
+          label[g] = label[fi];
+          queue.push_back(g);
+        } else if (label[g] != label[fi]) {
+          throw FastPathFailed{};
+        }
+      }
+    }
+    for (std::uint32_t i : region) drop[i] = 1;
+    for (std::size_t fi = 0; fi < nf; ++fi) {
+      if (label[fi] < 0) throw FastPathFailed{};
+      scratch.poly.clear();
+      for (std::uint32_t q = face_begin[fi]; q < face_begin[fi + 1]; ++q) scratch.poly.push_back(he[face_edges[q]].from);
+      triangulate_polygon(f, local, {label[fi], static_cast<std::int32_t>(tf)}, scratch);
+      drop.resize(local.faces.size(), 0);
+    }
+  }
+  std::size_t keep = 0;
+  for (std::size_t i = 0; i < local.faces.size(); ++i)
+    if (!drop[i]) {
+      local.faces[keep] = local.faces[i], local.labels[keep] = local.labels[i], local.folds[keep] = local.folds[i];
+      ++keep;
+    }
+  local.faces.resize(keep), local.labels.resize(keep), local.folds.resize(keep);
 }
 
 void Overlay::build_locator(std::uint32_t f) {
@@ -1291,6 +1591,31 @@ void Overlay::overlay_face(std::uint32_t f, Metamesh& m) {
   };
   LocalOverlay local = overlay();
   std::vector<std::uint32_t> folded;
+  // Folded cells of the direct overlay: cut by their refinement edges in place (refine_cells), the
+  // rest of the overlay kept; else, or when that fails, the whole face again with them.
+  if (local.inputs > 0 && folds_in_target(f, local, folded)) {
+    std::sort(folded.begin(), folded.end());
+    folded.erase(std::unique(folded.begin(), folded.end()), folded.end());
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> added_pieces;  // (piece, its cell)
+    add_cells([&](std::uint32_t c) {
+      if (!std::binary_search(folded.begin(), folded.end(), c)) return false;
+      added_pieces.push_back({static_cast<std::uint32_t>(pieces.size()), c});  // (pushed next)
+      return true;
+    });
+    if (!added_pieces.empty()) {
+      try {
+        LocalOverlay refined = local;
+        refine_cells(f, pieces, added_pieces, refined, folded);
+        std::vector<std::uint32_t> still;
+        if (folds_in_target(f, refined, still)) throw FastPathFailed{};
+        local = std::move(refined);
+        refined_cells_ += folded.size();
+      } catch (const FastPathFailed&) {
+        local = overlay();
+        ++redone_;
+      }
+    }
+  }
   for (int round = 0; folds_in_target(f, local, folded); ++round) {
     std::sort(folded.begin(), folded.end());
     const bool any = round < 3 ? add_cells([&](std::uint32_t c) { return std::binary_search(folded.begin(), folded.end(), c); })
@@ -1493,6 +1818,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
     stats->exact_faces = exact_faces_;
     stats->triangulated_overlays = triangulated_overlays_;
     stats->redone_faces = redone_;
+    stats->refined_cells = refined_cells_;
     stats->estimate_faces = estimate;
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }

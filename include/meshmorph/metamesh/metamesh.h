@@ -28,6 +28,7 @@ struct MetameshStats {
   std::size_t triangulated_overlays = 0;  // base-face overlays (first and redone) made by a constrained triangulation (the rest: the arrangement directly; docs/morph.md)
   std::size_t exact_faces = 0;    // of them, those whose overlay needed exact crossings (the rest: rounded, checked)
   std::size_t redone_faces = 0;   // overlays redone with refinement edges where the target's map folded a face (docs/morph.md)
+  std::size_t refined_cells = 0;  // target faces whose cell of an overlay was cut by its refinement edges in place of a redone overlay (docs/morph.md)
   std::size_t welded = 0;         // vertices joined across a sub-precision edge (see docs/morph.md, "Weld")
   std::size_t flaps_removed = 0;  // pairs of opposite faces on the same three vertices the weld left (docs/morph.md)
   std::size_t needles_flipped = 0;  // faces thinner than rounding turned by an edge flip (see docs/morph.md)
