@@ -55,7 +55,13 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
     double off = 0;
   };
   std::vector<Seen> seen(pos.size());
+  constexpr std::size_t kAhead = 16;  // the input faces come in no useful order: fetch their frames early
   for (std::size_t i = 0; i < faces.size(); ++i) {
+    if (i + kAhead < faces.size()) {
+      const char* ahead = reinterpret_cast<const char*>(&frame[face_of[i + kAhead]]);
+      for (std::size_t b = 0; b < sizeof(Frame); b += 64) __builtin_prefetch(ahead + b);
+      for (const std::uint32_t v : faces[i + kAhead]) __builtin_prefetch(&seen[v]), __builtin_prefetch(&pos[v]);
+    }
     const Frame& fr = frame[face_of[i]];
     Vec2 p[3];
     bool outside = fr.area == 0;
