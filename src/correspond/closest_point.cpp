@@ -148,9 +148,9 @@ SurfacePoint ClosestPoint::closest(Vec3 q, Vec3* position, std::uint32_t hint) c
   return {best_face, best_w};
 }
 
-SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position) const {
+SurfacePoint ClosestPoint::closest_facing(Vec3 q, Vec3 normal, Vec3* position, std::uint32_t hint) const {
   Vec3 x;
-  const SurfacePoint p = closest(q, &x);
+  const SurfacePoint p = closest(q, &x, hint);
   const Tree& t = *tree_;
   auto facing = [&](std::uint32_t slot) { return dot(t.normal[slot], normal) > 0; };
   if (facing(t.slot[p.face]) || !(squared_norm(normal) > 0)) {

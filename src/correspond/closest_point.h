@@ -22,7 +22,8 @@ class ClosestPoint {
   /// The nearest surface point whose face faces `normal` (unit normals' dot product > 0): on a thin
   /// part (a tail, an ear) the nearest point may lie on the other side of the sheet. Searched within
   /// growing boxes up to 2% of the mesh's size; the plain nearest point when no face there faces it.
-  SurfacePoint closest_facing(Vec3 q, Vec3 normal, Vec3* position = nullptr) const;
+  /// `hint` as for closest().
+  SurfacePoint closest_facing(Vec3 q, Vec3 normal, Vec3* position = nullptr, std::uint32_t hint = ~0u) const;
 
  private:
   struct Tree;

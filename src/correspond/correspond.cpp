@@ -1402,12 +1402,15 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
     if (!inner.empty() && options_.align_interior && !sphere_) {
       std::vector<Vec2> goal(inner.size());
       std::vector<char> has(inner.size(), 0);
+      std::uint32_t hint = ~0u;
       for (std::size_t i = 0; i < inner.size(); ++i) {
         const auto [g, k] = first_face[i];
         const auto& pb = r_->parent_bary(g)[k];
         const auto pc = t_.topology.face_vertices(Face(r_->parent(g)));
         const Vec3 n = pb.x * target_normal_[pc[0].idx] + pb.y * target_normal_[pc[1].idx] + pb.z * target_normal_[pc[2].idx];
-        SurfacePoint sp = source_closest_->closest_facing(detail::apply_inverse(out_.alignment, r_->position(inner[i])), to_source_normal(n));
+        // (The last answer as the hint: inner vertices come in the target's order, near one another.)
+        SurfacePoint sp = source_closest_->closest_facing(detail::apply_inverse(out_.alignment, r_->position(inner[i])), to_source_normal(n), nullptr, hint);
+        hint = sp.face;
         // A nearest point is often on a source edge or vertex (outside a convex crease every target
         // vertex projects onto the crease): goals exactly on a source edge make target edges run
         // along it and the metamesh grow faces of zero source area. A thousandth inside the face.
