@@ -341,12 +341,14 @@ void Builder::align() {
       start = detail::procrustes(from, to);
       out_.stats.alignment = "procrustes+icp";
     } else {
-      // The meshes as given, or their principal axes: whichever ICP takes closer.
-      const Similarity pca = detail::pca_alignment(s_, t_, *closest_);
+      // The meshes as given, or their principal axes: whichever ICP takes closer. As given is
+      // kept without trying the axes when its residual is below 0.1% of the target's diagonal:
+      // the shapes then lie on one another, and no other pose fits better by more than that.
       // (800 points here change the choice on sphere -> cow, and the correspondence with it.)
-      const auto from_pca = detail::icp(s_, t_, *closest_, pca, from, to, 10);
       const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
-      const bool given = as_given.rms <= from_pca.rms;
+      const bool fits = as_given.rms < 1e-3 * t_.bounding_box().diagonal();
+      const auto from_pca = fits ? as_given : detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_), from, to, 10);
+      const bool given = fits || as_given.rms <= from_pca.rms;
       start = given ? as_given.transform : from_pca.transform;
       out_.stats.alignment = given ? "icp" : "pca+icp";
     }
