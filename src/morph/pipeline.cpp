@@ -1,5 +1,6 @@
 #include "meshmorph/morph/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <string>
 
@@ -110,6 +111,10 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   s["align"] = st.seconds_align;
   s["trace"] = st.seconds_trace;
   s["embed"] = st.seconds_embed;
+  s["dense"] = st.seconds_dense;
+  // The rest of the correspondence: indexes and trees over both meshes, M0 on the base vertices,
+  // the checks.
+  s["correspond_other"] = std::max(0.0, run.seconds_correspond - st.seconds_maps - st.seconds_align - st.seconds_trace - st.seconds_embed - st.seconds_dense);
   s["metamesh"] = run.seconds_metamesh;
   s["certificate"] = run.seconds_certificate;
 }
