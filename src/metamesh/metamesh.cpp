@@ -249,8 +249,8 @@ class Overlay {
   void source_pieces();
   std::unordered_map<std::uint32_t, Vec2> snap_targets() const;
   Vec2 target_xy(std::uint32_t g, int c) const {  // a refined triangle's corner in its base face
-    if (!snap_.empty())
-      if (const auto it = snap_.find(c_.target.faces[g][c]); it != snap_.end()) return it->second;
+    if (const std::uint32_t r = c_.target.faces[g][c]; snapped_[r])
+      if (const auto it = snap_.find(r); it != snap_.end()) return it->second;
     return {c_.target.layout[g][c].y, c_.target.layout[g][c].z};
   }
   void target_pieces();
@@ -292,6 +292,7 @@ class Overlay {
   std::unordered_map<std::uint64_t, std::int32_t> crossing_id_;
   std::vector<char> done_;  // per metamesh vertex: points computed
   std::unordered_map<std::uint32_t, Vec2> snap_;  // refined target vertices moved onto a source vertex
+  std::vector<char> snapped_;                     // #RV: in snap_ (looked up only then: a hash look-up per corner was 1% of a morph)
   std::vector<std::uint32_t> across_;    // 3 #RF: the refined triangle across edge k (corner k to k + 1) of each, or none
   std::vector<std::uint32_t> local_of_;  // #RF: a refined triangle's index in the locator of its base face
   Vec3 target_weights(std::uint32_t f, std::uint32_t target_face, Vec2 x) const;
@@ -507,15 +508,17 @@ std::unordered_map<std::uint32_t, Vec2> Overlay::snap_targets() const {
   for (std::size_t f = 0; f < points_.size(); ++f)
     for (const auto& [k, x] : points_[f])
       if ((k >> 62) == 0) grid[f].emplace(key(x, 0, 0), x);
-  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> faces_at;
+  // Each refined vertex strictly inside its region is looked at once (all its triangles are in
+  // that region).
+  std::vector<char> looked(te.position.size(), 0);
   for (std::uint32_t g = 0; g < te.faces.size(); ++g)
     for (int c = 0; c < 3; ++c) {
       const Vec3 w = te.layout[g][c];
       if (!(w.x > 0 && w.y > 0 && w.z > 0)) continue;  // on the region boundary: stays
       const Vec2 x{w.y, w.z};
       const std::uint32_t r = te.faces[g][c];
-      faces_at[r].push_back(g);
-      if (snap.count(r)) continue;
+      if (looked[r]) continue;
+      looked[r] = 1;
       double best = tol * tol;
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy) {
@@ -526,6 +529,13 @@ std::unordered_map<std::uint32_t, Vec2> Overlay::snap_targets() const {
           }
         }
     }
+  // The triangles at each snapped vertex, whose orientation the snap must keep.
+  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> faces_at;
+  std::fill(looked.begin(), looked.end(), 0);
+  for (const auto& [r, x] : snap) looked[r] = 1;
+  for (std::uint32_t g = 0; g < te.faces.size(); ++g)
+    for (int c = 0; c < 3; ++c)
+      if (const std::uint32_t r = te.faces[g][c]; looked[r]) faces_at[r].push_back(g);
   auto at = [&](std::uint32_t g, int c) {
     const auto it = snap.find(te.faces[g][c]);
     return it != snap.end() ? it->second : Vec2{te.layout[g][c].y, te.layout[g][c].z};
@@ -562,6 +572,8 @@ std::unordered_map<std::uint32_t, Vec2> Overlay::snap_targets() const {
 void Overlay::target_pieces() {
   const auto& te = c_.target;
   snap_ = snap_targets();
+  snapped_.assign(te.position.size(), 0);
+  for (const auto& [r, x] : snap_) snapped_[r] = 1;
   auto xy = [&](std::uint32_t g, int c) { return target_xy(g, c); };
   {  // across_, through each refined vertex's outgoing edges (the first triangle of a directed edge)
     const std::size_t nr = te.position.size(), nf = te.faces.size();
