@@ -143,9 +143,11 @@ Topology topology(const std::vector<std::array<std::uint32_t, 3>>& faces, std::s
     for (const auto& f : faces)
       for (int k = 0; k < 3; ++k) link[fill[f[k]]++] = {f[(k + 1) % 3], f[(k + 2) % 3]};
   }
-  auto has_edge = [&](std::uint32_t v, std::uint32_t w) {  // the directed edge v -> w
+  // The directed edge w -> v: a face (w, v, x), which at v is the corner (v, x, w) — found in v's
+  // own entries, as a link edge ending at w.
+  auto has_edge_into = [&](std::uint32_t v, std::uint32_t w) {
     for (std::uint32_t i = first[v]; i < first[v + 1]; ++i)
-      if (link[i][0] == w) return true;
+      if (link[i][1] == w) return true;
     return false;
   };
   std::vector<std::uint32_t> next_boundary(nv, none);  // the hole beside edge v -> w is walked w -> v
@@ -162,7 +164,7 @@ Topology topology(const std::vector<std::array<std::uint32_t, 3>>& faces, std::s
       const std::uint32_t w = link[i][0];
       for (std::uint32_t j = i + 1; j < e; ++j)
         if (link[j][0] == w) t.manifold = false;  // v -> w twice: a third face or a flipped one
-      if (!has_edge(w, v)) {
+      if (!has_edge_into(v, w)) {
         ++edges;
         if (next_boundary[w] != none) t.manifold = false;  // two boundary edges into w
         next_boundary[w] = v;
