@@ -41,8 +41,14 @@ struct ClosestPoint::Tree {
       if (n.hi[k] < lo[k] || n.lo[k] > hi[k]) return false;
     return true;
   }
-  // The subtree over slots [begin, end) of `face`, whose triangles and centroids are by mesh face.
-  std::uint32_t build(const std::vector<std::array<Vec3, 3>>& tri, const std::vector<Vec3>& centroid, std::uint32_t begin, std::uint32_t end);
+  // A triangle while the tree is built: its box, centroid and mesh face, together (the partitions
+  // move them; reading them through the face ids was a cache miss per comparison).
+  struct Item {
+    Vec3 lo, hi, centroid;
+    std::uint32_t face;
+  };
+  // The subtree over items [begin, end).
+  std::uint32_t build(std::vector<Item>& items, std::uint32_t begin, std::uint32_t end);
 };
 
 namespace {
@@ -52,14 +58,13 @@ Vec3 max3(Vec3 a, Vec3 b) { return {std::max(a.x, b.x), std::max(a.y, b.y), std:
 
 }  // namespace
 
-std::uint32_t ClosestPoint::Tree::build(const std::vector<std::array<Vec3, 3>>& tri, const std::vector<Vec3>& centroid, std::uint32_t begin,
-                                       std::uint32_t end) {
+std::uint32_t ClosestPoint::Tree::build(std::vector<Item>& items, std::uint32_t begin, std::uint32_t end) {
   const auto id = static_cast<std::uint32_t>(nodes.size());
   nodes.emplace_back();
-  Vec3 lo = tri[face[begin]][0], hi = lo, clo = centroid[face[begin]], chi = clo;
+  Vec3 lo = items[begin].lo, hi = items[begin].hi, clo = items[begin].centroid, chi = clo;
   for (std::uint32_t i = begin; i < end; ++i) {
-    for (const Vec3& p : tri[face[i]]) lo = min3(lo, p), hi = max3(hi, p);
-    clo = min3(clo, centroid[face[i]]), chi = max3(chi, centroid[face[i]]);
+    lo = min3(lo, items[i].lo), hi = max3(hi, items[i].hi);
+    clo = min3(clo, items[i].centroid), chi = max3(chi, items[i].centroid);
   }
   nodes[id].lo = lo, nodes[id].hi = hi;
   if (end - begin <= kLeaf) {
@@ -69,34 +74,34 @@ std::uint32_t ClosestPoint::Tree::build(const std::vector<std::array<Vec3, 3>>& 
   const Vec3 e = chi - clo;
   const int axis = e.x >= e.y && e.x >= e.z ? 0 : e.y >= e.z ? 1 : 2;
   const std::uint32_t mid = begin + (end - begin) / 2;
-  std::nth_element(face.begin() + begin, face.begin() + mid, face.begin() + end, [&](std::uint32_t a, std::uint32_t b) {
-    return centroid[a][axis] != centroid[b][axis] ? centroid[a][axis] < centroid[b][axis] : a < b;
+  std::nth_element(items.begin() + begin, items.begin() + mid, items.begin() + end, [&](const Item& a, const Item& b) {
+    return a.centroid[axis] != b.centroid[axis] ? a.centroid[axis] < b.centroid[axis] : a.face < b.face;
   });
-  build(tri, centroid, begin, mid);
-  const std::uint32_t second = build(tri, centroid, mid, end);
+  build(items, begin, mid);
+  const std::uint32_t second = build(items, mid, end);
   nodes[id].second = second;
   return id;
 }
 
 ClosestPoint::ClosestPoint(const Mesh& mesh) : mesh_(mesh), tree_(std::make_unique<Tree>()) {
   const std::size_t nf = mesh.topology.n_faces();
-  std::vector<std::array<Vec3, 3>> tri(nf);
-  std::vector<Vec3> centroid(nf);
+  std::vector<Tree::Item> items(nf);
   for (Face f : mesh.topology.faces()) {
     const auto c = mesh.topology.face_vertices(f);
-    tri[f.idx] = {mesh.positions[c[0].idx], mesh.positions[c[1].idx], mesh.positions[c[2].idx]};
-    centroid[f.idx] = (tri[f.idx][0] + tri[f.idx][1] + tri[f.idx][2]) / 3.0;
+    const Vec3 a = mesh.positions[c[0].idx], b = mesh.positions[c[1].idx], d = mesh.positions[c[2].idx];
+    items[f.idx] = {min3(min3(a, b), d), max3(max3(a, b), d), (a + b + d) / 3.0, f.idx};
   }
   Tree& t = *tree_;
-  t.face.resize(nf);
-  std::iota(t.face.begin(), t.face.end(), 0u);
   t.nodes.reserve(2 * (nf / Tree::kLeaf + 1));
-  if (nf > 0) t.build(tri, centroid, 0, static_cast<std::uint32_t>(nf));
-  t.corner.resize(nf), t.slot.resize(nf), t.normal.resize(nf);
+  if (nf > 0) t.build(items, 0, static_cast<std::uint32_t>(nf));
+  t.face.resize(nf), t.corner.resize(nf), t.slot.resize(nf), t.normal.resize(nf);
   for (std::size_t i = 0; i < nf; ++i) {
-    t.corner[i] = tri[t.face[i]];
-    t.slot[t.face[i]] = static_cast<std::uint32_t>(i);
-    t.normal[i] = mesh.face_vector_area(Face(t.face[i]));
+    const Face f(items[i].face);
+    const auto c = mesh.topology.face_vertices(f);
+    t.face[i] = f.idx;
+    t.corner[i] = {mesh.positions[c[0].idx], mesh.positions[c[1].idx], mesh.positions[c[2].idx]};
+    t.slot[f.idx] = static_cast<std::uint32_t>(i);
+    t.normal[i] = mesh.face_vector_area(f);
   }
   size_ = mesh.bounding_box().diagonal();
 }
