@@ -75,6 +75,40 @@ TEST(Metamesh, Genus1KnotAgainstItsRemeshIsCertified) {
   EXPECT_EQ(b.cert.euler_characteristic, 0);
 }
 
+// The metamesh reuses the correspondence's Π_s⁻¹ only while it indexes an equal parameterization:
+// with it, without it, and with a changed parameterization (the copy no longer equal) the metamesh
+// is the same as one built over its own index — and the reuse is what the pipeline gets.
+TEST(Metamesh, ReusesTheCorrespondencesIndexOnlyWhenItStillFits) {
+  const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off", 3000));
+  const Correspondence c = correspond(s, t);
+  ASSERT_TRUE(c.source_index);
+  EXPECT_EQ(&c.source_index->mesh(), &s);
+  Correspondence without = c;
+  without.source_index.reset();
+  MetameshStats sa, sb;
+  const Metamesh a = build_metamesh(s, t, c, &sa), b = build_metamesh(s, t, without, &sb);
+  EXPECT_TRUE(sa.reused_source_index);
+  EXPECT_FALSE(sb.reused_source_index);
+  EXPECT_EQ(a.faces, b.faces);
+  EXPECT_EQ(a.source_face, b.source_face);
+  EXPECT_EQ(a.target_face, b.target_face);
+  ASSERT_EQ(a.source_position.size(), b.source_position.size());
+  for (std::size_t i = 0; i < a.source_position.size(); ++i) {
+    ASSERT_EQ(a.source_position[i].x, b.source_position[i].x);
+    ASSERT_EQ(a.target_position[i].y, b.target_position[i].y);
+  }
+  // A parameterization that differs from the index's copy: its own index is built (a stale one
+  // would put source points in the wrong fine triangles, and the certificate would fail).
+  Correspondence changed = c;
+  std::uint32_t v = 0;
+  while (changed.source_param.base_vertex_of[v] >= 0) ++v;
+  changed.source_param.point[v].bary.x += 1e-12, changed.source_param.point[v].bary.y -= 1e-12;
+  MetameshStats sc;
+  const Metamesh m = build_metamesh(s, t, changed, &sc);
+  EXPECT_FALSE(sc.reused_source_index);
+  EXPECT_FALSE(m.faces.empty());
+}
+
 // A mesh morphed into itself: every target vertex lands within rounding of its source twin.
 // (sphere: needles thinner than rounding are flipped; knot1: target vertices snapped onto source ones;
 // cow: the weld folds a sliver strip into a flap, which is removed)

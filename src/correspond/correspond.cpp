@@ -1587,6 +1587,12 @@ void Builder::run() {
   } else {
     out_.state.reset();
   }
+  // Π_s⁻¹ for the metamesh, kept alive with the copy of the parameterization it refers to (the
+  // metamesh uses it only while that copy equals source_param).
+  if (source_index_ && source_param_) {
+    auto keep = std::make_shared<std::pair<std::shared_ptr<const Parameterization>, std::shared_ptr<const ParameterizationIndex>>>(source_param_, source_index_);
+    out_.source_index = std::shared_ptr<const ParameterizationIndex>(keep, keep->second.get());
+  }
 }
 
 void Builder::full_solve() {

@@ -222,7 +222,8 @@ struct Location {
 class Overlay {
  public:
   Overlay(const Mesh& s, const Mesh& t, const Correspondence& c, const MetameshOptions& o)
-      : s_(s), t_(t), c_(c), param_(c.source_param), index_(s, c.source_param), options_(o) {}
+      : s_(s), t_(t), c_(c), param_(c.source_param), own_index_(reusable(s, c) ? nullptr : std::make_unique<ParameterizationIndex>(s, c.source_param)),
+        index_(own_index_ ? *own_index_ : *c.source_index), options_(o) {}
   Metamesh run(MetameshStats* stats);
 
  private:
@@ -280,7 +281,22 @@ class Overlay {
   const Mesh& t_;
   const Correspondence& c_;
   const Parameterization& param_;
-  ParameterizationIndex index_;
+  // The correspondence's Π_s⁻¹ when it indexes this mesh and a parameterization equal to
+  // c.source_param, else our own.
+  static bool reusable(const Mesh& s, const Correspondence& c) {
+    if (!c.source_index || &c.source_index->mesh() != &s) return false;
+    const Parameterization& p = c.source_index->parameterization();
+    if (&p == &c.source_param) return true;
+    const Parameterization& q = c.source_param;
+    if (p.base.vertex != q.base.vertex || p.base.faces != q.base.faces || p.point.size() != q.point.size()) return false;
+    for (std::size_t i = 0; i < p.point.size(); ++i)
+      if (p.point[i].face != q.point[i].face || p.point[i].bary.x != q.point[i].bary.x || p.point[i].bary.y != q.point[i].bary.y ||
+          p.point[i].bary.z != q.point[i].bary.z)
+        return false;
+    return true;
+  }
+  std::unique_ptr<ParameterizationIndex> own_index_;
+  const ParameterizationIndex& index_;
   const MetameshOptions& options_;
   std::unordered_map<std::uint64_t, std::uint32_t> base_edge_;  // base vertex pair -> base edge id
   std::vector<Location> loc_;                                    // #V_s
@@ -1831,6 +1847,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
     stats->triangulated_overlays = triangulated_overlays_;
     stats->redone_faces = redone_;
     stats->refined_cells = refined_cells_;
+    stats->reused_source_index = !own_index_;
     stats->estimate_faces = estimate;
     stats->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }

@@ -124,6 +124,9 @@ struct Correspondence {
   CorrespondStats stats;
   std::vector<Pin> pins;              // the pins it was solved with (CorrespondOptions::incremental compares them)
   std::shared_ptr<const detail::CorrespondState> state;  // CorrespondOptions::keep_state, else null
+  /// Π_s⁻¹ as the correspondence built it, over a copy of source_param (build_metamesh reuses it
+  /// while that copy equals source_param), or null.
+  std::shared_ptr<const ParameterizationIndex> source_index;
 };
 
 /// Computes M. Throws InputError for contradictory features, TopologyError for meshes that cannot

@@ -34,6 +34,10 @@ class ParameterizationIndex {
   /// The 3D position of a base point on the base domain (its base triangle, flat).
   Vec3 base_position(BasePoint b) const;
 
+  /// The mesh and parameterization it indexes (by reference).
+  const Mesh& mesh() const { return mesh_; }
+  const Parameterization& parameterization() const { return param_; }
+
   /// Fine triangles registered over base faces (at least #F; straddling triangles count per face).
   std::size_t entries() const { return entries_.size(); }
 

@@ -33,6 +33,7 @@ struct MetameshStats {
   std::size_t flaps_removed = 0;  // pairs of opposite faces on the same three vertices the weld left (docs/morph.md)
   std::size_t needles_flipped = 0;  // faces thinner than rounding turned by an edge flip (see docs/morph.md)
   std::size_t estimate_faces = 0;  // the size the crossing estimate predicts (../shared/DESIGN.md)
+  bool reused_source_index = false;  // the correspondence's Π_s⁻¹ served (Correspondence::source_index), not one of its own
   double seconds = 0;
 };
 
