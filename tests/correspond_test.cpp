@@ -219,6 +219,25 @@ TEST(Correspond, ARefinementPastTheBudgetStopsWithAClearError) {
   }
 }
 
+// Cow -> bull, the mission's example, with six feature pairs (examples/cow-bull.features.json:
+// nose, tail tip, four hooves): the spherical start's paths wind past the refinement budget (594k
+// vertices after 100 of 540 base edges); the second placement from the aligned closest points,
+// relaxed, traces within it and gives a bijection with every feature on its target.
+TEST(Correspond, CowToBullWithSixFeaturesTracesOnTheSecondPlacement) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("bull.off"));
+  const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-bull.features.json"), s, t);
+  ASSERT_EQ(f.source.points.size(), 6u);
+  const Correspondence c = correspond(s, t, f);
+  expect_valid(s, t, c);
+  EXPECT_NE(c.stats.retried.find("spherical start"), std::string::npos) << c.stats.retried;
+  EXPECT_EQ(c.stats.initial, "closest point");
+  EXPECT_GT(c.stats.relax_iterations, 0u);
+  for (std::size_t i = 0; i < f.source.points.size(); ++i) {
+    const SurfacePoint m = c.map[f.source.points[i]];
+    EXPECT_NEAR(norm(surface_position(t, m) - t.positions[f.target.points[i]]), 0.0, 1e-12) << f.source.point_names[i];
+  }
+}
+
 // The editor's cancel reaches into the long stages: poll() runs per traced base edge and per
 // embedded region, so a stop requested in the middle of the trace or the embedding takes effect
 // there (in CI, armadillo -> cow spent seconds in the trace, past a cancel, before its budget error).

@@ -160,7 +160,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
                   {"base", {{"vertices", c.source_param.base.vertex.size()}, {"faces", c.source_param.base.faces.size()}}},
                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()},
                                 {"max_error", feature_error}}},
-                  {"initial", {{"method", st.initial}, {"relax_iterations", st.relax_iterations}}},
+                  {"initial", {{"method", st.initial}, {"relax_iterations", st.relax_iterations}, {"retried", st.retried}}},
                   {"alignment", {{"method", st.alignment}, {"icp_iterations", st.icp_iterations}, {"icp_rms", st.icp_rms},
                                  {"target_reversed", st.target_reversed}}},
                   {"paths", {{"traced", st.paths}, {"forced", st.forced_paths}, {"retries", st.path_retries}}},

@@ -192,6 +192,11 @@ double map_arc(const Chain& c, double s, double ls, double lt) {
   return std::fmod(s - a[0].first + a[0].second + 10 * lt, lt);
 }
 
+// The traced paths refined the target past CorrespondOptions::max_refined_vertices.
+struct RefinementBudget : SolverError {
+  using SolverError::SolverError;
+};
+
 class Builder {
  public:
   Builder(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,
@@ -279,6 +284,11 @@ class Builder {
   // The initial M0 through spherical charts of both base domains (closed genus 0 shapes that ICP
   // cannot bring together): the target's MAPS, its chart, and each source base vertex's direction.
   bool sphere_ = false;
+  // The second placement of M0 after the first start's paths ran out of the refinement budget:
+  // from the closest points, relaxed (CorrespondStats::retried).
+  bool retry_ = false;
+  static constexpr int kRetryRelaxIterations = 30;
+  int relax_iterations() const { return retry_ ? std::max(options_.relax_iterations, kRetryRelaxIterations) : options_.relax_iterations; }
   std::shared_ptr<const detail::TargetSphere> target_sphere_;
   std::vector<Vec3> sphere_image_;
   SurfacePoint from_sphere(Vec3 y) const;
@@ -707,7 +717,8 @@ void Builder::place_images() {
   }
   // Shapes that ICP cannot bring together (a residual above sphere_when_residual of the
   // diagonal) make the closest-point guess fold: start from the base domains' spherical charts.
-  if (out_.stats.icp_rms > options_.sphere_when_residual * t_.bounding_box().diagonal() && place_by_sphere(free, x, at)) out_.stats.initial = "sphere";
+  if (!retry_ && out_.stats.icp_rms > options_.sphere_when_residual * t_.bounding_box().diagonal() && place_by_sphere(free, x, at))
+    out_.stats.initial = "sphere";
   if (!sphere_) relax(free, x, at);
   for (std::uint32_t b = 0; b < nb; ++b) {
     if (!free[b]) continue;
@@ -818,7 +829,7 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
 // under-relaxed, projected back onto the target. A map that is a similarity is left where it is
 // (the truth is a fixed point); a folded closest-point guess (dissimilar shapes) unfolds.
 void Builder::relax(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at) {
-  const int iterations = options_.relax_iterations;
+  const int iterations = relax_iterations();
   const double factor = options_.relax_factor;
   if (iterations <= 0) return;
   const auto& base = out_.source_param.base;
@@ -908,7 +919,7 @@ void Builder::relax_on_surface(const std::vector<char>& free, const std::vector<
   for (std::uint32_t b = 0; b < nb; ++b)
     if (!free[b]) at[b] = closest_->closest(x[b]);
   std::vector<SurfacePoint> next = at;
-  for (int it = 0; it < options_.relax_iterations; ++it) {
+  for (int it = 0; it < relax_iterations(); ++it) {
     poll();
     double moved = 0, scale = 0;
     for (std::uint32_t b = 0; b < nb; ++b) {
@@ -1167,7 +1178,7 @@ void Builder::trace_all() {
   for (std::uint32_t e : tree) {
     poll();
     if (r_->n_vertices() > budget)
-      throw SolverError("correspondence: after " + std::to_string(done) + " of " + std::to_string(tree.size()) +
+      throw RefinementBudget("correspondence: after " + std::to_string(done) + " of " + std::to_string(tree.size()) +
                         " base edges the traced paths have refined the target to " + std::to_string(r_->n_vertices()) +
                         " vertices (it has " + std::to_string(t_.positions.size()) +
                         "): the base-domain map is too distorted for these shapes; add feature points pairing their "
@@ -1635,29 +1646,49 @@ void Builder::full_solve() {
   validate_features(t_, features_.target);
   align();
   g_ = base_graph(out_.source_param.base);
-  const std::size_t nb = out_.source_param.base.vertex.size();
-  image_.assign(nb, none);
-  first_steps_.assign(nb, {});
-  paths_.assign(g_.edges.size(), {});
-  traced_.assign(g_.edges.size(), 0);
-  forced_t_.assign(g_.edges.size(), {});
-  blocked_.assign(r_->n_vertices(), 0);
-  near_.clear();
-  path_edges_.clear();
-  chains_.clear();
-  sphere_ = false;
-  sphere_image_.clear();
-  // Chain vertices (feature lines, boundary loops) first: their paths are forced.
-  build_chains();
-  for (const Chain& c : chains_) place_chain(c);
-  place_images();
-  ensure_room();
-  {
-    std::vector<std::uint32_t> all(r_->n_vertices());
-    std::iota(all.begin(), all.end(), 0u);
-    split_chords(all);
+  // M0 on the base vertices and the paths; when they refine the target past the budget from the
+  // spherical start, or from an unrelaxed closest-point one, once more from the closest points,
+  // relaxed (on dissimilar shapes with feature points the sphere's crowding can wind the paths
+  // where the aligned closest points do not: cow -> bull with six features).
+  retry_ = false;
+  for (;;) {
+    const std::size_t nb = out_.source_param.base.vertex.size();
+    image_.assign(nb, none);
+    first_steps_.assign(nb, {});
+    paths_.assign(g_.edges.size(), {});
+    traced_.assign(g_.edges.size(), 0);
+    forced_t_.assign(g_.edges.size(), {});
+    blocked_.assign(r_->n_vertices(), 0);
+    near_.clear();
+    path_edges_.clear();
+    chains_.clear();
+    sphere_ = false;
+    sphere_image_.clear();
+    out_.stats.initial = "closest point";
+    out_.stats.relax_iterations = 0;
+    try {
+      // Chain vertices (feature lines, boundary loops) first: their paths are forced.
+      build_chains();
+      for (const Chain& c : chains_) place_chain(c);
+      place_images();
+      ensure_room();
+      {
+        std::vector<std::uint32_t> all(r_->n_vertices());
+        std::iota(all.begin(), all.end(), 0u);
+        split_chords(all);
+      }
+      trace_all();
+      break;
+    } catch (const RefinementBudget& e) {
+      const bool relaxed_closest = !sphere_ && options_.relax_iterations >= kRetryRelaxIterations;
+      if (retry_ || relaxed_closest) throw;
+      out_.stats.retried = std::string(sphere_ ? "the spherical start" : "the closest-point start") + " refined the target past the budget (" +
+                           std::to_string(r_->n_vertices()) + " vertices): placed again from the closest points, relaxed";
+      retry_ = true;
+      stage("trace");
+      r_ = std::make_unique<RefinedMesh>(t_, out_.stats.target_reversed);
+    }
   }
-  trace_all();
   copy_refined_out();
   embed();
   dense_map();

@@ -88,6 +88,7 @@ struct CorrespondStats {
   int icp_iterations = 0;
   int relax_iterations = 0;   // relaxation steps made
   std::string initial = "closest point";  // the initial M0: "closest point" (aligned source projected) or "sphere" (spherical charts)
+  std::string retried;  // why M0 was placed a second time (closest points, relaxed), or "" (docs/correspond.md)
   std::size_t paths = 0;             // traced base edges (= source base edges)
   std::size_t forced_paths = 0;      // of them, along feature lines and boundary loops
   std::size_t path_retries = 0;      // paths that needed local refinement before they could be traced
