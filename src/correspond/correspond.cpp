@@ -287,6 +287,7 @@ class Builder {
   // The second placement of M0 after the first start's paths ran out of the refinement budget:
   // from the closest points, relaxed (CorrespondStats::retried).
   bool retry_ = false;
+  bool retry_again();
   static constexpr int kRetryRelaxIterations = 30;
   int relax_iterations() const { return retry_ ? std::max(options_.relax_iterations, kRetryRelaxIterations) : options_.relax_iterations; }
   std::shared_ptr<const detail::TargetSphere> target_sphere_;
@@ -1678,20 +1679,37 @@ void Builder::full_solve() {
         split_chords(all);
       }
       trace_all();
-      break;
-    } catch (const RefinementBudget& e) {
-      const bool relaxed_closest = !sphere_ && options_.relax_iterations >= kRetryRelaxIterations;
-      if (retry_ || relaxed_closest) throw;
+    } catch (const RefinementBudget&) {
+      if (!retry_again()) throw;
       out_.stats.retried = std::string(sphere_ ? "the spherical start" : "the closest-point start") + " refined the target past the budget (" +
                            std::to_string(r_->n_vertices()) + " vertices): placed again from the closest points, relaxed";
-      retry_ = true;
-      stage("trace");
-      r_ = std::make_unique<RefinedMesh>(t_, out_.stats.target_reversed);
+      continue;
     }
+    copy_refined_out();
+    embed();
+    dense_map();
+    // A map that folds (flipped refined triangles or unmapped vertices): the same second try.
+    if ((out_.stats.flipped || out_.stats.unmapped) && retry_again()) {
+      out_.stats.retried = std::string(sphere_ ? "the spherical start" : "the closest-point start") + "'s map folded (" +
+                           std::to_string(out_.stats.flipped) + " refined triangles flipped, " + std::to_string(out_.stats.unmapped) +
+                           " vertices unmapped): placed again from the closest points, relaxed";
+      continue;
+    }
+    break;
   }
-  copy_refined_out();
-  embed();
-  dense_map();
+}
+
+// Whether full_solve() places M0 a second time (from the closest points, relaxed), and if so makes
+// ready for it: not after a second placement, nor after a closest-point start relaxed as much.
+bool Builder::retry_again() {
+  const bool relaxed_closest = !sphere_ && options_.relax_iterations >= kRetryRelaxIterations;
+  if (retry_ || relaxed_closest) return false;
+  retry_ = true;
+  out_.target = TargetEmbedding{};
+  out_.stats.flipped = out_.stats.unmapped = 0;
+  stage("trace");
+  r_ = std::make_unique<RefinedMesh>(t_, out_.stats.target_reversed);
+  return true;
 }
 
 // The refined mesh is final: copy it out.
