@@ -180,6 +180,45 @@ bool least_folding_triangulation(const std::vector<Vec2>& x, const std::vector<V
   return true;
 }
 
+// The faces of a planar graph of twin half-edges (2i, 2i + 1) whose vertices list their outgoing
+// half-edges counter-clockwise (first/outgoing, and each half-edge's place there): the face to the
+// left of each half-edge, walked by turning to the clockwise-next edge at its end (end_of(h): the
+// index of h's end vertex in first). A face holding a half-edge with the outside on its left is
+// not kept (its half-edges get none - 1). Faces as runs of face_edges from face_begin. Throws
+// FastPathFailed when a walk does not close or mixes the inside and the outside.
+template <class Outside, class EndOf>
+void trace_faces(std::size_t n, Outside&& outside_edge, EndOf&& end_of, const std::vector<std::uint32_t>& first,
+                 const std::vector<std::uint32_t>& outgoing, const std::vector<std::uint32_t>& position, std::vector<std::uint32_t>& face_of,
+                 std::vector<std::uint32_t>& face_begin, std::vector<std::uint32_t>& face_edges) {
+  face_of.assign(n, none);
+  face_begin.assign(1, 0);
+  face_edges.clear();
+  for (std::uint32_t h0 = 0; h0 < n; ++h0) {
+    if (face_of[h0] != none) continue;
+    const auto id = static_cast<std::uint32_t>(face_begin.size() - 1);
+    std::uint32_t h = h0;
+    bool outside = false, inside = false;
+    for (std::size_t steps = 0;; ++steps) {
+      if (steps > n) throw FastPathFailed{};
+      face_of[h] = id;
+      face_edges.push_back(h);
+      (outside_edge(h) ? outside : inside) = true;
+      const std::uint32_t w = end_of(h), t = h ^ 1u;
+      const std::uint32_t deg = first[w + 1] - first[w];
+      h = outgoing[first[w] + (position[t] + deg - 1) % deg];
+      if (h == h0) break;
+      if (face_of[h] != none) throw FastPathFailed{};
+    }
+    if (outside && inside) throw FastPathFailed{};
+    if (outside) {
+      for (std::uint32_t q = face_begin.back(); q < face_edges.size(); ++q) face_of[face_edges[q]] = none - 1;
+      face_edges.resize(face_begin.back());
+      continue;
+    }
+    face_begin.push_back(static_cast<std::uint32_t>(face_edges.size()));
+  }
+}
+
 // Every pair (source piece s, target piece t) whose segments may meet: near(s, t) once per pair
 // whose boxes share a cell of a bucket grid over the target pieces, then done(s) after each s.
 // Pieces are the entries of `pieces` listed in `sources` and `targets` (anything with x[2]).
@@ -1121,34 +1160,12 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
     for (auto* q = b; q != e; ++q) position[*q] = static_cast<std::uint32_t>(q - b);
   }
 
-  // Faces: to the left of each half-edge, traced by turning to the clockwise-next edge at its end.
-  std::vector<std::uint32_t> face_of(he.size(), none);
-  std::vector<std::uint32_t> face_begin{0}, face_edges;
+  // Faces: to the left of each half-edge.
+  std::vector<std::uint32_t> face_of, face_begin, face_edges;
   face_edges.reserve(he.size());
-  for (std::uint32_t h0 = 0; h0 < he.size(); ++h0) {
-    if (face_of[h0] != none) continue;
-    const auto id = static_cast<std::uint32_t>(face_begin.size() - 1);
-    std::uint32_t h = h0;
-    bool outside = false, inside = false;
-    for (std::size_t steps = 0;; ++steps) {
-      if (steps > he.size()) throw FastPathFailed{};
-      face_of[h] = id;
-      face_edges.push_back(h);
-      (he[h].piece == none && !he[h].forward ? outside : inside) = true;
-      const std::uint32_t w = he[h].to, t = h ^ 1u;
-      const std::uint32_t deg = first[w + 1] - first[w];
-      h = outgoing[first[w] + (position[t] + deg - 1) % deg];
-      if (h == h0) break;
-      if (face_of[h] != none) throw FastPathFailed{};
-    }
-    if (outside && inside) throw FastPathFailed{};
-    if (outside) {  // the outer face: not kept (its half-edges get an id past the faces)
-      for (std::uint32_t q = face_begin.back(); q < face_edges.size(); ++q) face_of[face_edges[q]] = none - 1;
-      face_edges.resize(face_begin.back());
-      continue;
-    }
-    face_begin.push_back(static_cast<std::uint32_t>(face_edges.size()));
-  }
+  trace_faces(
+      he.size(), [&](std::uint32_t h) { return he[h].piece == none && !he[h].forward; }, [&](std::uint32_t h) { return he[h].to; }, first,
+      outgoing, position, face_of, face_begin, face_edges);
   const std::size_t nf = face_begin.size() - 1;
 
   // Labels from the walls, then across the edges that are not walls of that side.
@@ -1481,33 +1498,9 @@ void Overlay::refine_cells(std::uint32_t f, const std::vector<Piece>& pieces, co
       for (auto* q = b; q != e; ++q) position[*q] = static_cast<std::uint32_t>(q - b);
     }
     // Faces to the left of each half-edge; those outside the cell are not kept.
-    face_of.assign(he.size(), none);
-    face_begin.assign(1, 0);
-    face_edges.clear();
-    for (std::uint32_t h0 = 0; h0 < he.size(); ++h0) {
-      if (face_of[h0] != none) continue;
-      const auto id = static_cast<std::uint32_t>(face_begin.size() - 1);
-      std::uint32_t h = h0;
-      bool outside = false, inside = false;
-      for (std::size_t steps = 0;; ++steps) {
-        if (steps > he.size()) throw FastPathFailed{};
-        face_of[h] = id;
-        face_edges.push_back(h);
-        (he[h].outside ? outside : inside) = true;
-        const std::uint32_t w = index_of(he[h].to), t = h ^ 1u;
-        const std::uint32_t deg = first[w + 1] - first[w];
-        h = outgoing[first[w] + (position[t] + deg - 1) % deg];
-        if (h == h0) break;
-        if (face_of[h] != none) throw FastPathFailed{};
-      }
-      if (outside && inside) throw FastPathFailed{};
-      if (outside) {
-        for (std::uint32_t q = face_begin.back(); q < face_edges.size(); ++q) face_of[face_edges[q]] = none - 1;
-        face_edges.resize(face_begin.back());
-        continue;
-      }
-      face_begin.push_back(static_cast<std::uint32_t>(face_edges.size()));
-    }
+    trace_faces(
+        he.size(), [&](std::uint32_t h) { return he[h].outside; }, [&](std::uint32_t h) { return index_of(he[h].to); }, first, outgoing,
+        position, face_of, face_begin, face_edges);
     const std::size_t nf = face_begin.size() - 1;
     // Source labels from the walls, then across the refinement edges.
     label.assign(nf, -2);
