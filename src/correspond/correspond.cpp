@@ -284,8 +284,8 @@ class Builder {
   // The initial M0 through spherical charts of both base domains (closed genus 0 shapes that ICP
   // cannot bring together): the target's MAPS, its chart, and each source base vertex's direction.
   bool sphere_ = false;
-  // The second placement of M0 after the first start's paths ran out of the refinement budget:
-  // from the closest points, relaxed (CorrespondStats::retried).
+  // The second placement of M0 after the first start's paths ran out of the refinement budget or
+  // its map folded: from the closest points, relaxed (CorrespondStats::retried).
   bool retry_ = false;
   bool retry_again();
   static constexpr int kRetryRelaxIterations = 30;
@@ -1647,10 +1647,11 @@ void Builder::full_solve() {
   validate_features(t_, features_.target);
   align();
   g_ = base_graph(out_.source_param.base);
-  // M0 on the base vertices and the paths; when they refine the target past the budget from the
-  // spherical start, or from an unrelaxed closest-point one, once more from the closest points,
-  // relaxed (on dissimilar shapes with feature points the sphere's crowding can wind the paths
-  // where the aligned closest points do not: cow -> bull with six features).
+  // M0 on the base vertices, the paths, the embedding and the dense map; when the paths refine the
+  // target past the budget, or the map folds, from the spherical start or an unrelaxed closest-point
+  // one: once more from the closest points, relaxed (on dissimilar shapes with feature points the
+  // sphere's crowding can wind the paths where the aligned closest points do not: cow -> bull with
+  // six features).
   retry_ = false;
   for (;;) {
     const std::size_t nb = out_.source_param.base.vertex.size();
