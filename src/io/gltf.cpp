@@ -118,6 +118,13 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   m.asset.version = "2.0";
   m.asset.generator = "meshmorph";
   m.buffers.emplace_back();
+  {  // The whole buffer at once (growing it copied and faulted in up to twice its size).
+    const std::size_t nv = g.positions.size();
+    std::size_t bytes = 4 * 3 * g.triangles.size() + 12 * 2 * nv + (g.colors.empty() ? 0 : 16 * nv) + (g.uv0.empty() ? 0 : 8 * nv) +
+                        (g.uv1.empty() ? 0 : 8 * nv) + 4 * (g.times.size() + g.weights.size());
+    for (const auto& t : g.targets) bytes += 12 * nv + (t.normals.empty() ? 0 : 12 * nv) + (t.colors.empty() ? 0 : 16 * nv);
+    m.buffers[0].data.reserve(bytes + 4 * (8 + 3 * g.targets.size()));  // (and each view's alignment to 4 bytes)
+  }
   tinygltf::Primitive prim;
   prim.mode = TINYGLTF_MODE_TRIANGLES;  // tinygltf defaults to -1, which the validator rejects
   prim.attributes["POSITION"] = add_vec3(m, g.positions, true);
