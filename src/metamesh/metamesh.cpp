@@ -346,6 +346,9 @@ class Overlay {
   std::vector<std::int32_t> source_id_, refined_id_;
   std::unordered_map<std::uint64_t, std::int32_t> crossing_id_;
   std::vector<char> done_;  // per metamesh vertex: points computed
+  // Each input face's corners, flat (the commit asks per vertex; through the half-edges that was
+  // a chain of dependent loads).
+  std::vector<std::array<Vertex, 3>> source_fv_, target_fv_;
   std::unordered_map<std::uint32_t, Vec2> snap_;  // refined target vertices moved onto a source vertex
   std::vector<char> snapped_;                     // #RV: in snap_ (looked up only then: a hash look-up per corner was 1% of a morph)
   std::vector<std::uint32_t> across_;    // 3 #RF: the refined triangle across edge k (corner k to k + 1) of each, or none
@@ -1683,7 +1686,7 @@ Vec2 Overlay::target_uv(std::uint32_t f, const LocalOverlay& local, std::uint32_
   for (int j = 0; j < v.keys; ++j) {
     const std::uint64_t kind = v.key[j] >> 62, idx = v.key[j] & ((std::uint64_t(1) << 62) - 1);
     if (kind == 1 && idx < t_.positions.size()) {  // a target vertex: a corner of tf
-      const auto tv = t_.topology.face_vertices(Face(tf));
+      const auto& tv = target_fv_[tf];
       return {tv[1].idx == idx ? 1.0 : 0.0, tv[2].idx == idx ? 1.0 : 0.0};
     }
   }
@@ -1755,7 +1758,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
       const Vec2 x = local.vertices[local.faces[fi][k]].x;
       // Source side.
       const Face sf(static_cast<std::uint32_t>(sl));
-      const auto sv = s_.topology.face_vertices(sf);
+      const auto& sv = source_fv_[sf.idx];
       if (m.source_vertex[v] >= 0) {
         const auto u = static_cast<std::uint32_t>(m.source_vertex[v]);
         m.source_point[v] = {sf.idx, {sv[0].idx == u ? 1.0 : 0.0, sv[1].idx == u ? 1.0 : 0.0, sv[2].idx == u ? 1.0 : 0.0}};
@@ -1780,7 +1783,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
       }
       // Target side.
       const Face pf(static_cast<std::uint32_t>(tl));
-      const auto tv = t_.topology.face_vertices(pf);
+      const auto& tv = target_fv_[pf.idx];
       Vec3 w;
       if (m.target_vertex[v] >= 0) {
         const auto r = static_cast<std::uint32_t>(m.target_vertex[v]);
@@ -1806,6 +1809,10 @@ Metamesh Overlay::run(MetameshStats* stats) {
     throw InputError("metamesh: the base domain is too large");
   source_id_.assign(s_.positions.size(), -1);
   refined_id_.assign(c_.target.position.size(), -1);
+  for (const auto& [mesh, fv] : {std::pair{&s_, &source_fv_}, std::pair{&t_, &target_fv_}}) {
+    fv->resize(mesh->topology.n_faces());
+    for (Face f : mesh->topology.faces()) (*fv)[f.idx] = mesh->topology.face_vertices(f);
+  }
   pieces_.assign(nb, {});
   interior_.assign(nb, {});
   region_tris_.assign(nb, {});
