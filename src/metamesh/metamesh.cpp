@@ -1219,81 +1219,79 @@ void Overlay::triangulate_polygon(std::uint32_t f, LocalOverlay& out, std::array
   std::vector<std::uint32_t>& poly = s.poly;
   const std::size_t inputs = out.inputs;
   auto X = [&](std::uint32_t v) { return out.vertices[v].x; };
-  {
-    if (poly.size() < 3 || poly.size() > 64) throw FastPathFailed{};
-    const auto tf = static_cast<std::uint32_t>(label[1]);
-    std::vector<std::uint32_t>& all_poly = s.all_poly;
-    std::vector<int>& turns = s.turns;
-    std::vector<Vec2>&uv = s.uv, &all_uv = s.all_uv, &xs = s.xs;
-    std::vector<std::array<std::size_t, 3>>& dp = s.dp;
-    uv.clear();  // the corners' weights in the target face, for the ears' fold test
-    for (std::uint32_t v : poly) uv.push_back(target_uv(f, out, v, tf));
-    const std::size_t first_face = out.faces.size();
-    all_poly = poly, all_uv = uv;
-    std::size_t greedy = 0;  // folding ears
-    while (true) {
-      const std::size_t n = poly.size();
-      turns.resize(n);
-      bool all_left = true;
-      for (std::size_t i = 0; i < n; ++i) {
-        const Vec2 a = X(poly[(i + n - 1) % n]), b = X(poly[i]), c = X(poly[(i + 1) % n]);
-        turns[i] = orient2d(a, b, c);
-        if (turns[i] <= 0 && (poly[i] >= inputs || (turns[i] == 0 && dot(b - a, c - b) <= 0))) throw FastPathFailed{};
-        all_left = all_left && turns[i] > 0;
-      }
-      if (n == 3) {
-        if (!all_left) throw FastPathFailed{};
-        out.faces.push_back({poly[0], poly[1], poly[2]});
-        out.labels.push_back(label);
-        out.folds.push_back(folds(uv[0], uv[1], uv[2]));
-        greedy += out.folds.back();
-        break;
-      }
-      std::size_t best = n;
-      double quality = -1;
-      bool best_folds = false;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (turns[i] <= 0) continue;
-        const std::size_t ia = (i + n - 1) % n, ic = (i + 1) % n;
-        const Vec2 a = X(poly[ia]), b = X(poly[i]), c = X(poly[ic]);
-        bool empty = true;
-        if (!all_left)
-          for (std::size_t j = 0; j < n && empty; ++j) {
-            if (turns[j] > 0 || j == ia || j == i || j == ic) continue;  // only corners that do not turn left can lie in an ear
-            const Vec2 x = X(poly[j]);
-            empty = !(orient2d(a, b, x) >= 0 && orient2d(b, c, x) >= 0 && orient2d(c, a, x) >= 0);
-          }
-        if (!empty) continue;
-        // Better shaped first, but an ear that folds in its target face (whose map bends at
-        // refinement edges inside the polygon) last: it would make the overlay be redone.
-        const bool fold = folds(uv[ia], uv[i], uv[ic]);
-        const double q = cross(b - a, c - a) / std::max({dot(b - a, b - a), dot(c - b, c - b), dot(a - c, a - c)}) + (fold ? 0.0 : 1.0);
-        if (q > quality) quality = q, best = i, best_folds = fold;
-      }
-      if (best == n) throw FastPathFailed{};
-      out.faces.push_back({poly[(best + n - 1) % n], poly[best], poly[(best + 1) % n]});
-      out.labels.push_back(label);
-      out.folds.push_back(best_folds);
-      greedy += best_folds;
-      poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
-      uv.erase(uv.begin() + static_cast<std::ptrdiff_t>(best));
+  if (poly.size() < 3 || poly.size() > 64) throw FastPathFailed{};
+  const auto tf = static_cast<std::uint32_t>(label[1]);
+  std::vector<std::uint32_t>& all_poly = s.all_poly;
+  std::vector<int>& turns = s.turns;
+  std::vector<Vec2>&uv = s.uv, &all_uv = s.all_uv, &xs = s.xs;  // (scratch kept across polygons)
+  std::vector<std::array<std::size_t, 3>>& dp = s.dp;
+  uv.clear();  // the corners' weights in the target face, for the ears' fold test
+  for (std::uint32_t v : poly) uv.push_back(target_uv(f, out, v, tf));
+  const std::size_t first_face = out.faces.size();
+  all_poly = poly, all_uv = uv;
+  std::size_t greedy = 0;  // folding ears
+  while (true) {
+    const std::size_t n = poly.size();
+    turns.resize(n);
+    bool all_left = true;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec2 a = X(poly[(i + n - 1) % n]), b = X(poly[i]), c = X(poly[(i + 1) % n]);
+      turns[i] = orient2d(a, b, c);
+      if (turns[i] <= 0 && (poly[i] >= inputs || (turns[i] == 0 && dot(b - a, c - b) <= 0))) throw FastPathFailed{};
+      all_left = all_left && turns[i] > 0;
     }
-    // Greedy ears that fold in the target face would make the overlay be redone: the triangulation
-    // with the fewest folds instead, when it has fewer.
-    if (greedy > 0 && all_poly.size() > 3) {
-      xs.clear();
-      for (std::uint32_t v : all_poly) xs.push_back(X(v));
-      auto folds_at = [&](const std::array<std::size_t, 3>& t) { return folds(all_uv[t[0]], all_uv[t[1]], all_uv[t[2]]); };
-      if (least_folding_triangulation(xs, all_uv, [&](Vec2 a, Vec2 b, Vec2 c) { return folds(a, b, c); }, dp) &&
-          static_cast<std::size_t>(std::count_if(dp.begin(), dp.end(), folds_at)) < greedy) {
-        out.faces.resize(first_face);
-        out.labels.resize(first_face);
-        out.folds.resize(first_face);
-        for (const auto& t : dp) {
-          out.faces.push_back({all_poly[t[0]], all_poly[t[1]], all_poly[t[2]]});
-          out.labels.push_back(label);
-          out.folds.push_back(folds_at(t));
+    if (n == 3) {
+      if (!all_left) throw FastPathFailed{};
+      out.faces.push_back({poly[0], poly[1], poly[2]});
+      out.labels.push_back(label);
+      out.folds.push_back(folds(uv[0], uv[1], uv[2]));
+      greedy += out.folds.back();
+      break;
+    }
+    std::size_t best = n;
+    double quality = -1;
+    bool best_folds = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (turns[i] <= 0) continue;
+      const std::size_t ia = (i + n - 1) % n, ic = (i + 1) % n;
+      const Vec2 a = X(poly[ia]), b = X(poly[i]), c = X(poly[ic]);
+      bool empty = true;
+      if (!all_left)
+        for (std::size_t j = 0; j < n && empty; ++j) {
+          if (turns[j] > 0 || j == ia || j == i || j == ic) continue;  // only corners that do not turn left can lie in an ear
+          const Vec2 x = X(poly[j]);
+          empty = !(orient2d(a, b, x) >= 0 && orient2d(b, c, x) >= 0 && orient2d(c, a, x) >= 0);
         }
+      if (!empty) continue;
+      // Better shaped first, but an ear that folds in its target face (whose map bends at
+      // refinement edges inside the polygon) last: it would make the overlay be redone.
+      const bool fold = folds(uv[ia], uv[i], uv[ic]);
+      const double q = cross(b - a, c - a) / std::max({dot(b - a, b - a), dot(c - b, c - b), dot(a - c, a - c)}) + (fold ? 0.0 : 1.0);
+      if (q > quality) quality = q, best = i, best_folds = fold;
+    }
+    if (best == n) throw FastPathFailed{};
+    out.faces.push_back({poly[(best + n - 1) % n], poly[best], poly[(best + 1) % n]});
+    out.labels.push_back(label);
+    out.folds.push_back(best_folds);
+    greedy += best_folds;
+    poly.erase(poly.begin() + static_cast<std::ptrdiff_t>(best));
+    uv.erase(uv.begin() + static_cast<std::ptrdiff_t>(best));
+  }
+  // Greedy ears that fold in the target face would make the overlay be redone: the triangulation
+  // with the fewest folds instead, when it has fewer.
+  if (greedy > 0 && all_poly.size() > 3) {
+    xs.clear();
+    for (std::uint32_t v : all_poly) xs.push_back(X(v));
+    auto folds_at = [&](const std::array<std::size_t, 3>& t) { return folds(all_uv[t[0]], all_uv[t[1]], all_uv[t[2]]); };
+    if (least_folding_triangulation(xs, all_uv, [&](Vec2 a, Vec2 b, Vec2 c) { return folds(a, b, c); }, dp) &&
+        static_cast<std::size_t>(std::count_if(dp.begin(), dp.end(), folds_at)) < greedy) {
+      out.faces.resize(first_face);
+      out.labels.resize(first_face);
+      out.folds.resize(first_face);
+      for (const auto& t : dp) {
+        out.faces.push_back({all_poly[t[0]], all_poly[t[1]], all_poly[t[2]]});
+        out.labels.push_back(label);
+        out.folds.push_back(folds_at(t));
       }
     }
   }
