@@ -13,6 +13,7 @@
 #include "meshmorph/io/file.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/io/ply.h"
+#include "meshmorph/maps/feature_file.h"
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh_io.h"
 #include "meshmorph/morph/morph.h"
@@ -64,6 +65,57 @@ TEST(Morph, EndsAreExactlyTheInputs) {
     EXPECT_EQ(p1[i].y, m.target_position[i].y);
     EXPECT_EQ(p1[i].z, m.target_position[i].z);
   }
+}
+
+// --rigid: a remesh of the cow turned half round and moved, paired by four feature points given by
+// position. The straight-line morph's middle collapses onto the turning axis (its bounding box
+// half the source's diagonal); the rigid one keeps the animal whole, turned a quarter. Its ends are
+// the inputs exactly, its pose at θ = 0 undoes the alignment, and its .glb (the pose animated on
+// the node) passes the Khronos validator.
+TEST(Morph, RigidTurnsTheSourceOntoATurnedTarget) {
+  const Mesh s = load_mesh(test::data_mesh("cow.off")).mesh;
+  PolygonSoup turned = read_soup(test::remeshed("cow.off"));
+  for (Vec3& p : turned.positions) p = {-p.x + 0.3, p.y + 0.1, -p.z};
+  const Mesh t = build_mesh(turned);
+  nlohmann::json features = {{"points", nlohmann::json::array()}};
+  const Vec3 at[] = {{0.5, 0.159953, -0.0102772}, {-0.5, -0.150946, 0.0181639}, {0.124742, -0.30126, 0.0878107}, {-0.35418, -0.306243, -0.101419}};
+  for (const Vec3& p : at)
+    features["points"].push_back({{"source_xyz", {p.x, p.y, p.z}}, {"target_xyz", {-p.x + 0.3, p.y + 0.1, -p.z}}});
+  const FeaturePairs f = feature_pairs(parse_feature_file(features.dump(), "features"), s, t);
+  const Correspondence c = correspond(s, t, f);
+  const Metamesh m = build_metamesh(s, t, c);
+  ASSERT_TRUE(certify(s, t, m).holds());
+  const BoundingBox tb = t.bounding_box();
+  const RigidMorph r{c.alignment, 0.5 * (tb.min + tb.max)};
+  // The pose undoes the alignment at θ = 0 and is the identity at θ = 1.
+  const double diag = s.bounding_box().diagonal();
+  for (std::size_t i = 0; i < s.positions.size(); i += 97) {
+    const Vec3 x = s.positions[i];
+    EXPECT_LT(norm(apply_similarity(r.at(0), apply_similarity(c.alignment, x)) - x), 1e-12 * diag);
+    EXPECT_LT(norm(apply_similarity(r.at(1), x) - x), 1e-12 * diag);
+  }
+  const std::size_t n = m.source_position.size();
+  const auto p0 = rigid_morph_positions(m, r, std::vector<double>(n, 0.0), 0), p1 = rigid_morph_positions(m, r, std::vector<double>(n, 1.0), 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    ASSERT_EQ(p0[i].x, m.source_position[i].x);
+    ASSERT_EQ(p0[i].z, m.source_position[i].z);
+    ASSERT_EQ(p1[i].y, m.target_position[i].y);
+  }
+  auto diagonal = [](const std::vector<Vec3>& p) {
+    BoundingBox b;
+    for (const Vec3& x : p) b.add(x);
+    return b.diagonal();
+  };
+  const double straight = diagonal(morph_positions(m, 0.5)), rigid = diagonal(rigid_morph_positions(m, r, std::vector<double>(n, 0.5), 0.5));
+  std::printf("  middle frame's diagonal: straight %.3f, rigid %.3f (source %.3f)\n", straight, rigid, diag);
+  EXPECT_LT(straight, 0.6 * diag);
+  EXPECT_GT(rigid, 0.95 * diag);
+  const fs::path glb = test::temp_dir() / "rigid.glb";
+  write_morph_glb(morph_glb(m, s, t, parse_schedule("cosine"), nullptr, 2, "cow-turned", "turned", &r), glb);
+  test::expect_valid_glb(glb, 1);
+  std::ifstream in(glb, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const char* path : {"\"translation\"", "\"rotation\"", "\"scale\"", "\"weights\""}) EXPECT_NE(bytes.find(path), std::string::npos) << path;
 }
 
 TEST(Spatial, RegionWeightsAndDelays) {
@@ -218,6 +270,12 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
                                  sglb.string(), "--frames", "3", "--frames-dir", (dir / "frames").string()});
   ASSERT_EQ(sp.exit_code, 0) << sp.err;
   test::expect_valid_glb(sglb, 16);
+  // --rigid with a spatial schedule: the pose animated beside the keyframe targets, valid too.
+  const fs::path rglb = dir / "r.glb";
+  const auto rg = test::run_cli({"morph", s, t, "--features", features.string(), "--spatial", "feature=start,radius=0.2,lead=0.5", "--rigid",
+                                 "-o", rglb.string(), "-q"});
+  ASSERT_EQ(rg.exit_code, 0) << rg.err;
+  test::expect_valid_glb(rglb, 16);
 
   // verify: holds for the written metamesh (independently of how it was built) ...
   const auto v = test::run_cli({"verify", s, t, mm.string()});

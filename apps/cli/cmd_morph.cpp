@@ -1,5 +1,5 @@
 // meshmorph morph SOURCE TARGET [--features F] [-o OUT.glb] [--metamesh M.ply]
-//                 [--frames N --frames-dir DIR --format obj|ply] [--schedule S] [--report R.json]
+//                 [--frames N --frames-dir DIR --format obj|ply] [--schedule S] [--rigid] [--report R.json]
 // meshmorph verify SOURCE TARGET METAMESH.ply [--features F]
 #include <sys/resource.h>
 
@@ -55,6 +55,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
     std::string target_texture, bake, bake_size;
     std::size_t frames = 0, base_size = 0;
     double duration = 2;
+    bool rigid = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("morph", "Morph SOURCE into TARGET: correspondence, metamesh, certificate, and the animation");
@@ -71,6 +72,10 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
                   "Spatial control: a region that morphs earlier or later, e.g. feature=nose,radius=0.1,band=0.1,lead=0.5 "
                   "(or vertices=FILE / weights=FILE; see docs/morph.md)");
   sub->add_option("--duration", o->duration, "Animation length in the .glb, seconds")->check(CLI::PositiveNumber);
+  sub->add_flag("--rigid", o->rigid,
+                "Also turn, scale and move the source onto the target as it morphs (the alignment interpolated; the shape morphs in "
+                "the target's frame): for inputs in different poses or frames, whose straight-line morph passes through a "
+                "collapsed middle");
   sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
   sub->add_option("--report", o->report, "Write a JSON report: sizes, time and memory per stage, certificate, feature errors");
   sub->add_option("--target-texture", o->target_texture, "The target's texture (PNG, JPEG, ...), for --bake");
@@ -139,9 +144,14 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
 
             progress("write");
             t0 = std::chrono::steady_clock::now();
+            std::optional<RigidMorph> rigid;
+            if (o->rigid) {
+              const BoundingBox box = lt.mesh.bounding_box();
+              rigid = RigidMorph{run.correspondence.alignment, 0.5 * (box.min + box.max)};
+            }
             if (!o->out.empty()) {
               const std::string s = fs::path(o->source).stem().string(), t = fs::path(o->target).stem().string();
-              write_morph_glb(morph_glb(m, ls.mesh, lt.mesh, schedule, sp, o->duration, s + "-" + t, t), o->out);
+              write_morph_glb(morph_glb(m, ls.mesh, lt.mesh, schedule, sp, o->duration, s + "-" + t, t, rigid ? &*rigid : nullptr), o->out);
             }
             if (!o->metamesh.empty()) write_metamesh_ply(m, ls.mesh, lt.mesh, o->metamesh);
             const auto [colors_s, colors_t] = o->frames ? morph_colors(m, ls.mesh, lt.mesh) : std::pair<std::vector<Color>, std::vector<Color>>{};
@@ -149,7 +159,8 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
               PolygonSoup soup;
               soup.format = o->format;
               const std::vector<double> theta = vertex_theta(m, ls.mesh, schedule, sp, double(k) / double(o->frames - 1));
-              soup.positions = morph_positions(m, theta);
+              const double tk = double(k) / double(o->frames - 1);
+              soup.positions = rigid ? rigid_morph_positions(m, *rigid, theta, schedule.theta(tk)) : morph_positions(m, theta);
               if (!colors_s.empty()) soup.colors = blend_colors(colors_s, colors_t, theta);
               soup.triangles = m.faces;
               soup.face_line.assign(m.faces.size(), 0);

@@ -97,6 +97,12 @@ int add_indices(tinygltf::Model& m, const std::vector<std::array<std::uint32_t, 
   return static_cast<int>(m.accessors.size() - 1);
 }
 
+void node_pose_at_rest(tinygltf::Node& node, const MorphGlb& g) {
+  node.translation = {g.node_translation[0].x, g.node_translation[0].y, g.node_translation[0].z};
+  node.rotation = {g.node_rotation[0][0], g.node_rotation[0][1], g.node_rotation[0][2], g.node_rotation[0][3]};
+  node.scale = {g.node_scale[0], g.node_scale[0], g.node_scale[0]};
+}
+
 void write_model(tinygltf::Model& m, const std::filesystem::path& path) {
   write_atomically(path, [&](std::ostream& out) {
     tinygltf::TinyGLTF gltf;
@@ -113,7 +119,9 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
   for (const auto& t : g.targets)
     sizes = sizes && t.positions.size() == g.positions.size() && (t.normals.empty() || t.normals.size() == g.positions.size()) &&
             (t.colors.empty() || t.colors.size() == g.positions.size());
-  if (!sizes) throw InvariantError("write_morph_glb: the targets, normals and weights must match the vertices and keyframes");
+  sizes = sizes && g.node_rotation.size() == g.node_translation.size() && g.node_scale.size() == g.node_translation.size() &&
+          (g.node_translation.empty() || g.node_translation.size() == g.times.size());
+  if (!sizes) throw InvariantError("write_morph_glb: the targets, normals, weights and poses must match the vertices and keyframes");
   tinygltf::Model m;
   m.asset.version = "2.0";
   m.asset.generator = "meshmorph";
@@ -123,6 +131,7 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
     std::size_t bytes = 4 * 3 * g.triangles.size() + 12 * 2 * nv + (g.colors.empty() ? 0 : 16 * nv) + (g.uv0.empty() ? 0 : 8 * nv) +
                         (g.uv1.empty() ? 0 : 8 * nv) + 4 * (g.times.size() + g.weights.size());
     for (const auto& t : g.targets) bytes += 12 * nv + (t.normals.empty() ? 0 : 12 * nv) + (t.colors.empty() ? 0 : 16 * nv);
+    bytes += 40 * g.node_translation.size();
     m.buffers[0].data.reserve(bytes + 4 * (8 + 3 * g.targets.size()));  // (and each view's alignment to 4 bytes)
   }
   tinygltf::Primitive prim;
@@ -170,6 +179,31 @@ void write_morph_glb(const MorphGlb& g, const std::filesystem::path& path) {
     channel.target_node = 0;
     channel.target_path = "weights";
     anim.channels.push_back(channel);
+    if (!g.node_translation.empty()) {  // the node's pose over the same keys
+      std::vector<float> tr, rot, sc;
+      for (std::size_t k = 0; k < g.times.size(); ++k) {
+        for (int i = 0; i < 3; ++i) tr.push_back(static_cast<float>(g.node_translation[k][i]));
+        for (int i = 0; i < 4; ++i) rot.push_back(static_cast<float>(g.node_rotation[k][i]));
+        for (int i = 0; i < 3; ++i) sc.push_back(static_cast<float>(g.node_scale[k]));
+      }
+      const std::pair<const char*, int> paths[] = {{"translation", add_floats(m, tr, g.times.size(), TINYGLTF_TYPE_VEC3, -1)},
+                                                   {"rotation", add_floats(m, rot, g.times.size(), TINYGLTF_TYPE_VEC4, -1)},
+                                                   {"scale", add_floats(m, sc, g.times.size(), TINYGLTF_TYPE_VEC3, -1)}};
+      for (const auto& [path, output] : paths) {
+        tinygltf::AnimationSampler pose;
+        pose.input = sampler.input;
+        pose.output = output;
+        pose.interpolation = "LINEAR";  // (slerp for the rotation)
+        anim.samplers.push_back(pose);
+        tinygltf::AnimationChannel c;
+        c.sampler = static_cast<int>(anim.samplers.size() - 1);
+        c.target_node = 0;
+        c.target_path = path;
+        anim.channels.push_back(c);
+      }
+      // The pose at rest is the first key's (a viewer that does not play shows the source).
+      node_pose_at_rest(m.nodes[0], g);
+    }
     m.animations.push_back(anim);
   }
   tinygltf::Scene scene;

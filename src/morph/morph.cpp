@@ -3,6 +3,9 @@
 #include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/morph/attributes.h"
 
+#include <Eigen/Geometry>
+
+#include <algorithm>
 #include <charconv>
 #include <cctype>
 #include <map>
@@ -251,8 +254,45 @@ std::vector<Color> blend_colors(const std::vector<Color>& a, const std::vector<C
   return out;
 }
 
+Vec3 apply_similarity(const Similarity& s, Vec3 x) {
+  const auto& r = s.rotation;
+  return s.scale * Vec3{r[0] * x.x + r[1] * x.y + r[2] * x.z, r[3] * x.x + r[4] * x.y + r[5] * x.z, r[6] * x.x + r[7] * x.y + r[8] * x.z} +
+         s.translation;
+}
+
+Similarity RigidMorph::at(double theta) const {
+  Eigen::Matrix3d r;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) r(i, j) = alignment.rotation[3 * i + j];
+  const Eigen::Quaterniond q0(Eigen::Matrix3d(r.transpose())), q = q0.slerp(theta, Eigen::Quaterniond::Identity());
+  const Eigen::Matrix3d rt = q.toRotationMatrix();
+  const double s = alignment.scale;
+  // A⁻¹(y) = Rᵀ (y − t) / s; the pivot goes from A⁻¹(pivot) to itself.
+  const Eigen::Vector3d c{pivot.x, pivot.y, pivot.z}, t{alignment.translation.x, alignment.translation.y, alignment.translation.z};
+  const Eigen::Vector3d from = r.transpose() * (c - t) / s;
+  const double scale = (1 - theta) / s + theta;
+  const Eigen::Vector3d translation = (1 - theta) * from + theta * c - scale * (rt * c);
+  Similarity out;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) out.rotation[3 * i + j] = rt(i, j);
+  out.scale = scale;
+  out.translation = {translation.x(), translation.y(), translation.z()};
+  return out;
+}
+
+std::vector<Vec3> rigid_morph_positions(const Metamesh& m, const RigidMorph& r, const std::vector<double>& theta, double pose_theta) {
+  const bool start = std::all_of(theta.begin(), theta.end(), [](double x) { return x == 0; }) && pose_theta == 0;
+  const bool end = std::all_of(theta.begin(), theta.end(), [](double x) { return x == 1; }) && pose_theta == 1;
+  if (start || end) return morph_positions(m, theta);  // the inputs, exactly
+  const Similarity pose = r.at(pose_theta);
+  std::vector<Vec3> p(m.source_position.size());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    p[i] = apply_similarity(pose, (1 - theta[i]) * apply_similarity(r.alignment, m.source_position[i]) + theta[i] * m.target_position[i]);
+  return p;
+}
+
 MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, const Schedule& schedule, const SpatialControl* spatial,
-                   double duration, std::string name, std::string target_name) {
+                   double duration, std::string name, std::string target_name, const RigidMorph* rigid) {
   MorphGlb g;
   g.name = std::move(name);
   // Corner attributes (UVs, input normals) split the metamesh vertices at the seams of either input.
@@ -272,10 +312,35 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
     return out;
   };
   auto normals_at = [&](const std::vector<Vec3>& p) { return per_vertex(vertex_normals(p, m.faces)); };
-  g.positions = per_vertex(m.source_position);
+  // Rigid: the base shape is the source aligned into the target's frame (the node's pose carries
+  // it back at the start).
+  std::vector<Vec3> base = m.source_position;
+  if (rigid)
+    for (Vec3& p : base) p = apply_similarity(rigid->alignment, p);
+  g.positions = per_vertex(base);
   g.triangles = split ? sv.faces : m.faces;
-  // Input normals where the input has them; else recomputed from the shape.
-  g.normals = as.normal.empty() ? normals_at(m.source_position) : per_corner(as.normal);
+  // Input normals where the input has them (turned with the shape); else recomputed from the shape.
+  g.normals = as.normal.empty() ? normals_at(base) : per_corner(as.normal);
+  if (rigid && !as.normal.empty()) {
+    Similarity turn = rigid->alignment;
+    turn.scale = 1, turn.translation = {};
+    for (Vec3& n : g.normals) n = normalized(apply_similarity(turn, n));
+  }
+  // The node's pose at the keys (after they are made, below).
+  auto pose_keys = [&] {
+    if (!rigid) return;
+    for (double time : g.times) {
+      const double theta = schedule.theta(duration > 0 ? time / duration : 1.0);
+      const Similarity p = rigid->at(theta);
+      Eigen::Matrix3d r;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) r(i, j) = p.rotation[3 * i + j];
+      const Eigen::Quaterniond q(r);
+      g.node_translation.push_back(p.translation);
+      g.node_rotation.push_back({q.x(), q.y(), q.z(), q.w()});
+      g.node_scale.push_back(p.scale);
+    }
+  };
   std::vector<Vec3> target_normals = at.normal.empty() ? normals_at(m.target_position) : per_corner(at.normal);
   if (!as.uv.empty()) g.uv0 = per_corner(as.uv);
   if (!at.uv.empty()) g.uv1 = per_corner(at.uv);
@@ -283,12 +348,13 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
   g.colors = per_vertex(cs);
   if (!spatial) {
     g.targets.push_back({std::move(target_name), per_vertex(m.target_position), std::move(target_normals), per_vertex(ct)});
-    const int samples = schedule.kind == Schedule::Kind::linear ? 2 : 61;
+    const int samples = schedule.kind == Schedule::Kind::linear && !rigid ? 2 : 61;  // (the pose's pivot moves on a curve)
     for (int k = 0; k < samples; ++k) {
       const double t = double(k) / (samples - 1);
       g.times.push_back(t * duration);
       g.weights.push_back(schedule.theta(t));
     }
+    pose_keys();
     return g;
   }
   constexpr int keys = 16;
@@ -296,7 +362,9 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
   for (int k = 1; k <= keys; ++k) {
     const double t = double(k) / keys;
     const std::vector<double> theta = vertex_theta(m, source, schedule, spatial, t);
-    const std::vector<Vec3> p = morph_positions(m, theta);
+    std::vector<Vec3> p = morph_positions(m, theta);
+    if (rigid)  // the shape in the target's frame; the node's pose turns it
+      for (std::size_t i = 0; i < p.size(); ++i) p[i] = (1 - theta[i]) * base[i] + theta[i] * m.target_position[i];
     std::vector<Vec3> n;
     if (input_normals) {  // both inputs have normals: blend them per vertex by its θ
       n.resize(g.positions.size());
@@ -316,6 +384,7 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
     g.times.push_back(duration * k / keys);
     for (int j = 1; j <= keys; ++j) g.weights.push_back(j == k ? 1.0 : 0.0);
   }
+  pose_keys();
   return g;
 }
 

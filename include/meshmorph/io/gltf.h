@@ -29,6 +29,11 @@ struct MorphGlb {
   std::vector<Target> targets;
   std::vector<double> times;    // animation keyframes (seconds), LINEAR; empty: no animation
   std::vector<double> weights;  // times.size() x targets.size(), key by key
+  // The node's pose at each key (translation, rotation as a unit quaternion x y z w, uniform
+  // scale), or all empty: a fixed identity pose.
+  std::vector<Vec3> node_translation;
+  std::vector<std::array<double, 4>> node_rotation;
+  std::vector<double> node_scale;
 };
 
 /// Writes a glTF 2.0 binary: one mesh, one primitive with POSITION and NORMAL (float), morph

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "meshmorph/correspond/correspond.h"
 #include "meshmorph/io/gltf.h"
 #include "meshmorph/metamesh/metamesh.h"
 
@@ -67,12 +68,33 @@ std::pair<std::vector<Color>, std::vector<Color>> morph_colors(const Metamesh& m
 /// Colours blended per vertex by θ.
 std::vector<Color> blend_colors(const std::vector<Color>& a, const std::vector<Color>& b, const std::vector<double>& theta);
 
+/// A morph that also turns the source onto the target (`meshmorph morph --rigid`), for inputs in
+/// different poses or frames (cow.off faces +x, bull.off −x: the linear morph passes through a
+/// collapsed middle). The shape morphs in the target's frame, (1 − θ_i)·A(P_s) + θ_i·P_t with A the
+/// correspondence's alignment, carried by the pose at(θ): A⁻¹ at θ = 0, the identity at θ = 1 —
+/// the rotation slerped, the scale and the pivot (the target's bounding-box centre, which A⁻¹
+/// sends into the source's pose) moved linearly.
+struct RigidMorph {
+  Similarity alignment;  // source -> target frame
+  Vec3 pivot;
+  /// The pose at θ, as y -> scale · rotation · y + translation.
+  Similarity at(double theta) const;
+};
+/// s applied to x: scale · rotation · x + translation.
+Vec3 apply_similarity(const Similarity& s, Vec3 x);
+
+/// Frame positions of a rigid morph at time t: the shape for per-vertex θ carried by the pose at
+/// the schedule's θ(t); exactly P_s where every θ is 0 at t = 0, P_t where every θ is 1 at t = 1.
+std::vector<Vec3> rigid_morph_positions(const Metamesh& m, const RigidMorph& r, const std::vector<double>& theta, double pose_theta);
+
 /// The .glb content of a morph: the metamesh at P_s with normals; without spatial control one
 /// target (P_t) and the schedule sampled over `duration` seconds (2 keys for linear, 61
 /// otherwise); with it, 16 keyframe targets (the shapes at t = k/16) and weights that pass from
-/// one to the next.
+/// one to the next. With `rigid`: the metamesh at A(P_s) (normals turned with it), the targets in
+/// the target's frame, and the node's pose animated over the same keys (61 at least without
+/// spatial control).
 MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, const Schedule& schedule, const SpatialControl* spatial,
-                   double duration, std::string name, std::string target_name);
+                   double duration, std::string name, std::string target_name, const RigidMorph* rigid = nullptr);
 
 /// Area-weighted vertex normals (unit; zero for a vertex in no face of non-zero area).
 std::vector<Vec3> vertex_normals(const std::vector<Vec3>& positions, const std::vector<std::array<std::uint32_t, 3>>& faces);
