@@ -356,6 +356,24 @@ TEST(Correspond, FeaturePointsMapExactlyAndProcrustesUndoesARigidMotion) {
     EXPECT_LT(norm(surface_position(t, m.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 1e-12);
 }
 
+// Without features, a remesh of the cow turned half round about the vertical and moved: the vertex
+// averages' principal axes land the ICP 1.9 % of the diagonal off (the two vertex densities
+// differ) and the paths would pass the budget; the surfaces' area-weighted axes make the shapes
+// lie on one another (0.19 %), and the map is a bijection near the truth (mean 0.75 %, p95 2.1 %
+// of the diagonal without a single feature; the accuracy targets are for up to eight).
+TEST(Correspond, ATurnedRemeshAlignsByTheSurfacesAxes) {
+  auto turn = [](Vec3 p) { return Vec3{-p.x + 0.3, p.y + 0.1, -p.z}; };
+  PolygonSoup soup = read_soup(remeshed("cow.off"));
+  for (Vec3& p : soup.positions) p = turn(p);
+  diagnose(soup);
+  const Mesh t = build_mesh(soup), s = load(test::data_mesh("cow.off"));
+  const Correspondence c = correspond(s, t);
+  expect_valid(s, t, c);
+  EXPECT_EQ(c.stats.alignment, "area pca+icp");
+  EXPECT_LE(accuracy(s, t, c, turn).mean, 0.01);
+  expect_certified(s, t, c, {});
+}
+
 // The moved cow with landmarks where a user would put them — the nose, the four hooves and the tail
 // tip, each paired with the remesh vertex nearest its moved position — meets both accuracy targets
 // (relative to the target's diagonal), which four arbitrary vertices do not (0.54 %, 1.93 %).

@@ -75,14 +75,34 @@ Similarity procrustes(std::span<const Vec3> from, std::span<const Vec3> to) {
   return s;
 }
 
-Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPoint& closest) {
-  auto frame = [](const Mesh& m, Eigen::Vector3d& mean, Eigen::Matrix3d& axes, double& spread) {
+Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPoint& closest, bool by_area) {
+  // Vertex averages, or the surface's own moments (area-weighted: the same for a mesh and any
+  // remesh of it, where vertex averages follow the vertex density): ∫x dA and
+  // ∫x xᵀ dA = A/12 (Σ v vᵀ + s sᵀ), s = Σ v, per triangle.
+  auto frame = [by_area](const Mesh& m, Eigen::Vector3d& mean, Eigen::Matrix3d& axes, double& spread) {
     mean.setZero();
-    for (const Vec3& p : m.positions) mean += ev(p);
-    mean /= double(m.positions.size());
     Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-    for (const Vec3& p : m.positions) c += (ev(p) - mean) * (ev(p) - mean).transpose();
-    c /= double(m.positions.size());
+    if (by_area) {
+      Eigen::Matrix3d second = Eigen::Matrix3d::Zero();
+      double area = 0;
+      for (Face f : m.topology.faces()) {
+        const auto v = m.topology.face_vertices(f);
+        const Eigen::Vector3d a = ev(m.positions[v[0].idx]), b = ev(m.positions[v[1].idx]), d = ev(m.positions[v[2].idx]);
+        const double fa = 0.5 * (b - a).cross(d - a).norm();
+        const Eigen::Vector3d sum = a + b + d;
+        area += fa;
+        mean += fa / 3 * sum;
+        second += fa / 12 * (a * a.transpose() + b * b.transpose() + d * d.transpose() + sum * sum.transpose());
+      }
+      if (!(area > 0)) area = 1;
+      mean /= area;
+      c = second / area - mean * mean.transpose();
+    } else {
+      for (const Vec3& p : m.positions) mean += ev(p);
+      mean /= double(m.positions.size());
+      for (const Vec3& p : m.positions) c += (ev(p) - mean) * (ev(p) - mean).transpose();
+      c /= double(m.positions.size());
+    }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c);
     axes = es.eigenvectors();
     if (axes.determinant() < 0) axes.col(0) *= -1;

@@ -19,7 +19,7 @@ Similarity procrustes(std::span<const Vec3> from, std::span<const Vec3> to);
 
 /// Centroid and principal axes of both meshes' vertices; of the four proper rotations matching the
 /// axes, the one whose mapped sample lies closest to the target.
-Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPoint& closest);
+Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPoint& closest, bool by_area = false);
 
 struct IcpResult {
   Similarity transform;

@@ -359,9 +359,20 @@ void Builder::align() {
       const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
       const bool fits = as_given.rms < 1e-3 * t_.bounding_box().diagonal();
       const auto from_pca = fits ? as_given : detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_), from, to, 10);
-      const bool given = fits || as_given.rms <= from_pca.rms;
+      bool given = fits || as_given.rms <= from_pca.rms;
       start = given ? as_given.transform : from_pca.transform;
       out_.stats.alignment = given ? "icp" : "pca+icp";
+      // Neither makes the shapes lie on one another: the principal axes of the surfaces
+      // (area-weighted) too, kept only when they do — within 0.5 % of the diagonal (a cow against
+      // its remesh turned half round: 0.19 %, where the vertex averages, which follow the two
+      // vertex densities, land 1.9 % off; different shapes: 1.1 % (bear -> bear_bis) and more).
+      // Between different shapes a lower residual is no better map (sphere -> cow and homer ->
+      // man grew by half with these axes), so they stay out.
+      const double diagonal = t_.bounding_box().diagonal();
+      if (!fits && std::min(as_given.rms, from_pca.rms) > 5e-3 * diagonal) {
+        const auto by_area = detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_, true), from, to, 10);
+        if (by_area.rms < 5e-3 * diagonal) start = by_area.transform, out_.stats.alignment = "area pca+icp";
+      }
     }
     // (Coarse to fine — 800 points, then 3000 — is faster but lands elsewhere enough to change the
     // correspondence of sphere -> cow a lot: the traced paths are sensitive to the alignment.)
