@@ -143,8 +143,7 @@ void BM_ReSolveAfterFeatureMove(benchmark::State& state, const char* name, int s
   std::size_t at = 0;
   if (on_boundary) {
     for (v = 0; !s.topology.is_boundary(Vertex(v));) ++v;
-    for (std::size_t i = 1; i < loop.size(); ++i)
-      if (norm(t.positions[loop[i]] - s.positions[v]) < norm(t.positions[loop[at]] - s.positions[v])) at = i;
+    at = nearest_among(t, s.positions[v], loop);
     w = loop[at];
   }
   FeaturePairs f;

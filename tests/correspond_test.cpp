@@ -1153,9 +1153,7 @@ TEST(Correspond, AFeatureMovedAlongTheBoundaryResolvesTheLoopsStars) {
   while (!s.topology.is_boundary(Vertex(v))) ++v;
   // The target's loop (it has one), and on it the vertex nearest to v.
   const std::vector<std::uint32_t> loop = boundary_loops(t).front();
-  std::size_t at = 0;
-  for (std::size_t i = 1; i < loop.size(); ++i)
-    if (norm(t.positions[loop[i]] - s.positions[v]) < norm(t.positions[loop[at]] - s.positions[v])) at = i;
+  const std::size_t at = nearest_among(t, s.positions[v], loop);
   const std::uint32_t w = loop[at];
   FeaturePairs f;
   f.source.points = {v};

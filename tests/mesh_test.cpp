@@ -327,5 +327,28 @@ TEST(BoundaryLoops, EveryBoundaryVertexOnceInOrder) {
   }
 }
 
+// The nearest of some vertices: on mannequin-devil's boundary loop, against a scan, from points near
+// loop vertices and from one far off; equal to nearest_vertex when `among` is every vertex.
+TEST(NearestAmong, TheNearestOfAListAgainstAScan) {
+  const Mesh m = build_mesh(read_soup(data_mesh("mannequin-devil.off")));
+  const std::vector<std::uint32_t> loop = boundary_loops(m).front();
+  std::vector<std::uint32_t> all(m.positions.size());
+  for (std::uint32_t v = 0; v < all.size(); ++v) all[v] = v;
+  auto scan = [&](Vec3 x) {
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < loop.size(); ++i)
+      if (norm(m.positions[loop[i]] - x) < norm(m.positions[loop[best]] - x)) best = i;
+    return best;
+  };
+  for (std::size_t k = 0; k < loop.size(); k += 37) {
+    const Vec3 x = m.positions[loop[k]] + Vec3{1e-4, -2e-4, 3e-4};
+    EXPECT_EQ(nearest_among(m, x, loop), scan(x));
+    EXPECT_EQ(nearest_among(m, m.positions[loop[k]], loop), k);
+    EXPECT_EQ(nearest_among(m, x, all), nearest_vertex(m, x));
+  }
+  const Vec3 far{1e3, -1e3, 1e3};
+  EXPECT_EQ(nearest_among(m, far, loop), scan(far));
+}
+
 }  // namespace
 }  // namespace meshmorph

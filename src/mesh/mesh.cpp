@@ -98,6 +98,13 @@ std::uint32_t nearest_vertex(const Mesh& mesh, Vec3 x) {
   return best;
 }
 
+std::size_t nearest_among(const Mesh& mesh, Vec3 x, std::span<const std::uint32_t> among) {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < among.size(); ++i)
+    if (squared_norm(mesh.positions[among[i]] - x) < squared_norm(mesh.positions[among[best]] - x)) best = i;
+  return best;
+}
+
 std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh) {
   const auto& t = mesh.topology;
   std::vector<char> seen(t.n_halfedges(), 0);

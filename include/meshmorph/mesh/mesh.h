@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "meshmorph/geometry/vec.h"
@@ -47,6 +48,8 @@ std::vector<std::int64_t> mesh_vertex_ids(const Mesh& mesh);
 /// The vertex nearest to x (by a scan of every vertex: for snapping a few points, not for many;
 /// ties go to the lower id).
 std::uint32_t nearest_vertex(const Mesh& mesh, Vec3 x);
+/// The place in `among` (vertex ids, not empty) of the one nearest to x (ties go to the first).
+std::size_t nearest_among(const Mesh& mesh, Vec3 x, std::span<const std::uint32_t> among);
 
 /// The boundary loops as vertex sequences, the surface on the left of each step.
 std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh);
