@@ -158,8 +158,8 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             for (std::size_t k = 0; k < o->frames; ++k) {
               PolygonSoup soup;
               soup.format = o->format;
-              const std::vector<double> theta = vertex_theta(m, ls.mesh, schedule, sp, double(k) / double(o->frames - 1));
               const double tk = double(k) / double(o->frames - 1);
+              const std::vector<double> theta = vertex_theta(m, ls.mesh, schedule, sp, tk);
               soup.positions = rigid ? rigid_morph_positions(m, *rigid, theta, schedule.theta(tk)) : morph_positions(m, theta);
               if (!colors_s.empty()) soup.colors = blend_colors(colors_s, colors_t, theta);
               soup.triangles = m.faces;

@@ -37,13 +37,6 @@ Vec3 face_normal(const Mesh& mesh, std::uint32_t f) { return normalized(mesh.fac
 
 }  // namespace
 
-Vec3 apply(const Similarity& s, Vec3 x) {
-  const auto& r = s.rotation;
-  return s.scale * Vec3{r[0] * x.x + r[1] * x.y + r[2] * x.z, r[3] * x.x + r[4] * x.y + r[5] * x.z,
-                        r[6] * x.x + r[7] * x.y + r[8] * x.z} +
-         s.translation;
-}
-
 Vec3 apply_inverse(const Similarity& s, Vec3 x) {
   const auto& r = s.rotation;
   const Vec3 d = (x - s.translation) / s.scale;
@@ -128,7 +121,7 @@ Similarity pca_alignment(const Mesh& source, const Mesh& target, const ClosestPo
     double cost = 0;
     for (const Vec3& p : pts) {
       Vec3 q;
-      const Vec3 x = apply(s, p);
+      const Vec3 x = apply_similarity(s, p);
       closest.closest(x, &q);
       cost += squared_norm(q - x);
     }
@@ -213,3 +206,14 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
 }
 
 }  // namespace meshmorph::detail
+
+namespace meshmorph {
+
+Vec3 apply_similarity(const Similarity& s, Vec3 x) {
+  const auto& r = s.rotation;
+  return s.scale * Vec3{r[0] * x.x + r[1] * x.y + r[2] * x.z, r[3] * x.x + r[4] * x.y + r[5] * x.z,
+                        r[6] * x.x + r[7] * x.y + r[8] * x.z} +
+         s.translation;
+}
+
+}  // namespace meshmorph

@@ -9,9 +9,7 @@
 
 namespace meshmorph::detail {
 
-/// x -> scale * R x + t.
-Vec3 apply(const Similarity& s, Vec3 x);
-/// The inverse: x -> R^T (x - t) / scale.
+/// The inverse of apply_similarity: x -> R^T (x - t) / scale.
 Vec3 apply_inverse(const Similarity& s, Vec3 x);
 
 /// Least-squares similarity taking from[i] to to[i] (Umeyama 1991); needs 3 or more non-collinear pairs.

@@ -273,7 +273,7 @@ class Builder {
   std::vector<Vec3> source_normal_, target_normal_;  // per vertex (area weighted)
   // A source direction in the target's frame, facing the way the target's faces do; and back.
   Vec3 to_target_normal(Vec3 n) const {
-    const Vec3 d = detail::apply(out_.alignment, n) - detail::apply(out_.alignment, Vec3{});
+    const Vec3 d = apply_similarity(out_.alignment, n) - apply_similarity(out_.alignment, Vec3{});
     return out_.stats.target_reversed ? -1.0 * d : d;
   }
   Vec3 to_source_normal(Vec3 n) const {
@@ -387,8 +387,8 @@ void Builder::align() {
   const std::size_t step = std::max<std::size_t>(1, s_.topology.n_faces() / 2000);
   for (std::size_t f = 0; f < s_.topology.n_faces(); f += step) {
     const auto c = s_.topology.face_vertices(Face(static_cast<std::uint32_t>(f)));
-    const Vec3 a = detail::apply(start, s_.positions[c[0].idx]), b = detail::apply(start, s_.positions[c[1].idx]),
-               d = detail::apply(start, s_.positions[c[2].idx]);
+    const Vec3 a = apply_similarity(start, s_.positions[c[0].idx]), b = apply_similarity(start, s_.positions[c[1].idx]),
+               d = apply_similarity(start, s_.positions[c[2].idx]);
     const SurfacePoint p = closest_->closest((a + b + d) / 3.0);
     agree += dot(normalized(cross(b - a, d - a)), normalized(t_.face_vector_area(Face(p.face))));
   }
@@ -423,7 +423,7 @@ void Builder::build_chains() {
   };
   std::vector<char> used(lt.size(), 0);
   for (auto& l : ls) {
-    const Vec3 c = detail::apply(out_.alignment, centroid(s_, l));
+    const Vec3 c = apply_similarity(out_.alignment, centroid(s_, l));
     std::size_t best = 0;
     double bd = 1e300;
     for (std::size_t j = 0; j < lt.size(); ++j)
@@ -449,7 +449,7 @@ void Builder::build_chains() {
       if (si != ch.source.end()) ch.anchors.push_back({as[si - ch.source.begin()], at[ti - ch.target.begin()]});
     }
     if (ch.anchors.empty()) {
-      const Vec3 q = detail::apply(out_.alignment, s_.positions[ch.source[0]]);
+      const Vec3 q = apply_similarity(out_.alignment, s_.positions[ch.source[0]]);
       double bd2 = 1e300, arc = 0;
       for (std::size_t k = 0; k < ch.target.size(); ++k) {
         const Vec3 a = t_.positions[ch.target[k]], b = t_.positions[ch.target[(k + 1) % ch.target.size()]];
@@ -725,7 +725,7 @@ void Builder::place_images() {
     }
     free[b] = 1;
     // (Facing the source's normal: on a thin part the nearest point may be on the far side.)
-    at[b] = closest_->closest_facing(detail::apply(out_.alignment, s_.positions[base.vertex[b]]), to_target_normal(source_normal_[base.vertex[b]]), &x[b]);
+    at[b] = closest_->closest_facing(apply_similarity(out_.alignment, s_.positions[base.vertex[b]]), to_target_normal(source_normal_[base.vertex[b]]), &x[b]);
   }
   // Shapes that ICP cannot bring together (a residual above sphere_when_residual of the
   // diagonal) make the closest-point guess fold: start from the base domains' spherical charts.
@@ -779,7 +779,7 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   // distances between each base vertex's image and its aligned source position (fixed ones
   // weighing 10), over small turns about the axes, halving.
   std::vector<Vec3> aligned(nb);
-  for (std::uint32_t b = 0; b < nb; ++b) aligned[b] = free[b] ? detail::apply(out_.alignment, s_.positions[sb.vertex[b]]) : x[b];
+  for (std::uint32_t b = 0; b < nb; ++b) aligned[b] = free[b] ? apply_similarity(out_.alignment, s_.positions[sb.vertex[b]]) : x[b];
   auto misfit = [&](const std::array<double, 9>& r) {
     double e = 0;
     for (std::uint32_t b = 0; b < nb; ++b) e += w[b] * squared_norm(surface_position(t_, from_sphere(detail::rotate(r, from[b]))) - aligned[b]);
@@ -846,8 +846,8 @@ void Builder::relax(const std::vector<char>& free, std::vector<Vec3>& x, std::ve
   if (iterations <= 0) return;
   const auto& base = out_.source_param.base;
   const std::size_t nb = base.vertex.size();
-  const Vec3 origin = detail::apply(out_.alignment, Vec3{});
-  auto linear = [&](Vec3 v) { return detail::apply(out_.alignment, v) - origin; };
+  const Vec3 origin = apply_similarity(out_.alignment, Vec3{});
+  auto linear = [&](Vec3 v) { return apply_similarity(out_.alignment, v) - origin; };
   std::vector<std::vector<double>> weight(nb);
   std::vector<Vec3> offset(nb);
   for (std::uint32_t b = 0; b < nb; ++b) {
@@ -1069,7 +1069,7 @@ void Builder::build_guide(std::uint32_t e) {
     Vec3 q;
     const auto c = s_.topology.face_vertices(Face(sp.face));
     const Vec3 n = sp.bary.x * source_normal_[c[0].idx] + sp.bary.y * source_normal_[c[1].idx] + sp.bary.z * source_normal_[c[2].idx];
-    closest_->closest_facing(detail::apply(out_.alignment, surface_position(s_, sp)), to_target_normal(n), &q);
+    closest_->closest_facing(apply_similarity(out_.alignment, surface_position(s_, sp)), to_target_normal(n), &q);
     g.push_back(q);
   }
   g.push_back(r_->position(image_[b]));
@@ -1811,8 +1811,8 @@ bool Builder::resolve_locally() {
       continue;
     }
     Vec3 x;
-    const Vec3 n = detail::apply(old.alignment, source_normal_[v]) - detail::apply(old.alignment, Vec3{});
-    moved.push_back({b, closest_->closest_facing(detail::apply(old.alignment, s_.positions[v]), old.stats.target_reversed ? -1.0 * n : n, &x)});
+    const Vec3 n = apply_similarity(old.alignment, source_normal_[v]) - apply_similarity(old.alignment, Vec3{});
+    moved.push_back({b, closest_->closest_facing(apply_similarity(old.alignment, s_.positions[v]), old.stats.target_reversed ? -1.0 * n : n, &x)});
   }
   const auto t0 = std::chrono::steady_clock::now();
   if (moved.empty() && inserted.empty() && !chains_moved) {

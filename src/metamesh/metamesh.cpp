@@ -180,6 +180,24 @@ bool least_folding_triangulation(const std::vector<Vec2>& x, const std::vector<V
   return true;
 }
 
+// Half-edges [b, e) leaving point o, sorted counter-clockwise by the exact orientation of the
+// points they head toward (toward(h)), from the direction +x on. Throws FastPathFailed when two
+// leave in one direction (overlapping segments).
+template <class Toward>
+void sort_counter_clockwise(Vec2 o, std::uint32_t* b, std::uint32_t* e, Toward&& toward) {
+  auto half = [&](Vec2 d) { return d.y > o.y || (d.y == o.y && d.x > o.x) ? 0 : 1; };
+  bool tie = false;
+  std::sort(b, e, [&](std::uint32_t x, std::uint32_t y) {
+    const Vec2 dx = toward(x), dy = toward(y);
+    const int hx = half(dx), hy = half(dy);
+    if (hx != hy) return hx < hy;
+    const int s = orient2d(o, dx, dy);
+    if (s == 0 && x != y) tie = true;
+    return s > 0;
+  });
+  if (tie) throw FastPathFailed{};
+}
+
 // The faces of a planar graph of twin half-edges (2i, 2i + 1) whose vertices list their outgoing
 // half-edges counter-clockwise (first/outgoing, and each half-edge's place there): the face to the
 // left of each half-edge, walked by turning to the clockwise-next edge at its end (end_of(h): the
@@ -1147,18 +1165,7 @@ LocalOverlay Overlay::overlay_direct(std::uint32_t f, const std::vector<Piece>& 
       const bool ccw = turn[v - inputs] > 0;
       b[0] = sf, b[1] = ccw ? pf : pb, b[2] = sb, b[3] = ccw ? pb : pf;
     } else {
-      const Vec2 o = out.vertices[v].x;
-      auto half = [&](Vec2 d) { return d.y > o.y || (d.y == o.y && d.x > o.x) ? 0 : 1; };
-      bool tie = false;
-      std::sort(b, e, [&](std::uint32_t x, std::uint32_t y) {
-        const Vec2 dx = toward(x), dy = toward(y);
-        const int hx = half(dx), hy = half(dy);
-        if (hx != hy) return hx < hy;
-        const int s = orient2d(o, dx, dy);
-        if (s == 0 && x != y) tie = true;
-        return s > 0;
-      });
-      if (tie) throw FastPathFailed{};  // two edges leave in one direction: overlapping segments
+      sort_counter_clockwise(out.vertices[v].x, b, e, toward);
     }
     for (auto* q = b; q != e; ++q) position[*q] = static_cast<std::uint32_t>(q - b);
   }
@@ -1483,18 +1490,7 @@ void Overlay::refine_cells(std::uint32_t f, const std::vector<Piece>& pieces, co
         const bool ccw = turn[v - first_crossing] > 0;
         b[0] = wf, b[1] = ccw ? rf : rb, b[2] = wb, b[3] = ccw ? rb : rf;
       } else {
-        const Vec2 o = X(v);
-        auto half = [&](Vec2 d) { return d.y > o.y || (d.y == o.y && d.x > o.x) ? 0 : 1; };
-        bool tie = false;
-        std::sort(b, e, [&](std::uint32_t x, std::uint32_t y) {
-          const Vec2 dx = X(he[x].to), dy = X(he[y].to);
-          const int hx = half(dx), hy = half(dy);
-          if (hx != hy) return hx < hy;
-          const int s = orient2d(o, dx, dy);
-          if (s == 0 && x != y) tie = true;
-          return s > 0;
-        });
-        if (tie) throw FastPathFailed{};
+        sort_counter_clockwise(X(v), b, e, [&](std::uint32_t h) { return X(he[h].to); });
       }
       for (auto* q = b; q != e; ++q) position[*q] = static_cast<std::uint32_t>(q - b);
     }

@@ -217,10 +217,19 @@ std::vector<double> vertex_theta(const Metamesh& m, const Mesh& source, const Sc
   return theta;
 }
 
-std::vector<Vec3> morph_positions(const Metamesh& m, const std::vector<double>& theta) {
-  std::vector<Vec3> p(m.source_position.size());
-  for (std::size_t v = 0; v < p.size(); ++v) p[v] = (1 - theta[v]) * m.source_position[v] + theta[v] * m.target_position[v];
+namespace {
+
+// (1 − θ_v)·from_v + θ_v·to_v.
+std::vector<Vec3> blend_positions(const std::vector<Vec3>& from, const std::vector<Vec3>& to, const std::vector<double>& theta) {
+  std::vector<Vec3> p(from.size());
+  for (std::size_t v = 0; v < p.size(); ++v) p[v] = (1 - theta[v]) * from[v] + theta[v] * to[v];
   return p;
+}
+
+}  // namespace
+
+std::vector<Vec3> morph_positions(const Metamesh& m, const std::vector<double>& theta) {
+  return blend_positions(m.source_position, m.target_position, theta);
 }
 
 std::vector<Color> side_colors(const Mesh& mesh, const std::vector<SurfacePoint>& points) {
@@ -254,16 +263,14 @@ std::vector<Color> blend_colors(const std::vector<Color>& a, const std::vector<C
   return out;
 }
 
-Vec3 apply_similarity(const Similarity& s, Vec3 x) {
-  const auto& r = s.rotation;
-  return s.scale * Vec3{r[0] * x.x + r[1] * x.y + r[2] * x.z, r[3] * x.x + r[4] * x.y + r[5] * x.z, r[6] * x.x + r[7] * x.y + r[8] * x.z} +
-         s.translation;
-}
+namespace {
+
+Eigen::Matrix3d eigen_rotation(const std::array<double, 9>& r) { return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(r.data()); }
+
+}  // namespace
 
 Similarity RigidMorph::at(double theta) const {
-  Eigen::Matrix3d r;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) r(i, j) = alignment.rotation[3 * i + j];
+  const Eigen::Matrix3d r = eigen_rotation(alignment.rotation);
   const Eigen::Quaterniond q0(Eigen::Matrix3d(r.transpose())), q = q0.slerp(theta, Eigen::Quaterniond::Identity());
   const Eigen::Matrix3d rt = q.toRotationMatrix();
   const double s = alignment.scale;
@@ -284,10 +291,11 @@ std::vector<Vec3> rigid_morph_positions(const Metamesh& m, const RigidMorph& r, 
   const bool start = std::all_of(theta.begin(), theta.end(), [](double x) { return x == 0; }) && pose_theta == 0;
   const bool end = std::all_of(theta.begin(), theta.end(), [](double x) { return x == 1; }) && pose_theta == 1;
   if (start || end) return morph_positions(m, theta);  // the inputs, exactly
+  std::vector<Vec3> aligned = m.source_position;
+  for (Vec3& x : aligned) x = apply_similarity(r.alignment, x);
+  std::vector<Vec3> p = blend_positions(aligned, m.target_position, theta);
   const Similarity pose = r.at(pose_theta);
-  std::vector<Vec3> p(m.source_position.size());
-  for (std::size_t i = 0; i < p.size(); ++i)
-    p[i] = apply_similarity(pose, (1 - theta[i]) * apply_similarity(r.alignment, m.source_position[i]) + theta[i] * m.target_position[i]);
+  for (Vec3& x : p) x = apply_similarity(pose, x);
   return p;
 }
 
@@ -332,10 +340,7 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
     for (double time : g.times) {
       const double theta = schedule.theta(duration > 0 ? time / duration : 1.0);
       const Similarity p = rigid->at(theta);
-      Eigen::Matrix3d r;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) r(i, j) = p.rotation[3 * i + j];
-      const Eigen::Quaterniond q(r);
+      const Eigen::Quaterniond q(eigen_rotation(p.rotation));
       g.node_translation.push_back(p.translation);
       g.node_rotation.push_back({q.x(), q.y(), q.z(), q.w()});
       g.node_scale.push_back(p.scale);
@@ -362,9 +367,9 @@ MorphGlb morph_glb(const Metamesh& m, const Mesh& source, const Mesh& target, co
   for (int k = 1; k <= keys; ++k) {
     const double t = double(k) / keys;
     const std::vector<double> theta = vertex_theta(m, source, schedule, spatial, t);
-    std::vector<Vec3> p = morph_positions(m, theta);
-    if (rigid)  // the shape in the target's frame; the node's pose turns it
-      for (std::size_t i = 0; i < p.size(); ++i) p[i] = (1 - theta[i]) * base[i] + theta[i] * m.target_position[i];
+    // (From the base: the source, or with `rigid` the source in the target's frame, which the
+    // node's pose turns.)
+    const std::vector<Vec3> p = blend_positions(base, m.target_position, theta);
     std::vector<Vec3> n;
     if (input_normals) {  // both inputs have normals: blend them per vertex by its θ
       n.resize(g.positions.size());

@@ -23,6 +23,8 @@ struct Similarity {
   double scale = 1;
   Vec3 translation;
 };
+/// s applied to x: scale · rotation · x + translation (rotation row-major).
+Vec3 apply_similarity(const Similarity& s, Vec3 x);
 
 /// A user pin: the source base vertex `base_vertex` maps to the target surface point `target`.
 struct Pin {

@@ -80,8 +80,6 @@ struct RigidMorph {
   /// The pose at θ, as y -> scale · rotation · y + translation.
   Similarity at(double theta) const;
 };
-/// s applied to x: scale · rotation · x + translation.
-Vec3 apply_similarity(const Similarity& s, Vec3 x);
 
 /// Frame positions of a rigid morph at time t: the shape for per-vertex θ carried by the pose at
 /// the schedule's θ(t); exactly P_s where every θ is 0 at t = 0, P_t where every θ is 1 at t = 1.
