@@ -10,6 +10,12 @@
 
 namespace meshmorph::detail {
 
+namespace {
+// i mod n for i < 2n: the fans' ray and face indices wrap at most once, and a division by a
+// run-time n costs tens of cycles in the charts' inner loops.
+[[gnu::always_inline]] inline std::size_t wrap(std::size_t i, std::size_t n) { return i >= n ? i - n : i; }
+}  // namespace
+
 
 LevelMesh::LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank)
     : mesh_(mesh),
@@ -158,11 +164,13 @@ bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vec
   for (std::size_t i = 0; i < n; ++i) {
     const auto& t = faces_[vf[i]];
     const int k = t[0] == v ? 0 : (t[1] == v ? 1 : 2);
-    a[i] = t[(k + 1) % 3], b[i] = t[(k + 2) % 3];
+    a[i] = t[k == 2 ? 0 : k + 1], b[i] = t[k == 0 ? 2 : k - 1];
   }
   // Walk from face 0, each face to the one whose a is its b (searched from the next slot on: faces
   // are often stored in fan order). A closed fan comes back to face 0 after n steps; a walk that
-  // stops early is a boundary fan, walked again from the face whose a is no face's b.
+  // stops early is a boundary fan, walked again from the face whose a is no face's b. The walk
+  // fills local arrays, copied out once.
+  std::uint32_t walk_ring[65], walk_faces[64];
   auto next_of = [&](std::size_t i) {
     for (std::size_t d = 1; d < n; ++d) {
       const std::size_t j = i + d < n ? i + d : i + d - n;
@@ -171,17 +179,15 @@ bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vec
     return n;
   };
   auto walk = [&](std::size_t start, bool closed) {
-    ring.clear();
-    faces.clear();
     std::size_t i = start;
     for (std::size_t step = 0; step < n; ++step) {
-      ring.push_back(a[i]);
-      faces.push_back(vf[i]);
+      walk_ring[step] = a[i];
+      walk_faces[step] = vf[i];
       const std::size_t next = next_of(i);
       if (step + 1 == n) {
         if (closed) return next == start;
         if (next != n) return false;
-        ring.push_back(b[i]);
+        walk_ring[n] = b[i];
         return true;
       }
       if (next == n || (closed && next == start)) return false;  // not one cycle through every face
@@ -195,9 +201,11 @@ bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vec
     // memory: fan charts are then the same bit for bit in any copy of this level.
     std::size_t first = 0;
     for (std::size_t i = 1; i < n; ++i)
-      if (rank(ring[i]) < rank(ring[first])) first = i;
-    std::rotate(ring.begin(), ring.begin() + static_cast<std::ptrdiff_t>(first), ring.end());
-    std::rotate(faces.begin(), faces.begin() + static_cast<std::ptrdiff_t>(first), faces.end());
+      if (rank(walk_ring[i]) < rank(walk_ring[first])) first = i;
+    ring.assign(walk_ring + first, walk_ring + n);
+    ring.insert(ring.end(), walk_ring, walk_ring + first);
+    faces.assign(walk_faces + first, walk_faces + n);
+    faces.insert(faces.end(), walk_faces, walk_faces + first);
     return true;
   }
   std::size_t start = n;
@@ -206,16 +214,12 @@ bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vec
     for (std::size_t j = 0; j < n && !is_b; ++j) is_b = b[j] == a[i];
     if (!is_b) start = i;
   }
-  if (start == n) {  // not one closed fan and no boundary start: not a fan
-    ring.clear();
-    faces.clear();
-    return false;
-  }
+  if (start == n) return false;  // not one closed fan and no boundary start: not a fan
   boundary = true;
-  if (walk(start, false)) return true;
-  ring.clear();
-  faces.clear();
-  return false;
+  if (!walk(start, false)) return false;
+  ring.assign(walk_ring, walk_ring + n + 1);
+  faces.assign(walk_faces, walk_faces + n);
+  return true;
 }
 
 bool LevelMesh::has_edge(std::uint32_t a, std::uint32_t b) const {
@@ -357,7 +361,7 @@ std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
   auto weight = [&](std::uint32_t v) { return tri[0] == v ? b.x : tri[1] == v ? b.y : b.z; };
   ray = static_cast<int>(i);
   w0 = weight(fan.ring[i]);
-  w1 = weight(fan.ring[(i + 1) % n]);
+  w1 = weight(fan.ring[wrap(i + 1, n)]);
   return true;
 }
 
@@ -370,7 +374,7 @@ std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
     std::size_t s = 0;
     for (std::size_t k = 0; k < count; ++k) {
       if (ray[k] < 0) continue;
-      const std::size_t rel = (static_cast<std::size_t>(ray[k]) + n - st) % n;
+      const std::size_t rel = wrap(static_cast<std::size_t>(ray[k]) + n - st, n);
       s = std::max(s, rel + width[k]);
     }
     return s;
@@ -389,7 +393,7 @@ std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
 }
 
 [[gnu::always_inline]] inline Vec2 LevelMesh::fan_ray_point(const Fan& fan, std::size_t ray, bool wrapped) {
-  return fan.radius[ray % fan.ring.size()] * (wrapped ? fan.dir_wrapped[ray] : fan.dir[ray]);
+  return fan.radius[wrap(ray, fan.ring.size())] * (wrapped ? fan.dir_wrapped[ray] : fan.dir[ray]);
 }
 
 [[gnu::always_inline]] inline Vec2 LevelMesh::fan_point(const Fan& fan, std::size_t start, int ray, double w0, double w1) {
@@ -419,7 +423,7 @@ bool LevelMesh::unfold(std::uint32_t w, const std::vector<std::uint32_t>& points
   // The arc must turn less than a full circle, or its faces would overlap in the plane.
   double turn = 0;
   for (std::size_t d = 0; d < span; ++d) {
-    const std::size_t i = (start + d) % n;
+    const std::size_t i = wrap(start + d, n);
     turn += fan_w.angle[i + 1] - fan_w.angle[i];
   }
   if (!(turn < 2 * std::numbers::pi - 1e-6)) return false;
@@ -434,7 +438,7 @@ bool LevelMesh::locate(const Unfolding& u, Vec2 z, std::uint32_t& face, Vec3& ba
   const std::size_t n = fan_w.ring.size();
   double best = -1e300;
   for (std::size_t d = 0; d < u.span; ++d) {
-    const std::size_t i = (u.start + d) % n;
+    const std::size_t i = wrap(u.start + d, n);
     const bool wrapped = !fan_w.boundary && i < u.start;
     const std::uint32_t g = fan_w.faces[i];
     Vec2 c[3];
@@ -550,7 +554,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     if (start == n || span > nf) return 0;
     out.center = w;
     out.arc_size = span;
-    for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_w.faces[(start + d) % n];
+    for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_w.faces[wrap(start + d, n)];
     // Rays before the start lie past the cut: a full turn on. Orientation does not mind that the
     // unfolding is not rotated to start at angle 0.
     auto ray_point = [&](std::size_t ray, bool wrapped) { return fan_ray_point(fan_w, ray, wrapped); };
@@ -565,7 +569,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
       for (int k = 0; k < 3 && one_ray; ++k) {
         if (first_ray[k] < 0) continue;
         // A point weighing only ray i, or only ray i + 1, lies on that ray.
-        const long on = w1[k] == 0 ? first_ray[k] : w0[k] == 0 ? static_cast<long>((static_cast<std::size_t>(first_ray[k]) + 1) % n) : -1;
+        const long on = w1[k] == 0 ? first_ray[k] : w0[k] == 0 ? static_cast<long>(wrap(static_cast<std::size_t>(first_ray[k]) + 1, n)) : -1;
         if (on < 0 || (ray != -2 && ray != on)) one_ray = false;
         ray = on;
       }
@@ -583,12 +587,12 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     };
     if (inside({0, 0})) return 0;
     for (std::size_t d = 0; d <= span; ++d) {
-      const std::size_t i = (start + d) % n;
+      const std::size_t i = wrap(start + d, n);
       if (inside(ray_point(i, !fan_w.boundary && i < start))) return 0;
     }
     if (with_faces)
       for (std::size_t d = 0; d < span; ++d) {
-        const std::size_t i = (start + d) % n;
+        const std::size_t i = wrap(start + d, n);
         const bool wrapped = !fan_w.boundary && i < start;
         const std::uint32_t g = fan_w.faces[i];
         std::array<Vec2, 3> c;

@@ -26,7 +26,7 @@ FlattenedRing flatten(Vec3 center, std::span<const Vec3> ring, bool closed, std:
   }
   double side_angle[2] = {0, 0};
   for (std::size_t i = 0; i < n_angles; ++i) {
-    const Vec3 a = ring[i] - center, b = ring[(i + 1) % k] - center;
+    const Vec3 a = ring[i] - center, b = ring[i + 1 < k ? i + 1 : 0] - center;
     // atan2 of |a x b| and a.b is accurate for small and large angles alike.
     angle[i] = angle_between(a, b);
     f.total_angle += angle[i];
@@ -51,7 +51,7 @@ FlattenedRing flatten(Vec3 center, std::span<const Vec3> ring, bool closed, std:
   f.valid = true;
   for (std::size_t i = 0; i < n_angles; ++i) {
     const double s = scale[split && i >= split ? 1 : 0];
-    if (!(s * angle[i] < std::numbers::pi) || orient2d({0, 0}, f.points[i], f.points[(i + 1) % k]) <= 0) f.valid = false;
+    if (!(s * angle[i] < std::numbers::pi) || orient2d({0, 0}, f.points[i], f.points[i + 1 < k ? i + 1 : 0]) <= 0) f.valid = false;
   }
   return f;
 }

@@ -15,7 +15,7 @@ RingMeasures ring_measures(Vec3 v, std::span<const Vec3> ring, bool boundary) {
   Vec3 laplacian;  // Σ_j (cot α_j + cot β_j)(v_j − v) = 4·H·n·dual_area
   Vec3 normal;
   for (std::size_t i = 0; i < faces; ++i) {
-    const Vec3 a = ring[i], b = ring[(i + 1) % k];
+    const Vec3 a = ring[i], b = ring[i + 1 < k ? i + 1 : 0];
     const Vec3 va = a - v, vb = b - v, ab = b - a;
     const Vec3 n = cross(va, vb);
     const double twice_area = norm(n);  // |cross| of any two edges of the face
