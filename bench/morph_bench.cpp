@@ -189,8 +189,11 @@ void BM_ReSolveAfterFeatureRemoval(benchmark::State& state, const char* name, in
 // of the way through the file (then every 97th on) for which that holds, so that the local case is
 // timed; the label says which ran. With `far`, each is paired with a target vertex 2-4 % of the
 // diagonal away, outside the region its split makes: out of the star's reach, so incremental solves
-// M0 in full on the kept MAPS with the splits.
-void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, int source_faces, int target_faces, int count, bool far) {
+// M0 in full on the kept MAPS with the splits. With `pinned`, the first map holds a pin too (a base
+// vertex half way to the centre of its image's face), kept by the re-solve: the split keeps every
+// base vertex's id.
+void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, int source_faces, int target_faces, int count, bool far,
+                                    bool pinned = false) {
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
   auto nearest = [&](Vec3 x) { return nearest_vertex(t, x); };
   FeaturePairs f;
@@ -198,7 +201,15 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
   f.target.points = {nearest(s.positions[f.source.points[0]])};
   CorrespondOptions keep;
   keep.keep_state = true;
-  const Correspondence first = correspond(s, t, f, {}, keep);
+  std::vector<Pin> pins;
+  if (pinned) {  // (MAPS is deterministic: the pin's base vertex is the same in the solve with it)
+    const Correspondence unpinned = correspond(s, t, f, {}, keep);
+    std::uint32_t b = 0;
+    while (unpinned.source_param.base.vertex[b] == f.source.points[0]) ++b;
+    const SurfacePoint image = unpinned.map[unpinned.source_param.base.vertex[b]];
+    pins.push_back({b, {image.face, 0.5 * image.bary + Vec3{1.0 / 6, 1.0 / 6, 1.0 / 6}}});
+  }
+  const Correspondence first = correspond(s, t, f, pins, keep);
   std::set<std::uint32_t> on_paths;
   for (const auto& path : first.target.paths) on_paths.insert(path.begin(), path.end());
   const double diag = t.bounding_box().diagonal();
@@ -235,7 +246,7 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
     ++added;
   }
   state.counters["vertices_skipped"] = double(skipped);
-  time_resolves(state, s, t, first, more, {});
+  time_resolves(state, s, t, first, more, pins);
 }
 
 // The editor's re-solve after a feature line's target side changed (issue 4 point 5): one line
@@ -275,6 +286,7 @@ BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, bunny_21k_21k, "bunny00.off", 21000
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000, 1, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, two_bunny_21k_21k, "bunny00.off", 21000, 22000, 2, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, far_bunny_21k_21k, "bunny00.off", 21000, 22000, 1, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, pinned_bunny_21k_21k, "bunny00.off", 21000, 22000, 1, false, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 
 BENCHMARK_CAPTURE(BM_Morph, bunny_21k_21k, "bunny00.off", 21000, 22000)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Morph, bunny00_75k_70k, "bunny00.off", 0, 70000)->Unit(benchmark::kMillisecond)->Iterations(1);

@@ -940,6 +940,80 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   EXPECT_LT(norm(surface_position(t, unpinned.map[cv]) - s.positions[cv]) / diag, 0.005);
 }
 
+// The editor adding a feature point while pins hold other base vertices (cow against its remesh):
+// the insertion keeps every base vertex's id, so the pins stay and the re-solve is local — the
+// new point exact, every pin on its target, valid, certified. Where the split is refused, MAPS is
+// made anew with the pinned vertices kept as base vertices, and the result's pins are the same
+// pins renumbered into it: still on their targets.
+TEST(Correspond, AFeatureAddedWhilePinnedKeepsThePins) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  const double diag = t.bounding_box().diagonal();
+  auto nearest = [&](Vec3 x) { return nearest_vertex(t, x); };
+  FeaturePairs f;
+  f.source.points = {700, 2500};
+  f.target.points = {nearest(s.positions[700]), nearest(s.positions[2500])};
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence plain = correspond(s, t, f, {}, keep);
+  // Two pins, each near its base vertex's image, on base vertices that are no features.
+  std::vector<Pin> pins;
+  for (std::uint32_t b = 0; b < plain.source_param.base.vertex.size() && pins.size() < 2; b += 17) {
+    const std::uint32_t v = plain.source_param.base.vertex[b];
+    if (v != 700 && v != 2500) pins.push_back(pin_near_image(plain, b));
+  }
+  ASSERT_EQ(pins.size(), 2u);
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &plain;
+  const Correspondence first = correspond(s, t, f, pins, inc);
+  expect_valid(s, t, first);
+  auto on_pins = [&](const Correspondence& c, const std::vector<Pin>& expected) {
+    ASSERT_EQ(c.pins.size(), expected.size());
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      const std::uint32_t v = c.source_param.base.vertex[c.pins[i].base_vertex];
+      EXPECT_EQ(v, first.source_param.base.vertex[expected[i].base_vertex]) << "pin " << i << " holds the same source vertex";
+      EXPECT_LT(norm(surface_position(t, c.map[v]) - surface_position(t, expected[i].target)) / diag, 1e-12) << "pin " << i;
+    }
+  };
+  on_pins(first, pins);
+  auto splits = [&](std::uint32_t v) {
+    Parameterization p = first.source_param;
+    return insert_base_vertex(s, p, v);
+  };
+  auto fresh_vertex = [&](auto ok) {
+    std::uint32_t v = 0;
+    while (v < s.positions.size() && (first.source_param.base_vertex_of[v] >= 0 || s.topology.is_boundary(Vertex(v)) || !ok(v))) ++v;
+    return v;
+  };
+  // Inserted: local, the pins kept as they were.
+  inc.reuse = &first;
+  const std::uint32_t fresh = fresh_vertex([&](std::uint32_t v) {
+    return inside_region(first, first.source_param.point[v].face, nearest(s.positions[v])) && splits(v);
+  });
+  ASSERT_LT(fresh, s.positions.size());
+  const FeaturePairs more = with_point(f, fresh, nearest(s.positions[fresh]));
+  const Correspondence grown = correspond(s, t, more, pins, inc);
+  EXPECT_EQ(grown.stats.resolve, "local");
+  EXPECT_EQ(grown.stats.seconds_maps, 0.0);
+  EXPECT_EQ(grown.source_param.base.vertex.size(), first.source_param.base.vertex.size() + 1);
+  expect_valid(s, t, grown);
+  EXPECT_LT(norm(surface_position(t, grown.map[fresh]) - t.positions[more.target.points[2]]) / diag, 1e-12);
+  for (std::size_t i = 0; i < pins.size(); ++i) EXPECT_EQ(grown.pins[i].base_vertex, pins[i].base_vertex);
+  on_pins(grown, pins);
+  expect_certified(s, t, grown, more);
+  // A split refused: MAPS anew, the pins renumbered into it and still held.
+  const std::uint32_t refused = fresh_vertex([&](std::uint32_t v) { return !splits(v); });
+  ASSERT_LT(refused, s.positions.size());
+  const FeaturePairs other = with_point(f, refused, nearest(s.positions[refused]));
+  const Correspondence anew = correspond(s, t, other, pins, inc);
+  EXPECT_EQ(anew.stats.resolve, "full");
+  EXPECT_GT(anew.stats.seconds_maps, 0.0);
+  expect_valid(s, t, anew);
+  EXPECT_LT(norm(surface_position(t, anew.map[refused]) - t.positions[other.target.points[2]]) / diag, 1e-12);
+  on_pins(anew, pins);
+  expect_certified(s, t, anew, other);
+}
+
 // A feature change the editor makes most: a feature point's target moved a little. MAPS stays (the
 // source features are the same) and the base vertex's star is re-solved like a pin's: local, the
 // feature exact at its new target, valid and certified, the rest of the map kept. A moved source

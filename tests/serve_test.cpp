@@ -436,13 +436,38 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
     const json& im = after["target_images"];
     EXPECT_LT(norm(Vec3{im[3 * b], im[3 * b + 1], im[3 * b + 2]} - want), 1e-9 * cow.diagnosis.bounding_box.diagonal()) << "the pin holds";
   }
-  // A feature point added at a vertex that is no base vertex: the base domain changes, the pins go.
+  // A feature point added at a vertex that is no base vertex: the next map inserts it into the
+  // last one's base domain, which keeps every base vertex's id (or, where the split is refused,
+  // makes it anew with the pinned vertex kept and the pin renumbered), so the pin stays and holds.
   std::uint32_t fresh = 0;
   while (std::find(base_before.begin(), base_before.end(), json(fresh)) != base_before.end()) ++fresh;
   f["points"].push_back({{"source", fresh}, {"target", 500}, {"name", "new"}});
   s.send("PUT", "/api/features", f.dump(), 200);
-  EXPECT_TRUE(s.get("/api/pins")["pins"].empty());
+  EXPECT_EQ(s.get("/api/pins")["pins"], pin["pins"]) << "pins stay across an added feature point";
   EXPECT_EQ(s.get("/api/job")["result"]["current"], false);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["pins"], 1);
+  {
+    const json after = s.get("/api/result/base");
+    const json pins_now = s.get("/api/pins")["pins"];
+    ASSERT_EQ(pins_now.size(), 1u);
+    const std::size_t pb = pins_now[0]["base_vertex"];
+    EXPECT_EQ(after["source_base"]["vertex_ids"][pb], base_before[b]) << "the pin holds the same source vertex";
+    const json& im = after["target_images"];
+    EXPECT_LT(norm(Vec3{im[3 * pb], im[3 * pb + 1], im[3 * pb + 2]} - want), 1e-9 * cow.diagnosis.bounding_box.diagonal()) << "on its target";
+    const json& fi = after["source_base"]["vertex_ids"];
+    std::size_t nb_fresh = 0;
+    while (nb_fresh < fi.size() && fi[nb_fresh] != fresh) ++nb_fresh;
+    ASSERT_LT(nb_fresh, fi.size()) << "the new feature point is a base vertex";
+    EXPECT_LT(norm(Vec3{im[3 * nb_fresh], im[3 * nb_fresh + 1], im[3 * nb_fresh + 2]} - cow.mesh.positions[500]), 1e-9 * cow.diagnosis.bounding_box.diagonal());
+  }
+  // The morph from it certifies.
+  s.send("POST", "/api/morph", "{}", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
 }
 
 // The editor adding a feature point at a vertex that is no base vertex (cow against its remesh:

@@ -370,7 +370,7 @@ async function saveFeatures() {
   try {
     const r = await api('PUT', '/api/features', state.features);
     state.features = normalized(r.features);
-    state.pins = (await api('GET', '/api/pins')).pins;  // new features clear the pins
+    state.pins = (await api('GET', '/api/pins')).pins;  // a new base domain clears the pins (an added point keeps them)
     say(`${state.features.points.length} feature points, ${state.features.lines.length} feature lines`);
   } catch (e) {
     say(e.message, true);

@@ -253,11 +253,13 @@ struct Server::Impl {
       if (source_side(text) == source_side(features) || keeps_base_domain(file)) {
         ++inputs;
       } else {
-        // A feature point added at a vertex that is no base vertex: the base domain gains a vertex
-        // (or is made anew), so the pins go; the next job may still insert it into the last map.
+        // A feature point added at a vertex that is no base vertex: the next job may insert it into
+        // the last map's base domain, which keeps every base vertex's id, so the pins stay (and
+        // when the base domain is made anew instead, the job renumbers them: finish_job). Any other
+        // change of the source side: a new base domain, the pins go.
         const bool insert = reusable_after_change(file);
         const std::uint64_t from = result ? result->base_inputs : 0;
-        inputs_changed();
+        inputs_changed(/*keep_pins=*/insert);
         reuse_across = insert ? std::optional<std::pair<std::uint64_t, std::uint64_t>>{{from, base_inputs}} : std::nullopt;
       }
     }
@@ -299,10 +301,11 @@ struct Server::Impl {
   }
 
   // New meshes or source features: the base domain (and so every pin) may differ.
-  void inputs_changed() {
+  void inputs_changed(bool keep_pins = false) {
     ++inputs;
     ++base_inputs;
     reuse_across.reset();
+    if (keep_pins) return;
     pins.clear();
     pins_json = json::array();
   }
@@ -588,7 +591,7 @@ struct Server::Impl {
       if (in.kind == "map") {
         r->report.erase("metamesh");
         r->report.erase("certificate");
-        finish_job(id, in.kind, "done", "", r);
+        finish_job(id, in.kind, "done", "", r, &in.pins);
         return;
       }
       {
@@ -625,11 +628,25 @@ struct Server::Impl {
     } catch (const std::exception& e) {
       state = "failed", error = std::string("internal error: ") + e.what(), r.reset();
     }
-    finish_job(id, in.kind, state, error, r);
+    finish_job(id, in.kind, state, error, r, &in.pins);
   }
 
-  void finish_job(std::uint64_t id, const std::string& kind, const std::string& state, const std::string& error, std::shared_ptr<const Result> r) {
+  void finish_job(std::uint64_t id, const std::string& kind, const std::string& state, const std::string& error, std::shared_ptr<const Result> r,
+                  const std::vector<Pin>* sent = nullptr) {
     std::lock_guard lock(mutex);
+    // Pins renumbered by a base domain made anew (a feature point whose split was refused): the
+    // editor's pins follow, unless they were changed while the job ran.
+    if (r && r->correspondence && sent && r->correspondence->pins.size() == sent->size() && pins.size() == sent->size() &&
+        pins_json.size() == pins.size()) {
+      bool same = true;
+      for (std::size_t i = 0; i < pins.size() && same; ++i)
+        same = pins[i].base_vertex == (*sent)[i].base_vertex && pins[i].target.face == (*sent)[i].target.face && pins[i].target.bary == (*sent)[i].target.bary;
+      if (same)
+        for (std::size_t i = 0; i < pins.size(); ++i) {
+          pins[i].base_vertex = r->correspondence->pins[i].base_vertex;
+          pins_json[i]["base_vertex"] = pins[i].base_vertex;
+        }
+    }
     job.state = state;
     job.error = error;
     job.fraction = state == "done" ? 1.0 : job.fraction;
@@ -771,7 +788,7 @@ struct Server::Impl {
     const json j = parse_body(req);
     if (!j.is_object() || !j.contains("pins") || !j["pins"].is_array()) throw HttpError(400, "expected {\"pins\": [{\"base_vertex\": b, \"face\": f, \"bary\": [u, v, w]}]}");
     std::lock_guard lock(mutex);
-    if (!j["pins"].empty() && (!result || result->base_inputs != base_inputs))
+    if (!j["pins"].empty() && (!result || (result->base_inputs != base_inputs && !reuse_across)))
       throw HttpError(409, "pins refer to the base domain of a computed map of the current meshes and source features: compute first");
     std::vector<Pin> out;
     std::vector<char> seen(result ? result->base_vertices : 0, 0);

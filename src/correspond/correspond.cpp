@@ -256,7 +256,7 @@ class Builder {
   const Mesh& s_;
   const Mesh& t_;
   const FeaturePairs& features_;
-  const std::vector<Pin>& pins_;
+  std::vector<Pin> pins_;  // (renumbered when MAPS is made anew from a reused result's: full_solve)
   const CorrespondOptions& options_;
   Correspondence& out_;
 
@@ -1583,7 +1583,7 @@ void Builder::run() {
   // Feature points added at vertices that are no base vertices (up to kMaxInserted): the local
   // re-solve inserts them into the kept MAPS one by one; when it fails, the full solve splits them
   // into the kept MAPS too, and makes MAPS anew only when a split is refused.
-  const bool insert_some = !same_maps && !kept_maps && same_meshes && options_.incremental && pins_.empty() &&
+  const bool insert_some = !same_maps && !kept_maps && same_meshes && options_.incremental &&
                            maps_keeps(reuse->source_param, reuse->state->features, features_, kMaxInserted);
   if (same_maps || kept_maps || insert_some) {
     reused_ = reuse->state.get();
@@ -1647,7 +1647,21 @@ void Builder::full_solve() {
     Features kept = features_.source;
     kept.point_names.resize(kept.points.size());
     for (const VertexPin& p : features_.pins) kept.points.push_back(p.source_vertex), kept.point_names.push_back(p.name);
+    // The editor's pins name base vertices of the reused result's MAPS: their vertices stay base
+    // vertices of the new one (as pinned vertices are), and the pins are renumbered into it.
+    std::vector<std::uint32_t> pinned;
+    if (options_.reuse)
+      for (const Pin& p : pins_) {
+        const auto& old_base = options_.reuse->source_param.base;
+        if (p.base_vertex >= old_base.vertex.size()) throw InputError("", 0, "pin: base vertex " + std::to_string(p.base_vertex) + " out of range");
+        const std::uint32_t v = old_base.vertex[p.base_vertex];
+        pinned.push_back(v);
+        if (std::find(kept.points.begin(), kept.points.end(), v) == kept.points.end())
+          kept.points.push_back(v), kept.point_names.push_back("pin of base vertex " + std::to_string(p.base_vertex));
+      }
     out_.source_param = build_maps(s_, kept, options_.maps);
+    for (std::size_t i = 0; i < pinned.size(); ++i) pins_[i].base_vertex = static_cast<std::uint32_t>(out_.source_param.base_vertex_of[pinned[i]]);
+    out_.pins = pins_;
   }
   out_.stats.seconds_maps = seconds_since(t0);
   if (!source_index_) {
@@ -1775,7 +1789,7 @@ bool Builder::resolve_locally() {
   std::vector<std::size_t> moved_lines;                 // feature lines whose target side changed
   std::vector<std::uint32_t> moved_loops;               // feature points moved along a boundary loop
   if (!feature_changes(moved_features, added, released, inserted, moved_lines, moved_loops)) return false;
-  if (inserted.size() > kMaxInserted || (!inserted.empty() && !pins_.empty())) return false;
+  if (inserted.size() > kMaxInserted) return false;
   const bool chains_moved = !moved_lines.empty() || !moved_loops.empty();
   if (chains_moved && (!inserted.empty() || reused_->sphere)) return false;
   if (!moved_features.empty() || !released.empty() || !inserted.empty() || chains_moved) {  // as a full solve checks them

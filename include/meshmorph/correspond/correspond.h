@@ -27,6 +27,9 @@ struct Similarity {
 Vec3 apply_similarity(const Similarity& s, Vec3 x);
 
 /// A user pin: the source base vertex `base_vertex` maps to the target surface point `target`.
+/// With CorrespondOptions::reuse, base vertices of the reused result's MAPS; when the solve makes
+/// MAPS anew (other source features, a base-face split refused), the pinned vertices stay base
+/// vertices and Correspondence::pins holds the pins renumbered into the new MAPS.
 struct Pin {
   std::uint32_t base_vertex = 0;
   SurfacePoint target;
@@ -79,7 +82,8 @@ struct CorrespondOptions {
   /// the region of the base face it splits, or of that face and the neighbour whose region holds
   /// its target. A pin moved out of its star, or a local trace that fails: M0 is recomputed as
   /// without `incremental` (on the reused MAPS with the insertions, when they are valid, and with
-  /// the reused alignment). CorrespondStats::resolve says which.
+  /// the reused alignment). CorrespondStats::resolve says which. Pins and insertions go together:
+  /// the insertions keep every base vertex's id, and the pins are re-solved after them.
   bool incremental = false;
 };
 
@@ -125,7 +129,7 @@ struct Correspondence {
   std::vector<SurfacePoint> inverse;  // #V_t: M^-1(t) on the source
   Similarity alignment;               // source -> target frame
   CorrespondStats stats;
-  std::vector<Pin> pins;              // the pins it was solved with (CorrespondOptions::incremental compares them)
+  std::vector<Pin> pins;              // the pins it was solved with, in its own MAPS (CorrespondOptions::incremental compares them)
   std::shared_ptr<const detail::CorrespondState> state;  // CorrespondOptions::keep_state, else null
   /// Π_s⁻¹ as the correspondence built it, over a copy of source_param (build_metamesh reuses it
   /// while that copy equals source_param), or null.
