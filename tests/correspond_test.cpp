@@ -1216,6 +1216,49 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
   expect_on_target_lines(t, full, far);
 }
 
+// The same in sphere mode (sphere966 -> cow: images from the base domains' spherical charts): a
+// line whose target side is shortened by one vertex re-solves its chain's stars only, the chain's
+// directions on the target's sphere following its new images; local, valid, on the new target
+// line, certified.
+TEST(Correspond, AChangedTargetLineResolvesLocallyInSphereMode) {
+  const Mesh s = load(test::data_mesh("sphere966.off")), t = load(test::data_mesh("cow.off"));
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  // The line: an edge path on the sphere, its target the edge path between where a map without
+  // features puts its ends.
+  const Correspondence plain = correspond(s, t, {}, {}, keep);
+  ASSERT_EQ(plain.stats.initial, "sphere");
+  // (b: of the vertices whose image lies 15-25% of the diagonal from a's, the nearest to a.)
+  const std::uint32_t a = 10;
+  const double diag = t.bounding_box().diagonal();
+  std::uint32_t b = a;
+  for (std::uint32_t v = 0; v < s.positions.size(); ++v) {
+    const double d = norm(surface_position(t, plain.map[v]) - surface_position(t, plain.map[a])) / diag;
+    if (d > 0.15 && d < 0.25 && (b == a || norm(s.positions[v] - s.positions[a]) < norm(s.positions[b] - s.positions[a]))) b = v;
+  }
+  ASSERT_NE(b, a);
+  FeaturePairs f;
+  f.source.lines.push_back({shortest_edge_path(s, a, b), "line"});
+  f.target.lines.push_back({shortest_edge_path(t, nearest_vertex(t, surface_position(t, plain.map[a])), nearest_vertex(t, surface_position(t, plain.map[b]))), "line"});
+  ASSERT_GE(f.target.lines[0].vertices.size(), 4u);
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  ASSERT_EQ(first.stats.initial, "sphere");
+  expect_valid(s, t, first);
+  expect_on_target_lines(t, first, f);
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &first;
+  FeaturePairs shorter = f;
+  shorter.target.lines[0].vertices.pop_back();
+  const Correspondence c = correspond(s, t, shorter, {}, inc);
+  EXPECT_EQ(c.stats.resolve, "local");
+  EXPECT_EQ(c.stats.seconds_maps, 0.0);
+  EXPECT_EQ(c.stats.initial, "sphere");
+  expect_valid(s, t, c);
+  expect_on_target_lines(t, c, shorter);
+  expect_certified(s, t, c, shorter);
+}
+
 // The editor moving a feature point along a boundary (mannequin-devil against its remesh, one
 // point on its boundary loop): the loop's chain is placed anew, anchored at the new target, and
 // the stars of its base vertices solved again. Local, valid, the boundary on the boundary, the

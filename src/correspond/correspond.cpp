@@ -244,6 +244,7 @@ class Builder {
   void build_guide(std::uint32_t e);
   bool trace(std::uint32_t e);
   void record_path(std::uint32_t e, std::vector<std::uint32_t> path);
+  SurfacePoint refined_point(std::uint32_t v) const;
   bool trace_or_refine(std::uint32_t e);
   void trace_all();
   std::vector<double> edge_parameter(std::uint32_t e) const;
@@ -618,6 +619,15 @@ void Builder::record_path(std::uint32_t e, std::vector<std::uint32_t> path) {
   first_steps_[b].push_back({path[path.size() - 2], a});
   traced_[e] = 1;
   paths_[e] = std::move(path);
+}
+
+// A refined vertex as a point of the target (from one of its faces).
+SurfacePoint Builder::refined_point(std::uint32_t v) const {
+  std::vector<std::uint32_t> ring;
+  r_->ring(v, ring);
+  const std::uint32_t h = r_->find_halfedge(v, ring.front());
+  MM_ASSERT(h != none, "a refined vertex without a face");
+  return {r_->parent(h / 3), r_->parent_bary(h / 3)[h % 3]};
 }
 
 // The refined face containing a target surface point (the most inside of its parent's children).
@@ -1791,7 +1801,7 @@ bool Builder::resolve_locally() {
   if (!feature_changes(moved_features, added, released, inserted, moved_lines, moved_loops)) return false;
   if (inserted.size() > kMaxInserted) return false;
   const bool chains_moved = !moved_lines.empty() || !moved_loops.empty();
-  if (chains_moved && (!inserted.empty() || reused_->sphere)) return false;
+  if (chains_moved && !inserted.empty()) return false;
   if (!moved_features.empty() || !released.empty() || !inserted.empty() || chains_moved) {  // as a full solve checks them
     validate_features(s_, features_.source);
     validate_features(t_, features_.target);
@@ -2168,6 +2178,10 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
     return false;
   }
   blocked_.resize(r_->n_vertices(), 0);
+  // In sphere mode the paths' guides are great arcs between the images' directions on the
+  // target's sphere: the chain's directions follow its new images.
+  if (sphere_)
+    for (std::uint32_t b : chain) sphere_image_[b] = sphere_direction(refined_point(image_[b]));
   std::vector<std::uint32_t> on_chain;
   for (std::uint32_t e : own)
     if (traced_[e]) on_chain.insert(on_chain.end(), paths_[e].begin(), paths_[e].end());
