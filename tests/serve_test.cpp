@@ -531,6 +531,8 @@ TEST(Serve, AnAddedFeaturePointIsInsertedIntoTheLastMap) {
 // The editor redrawing a feature line on the target side (cow against its remesh, one line drawn
 // with the path tool on both sides): the base domain stays, and so do the pins; the next map
 // re-solves the stars of the line's base vertices from the last one, and its morph certifies.
+// Redrawn on the source side, the base domain is made anew and the pin, renumbered, still holds;
+// a feature point put at the pinned vertex replaces the pin.
 TEST(Serve, ALineRedrawnOnTheTargetIsReSolvedLocally) {
   const Mesh cow = load_mesh(test::data_mesh("cow.off")).mesh;
   const Mesh remesh = load_mesh(test::remeshed("cow.off")).mesh;
@@ -570,6 +572,43 @@ TEST(Serve, ALineRedrawnOnTheTargetIsReSolvedLocally) {
   j = s.wait_for_job();
   ASSERT_EQ(j["job"]["state"], "done") << j.dump();
   EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
+  // Redrawn on the source side (its end moved to a neighbour of 1300 off the line): a new base
+  // domain, made with the pinned vertex kept as a base vertex; the pin stays, renumbered into it,
+  // and holds.
+  std::uint32_t end = 0;
+  cow.topology.for_each_outgoing(Vertex(1300), [&](Halfedge h) {
+    const std::uint32_t w = cow.topology.to_vertex(h).idx;
+    if (end == 0 && std::find(line.begin(), line.end(), json(w)) == line.end()) end = w;
+  });
+  ASSERT_NE(end, 0u);
+  f["lines"][0]["source"] = s.send("POST", "/api/path", json{{"side", "source"}, {"from", 700}, {"to", end}}.dump(), 200)["path"];
+  s.send("PUT", "/api/features", f.dump(), 200);
+  EXPECT_EQ(s.get("/api/pins")["pins"], pin["pins"]) << "pins stay across a line redrawn on the source";
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  {
+    const json after = s.get("/api/result/base");
+    const json pins_now = s.get("/api/pins")["pins"];
+    ASSERT_EQ(pins_now.size(), 1u);
+    const std::size_t pb = pins_now[0]["base_vertex"];
+    EXPECT_EQ(after["source_base"]["vertex_ids"][pb], ids[pinned]) << "the pin holds the same source vertex";
+    const Vec3 want = surface_position(remesh, SurfacePoint{image["face"].get<std::uint32_t>(), Vec3{image["bary"][0], image["bary"][1], image["bary"][2]}});
+    const json& im = after["target_images"];
+    EXPECT_LT(norm(Vec3{im[3 * pb], im[3 * pb + 1], im[3 * pb + 2]} - want), 1e-9 * remesh.bounding_box().diagonal()) << "on its target";
+  }
+  s.send("POST", "/api/morph", "{}", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
+  EXPECT_EQ(j["result"]["report"]["certificate"]["holds"], true);
+  // A feature point at the pinned vertex: the feature holds it now, the pin goes.
+  const std::uint32_t pinned_vertex = ids[pinned];
+  f["points"] = json::array({{{"source", pinned_vertex}, {"target", nearest_vertex(remesh, cow.positions[pinned_vertex])}, {"name", "was pinned"}}});
+  s.send("PUT", "/api/features", f.dump(), 200);
+  EXPECT_TRUE(s.get("/api/pins")["pins"].empty()) << "a feature at the pinned vertex replaces the pin";
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  j = s.wait_for_job();
+  ASSERT_EQ(j["job"]["state"], "done") << j.dump();
 }
 
 // A job that fails (a morph of camel -> cow without features: the base-domain map is too

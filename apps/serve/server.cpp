@@ -248,33 +248,54 @@ struct Server::Impl {
     check_features(file);
     if (text != features) {
       // Only targets moved (a feature point dragged on the target), or feature points removed or
-      // added at base vertices of the last map: the base domain, and so the pins, stay, and the
-      // next job re-solves from the last one.
-      if (source_side(text) == source_side(features) || keeps_base_domain(file)) {
+      // added at base vertices of the last map: the base domain, and so the pins, stay (but for a
+      // pin whose vertex a feature point now holds), and the next job re-solves from the last one.
+      if (source_side(text) == source_side(features)) {
+        ++inputs;
+      } else if (keeps_base_domain(file)) {
+        drop_pins_held_by(file);
         ++inputs;
       } else {
-        // A feature point added at a vertex that is no base vertex: the next job may insert it into
-        // the last map's base domain, which keeps every base vertex's id, so the pins stay (and
-        // when the base domain is made anew instead, the job renumbers them: finish_job). Any other
-        // change of the source side: a new base domain, the pins go.
-        const bool insert = reusable_after_change(file);
+        // Another source side (a point added at a vertex that is no base vertex, a line redrawn on
+        // the source): the next job, given the last map, inserts added points into its base
+        // domain, which keeps every base vertex's id, or makes the base domain anew with the
+        // pinned vertices kept and renumbers the pins (finish_job). So the pins stay, but for
+        // those whose vertex a feature now holds. Without a map of the current inputs they go.
+        const bool current = last_map_current();
         const std::uint64_t from = result ? result->base_inputs : 0;
-        inputs_changed(/*keep_pins=*/insert);
-        reuse_across = insert ? std::optional<std::pair<std::uint64_t, std::uint64_t>>{{from, base_inputs}} : std::nullopt;
+        if (current) drop_pins_held_by(file);
+        inputs_changed(/*keep_pins=*/current);
+        reuse_across = current ? std::optional<std::pair<std::uint64_t, std::uint64_t>>{{from, base_inputs}} : std::nullopt;
       }
     }
     features = text;
+  }
+
+  // Drops the pins whose source vertex (in the last map's base domain) is a feature point, a
+  // feature line's vertex or pinned by the file in `file`: the feature holds it.
+  void drop_pins_held_by(const FeatureFile& file) {
+    const FeaturePairs f = feature_pairs(file, sides[0]->loaded.mesh, sides[1]->loaded.mesh);
+    std::vector<char> held(sides[0]->loaded.mesh.positions.size(), 0);
+    for (std::uint32_t v : f.source.points) held[v] = 1;
+    for (const auto& line : f.source.lines)
+      for (std::uint32_t v : line.vertices) held[v] = 1;
+    for (const VertexPin& p : f.pins) held[p.source_vertex] = 1;
+    const auto& base = result->correspondence->source_param.base;
+    std::vector<Pin> kept;
+    json kept_json = json::array();
+    for (std::size_t i = 0; i < pins.size(); ++i) {
+      if (pins[i].base_vertex < base.vertex.size() && held[base.vertex[pins[i].base_vertex]]) continue;
+      kept.push_back(pins[i]);
+      if (i < pins_json.size()) kept_json.push_back(pins_json[i]);
+    }
+    pins = std::move(kept);
+    pins_json = std::move(kept_json);
   }
 
   // Whether the last map's base domain serves these features too (keeps_base_domain).
   bool keeps_base_domain(const FeatureFile& file) const {
     if (!last_map_current()) return false;
     return meshmorph::keeps_base_domain(*result->correspondence, feature_pairs(file, sides[0]->loaded.mesh, sides[1]->loaded.mesh));
-  }
-  // Whether the next job may re-solve these features from the last map (may_resolve_locally).
-  bool reusable_after_change(const FeatureFile& file) const {
-    if (!last_map_current()) return false;
-    return meshmorph::may_resolve_locally(*result->correspondence, feature_pairs(file, sides[0]->loaded.mesh, sides[1]->loaded.mesh));
   }
   bool last_map_current() const {
     return result && result->correspondence && result->base_inputs == base_inputs && sides[0] && sides[1] && result->source == sides[0] &&

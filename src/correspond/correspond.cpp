@@ -2420,9 +2420,6 @@ bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features
   return (same_side(kept.source, features.source) && same_pinned_vertices(kept, features)) || maps_keeps(reuse.source_param, kept, features);
 }
 
-bool may_resolve_locally(const Correspondence& reuse, const FeaturePairs& features) {
-  return keeps_base_domain(reuse, features) || (reuse.state && maps_keeps(reuse.source_param, reuse.state->features, features, kMaxInserted));
-}
 
 Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,
                           const CorrespondOptions& options) {

@@ -146,10 +146,6 @@ Correspondence correspond(const Mesh& source, const Mesh& target, const FeatureP
 /// features, or only feature points removed or added at its base vertices (the lines and the
 /// features-file pins the same).
 bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features);
-/// Whether an incremental re-solve from `reuse` with `features` and no pins may still be local:
-/// keeps_base_domain, or up to four feature points added at vertices that are no base vertices
-/// (inserted into reuse's base domain one by one, which gains those vertices: the other ids stay).
-bool may_resolve_locally(const Correspondence& reuse, const FeaturePairs& features);
 
 /// The position of a target surface point.
 Vec3 surface_position(const Mesh& mesh, SurfacePoint p);
