@@ -672,6 +672,11 @@ async function startJob(extra) {
 async function poll(delay = 200) {
   let r;
   try { r = await api('GET', '/api/job'); } catch (e) { say(e.message, true); setTimeout(poll, 1000); return; }
+  // A finished job that made the base domain anew renumbered the pins (the server keeps them):
+  // fetched before the new result's base vertices are drawn.
+  if (r.job.state !== 'running' && r.result && (!state.result || state.result.job !== r.result.job)) {
+    try { state.pins = (await api('GET', '/api/pins')).pins; } catch (e) { say(e.message, true); }
+  }
   state.job = r.job;
   $('progress').value = r.job.fraction;
   $('stage').textContent = r.job.state === 'running' ? `${r.job.stage} (${r.job.seconds.toFixed(1)} s)` : r.job.state;
