@@ -252,9 +252,9 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
 // The editor's re-solve after a feature line's target side changed (issue 4 point 5): one line
 // along source edges (from a vertex a third of the way through the file, about 20 edges), paired
 // with the target's edge path between the vertices nearest its ends; then the target side ends
-// one vertex earlier. The source features are the same, so MAPS is reused; M0 is solved in full
-// (with the kept alignment under incremental, Arg 1; aligned anew with Arg 0).
-void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int source_faces, int target_faces) {
+// one vertex earlier. The source features are the same, so MAPS is reused; incremental (Arg 1)
+// re-solves the stars of the chain's base vertices, Arg 0 solves M0 in full.
+void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int source_faces, int target_faces, bool source_side = false) {
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
   const auto a = static_cast<std::uint32_t>(s.positions.size() / 3);
   const EdgePaths from_a = edge_paths(s, {a});
@@ -272,7 +272,10 @@ void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int so
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);
   FeaturePairs changed = f;
-  changed.target.lines[0].vertices.pop_back();
+  // (With `source_side`, the source side ends one vertex earlier instead: another source base
+  // domain, so MAPS runs again — the one feature change that is not re-solved from the last map.)
+  if (source_side) changed.source.lines[0].vertices.pop_back();
+  else changed.target.lines[0].vertices.pop_back();
   state.counters["line_edges"] = double(f.source.lines[0].vertices.size() - 1);
   time_resolves(state, s, t, first, changed, {});
 }
@@ -283,6 +286,7 @@ BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 2100
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureRemoval, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, boundary_mannequin_21k_22k, "mannequin-devil.off", 21000, 22000, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
+BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, source_side_bunny_21k_21k, "bunny00.off", 21000, 22000, true)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(10);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000, 1, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, two_bunny_21k_21k, "bunny00.off", 21000, 22000, 2, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, far_bunny_21k_21k, "bunny00.off", 21000, 22000, 1, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
