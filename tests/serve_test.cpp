@@ -418,6 +418,13 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
     const json& im = moved["target_images"];
     EXPECT_LT(norm(Vec3{im[3 * fb], im[3 * fb + 1], im[3 * fb + 2]} - cow.mesh.positions[next]), 1e-9 * cow.diagnosis.bounding_box.diagonal())
         << "the feature lands on its new target";
+    // The target's own base domain (display) is made again for the moved target: it keeps it.
+    const json& tb = moved["target_base"];
+    const Vec3 q = cow.mesh.positions[next];
+    bool found = false;
+    for (std::size_t i = 0; 3 * i < tb["positions"].size(); ++i)
+      found = found || (tb["positions"][3 * i] == q.x && tb["positions"][3 * i + 1] == q.y && tb["positions"][3 * i + 2] == q.z);
+    EXPECT_TRUE(found) << "the moved target is a vertex of the target's base domain";
   }
   // A feature point removed: the last map's base domain still has its vertex, so it is kept, and
   // so are the pins (sphere mode here: solved in full on that base domain, the pin exact).

@@ -58,6 +58,14 @@ struct TargetBase {
   Parameterization param;
   std::unique_ptr<ParameterizationIndex> index;  // over `param` (built in place: never moved)
   json base;                                     // {"positions", "faces"}: the coarsest level
+  Features features;                             // the target features it keeps
+
+  bool keeps(const Features& f) const {
+    if (f.points != features.points || f.lines.size() != features.lines.size()) return false;
+    for (std::size_t i = 0; i < f.lines.size(); ++i)
+      if (f.lines[i].vertices != features.lines[i].vertices) return false;
+    return true;
+  }
 };
 
 struct Result {
@@ -597,7 +605,9 @@ struct Server::Impl {
       r->base_inputs = in.base_inputs;
       r->base_vertices = run.correspondence.source_param.base.vertex.size();
       r->base_size = in.base_size;
-      r->target_base = in.previous && in.previous->target_base ? in.previous->target_base : target_base(*t, features);
+      // (the last one's when it was made for the same target features)
+      r->target_base = in.previous && in.previous->target_base && in.previous->target_base->keeps(features.target) ? in.previous->target_base
+                                                                                                                 : target_base(*t, features);
       r->base = base_json(run.correspondence, *s, *t, *r->target_base);
       r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},
                    {"target", {{"name", t->name}, {"vertices", t->loaded.mesh.positions.size()}, {"faces", t->loaded.mesh.topology.n_faces()}}},
@@ -689,6 +699,7 @@ struct Server::Impl {
     };
     auto tb = std::make_shared<TargetBase>();
     tb->param = build_maps(t.loaded.mesh, features.target, mo);
+    tb->features = features.target;
     tb->index = std::make_unique<ParameterizationIndex>(t.loaded.mesh, tb->param);
     json tpos = json::array(), tfaces = json::array();
     for (std::uint32_t v : tb->param.base.vertex) {
