@@ -665,8 +665,8 @@ struct Server::Impl {
   void finish_job(std::uint64_t id, const std::string& kind, const std::string& state, const std::string& error, std::shared_ptr<const Result> r,
                   const std::vector<Pin>* sent = nullptr) {
     std::lock_guard lock(mutex);
-    // Pins renumbered by a base domain made anew (a feature point whose split was refused): the
-    // editor's pins follow, unless they were changed while the job ran.
+    // Pins renumbered by a base domain made anew (a feature point whose split was refused, a line
+    // redrawn on the source): the editor's pins follow, unless they were changed while the job ran.
     if (r && r->correspondence && sent && r->correspondence->pins.size() == sent->size() && pins.size() == sent->size() &&
         pins_json.size() == pins.size()) {
       bool same = true;
