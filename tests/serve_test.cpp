@@ -34,6 +34,14 @@ std::string slurp(const fs::path& p) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
+// Whether a base domain's "positions" (x y z per vertex, as GET /api/result/base gives them) hold p exactly.
+bool has_vertex_at(const json& base, Vec3 p) {
+  const json& x = base["positions"];
+  for (std::size_t i = 0; 3 * i + 2 < x.size(); ++i)
+    if (x[3 * i] == p.x && x[3 * i + 1] == p.y && x[3 * i + 2] == p.z) return true;
+  return false;
+}
+
 std::string example_features() { return (fs::path(MESHMORPH_SOURCE_DIR) / "examples/sphere-cow.features.json").string(); }
 
 // A server on a free port, listening on its own thread.
@@ -338,10 +346,7 @@ TEST(Serve, MorphJobResultsCertifyAndDownload) {
   const LoadedMesh cow_mesh = load_mesh(test::data_mesh("cow.off"));
   for (const int fid : {1156, 2334}) {
     const Vec3 p = cow_mesh.mesh.positions[std::size_t(mesh_vertex_ids(cow_mesh.mesh)[std::size_t(fid)])];
-    bool found = false;
-    for (std::size_t i = 0; i < tv; ++i)
-      found = found || (tb["positions"][3 * i] == p.x && tb["positions"][3 * i + 1] == p.y && tb["positions"][3 * i + 2] == p.z);
-    EXPECT_TRUE(found) << "target feature " << fid << " is a target base vertex";
+    EXPECT_TRUE(has_vertex_at(tb, p)) << "target feature " << fid << " is a target base vertex";
   }
   EXPECT_EQ(s.get("/api/result/report.json")["certificate"]["holds"], true);
 }
@@ -420,11 +425,7 @@ TEST(Serve, PinsMoveABaseVertexAndAreValidated) {
         << "the feature lands on its new target";
     // The target's own base domain (display) is made again for the moved target: it keeps it.
     const json& tb = moved["target_base"];
-    const Vec3 q = cow.mesh.positions[next];
-    bool found = false;
-    for (std::size_t i = 0; 3 * i < tb["positions"].size(); ++i)
-      found = found || (tb["positions"][3 * i] == q.x && tb["positions"][3 * i + 1] == q.y && tb["positions"][3 * i + 2] == q.z);
-    EXPECT_TRUE(found) << "the moved target is a vertex of the target's base domain";
+    EXPECT_TRUE(has_vertex_at(tb, cow.mesh.positions[next])) << "the moved target is a vertex of the target's base domain";
   }
   // A feature point removed: the last map's base domain still has its vertex, so it is kept, and
   // so are the pins (sphere mode here: solved in full on that base domain, the pin exact).

@@ -59,13 +59,6 @@ struct TargetBase {
   std::unique_ptr<ParameterizationIndex> index;  // over `param` (built in place: never moved)
   json base;                                     // {"positions", "faces"}: the coarsest level
   Features features;                             // the target features it keeps
-
-  bool keeps(const Features& f) const {
-    if (f.points != features.points || f.lines.size() != features.lines.size()) return false;
-    for (std::size_t i = 0; i < f.lines.size(); ++i)
-      if (f.lines[i].vertices != features.lines[i].vertices) return false;
-    return true;
-  }
 };
 
 struct Result {
@@ -606,7 +599,7 @@ struct Server::Impl {
       r->base_vertices = run.correspondence.source_param.base.vertex.size();
       r->base_size = in.base_size;
       // (the last one's when it was made for the same target features)
-      r->target_base = in.previous && in.previous->target_base && in.previous->target_base->keeps(features.target) ? in.previous->target_base
+      r->target_base = in.previous && in.previous->target_base && same_feature_vertices(in.previous->target_base->features, features.target) ? in.previous->target_base
                                                                                                                  : target_base(*t, features);
       r->base = base_json(run.correspondence, *s, *t, *r->target_base);
       r->report = {{"source", {{"name", s->name}, {"vertices", s->loaded.mesh.positions.size()}, {"faces", s->loaded.mesh.topology.n_faces()}}},

@@ -36,14 +36,6 @@ SurfacePoint vertex_point(const Mesh& m, std::uint32_t v) {
   return {f.idx, {c[0].idx == v ? 1.0 : 0.0, c[1].idx == v ? 1.0 : 0.0, c[2].idx == v ? 1.0 : 0.0}};
 }
 
-// The same feature points and lines on one side.
-bool same_side(const Features& a, const Features& b) {
-  if (a.points != b.points || a.lines.size() != b.lines.size()) return false;
-  for (std::size_t i = 0; i < a.lines.size(); ++i)
-    if (a.lines[i].vertices != b.lines[i].vertices) return false;
-  return true;
-}
-
 // The same source vertices pinned by the features file (MAPS keeps them as base vertices).
 bool same_pinned_vertices(const FeaturePairs& a, const FeaturePairs& b) {
   if (a.pins.size() != b.pins.size()) return false;
@@ -767,7 +759,7 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   const auto source_sphere = detail::SphereChart::build(sb.vertex.size(), sb.faces);
   if (!source_sphere) return false;
   // (Kept in the state: a re-solve of the same meshes and target features reuses it.)
-  if (target_sphere_ && !same_side(target_sphere_->features, features_.target)) target_sphere_.reset();
+  if (target_sphere_ && !same_feature_vertices(target_sphere_->features, features_.target)) target_sphere_.reset();
   if (!target_sphere_) {
     auto ts = std::make_shared<detail::TargetSphere>();
     ts->features = features_.target;
@@ -1585,7 +1577,7 @@ void Builder::run() {
   target_normal_ = vertex_normals(t_);
   const Correspondence* reuse = options_.reuse;
   const bool same_meshes = reuse && reuse->state && reuse->state->source == &s_ && reuse->state->target == &t_;
-  const bool same_maps = same_meshes && same_side(reuse->state->features.source, features_.source) && same_pinned_vertices(reuse->state->features, features_);
+  const bool same_maps = same_meshes && same_feature_vertices(reuse->state->features.source, features_.source) && same_pinned_vertices(reuse->state->features, features_);
   // The editor's re-solve after a feature point was removed (or added at a base vertex): the kept
   // MAPS still has every feature point as a base vertex, so the re-solve keeps it, local or full
   // (and the editor's pins, ids of its base vertices, stay meaningful).
@@ -1649,7 +1641,7 @@ void Builder::full_solve() {
     out_.source_param = std::move(*split);
     out_.stats.reused = true;
     split_maps_ = true;
-  } else if (options_.reuse && (!kept_state || kept_maps_ || (same_side(kept_state->features.source, features_.source) && same_pinned_vertices(kept_state->features, features_)))) {
+  } else if (options_.reuse && (!kept_state || kept_maps_ || (same_feature_vertices(kept_state->features.source, features_.source) && same_pinned_vertices(kept_state->features, features_)))) {
     out_.source_param = options_.reuse->source_param;
     out_.stats.reused = true;
   } else {
@@ -2417,7 +2409,7 @@ std::vector<SurfacePoint> refined_vertex_points(const TargetEmbedding& te) {
 bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features) {
   if (!reuse.state) return false;
   const FeaturePairs& kept = reuse.state->features;
-  return (same_side(kept.source, features.source) && same_pinned_vertices(kept, features)) || maps_keeps(reuse.source_param, kept, features);
+  return (same_feature_vertices(kept.source, features.source) && same_pinned_vertices(kept, features)) || maps_keeps(reuse.source_param, kept, features);
 }
 
 

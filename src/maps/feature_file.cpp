@@ -247,4 +247,11 @@ FeaturePairs feature_pairs(const FeatureFile& file, const Mesh& source, const Me
   return out;
 }
 
+bool same_feature_vertices(const Features& a, const Features& b) {
+  if (a.points != b.points || a.lines.size() != b.lines.size()) return false;
+  for (std::size_t i = 0; i < a.lines.size(); ++i)
+    if (a.lines[i].vertices != b.lines[i].vertices) return false;
+  return true;
+}
+
 }  // namespace meshmorph

@@ -10,11 +10,6 @@
 
 namespace meshmorph::detail {
 
-namespace {
-// i mod n for i < 2n: the fans' ray and face indices wrap at most once, and a division by a
-// run-time n costs tens of cycles in the charts' inner loops.
-[[gnu::always_inline]] inline std::size_t wrap(std::size_t i, std::size_t n) { return i >= n ? i - n : i; }
-}  // namespace
 
 
 LevelMesh::LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank)

@@ -14,6 +14,10 @@ namespace meshmorph::detail {
 
 inline constexpr std::uint32_t kNone = 0xffffffffu;
 
+/// i mod n for i < 2n: ring and fan indices wrap at most once, and a division by a run-time n costs
+/// tens of cycles in the charts' inner loops.
+[[gnu::always_inline]] inline std::size_t wrap(std::size_t i, std::size_t n) { return i >= n ? i - n : i; }
+
 class LevelMesh {
  public:
   /// The finest level: the mesh itself, every vertex alive. `rank` (#V, optional) replaces the

@@ -423,7 +423,7 @@ class Hierarchy {
     for (const auto& t : tris_)
       for (int e = 0; e < 3; ++e) {
         const std::uint32_t a = t[e], b = t[(e + 1) % 3];
-        const bool ring_edge = (a + 1 == k ? 0 : a + 1) == b || (b + 1 == k ? 0 : b + 1) == a;
+        const bool ring_edge = detail::wrap(a + 1, k) == b || detail::wrap(b + 1, k) == a;
         const bool closing = boundary && ((a == k - 1 && b == 0) || (a == 0 && b == k - 1));
         if ((!ring_edge || closing) && level_.has_edge(ring_[a], ring_[b])) return ++stats_.refused_link, false;
       }
@@ -604,8 +604,7 @@ class Hierarchy {
     for (const auto& tri : tris_)
       for (int e = 0; e < 3; ++e) {
         const std::uint32_t a = tri[e], b = tri[(e + 1) % 3];
-        const std::size_t n = ring_.size();
-        if ((a + 1 == n ? 0 : a + 1) != b && (b + 1 == n ? 0 : b + 1) != a) diagonal_.push_back({ring_[a], ring_[b]});
+        if (detail::wrap(a + 1, ring_.size()) != b && detail::wrap(b + 1, ring_.size()) != a) diagonal_.push_back({ring_[a], ring_[b]});
       }
     for (auto w : ring_) {
       bool has_diagonal = false;
