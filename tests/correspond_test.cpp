@@ -11,12 +11,15 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <nlohmann/json.hpp>
 #include <set>
 
 #include "meshmorph/correspond/correspond.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/predicates.h"
+#include "meshmorph/io/file.h"
 #include "meshmorph/io/mesh_io.h"
+#include "meshmorph/io/ply.h"
 #include "meshmorph/maps/feature_file.h"
 #include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/metamesh/certificate.h"
@@ -1425,17 +1428,52 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_EQ(std::count(untraceable.err.begin(), untraceable.err.end(), '\n'), 1) << untraceable.err;
   EXPECT_FALSE(fs::exists(temp_dir() / "elk.ply"));
 
-  // camel -> cow without features: the base-domain map is too distorted (the traced paths pass the
-  // refinement budget, or the map folds). Exit 3 with one line that says what to add; no map.
-  // (bull -> cow was this case until a change of MAPS' rounding let its spherical start through:
-  // shapes this different succeed or fail on such details.)
+  // dino -> cow without features: the base-domain map is too distorted either way (the traced
+  // paths pass the refinement budget, or the map folds). Exit 3 with one line that says what to
+  // add; no map.
   const fs::path folded = temp_dir() / "folded.ply";
-  const auto folds = test::run_cli({"correspond", test::data_mesh("camel.off").string(), test::data_mesh("cow.off").string(), "--map",
+  const auto folds = test::run_cli({"correspond", test::data_mesh("dino.off").string(), test::data_mesh("cow.off").string(), "--map",
                                     folded.string(), "-q"});
   EXPECT_EQ(folds.exit_code, 3) << folds.err;
   EXPECT_NE(folds.err.find("add feature points"), std::string::npos) << folds.err;
   EXPECT_EQ(std::count(folds.err.begin(), folds.err.end(), '\n'), 1) << folds.err;
   EXPECT_FALSE(fs::exists(folded));
+}
+
+// cow -> hand fails one way (the traced paths pass the refinement budget) and not the other: the
+// map is made from hand to cow and inverted, with a warning. MAP.ply is still cow with M(s) per
+// vertex, each on the hand's surface, feature-free ends and all.
+TEST(CorrespondCli, TurnsRoundWhenTheMapFailsOneWay) {
+  const fs::path map = temp_dir() / "turned.ply", report = temp_dir() / "turned.json";
+  const std::string s = test::data_mesh("cow.off").string(), t = test::data_mesh("hand.off").string();
+  const auto r = test::run_cli({"correspond", s, t, "--map", map.string(), "--report", report.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("made from " + t + " to " + s + " instead"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("correspondence: from target to source"), std::string::npos) << r.out;
+  std::ifstream in(report);
+  EXPECT_EQ(nlohmann::json::parse(in)["direction"], "target to source");
+  const Mesh cow = load(test::data_mesh("cow.off")), hand = load(test::data_mesh("hand.off"));
+  const MappedFile file(map);
+  const PlyData ply = read_ply(file.data(), file.path());
+  const PlyElement& v = *ply.find("vertex");
+  ASSERT_EQ(v.count, cow.positions.size());
+  auto column = [&](const char* name) -> const std::vector<double>& { return v.find(name)->values; };
+  const auto &face = column("target_face"), &b0 = column("b0"), &b1 = column("b1"), &b2 = column("b2");
+  const auto &tx = column("tx"), &ty = column("ty"), &tz = column("tz"), &x = column("x");
+  std::vector<std::array<double, 3>> images;
+  for (std::size_t i = 0; i < v.count; ++i) {
+    EXPECT_EQ(x[i], cow.positions[i].x);
+    ASSERT_GE(face[i], 0);
+    ASSERT_LT(face[i], double(hand.topology.n_faces()));
+    EXPECT_NEAR(b0[i] + b1[i] + b2[i], 1.0, 1e-12);
+    EXPECT_GE(std::min({b0[i], b1[i], b2[i]}), -1e-12);
+    const Vec3 q = surface_position(hand, {static_cast<std::uint32_t>(face[i]), {b0[i], b1[i], b2[i]}});
+    EXPECT_LT(norm(q - Vec3{tx[i], ty[i], tz[i]}), 1e-12);
+    images.push_back({tx[i], ty[i], tz[i]});
+  }
+  // One-to-one: no two vertices of cow map to the same point of hand.
+  std::sort(images.begin(), images.end());
+  EXPECT_EQ(std::adjacent_find(images.begin(), images.end()), images.end());
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh_io.h"
 #include "meshmorph/morph/morph.h"
+#include "meshmorph/morph/pipeline.h"
 #include "gltf_validate.h"
 #include "remeshed.h"
 #include "run_cli.h"
@@ -289,6 +290,71 @@ TEST(MorphCli, WritesGlbMetameshFramesAndReportThatVerify) {
   const auto b = test::run_cli({"verify", s, t, (dir / "bad.ply").string()});
   EXPECT_EQ(b.exit_code, 1);
   EXPECT_NE(b.out.find("does NOT hold"), std::string::npos);
+}
+
+// Shapes this different map one way and not the other: cow's base domain traced onto hand refines
+// it past the budget, hand's onto cow does not. The morph turns round (M⁻¹ from hand's MAPS, the
+// metamesh's sides exchanged), says so, and is certified against source and target as given.
+TEST(MorphCli, TurnsRoundWhenTheMapFailsOneWay) {
+  const fs::path dir = test::temp_dir() / "turn_round";
+  fs::create_directories(dir / "frames");
+  const std::string s = test::data_mesh("cow.off").string(), t = test::data_mesh("hand.off").string();
+  const fs::path glb = dir / "m.glb", mm = dir / "m.ply", report = dir / "r.json";
+  const auto r = test::run_cli({"morph", s, t, "-o", glb.string(), "--metamesh", mm.string(), "--report", report.string(), "--rigid",
+                                "--frames", "2", "--frames-dir", (dir / "frames").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("certificate: holds"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("too distorted"), std::string::npos) << r.err;  // why the first way failed
+  EXPECT_NE(r.err.find("made from " + t + " to " + s + " instead"), std::string::npos) << r.err;
+  test::expect_valid_glb(glb, 1);
+  std::ifstream in(report);
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["correspondence"]["direction"], "target to source");
+  EXPECT_GT(j["seconds"]["forward_attempt"].get<double>(), 0.0);
+  EXPECT_TRUE(j["certificate"]["holds"].get<bool>());
+  // The metamesh file is the pair's as given: verify holds for cow -> hand, and not with the sides
+  // exchanged.
+  EXPECT_EQ(test::run_cli({"verify", s, t, mm.string()}).exit_code, 0);
+  EXPECT_NE(test::run_cli({"verify", t, s, mm.string()}).exit_code, 0);
+  // The frames start at cow and end at hand, every input vertex where it is.
+  const Mesh cow = load_mesh(s).mesh, hand = load_mesh(t).mesh;
+  const Metamesh m = read_metamesh_ply(mm, cow, hand);
+  const PolygonSoup f0 = read_soup(dir / "frames" / "frame_0000.obj"), f1 = read_soup(dir / "frames" / "frame_0001.obj");
+  ASSERT_EQ(f0.positions.size(), m.source_position.size());
+  std::size_t cow_vertices = 0, hand_vertices = 0;
+  for (std::size_t v = 0; v < m.source_position.size(); ++v) {
+    EXPECT_LT(norm(f0.positions[v] - m.source_position[v]), 1e-5);
+    EXPECT_LT(norm(f1.positions[v] - m.target_position[v]), 1e-5);
+    if (m.source_vertex[v] >= 0) {
+      ++cow_vertices;
+      EXPECT_EQ(m.source_position[v], cow.positions[m.source_vertex[v]]);
+    }
+    if (m.target_vertex[v] >= 0) {
+      ++hand_vertices;
+      EXPECT_EQ(m.target_position[v], hand.positions[m.target_vertex[v]]);
+    }
+  }
+  EXPECT_EQ(cow_vertices, cow.positions.size());
+  EXPECT_EQ(hand_vertices, hand.positions.size());
+
+  // A run tied to the source's base domain does not turn round: it fails as the first way did.
+  MorphRunOptions tied;
+  tied.keep_state = true;
+  EXPECT_THROW(run_morph(cow, hand, {}, tied), SolverError);
+}
+
+// The inverse of the alignment (the rigid morph of a turned-round run uses it).
+TEST(Morph, InverseSimilarityUndoesIt) {
+  Similarity a;
+  const double c = std::cos(0.7), sn = std::sin(0.7);
+  a.rotation = {c, -sn, 0, sn * 0.6, c * 0.6, -0.8, sn * 0.8, c * 0.8, 0.6};  // a turn about z, then about x
+  a.scale = 2.5;
+  a.translation = {1, -2, 0.5};
+  const Similarity b = inverse_similarity(a);
+  for (const Vec3 x : {Vec3{0, 0, 0}, Vec3{1, 2, 3}, Vec3{-0.3, 7, 1e-3}}) {
+    EXPECT_LT(norm(apply_similarity(b, apply_similarity(a, x)) - x), 1e-12);
+    EXPECT_LT(norm(apply_similarity(a, apply_similarity(b, x)) - x), 1e-12);
+  }
 }
 
 // The metamesh PLY names input vertices by their ids in the files, also when a file has vertices

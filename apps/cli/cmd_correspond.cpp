@@ -23,8 +23,8 @@ Color base_face_color(std::uint32_t f);
 
 namespace {
 
-// MAP.ply: the source mesh with M(s) per vertex (docs/formats.md).
-PlyData map_ply(const Mesh& source, const Mesh& target, const Correspondence& c) {
+// MAP.ply: the source mesh with M(s) per vertex (docs/formats.md); `m` is M on the source's vertices.
+PlyData map_ply(const Mesh& source, const Mesh& target, const std::vector<SurfacePoint>& m) {
   PlyData ply;
   ply.comments.push_back("meshmorph correspond: the source mesh; tx ty tz = M(vertex) on the target, in target_face at b0 b1 b2");
   PlyElement v;
@@ -32,9 +32,9 @@ PlyData map_ply(const Mesh& source, const Mesh& target, const Correspondence& c)
   v.count = source.positions.size();
   std::vector<double> col[10];
   for (std::size_t i = 0; i < v.count; ++i) {
-    const Vec3 p = source.positions[i], q = surface_position(target, c.map[i]);
-    const Vec3 b = c.map[i].bary;
-    const double vals[10] = {p.x, p.y, p.z, q.x, q.y, q.z, double(c.map[i].face), b.x, b.y, b.z};
+    const Vec3 p = source.positions[i], q = surface_position(target, m[i]);
+    const Vec3 b = m[i].bary;
+    const double vals[10] = {p.x, p.y, p.z, q.x, q.y, q.z, double(m[i].face), b.x, b.y, b.z};
     for (int k = 0; k < 10; ++k) col[k].push_back(vals[k]);
   }
   const char* names[10] = {"x", "y", "z", "tx", "ty", "tz", "target_face", "b0", "b1", "b2"};
@@ -122,16 +122,43 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             opts.maps.base_size = o->base_size;
             if (!global.quiet) opts.on_stage = [](std::string_view s) { std::cerr << "correspond: " << s << '\n'; };
             t0 = std::chrono::steady_clock::now();
-            const Correspondence c = correspond(ls.mesh, lt.mesh, features, {}, opts);
+            // From source to target; when that fails or folds (shapes this different), from target to
+            // source, whose inverse is M as well (as `meshmorph morph` does; docs/morph.md).
+            auto is_bijective = [](const Correspondence& x) { return !x.stats.flipped && !x.stats.unmapped; };
+            Correspondence c;
+            std::string forward_failure;
+            bool made = false, reversed = false;
+            try {
+              c = correspond(ls.mesh, lt.mesh, features, {}, opts);
+              made = true;
+              if (!is_bijective(c)) forward_failure = "the map folds";
+            } catch (const SolverError& e) {
+              forward_failure = e.what();
+            }
+            if (!forward_failure.empty() && features.pins.empty()) {
+              FeaturePairs turned;
+              turned.source = features.target;
+              turned.target = features.source;
+              try {
+                Correspondence back = correspond(lt.mesh, ls.mesh, turned, {}, opts);
+                if (is_bijective(back)) c = std::move(back), made = reversed = true;
+              } catch (const SolverError&) {
+              }
+              if (reversed)
+                warn(global, "from " + o->source + " to " + o->target + ": " + forward_failure + "; made from " + o->target + " to " + o->source +
+                                 " instead (M is its inverse; the base domain is the target's)");
+            }
+            if (!made) throw SolverError(forward_failure);
             const double t_total = seconds_since(t0);
+            const std::vector<SurfacePoint>& m = reversed ? c.inverse : c.map;  // M on the source's vertices
 
             // A map that folds is not written; the picture and the report show where it folds.
-            const bool bijective = !c.stats.flipped && !c.stats.unmapped;
+            const bool bijective = is_bijective(c);
             if (bijective) {
-              const PlyData ply = map_ply(ls.mesh, lt.mesh, c);
+              const PlyData ply = map_ply(ls.mesh, lt.mesh, m);
               write_atomically(o->map, [&](std::ostream& out) { write_ply(ply, out); });
             }
-            if (!o->viz.empty()) {
+            if (!o->viz.empty()) {  // turned round: the source cut into the target's base faces
               const PolygonSoup picture = regions_picture(c);
               if (viz_glb) write_glb(picture, o->viz);
               else write_soup(picture, o->viz);
@@ -141,10 +168,10 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             const double diag = norm(bb.max - bb.min);
             double feature_error = 0;
             for (std::size_t i = 0; i < features.source.points.size(); ++i)
-              feature_error = std::max(feature_error, norm(surface_position(lt.mesh, c.map[features.source.points[i]]) -
+              feature_error = std::max(feature_error, norm(surface_position(lt.mesh, m[features.source.points[i]]) -
                                                            lt.mesh.positions[features.target.points[i]]) / diag);
             const auto& st = c.stats;
-            std::cout << "correspondence: " << c.source_param.base.vertex.size() << " base vertices, " << st.paths << " paths ("
+            std::cout << "correspondence: " << (reversed ? "from target to source, " : "") << c.source_param.base.vertex.size() << " base vertices, " << st.paths << " paths ("
                       << st.forced_paths << " along features and boundaries), target refined to " << st.refined_vertices << " vertices\n"
                       << "alignment: " << st.alignment << ", ICP residual " << st.icp_rms / diag << " of the diagonal\n"
                       << "initial M0: " << st.initial << "\n"
@@ -157,6 +184,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
               nlohmann::json r = {
                   {"source", {{"path", o->source}, {"vertices", ls.mesh.positions.size()}, {"faces", ls.mesh.topology.n_faces()}}},
                   {"target", {{"path", o->target}, {"vertices", lt.mesh.positions.size()}, {"faces", lt.mesh.topology.n_faces()}}},
+                  {"direction", reversed ? "target to source" : "source to target"},
                   {"base", {{"vertices", c.source_param.base.vertex.size()}, {"faces", c.source_param.base.faces.size()}}},
                   {"features", {{"points", features.source.points.size()}, {"lines", features.source.lines.size()},
                                 {"max_error", feature_error}}},

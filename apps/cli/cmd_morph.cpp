@@ -141,13 +141,17 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             if (!last_stage.empty()) stage_peak.push_back({{"stage", last_stage}, {"mb", peak_megabytes()}});
             const Metamesh& m = run.metamesh;
             const Certificate& cert = run.certificate;
+            if (run.reversed && !global.quiet)
+              std::cerr << "morph: from " << o->source << " to " << o->target << ": " << run.forward_failure << "; made from " << o->target
+                        << " to " << o->source << " instead (the correspondence's inverse; the first way took " << run.seconds_forward << " s)\n";
 
             progress("write");
             t0 = std::chrono::steady_clock::now();
             std::optional<RigidMorph> rigid;
             if (o->rigid) {
               const BoundingBox box = lt.mesh.bounding_box();
-              rigid = RigidMorph{run.correspondence.alignment, 0.5 * (box.min + box.max)};
+              const Similarity& a = run.correspondence.alignment;  // from target to source when reversed
+              rigid = RigidMorph{run.reversed ? inverse_similarity(a) : a, 0.5 * (box.min + box.max)};
             }
             if (!o->out.empty()) {
               const std::string s = fs::path(o->source).stem().string(), t = fs::path(o->target).stem().string();

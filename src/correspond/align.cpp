@@ -216,4 +216,13 @@ Vec3 apply_similarity(const Similarity& s, Vec3 x) {
          s.translation;
 }
 
+Similarity inverse_similarity(const Similarity& s) {
+  Similarity out;
+  const auto& r = s.rotation;
+  out.rotation = {r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]};  // a rotation's inverse is its transpose
+  out.scale = 1 / s.scale;
+  out.translation = Vec3{} - apply_similarity(out, s.translation);
+  return out;
+}
+
 }  // namespace meshmorph

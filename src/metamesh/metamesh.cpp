@@ -2082,3 +2082,15 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
 }
 
 }  // namespace meshmorph
+
+namespace meshmorph {
+
+Metamesh swap_sides(Metamesh m) {
+  std::swap(m.source_position, m.target_position);
+  std::swap(m.source_point, m.target_point);
+  std::swap(m.source_vertex, m.target_vertex);
+  std::swap(m.source_face, m.target_face);
+  return m;
+}
+
+}  // namespace meshmorph

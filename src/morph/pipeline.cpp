@@ -33,39 +33,84 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     check_cancel();
     if (options.on_progress) options.on_progress(stage, fraction);
   };
+  const double m0 = stage_start("metamesh"), m1 = stage_start("certificate");
+  // The correspondence from `from` onto `to` and (unless only the correspondence is asked for) its
+  // metamesh, sides as given.
+  auto correspond_and_overlay = [&](const Mesh& from, const Mesh& to, const FeaturePairs& f, MorphRun& out) {
+    CorrespondOptions copts;
+    copts.maps.base_size = options.base_size;
+    copts.reuse = options.reuse;
+    copts.keep_state = options.keep_state;
+    copts.incremental = options.incremental;
+    copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
+    copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
+    copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
+    auto t0 = std::chrono::steady_clock::now();
+    report("maps", 0);
+    out.correspondence = correspond(from, to, f, options.pins, copts);
+    out.seconds_correspond = seconds_since(t0);
+    if (options.correspondence_only) return;
+    require_bijection(out.correspondence);
+    report("metamesh", m0);
+    MetameshOptions mopts;
+    mopts.on_progress = [&](double fr) { report("metamesh", m0 + (m1 - m0) * fr); };
+    t0 = std::chrono::steady_clock::now();
+    out.metamesh = build_metamesh(from, to, out.correspondence, &out.metamesh_stats, mopts);
+    out.seconds_metamesh = seconds_since(t0);
+  };
+  auto certify_run = [&](MorphRun& out) {
+    report("certificate", m1);
+    const auto t0 = std::chrono::steady_clock::now();
+    out.certificate = certify(source, target, out.metamesh, &features);
+    out.seconds_certificate = seconds_since(t0);
+  };
+  auto done = [&](MorphRun& out) {
+    if (options.on_progress) options.on_progress(options.correspondence_only ? "dense map" : "certificate", 1.0);
+    return std::move(out);
+  };
+
+  // Pins and reused state belong to the source's base domain: only a plain run may turn round.
+  const bool may_reverse = options.pins.empty() && features.pins.empty() && !options.reuse && !options.keep_state && !options.incremental &&
+                           !options.correspondence_only;
   MorphRun run;
-  CorrespondOptions copts;
-  copts.maps.base_size = options.base_size;
-  copts.reuse = options.reuse;
-  copts.keep_state = options.keep_state;
-  copts.incremental = options.incremental;
-  copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
-  copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
-  copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
-  auto t0 = std::chrono::steady_clock::now();
-  report("maps", 0);
-  run.correspondence = correspond(source, target, features, options.pins, copts);
-  run.seconds_correspond = seconds_since(t0);
-  if (options.correspondence_only) {
-    if (options.on_progress) options.on_progress("dense map", 1.0);
-    return run;
+  std::string failure;
+  const auto t_forward = std::chrono::steady_clock::now();
+  try {
+    correspond_and_overlay(source, target, features, run);
+  } catch (const SolverError& e) {
+    if (!may_reverse) throw;
+    failure = e.what();
+  }
+  if (failure.empty()) {
+    if (options.correspondence_only) return done(run);
+    certify_run(run);
+    if (run.certificate.holds() || !may_reverse) return done(run);
+    failure = "the metamesh is not certified";
   }
 
-  require_bijection(run.correspondence);
-  report("metamesh", stage_start("metamesh"));
-  MetameshOptions mopts;
-  const double m0 = stage_start("metamesh"), m1 = stage_start("certificate");
-  mopts.on_progress = [&](double f) { report("metamesh", m0 + (m1 - m0) * f); };
-  t0 = std::chrono::steady_clock::now();
-  run.metamesh = build_metamesh(source, target, run.correspondence, &run.metamesh_stats, mopts);
-  run.seconds_metamesh = seconds_since(t0);
-
-  report("certificate", m1);
-  t0 = std::chrono::steady_clock::now();
-  run.certificate = certify(source, target, run.metamesh, &features);
-  run.seconds_certificate = seconds_since(t0);
-  if (options.on_progress) options.on_progress("certificate", 1.0);
-  return run;
+  // The other way round: the target's MAPS, M⁻¹ from target to source.
+  const bool forward_made = !run.metamesh.faces.empty();  // a metamesh, not certified
+  const double seconds_forward = seconds_since(t_forward);
+  MorphRun back;
+  try {
+    FeaturePairs turned;
+    turned.source = features.target;
+    turned.target = features.source;
+    correspond_and_overlay(target, source, turned, back);
+  } catch (const SolverError& e) {
+    if (!forward_made) throw SolverError(failure + " (from target to source as well: " + e.what() + ")");
+    return done(run);
+  }
+  back.metamesh = swap_sides(std::move(back.metamesh));
+  certify_run(back);
+  if (!back.certificate.holds()) {
+    if (forward_made) return done(run);
+    throw SolverError(failure + " (from target to source the metamesh is not certified)");
+  }
+  back.reversed = true;
+  back.forward_failure = failure;
+  back.seconds_forward = seconds_forward;
+  return done(back);
 }
 
 nlohmann::json certificate_json(const Certificate& c) {
@@ -96,7 +141,7 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   r["metamesh"] = {{"vertices", m.source_position.size()}, {"faces", m.faces.size()},       {"intersections", ms.intersections},
                    {"coincident", ms.coincident},          {"welded", ms.welded},           {"flaps_removed", ms.flaps_removed}, {"redone_overlays", ms.redone_faces}, {"refined_cells", ms.refined_cells}, {"needles_flipped", ms.needles_flipped},
                    {"triangulated_overlays", ms.triangulated_overlays}, {"exact_base_faces", ms.exact_faces},   {"estimate_faces", ms.estimate_faces}};
-  r["correspondence"] = {{"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths},
+  r["correspondence"] = {{"direction", run.reversed ? "target to source" : "source to target"}, {"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths},
                          {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused},
                          {"resolve", st.resolve}, {"resolved_regions", st.resolved_regions}};
   r["certificate"] = certificate_json(run.certificate);
@@ -107,6 +152,7 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   }
   auto& s = r["seconds"];
   s["correspond"] = run.seconds_correspond;
+  if (run.reversed) s["forward_attempt"] = run.seconds_forward;  // the way from source to target that failed
   s["maps"] = st.seconds_maps;
   s["align"] = st.seconds_align;
   s["trace"] = st.seconds_trace;

@@ -25,6 +25,8 @@ struct Similarity {
 };
 /// s applied to x: scale · rotation · x + translation (rotation row-major).
 Vec3 apply_similarity(const Similarity& s, Vec3 x);
+/// The similarity undoing s (s must have a non-zero scale).
+Similarity inverse_similarity(const Similarity& s);
 
 /// A user pin: the source base vertex `base_vertex` maps to the target surface point `target`.
 /// With CorrespondOptions::reuse, base vertices of the reused result's MAPS; when the solve makes

@@ -22,6 +22,11 @@ struct Metamesh {
   std::vector<std::uint32_t> source_face, target_face;     // #MF: the input faces containing it
 };
 
+/// The same metamesh with the roles of source and target exchanged (P_s and P_t, the points, the
+/// input vertices and faces): the metamesh of the pair the other way round. Its faces stay as they
+/// are: a certified metamesh is positive at both positions.
+Metamesh swap_sides(Metamesh m);
+
 struct MetameshStats {
   std::size_t intersections = 0;  // vertices where a source edge crosses a target edge
   std::size_t coincident = 0;     // vertices that are a source and a target vertex at once

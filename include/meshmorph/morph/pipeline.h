@@ -6,6 +6,7 @@
 #include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <string>
 #include <string_view>
 
 #include "meshmorph/correspond/correspond.h"
@@ -37,7 +38,14 @@ struct MorphRunOptions {
 };
 
 struct MorphRun {
+  /// From source to target; when `reversed`, from target to source (its alignment maps the target
+  /// into the source's frame, its MAPS is the target's).
   Correspondence correspondence;
+  /// The correspondence from source to target failed (the message in forward_failure), and the
+  /// metamesh was made from the one from target to source, with its sides exchanged (see run_morph).
+  bool reversed = false;
+  std::string forward_failure;
+  double seconds_forward = 0;  // when reversed: the time the failed way took
   Metamesh metamesh;  // empty when correspondence_only
   MetameshStats metamesh_stats;
   Certificate certificate;
@@ -47,6 +55,14 @@ struct MorphRun {
 /// Correspondence, metamesh and certificate of a morphable pair (see morph_incompatibility).
 /// Throws InputError/TopologyError for inputs that cannot be morphed, SolverError when a stage
 /// fails, Cancelled when cancelled.
+///
+/// The correspondence is made from source to target. When that fails (a SolverError: the map of
+/// these shapes is too distorted or folds) or its metamesh is not certified, and nothing ties the
+/// run to the source's base domain (no pins, no reuse, no kept state, the whole morph asked for),
+/// the pair is solved the other way round — M is a bijection, so M⁻¹ from the target's MAPS serves
+/// as well — and the metamesh of that, with its sides exchanged, is the result if it is certified
+/// (or, after a failed correspondence, if it is made at all). Shapes this different are mapped
+/// better from the one whose base domain spreads more evenly over the other (docs/morph.md).
 MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options = {});
 
 /// The certificate as JSON (the "certificate" object of the morph report; docs/formats.md).
