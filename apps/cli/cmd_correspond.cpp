@@ -139,8 +139,10 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
               FeaturePairs turned;
               turned.source = features.target;
               turned.target = features.source;
+              CorrespondOptions back_opts = opts;
+              back_opts.maps.base_size = 0;  // --base-size is the source's
               try {
-                Correspondence back = correspond(lt.mesh, ls.mesh, turned, {}, opts);
+                Correspondence back = correspond(lt.mesh, ls.mesh, turned, {}, back_opts);
                 if (is_bijective(back)) c = std::move(back), made = reversed = true;
               } catch (const SolverError&) {
               }

@@ -38,7 +38,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   // metamesh, sides as given.
   auto correspond_and_overlay = [&](const Mesh& from, const Mesh& to, const FeaturePairs& f, MorphRun& out) {
     CorrespondOptions copts;
-    copts.maps.base_size = options.base_size;
+    copts.maps.base_size = &from == &source ? options.base_size : 0;  // the size asked for is the source's
     copts.reuse = options.reuse;
     copts.keep_state = options.keep_state;
     copts.incremental = options.incremental;
