@@ -264,47 +264,47 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
   if (f.version == version_[w]) return f;
   f.version = version_[w];
   f.dirs_ready = false;
-  f.angle.clear();
-  f.radius.clear();
+  f.ids.clear();
+  f.ray.clear();
+  f.ring_size = 0;
+  if (!ring(w, fan_ring_, fan_faces_, f.boundary)) return f;
   // Room once, with some to spare for the valences that grow with the levels (not one allocation
   // per doubling per vertex).
-  if (const std::size_t room = vertex_faces_[w].size() + 2; f.ring.capacity() < room) {
-    const std::size_t more = room + 4;
-    f.ring.reserve(more), f.faces.reserve(more), f.angle.reserve(more), f.radius.reserve(more);
-    f.dir.reserve(more), f.dir_wrapped.reserve(more);
-  }
-  if (!ring(w, f.ring, f.faces, f.boundary)) {
-    f.ring.clear();
-    f.faces.clear();
-    return f;
-  }
+  const std::size_t nf = fan_faces_.size();
+  if (f.ray.capacity() < nf + 1) f.ids.reserve(2 * nf + 6), f.ray.reserve(nf + 4);
+  f.ring_size = static_cast<std::uint32_t>(fan_ring_.size());
+  f.ids.assign(fan_ring_.begin(), fan_ring_.end());
+  f.ids.insert(f.ids.end(), fan_faces_.begin(), fan_faces_.end());
+  f.ray.resize(nf + 1);
   const Vec3 c = mesh_.positions[w];
-  f.angle.push_back(0);
-  for (auto g : f.faces) {
+  double angle = 0;
+  for (std::size_t i = 0; i < nf; ++i) {
+    const std::uint32_t g = fan_faces_[i];
     const auto& t = faces_[g];
-    f.angle.push_back(f.angle.back() + face_angles_[g][t[0] == w ? 0 : t[1] == w ? 1 : 2]);
+    f.ray[i].angle = angle;
+    angle += face_angles_[g][t[0] == w ? 0 : t[1] == w ? 1 : 2];
   }
-  for (auto r : f.ring) f.radius.push_back(norm(mesh_.positions[r] - c));
+  f.ray[nf].angle = angle;
+  for (std::size_t i = 0; i < fan_ring_.size(); ++i) f.ray[i].radius = norm(mesh_.positions[fan_ring_[i]] - c);
   return f;
 }
 
 const LevelMesh::Fan& LevelMesh::fan_with_directions(std::uint32_t w) {
   Fan& f = const_cast<Fan&>(fan(w));
-  if (f.dirs_ready || f.ring.empty()) return f;
+  if (f.dirs_ready || f.ring_size == 0) return f;
   // Unit directions by complex multiplication with each face's corner rotation (cos and sin from
   // the 3D corner, no trigonometry), then the same turned once more by the total.
-  f.dir.clear();
-  f.dir_wrapped.clear();
+  const std::span<const std::uint32_t> faces = f.faces();
   Vec2 d{1, 0};
-  f.dir.push_back(d);
-  for (auto g : f.faces) {
-    const auto& t = faces_[g];
-    const Vec2 r = face_rotations_[g][t[0] == w ? 0 : t[1] == w ? 1 : 2];
+  f.ray[0].dir = d;
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    const auto& t = faces_[faces[i]];
+    const Vec2 r = face_rotations_[faces[i]][t[0] == w ? 0 : t[1] == w ? 1 : 2];
     d = {d.x * r.x - d.y * r.y, d.x * r.y + d.y * r.x};
-    f.dir.push_back(d);
+    f.ray[i + 1].dir = d;
   }
-  const Vec2 total = f.dir.back();
-  for (const Vec2& a : f.dir) f.dir_wrapped.push_back({a.x * total.x - a.y * total.y, a.x * total.y + a.y * total.x});
+  const Vec2 total = d;
+  for (FanRay& ray : f.ray) ray.dir_wrapped = {ray.dir.x * total.x - ray.dir.y * total.y, ray.dir.x * total.y + ray.dir.y * total.x};
   f.dirs_ready = true;
   return f;
 }
@@ -335,28 +335,29 @@ std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
 }
 
 [[gnu::always_inline]] inline bool LevelMesh::fan_coordinates(const Fan& fan, std::uint32_t w, std::uint32_t x, int& ray, double& w0, double& w1) const {
-  const std::size_t n = fan.ring.size();
+  const std::span<const std::uint32_t> fan_ring = fan.ring(), fan_faces = fan.faces();
+  const std::size_t n = fan_ring.size();
   if (alive_[x]) {
     if (x == w) {
       ray = -1, w0 = w1 = 0;
       return true;
     }
-    const auto it = std::find(fan.ring.begin(), fan.ring.end(), x);
-    if (it == fan.ring.end()) return false;
-    ray = static_cast<int>(it - fan.ring.begin());
+    const auto it = std::find(fan_ring.begin(), fan_ring.end(), x);
+    if (it == fan_ring.end()) return false;
+    ray = static_cast<int>(it - fan_ring.begin());
     w0 = 1, w1 = 0;
     return true;
   }
   const std::uint32_t g = point_face_[x];
-  const auto it = std::find(fan.faces.begin(), fan.faces.end(), g);
-  if (it == fan.faces.end()) return false;
-  const auto i = static_cast<std::size_t>(it - fan.faces.begin());
+  const auto it = std::find(fan_faces.begin(), fan_faces.end(), g);
+  if (it == fan_faces.end()) return false;
+  const auto i = static_cast<std::size_t>(it - fan_faces.begin());
   const Vec3 b = point_bary_[x];
   const auto& tri = faces_[g];
   auto weight = [&](std::uint32_t v) { return tri[0] == v ? b.x : tri[1] == v ? b.y : b.z; };
   ray = static_cast<int>(i);
-  w0 = weight(fan.ring[i]);
-  w1 = weight(fan.ring[wrap(i + 1, n)]);
+  w0 = weight(fan_ring[i]);
+  w1 = weight(fan_ring[wrap(i + 1, n)]);
   return true;
 }
 
@@ -388,7 +389,8 @@ std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
 }
 
 [[gnu::always_inline]] inline Vec2 LevelMesh::fan_ray_point(const Fan& fan, std::size_t ray, bool wrapped) {
-  return fan.radius[wrap(ray, fan.ring.size())] * (wrapped ? fan.dir_wrapped[ray] : fan.dir[ray]);
+  const FanRay& r = fan.ray[ray];
+  return fan.ray[wrap(ray, fan.ring_size)].radius * (wrapped ? r.dir_wrapped : r.dir);
 }
 
 [[gnu::always_inline]] inline Vec2 LevelMesh::fan_point(const Fan& fan, std::size_t start, int ray, double w0, double w1) {
@@ -403,7 +405,7 @@ std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
 bool LevelMesh::unfold(std::uint32_t w, const std::vector<std::uint32_t>& points, Unfolding& u, std::vector<Vec2>& xy) {
   if (!alive_[w]) return false;
   const Fan& fan_w = fan_with_directions(w);
-  const std::size_t n = fan_w.ring.size();
+  const std::size_t n = fan_w.ring_size;
   if (n == 0) return false;
   rays_.resize(points.size());
   widths_.resize(points.size());
@@ -414,12 +416,12 @@ bool LevelMesh::unfold(std::uint32_t w, const std::vector<std::uint32_t>& points
   }
   std::size_t start = n, span = n + 2;
   shortest_arc(rays_.data(), widths_.data(), points.size(), n, fan_w.boundary, start, span);
-  if (start == n || span > fan_w.faces.size() || (!fan_w.boundary && span >= n)) return false;
+  if (start == n || span > fan_w.faces().size() || (!fan_w.boundary && span >= n)) return false;
   // The arc must turn less than a full circle, or its faces would overlap in the plane.
   double turn = 0;
   for (std::size_t d = 0; d < span; ++d) {
     const std::size_t i = wrap(start + d, n);
-    turn += fan_w.angle[i + 1] - fan_w.angle[i];
+    turn += fan_w.ray[i + 1].angle - fan_w.ray[i].angle;
   }
   if (!(turn < 2 * std::numbers::pi - 1e-6)) return false;
   u = {w, start, span};
@@ -430,16 +432,17 @@ bool LevelMesh::unfold(std::uint32_t w, const std::vector<std::uint32_t>& points
 
 bool LevelMesh::locate(const Unfolding& u, Vec2 z, std::uint32_t& face, Vec3& bary) {
   const Fan& fan_w = fan_with_directions(u.center);
-  const std::size_t n = fan_w.ring.size();
+  const std::size_t n = fan_w.ring_size;
+  const std::span<const std::uint32_t> fan_ring = fan_w.ring(), fan_faces = fan_w.faces();
   double best = -1e300;
   for (std::size_t d = 0; d < u.span; ++d) {
     const std::size_t i = wrap(u.start + d, n);
     const bool wrapped = !fan_w.boundary && i < u.start;
-    const std::uint32_t g = fan_w.faces[i];
+    const std::uint32_t g = fan_faces[i];
     Vec2 c[3];
     for (int s = 0; s < 3; ++s) {
       const std::uint32_t x = faces_[g][s];
-      c[s] = x == u.center ? Vec2{0, 0} : x == fan_w.ring[i] ? fan_ray_point(fan_w, i, wrapped) : fan_ray_point(fan_w, i + 1, wrapped);
+      c[s] = x == u.center ? Vec2{0, 0} : x == fan_ring[i] ? fan_ray_point(fan_w, i, wrapped) : fan_ray_point(fan_w, i + 1, wrapped);
     }
     const double area = cross(c[1] - c[0], c[2] - c[0]);
     if (!(area > 0)) continue;
@@ -532,9 +535,10 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     }
     if (!ok) continue;
     const Fan& fan_w = fan_with_directions(w);
-    const std::size_t n = fan_w.ring.size();
+    const std::size_t n = fan_w.ring_size;
     if (n == 0) return 0;
-    const std::size_t nf = fan_w.faces.size();
+    const std::span<const std::uint32_t> fan_ring = fan_w.ring(), fan_faces = fan_w.faces();
+    const std::size_t nf = fan_faces.size();
     // Each corner as (first ray, weights on rays r and r+1): a face corner in fan face i weighs
     // rays i and i+1; a vertex corner is a ray (or the centre, first ray -1).
     int first_ray[3];
@@ -549,7 +553,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     if (start == n || span > nf) return 0;
     out.center = w;
     out.arc_size = span;
-    for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_w.faces[wrap(start + d, n)];
+    for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_faces[wrap(start + d, n)];
     // Rays before the start lie past the cut: a full turn on. Orientation does not mind that the
     // unfolding is not rotated to start at angle 0.
     auto ray_point = [&](std::size_t ray, bool wrapped) { return fan_ray_point(fan_w, ray, wrapped); };
@@ -589,11 +593,11 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
       for (std::size_t d = 0; d < span; ++d) {
         const std::size_t i = wrap(start + d, n);
         const bool wrapped = !fan_w.boundary && i < start;
-        const std::uint32_t g = fan_w.faces[i];
+        const std::uint32_t g = fan_faces[i];
         std::array<Vec2, 3> c;
         for (int s2 = 0; s2 < 3; ++s2) {
           const std::uint32_t x = faces_[g][s2];
-          c[s2] = x == w ? Vec2{0, 0} : x == fan_w.ring[i] ? ray_point(i, wrapped) : ray_point(i + 1, wrapped);
+          c[s2] = x == w ? Vec2{0, 0} : x == fan_ring[i] ? ray_point(i, wrapped) : ray_point(i + 1, wrapped);
         }
         out.faces.push_back(g);
         out.face_corners.push_back(c);

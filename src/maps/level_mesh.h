@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "meshmorph/geometry/vec.h"
@@ -107,14 +108,22 @@ class LevelMesh {
   int chart(Face t, Chart& out, bool with_faces);
 
  private:
+  // A fan in two blocks, each read whole by a chart: the ids (the ring, then the faces) and per ray
+  // its angle, radius and directions.
+  struct FanRay {
+    double angle = 0;        // cumulative angle at the centre before ring[i]; the last: the total
+    double radius = 0;       // |ring[i] - centre| (ring vertices only)
+    Vec2 dir, dir_wrapped;   // unit vectors at angle[i] and angle[i] + total (when dirs_ready)
+  };
   struct Fan {
     std::uint32_t version = kNone;
+    std::uint32_t ring_size = 0;
     bool boundary = false;
-    std::vector<std::uint32_t> ring, faces;
-    std::vector<double> angle;  // #ring + 1: cumulative angle at the centre before ring[i]; last = total
-    std::vector<double> radius;
-    std::vector<Vec2> dir, dir_wrapped;  // #ring + 1: unit vectors at angle[i] and angle[i] + total
-    bool dirs_ready = false;             // dir and dir_wrapped are made only when a chart needs them
+    bool dirs_ready = false;  // dir and dir_wrapped are made only when a chart needs them
+    std::vector<std::uint32_t> ids;
+    std::vector<FanRay> ray;  // #faces + 1 (a boundary fan's ring has #faces + 1 vertices, a closed one #faces)
+    std::span<const std::uint32_t> ring() const { return {ids.data(), ring_size}; }
+    std::span<const std::uint32_t> faces() const { return {ids.data() + ring_size, ids.size() - ring_size}; }
   };
   const Fan& fan(std::uint32_t w);
   const Fan& fan_with_directions(std::uint32_t w);
@@ -154,6 +163,7 @@ class LevelMesh {
   std::vector<int> rays_;  // scratch for unfold
   std::vector<std::uint8_t> widths_;
   std::vector<Vec2> weights_;
+  std::vector<std::uint32_t> fan_ring_, fan_faces_;  // scratch for fan
 };
 
 /// The distortion sample of a fine triangle (its corners, in face order) in its chart: the linear
