@@ -33,14 +33,10 @@ LevelMesh::LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank)
 void LevelMesh::cache_fine_faces() {
   const HalfedgeMesh& t = mesh_.topology;
   fine_faces_.resize(t.n_faces());
-  std::vector<std::uint32_t> valence(mesh_.positions.size(), 0);
   for (Face f : t.faces()) {
     const auto v = t.face_vertices(f);
     fine_faces_[f.idx] = {v[0].idx, v[1].idx, v[2].idx};
-    for (Vertex x : v) ++valence[x.idx];
   }
-  // A level vertex's valence grows a little above its fine one as its neighbours go.
-  for (std::size_t v = 0; v < valence.size(); ++v) vertex_faces_[v].reserve(valence[v] + 2);
   boundary_.resize(mesh_.positions.size());
   for (Vertex v : t.vertices()) boundary_[v.idx] = t.is_boundary(v);
 }
@@ -84,8 +80,7 @@ void LevelMesh::link(std::uint32_t f) {
 
 void LevelMesh::unlink(std::uint32_t f) {
   for (auto v : faces_[f]) {
-    auto& list = vertex_faces_[v];
-    list.erase(std::find(list.begin(), list.end(), f));
+    vertex_faces_[v].erase(f);
     touch(v);
   }
 }

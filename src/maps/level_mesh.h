@@ -2,8 +2,10 @@
 // parameter points of the removed fine vertices, and the chart of a fine triangle. Private to maps/.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -18,6 +20,41 @@ inline constexpr std::uint32_t kNone = 0xffffffffu;
 /// i mod n for i < 2n: ring and fan indices wrap at most once, and a division by a run-time n costs
 /// tens of cycles in the charts' inner loops.
 [[gnu::always_inline]] inline std::size_t wrap(std::size_t i, std::size_t n) { return i >= n ? i - n : i; }
+
+/// The level faces at a vertex, in the order they were linked: up to kInline of them inline, in
+/// one cache line with the count (almost every vertex), more on the heap.
+class alignas(64) FaceList {
+ public:
+  const std::uint32_t* begin() const { return data(); }
+  const std::uint32_t* end() const { return data() + size_; }
+  std::size_t size() const { return size_; }
+  std::uint32_t front() const { return data()[0]; }
+  std::uint32_t operator[](std::size_t i) const { return data()[i]; }
+  void push_back(std::uint32_t f) {
+    if (!heap_ && size_ < kInline) {
+      inline_[size_++] = f;
+      return;
+    }
+    if (!heap_) heap_ = std::make_unique<std::vector<std::uint32_t>>(inline_, inline_ + size_);
+    heap_->push_back(f);
+    ++size_;
+  }
+  /// Removes f, which must be in the list; the others keep their order.
+  void erase(std::uint32_t f) {
+    std::uint32_t* d = heap_ ? heap_->data() : inline_;
+    std::uint32_t* at = std::find(d, d + size_, f);
+    std::move(at + 1, d + size_, at);
+    --size_;
+    if (heap_) heap_->pop_back();
+  }
+
+ private:
+  const std::uint32_t* data() const { return heap_ ? heap_->data() : inline_; }
+  static constexpr std::size_t kInline = 13;
+  std::uint32_t size_ = 0;
+  std::uint32_t inline_[kInline];
+  std::unique_ptr<std::vector<std::uint32_t>> heap_;
+};
 
 class LevelMesh {
  public:
@@ -43,7 +80,7 @@ class LevelMesh {
   bool face_alive(std::uint32_t f) const { return face_alive_[f]; }
   std::size_t face_slots() const { return faces_.size(); }
   const std::array<std::uint32_t, 3>& face(std::uint32_t f) const { return faces_[f]; }
-  const std::vector<std::uint32_t>& vertex_faces(std::uint32_t v) const { return vertex_faces_[v]; }
+  const FaceList& vertex_faces(std::uint32_t v) const { return vertex_faces_[v]; }
   const std::vector<std::uint32_t>& face_points(std::uint32_t f) const { return face_points_[f]; }
   std::uint32_t point_face(std::uint32_t p) const { return point_face_[p]; }
   Vec3 point_bary(std::uint32_t p) const { return point_bary_[p]; }
@@ -138,7 +175,7 @@ class LevelMesh {
   void link(std::uint32_t f);
   void unlink(std::uint32_t f);
 
-  void cache_fine_faces();  // and boundary_, and room in vertex_faces_
+  void cache_fine_faces();  // and boundary_
 
   std::uint32_t rank(std::uint32_t v) const { return rank_ ? (*rank_)[v] : v; }
 
@@ -152,7 +189,7 @@ class LevelMesh {
   std::vector<char> face_alive_;
   std::vector<std::vector<std::uint32_t>> face_points_;
   std::vector<std::uint32_t> free_faces_;
-  std::vector<std::vector<std::uint32_t>> vertex_faces_;
+  std::vector<FaceList> vertex_faces_;
   std::vector<char> alive_;
   std::vector<char> boundary_;  // #V fine: on the mesh's boundary (removals never open or close one)
   std::size_t alive_count_ = 0;
