@@ -144,6 +144,29 @@ void LevelMesh::set_point(std::uint32_t p, std::uint32_t face, Vec3 bary) {
 }
 
 bool LevelMesh::ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const {
+  const Fan& f = fan_ids(v);
+  ring.assign(f.ids.begin(), f.ids.begin() + f.ring_size);
+  faces.assign(f.ids.begin() + f.ring_size, f.ids.end());
+  boundary = f.boundary;
+  return f.ring_size > 0;
+}
+
+const LevelMesh::Fan& LevelMesh::fan_ids(std::uint32_t v) const {
+  Fan& f = fans_[v];
+  if (f.ids_version == version_[v]) return f;
+  f.ids_version = version_[v];
+  f.ids.clear();
+  f.ring_size = 0;
+  if (!walk_ring(v, fan_ring_, fan_faces_, f.boundary)) return f;
+  // Room once, with some to spare for the valences that grow with the levels.
+  if (f.ids.capacity() < fan_ring_.size() + fan_faces_.size()) f.ids.reserve(fan_ring_.size() + fan_faces_.size() + 6);
+  f.ring_size = static_cast<std::uint32_t>(fan_ring_.size());
+  f.ids.assign(fan_ring_.begin(), fan_ring_.end());
+  f.ids.insert(f.ids.end(), fan_faces_.begin(), fan_faces_.end());
+  return f;
+}
+
+bool LevelMesh::walk_ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const {
   const auto& vf = vertex_faces_[v];
   const std::size_t n = vf.size();
   ring.clear();
@@ -259,28 +282,23 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
   if (f.version == version_[w]) return f;
   f.version = version_[w];
   f.dirs_ready = false;
-  f.ids.clear();
+  fan_ids(w);
   f.ray.clear();
-  f.ring_size = 0;
-  if (!ring(w, fan_ring_, fan_faces_, f.boundary)) return f;
-  // Room once, with some to spare for the valences that grow with the levels (not one allocation
-  // per doubling per vertex).
-  const std::size_t nf = fan_faces_.size();
-  if (f.ray.capacity() < nf + 1) f.ids.reserve(2 * nf + 6), f.ray.reserve(nf + 4);
-  f.ring_size = static_cast<std::uint32_t>(fan_ring_.size());
-  f.ids.assign(fan_ring_.begin(), fan_ring_.end());
-  f.ids.insert(f.ids.end(), fan_faces_.begin(), fan_faces_.end());
+  if (f.ring_size == 0) return f;
+  const std::span<const std::uint32_t> ring = f.ring(), faces = f.faces();
+  const std::size_t nf = faces.size();
+  if (f.ray.capacity() < nf + 1) f.ray.reserve(nf + 4);
   f.ray.resize(nf + 1);
   const Vec3 c = mesh_.positions[w];
   double angle = 0;
   for (std::size_t i = 0; i < nf; ++i) {
-    const std::uint32_t g = fan_faces_[i];
+    const std::uint32_t g = faces[i];
     const auto& t = faces_[g];
     f.ray[i].angle = angle;
     angle += face_angles_[g][t[0] == w ? 0 : t[1] == w ? 1 : 2];
   }
   f.ray[nf].angle = angle;
-  for (std::size_t i = 0; i < fan_ring_.size(); ++i) f.ray[i].radius = norm(mesh_.positions[fan_ring_[i]] - c);
+  for (std::size_t i = 0; i < ring.size(); ++i) f.ray[i].radius = norm(mesh_.positions[ring[i]] - c);
   return f;
 }
 

@@ -153,7 +153,8 @@ class LevelMesh {
     Vec2 dir, dir_wrapped;   // unit vectors at angle[i] and angle[i] + total (when dirs_ready)
   };
   struct Fan {
-    std::uint32_t version = kNone;
+    std::uint32_t version = kNone;      // of the rays
+    std::uint32_t ids_version = kNone;  // of the ring and faces
     std::uint32_t ring_size = 0;
     bool boundary = false;
     bool dirs_ready = false;  // dir and dir_wrapped are made only when a chart needs them
@@ -163,6 +164,8 @@ class LevelMesh {
     std::span<const std::uint32_t> faces() const { return {ids.data() + ring_size, ids.size() - ring_size}; }
   };
   const Fan& fan(std::uint32_t w);
+  const Fan& fan_ids(std::uint32_t w) const;  // the fan's ring and faces only (what ring() gives)
+  bool walk_ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const;
   const Fan& fan_with_directions(std::uint32_t w);
   std::array<Vec2, 3> compute_frame(std::uint32_t f) const;
   bool fan_coordinates(const Fan& fan, std::uint32_t w, std::uint32_t x, int& ray, double& w0, double& w1) const;
@@ -196,11 +199,11 @@ class LevelMesh {
   std::vector<std::uint32_t> point_face_;
   std::vector<Vec3> point_bary_;
   std::vector<std::uint32_t> version_;
-  std::vector<Fan> fans_;
+  mutable std::vector<Fan> fans_;  // made when asked for: ring() is const
   std::vector<int> rays_;  // scratch for unfold
   std::vector<std::uint8_t> widths_;
   std::vector<Vec2> weights_;
-  std::vector<std::uint32_t> fan_ring_, fan_faces_;  // scratch for fan
+  mutable std::vector<std::uint32_t> fan_ring_, fan_faces_;  // scratch for fan_ids
 };
 
 /// The distortion sample of a fine triangle (its corners, in face order) in its chart: the linear
