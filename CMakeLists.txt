@@ -40,6 +40,7 @@ add_library(meshmorph
   src/correspond/sphere.cpp
   src/correspond/geodesic.cpp
   src/correspond/correspond.cpp
+  src/correspond/either_way.cpp
   src/metamesh/metamesh.cpp
   src/metamesh/certificate.cpp
   src/metamesh/metamesh_io.cpp

@@ -1440,6 +1440,41 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_FALSE(fs::exists(folded));
 }
 
+// A pair mapped far better one way than the other: cactus's base domain traced onto sphere966
+// refines it to 47 faces per input face, sphere966's onto cactus to 3. correspond_either_way takes
+// the second and says why; the first way is kept for a pair of similar shapes and the other order.
+TEST(Correspond, EitherWayTakesTheLessDistortedWay) {
+  const Mesh cactus = load(test::data_mesh("cactus.off")), sphere = load(test::data_mesh("sphere966.off"));
+  const std::size_t inputs = cactus.topology.n_faces() + sphere.topology.n_faces();
+  const Correspondence first = correspond(cactus, sphere);
+  ASSERT_GT(first.stats.refined_faces, kDistortedRefinement * inputs);
+  const EitherWay ew = correspond_either_way(cactus, sphere, {});
+  ASSERT_TRUE(ew.reversed);
+  EXPECT_NE(ew.why.find("far more distorted"), std::string::npos) << ew.why;
+  EXPECT_LT(ew.correspondence.stats.refined_faces * 4, first.stats.refined_faces);
+  EXPECT_GT(ew.seconds_first, 0.0);
+  // M on cactus's vertices is the reverse map's inverse: one point of sphere966 each, one to one.
+  const Correspondence& c = ew.correspondence;
+  EXPECT_EQ(c.source_param.base_vertex_of.size(), sphere.positions.size());  // the target's MAPS
+  ASSERT_EQ(c.inverse.size(), cactus.positions.size());
+  std::vector<std::array<double, 3>> images;
+  for (const SurfacePoint& p : c.inverse) {
+    ASSERT_LT(p.face, sphere.topology.n_faces());
+    EXPECT_NEAR(p.bary.x + p.bary.y + p.bary.z, 1.0, 1e-12);
+    const Vec3 q = surface_position(sphere, p);
+    images.push_back({q.x, q.y, q.z});
+  }
+  std::sort(images.begin(), images.end());
+  EXPECT_EQ(std::adjacent_find(images.begin(), images.end()), images.end());
+  // The other order, and a mesh against its remesh: from source to target as asked.
+  EXPECT_FALSE(correspond_either_way(sphere, cactus, {}).reversed);
+  EXPECT_FALSE(correspond_either_way(load(test::data_mesh("knot1.off")), load(remeshed("knot1.off")), {}).reversed);
+  // Pins belong to the source's base domain.
+  FeaturePairs pinned;
+  pinned.pins.push_back({});
+  EXPECT_THROW(correspond_either_way(cactus, sphere, pinned), InvariantError);
+}
+
 // cow -> hand fails one way (the traced paths pass the refinement budget) and not the other: the
 // map is made from hand to cow and inverted, with a warning. MAP.ply is still cow with M(s) per
 // vertex, each on the hand's surface, feature-free ends and all.

@@ -122,35 +122,21 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             opts.maps.base_size = o->base_size;
             if (!global.quiet) opts.on_stage = [](std::string_view s) { std::cerr << "correspond: " << s << '\n'; };
             t0 = std::chrono::steady_clock::now();
-            // From source to target; when that fails or folds (shapes this different), from target to
-            // source, whose inverse is M as well (as `meshmorph morph` does; docs/morph.md).
-            auto is_bijective = [](const Correspondence& x) { return !x.stats.flipped && !x.stats.unmapped; };
+            // From source to target, or from target to source where that maps these shapes (whose
+            // inverse is M as well; as `meshmorph morph` does, docs/morph.md).
             Correspondence c;
-            std::string forward_failure;
-            bool made = false, reversed = false;
-            try {
-              c = correspond(ls.mesh, lt.mesh, features, {}, opts);
-              made = true;
-              if (!is_bijective(c)) forward_failure = "the map folds";
-            } catch (const SolverError& e) {
-              forward_failure = e.what();
-            }
-            if (!forward_failure.empty() && features.pins.empty()) {
-              FeaturePairs turned;
-              turned.source = features.target;
-              turned.target = features.source;
-              CorrespondOptions back_opts = opts;
-              back_opts.maps.base_size = 0;  // --base-size is the source's
-              try {
-                Correspondence back = correspond(lt.mesh, ls.mesh, turned, {}, back_opts);
-                if (is_bijective(back)) c = std::move(back), made = reversed = true;
-              } catch (const SolverError&) {
-              }
+            bool reversed = false;
+            if (features.pins.empty()) {
+              EitherWay ew = correspond_either_way(ls.mesh, lt.mesh, features, opts);
+              c = std::move(ew.correspondence);
+              reversed = ew.reversed;
               if (reversed)
-                warn(global, "from " + o->source + " to " + o->target + ": " + forward_failure + "; made from " + o->target + " to " + o->source +
+                warn(global, "from " + o->source + " to " + o->target + ": " + ew.why + "; made from " + o->target + " to " + o->source +
                                  " instead (M is its inverse; the base domain is the target's)");
+            } else {
+              c = correspond(ls.mesh, lt.mesh, features, {}, opts);
             }
-            if (!made) throw SolverError(forward_failure);
+            auto is_bijective = [](const Correspondence& x) { return !x.stats.flipped && !x.stats.unmapped; };
             const double t_total = seconds_since(t0);
             const std::vector<SurfacePoint>& m = reversed ? c.inverse : c.map;  // M on the source's vertices
 

@@ -34,33 +34,27 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     if (options.on_progress) options.on_progress(stage, fraction);
   };
   const double m0 = stage_start("metamesh"), m1 = stage_start("certificate");
-  // The correspondence from `from` onto `to` and (unless only the correspondence is asked for) its
-  // metamesh, sides as given.
-  auto correspond_and_overlay = [&](const Mesh& from, const Mesh& to, const FeaturePairs& f, MorphRun& out) {
-    CorrespondOptions copts;
-    copts.maps.base_size = &from == &source ? options.base_size : 0;  // the size asked for is the source's
-    copts.reuse = options.reuse;
-    copts.keep_state = options.keep_state;
-    copts.incremental = options.incremental;
-    copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
-    copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
-    copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
-    auto t0 = std::chrono::steady_clock::now();
-    report("maps", 0);
-    out.correspondence = correspond(from, to, f, options.pins, copts);
-    out.seconds_correspond = seconds_since(t0);
-    if (options.correspondence_only) return;
+  CorrespondOptions copts;
+  copts.maps.base_size = options.base_size;
+  copts.reuse = options.reuse;
+  copts.keep_state = options.keep_state;
+  copts.incremental = options.incremental;
+  copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
+  copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
+  copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
+  // The metamesh of out.correspondence (from target to source when out.reversed: its sides are
+  // exchanged after), and its certificate.
+  auto overlay_and_certify = [&](MorphRun& out) {
     require_bijection(out.correspondence);
     report("metamesh", m0);
     MetameshOptions mopts;
     mopts.on_progress = [&](double fr) { report("metamesh", m0 + (m1 - m0) * fr); };
-    t0 = std::chrono::steady_clock::now();
-    out.metamesh = build_metamesh(from, to, out.correspondence, &out.metamesh_stats, mopts);
+    auto t0 = std::chrono::steady_clock::now();
+    out.metamesh = out.reversed ? swap_sides(build_metamesh(target, source, out.correspondence, &out.metamesh_stats, mopts))
+                                : build_metamesh(source, target, out.correspondence, &out.metamesh_stats, mopts);
     out.seconds_metamesh = seconds_since(t0);
-  };
-  auto certify_run = [&](MorphRun& out) {
     report("certificate", m1);
-    const auto t0 = std::chrono::steady_clock::now();
+    t0 = std::chrono::steady_clock::now();
     out.certificate = certify(source, target, out.metamesh, &features);
     out.seconds_certificate = seconds_since(t0);
   };
@@ -69,47 +63,47 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     return std::move(out);
   };
 
+  MorphRun run;
+  auto t0 = std::chrono::steady_clock::now();
+  report("maps", 0);
   // Pins and reused state belong to the source's base domain: only a plain run may turn round.
   const bool may_reverse = options.pins.empty() && features.pins.empty() && !options.reuse && !options.keep_state && !options.incremental &&
                            !options.correspondence_only;
-  MorphRun run;
-  std::string failure;
-  const auto t_forward = std::chrono::steady_clock::now();
-  try {
-    correspond_and_overlay(source, target, features, run);
-  } catch (const SolverError& e) {
-    if (!may_reverse) throw;
-    failure = e.what();
-  }
-  if (failure.empty()) {
+  if (!may_reverse) {
+    run.correspondence = correspond(source, target, features, options.pins, copts);
+    run.seconds_correspond = seconds_since(t0);
     if (options.correspondence_only) return done(run);
-    certify_run(run);
-    if (run.certificate.holds() || !may_reverse) return done(run);
-    failure = "the metamesh is not certified";
+    overlay_and_certify(run);
+    return done(run);
   }
+  EitherWay ew = correspond_either_way(source, target, features, copts);
+  run.correspondence = std::move(ew.correspondence);
+  run.reversed = ew.reversed;
+  run.forward_failure = std::move(ew.why);
+  run.seconds_forward = ew.reversed ? ew.seconds_first : 0;
+  run.seconds_correspond = seconds_since(t0) - run.seconds_forward;
+  overlay_and_certify(run);
+  if (run.certificate.holds() || run.reversed) return done(run);
 
-  // The other way round: the target's MAPS, M⁻¹ from target to source.
-  const bool forward_made = !run.metamesh.faces.empty();  // a metamesh, not certified
-  const double seconds_forward = seconds_since(t_forward);
+  // Not certified from source to target: the other way round, kept if certified.
   MorphRun back;
+  t0 = std::chrono::steady_clock::now();
   try {
     FeaturePairs turned;
     turned.source = features.target;
     turned.target = features.source;
-    correspond_and_overlay(target, source, turned, back);
-  } catch (const SolverError& e) {
-    if (!forward_made) throw SolverError(failure + " (from target to source as well: " + e.what() + ")");
+    CorrespondOptions back_options = copts;
+    back_options.maps.base_size = 0;  // the size asked for is the source's
+    back.correspondence = correspond(target, source, turned, {}, back_options);
+    back.reversed = true;
+    back.seconds_correspond = seconds_since(t0);
+    overlay_and_certify(back);
+  } catch (const SolverError&) {
     return done(run);
   }
-  back.metamesh = swap_sides(std::move(back.metamesh));
-  certify_run(back);
-  if (!back.certificate.holds()) {
-    if (forward_made) return done(run);
-    throw SolverError(failure + " (from target to source the metamesh is not certified)");
-  }
-  back.reversed = true;
-  back.forward_failure = failure;
-  back.seconds_forward = seconds_forward;
+  if (!back.certificate.holds()) return done(run);
+  back.forward_failure = "the metamesh is not certified";
+  back.seconds_forward = run.seconds_correspond + run.seconds_metamesh + run.seconds_certificate;
   return done(back);
 }
 

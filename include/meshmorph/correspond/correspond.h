@@ -160,6 +160,26 @@ std::vector<std::uint32_t> flipped_regions(const Correspondence& c);
 /// built on it.
 void require_bijection(const Correspondence& c);
 
+/// A map whose traced paths refine the target to more than this many faces per face of both inputs
+/// is far more distorted than a map of similar shapes (about 0.6; docs/morph.md, "Turning round").
+inline constexpr std::size_t kDistortedRefinement = 8;
+
+/// The correspondence of a pair made whichever way maps it (M is a bijection: its inverse serves as
+/// well): from source to target, or from target to source when that way fails (a SolverError, or a
+/// map that folds) or is far more distorted (kDistortedRefinement) and the other way round is less
+/// so. `correspondence` is then from target to source: its MAPS is the target's, its `inverse` is M
+/// on the source's vertices, its alignment maps the target into the source's frame. Not for pins or
+/// reused state (they belong to the source's base domain). When neither way maps the pair: the
+/// first way's map if it was made (one that folds: require_bijection says where), else throws as
+/// correspond() does, with the first way's message.
+struct EitherWay {
+  Correspondence correspondence;
+  bool reversed = false;
+  std::string why;            // when reversed: why not from source to target
+  double seconds_first = 0;   // the time the way from source to target took
+};
+EitherWay correspond_either_way(const Mesh& source, const Mesh& target, const FeaturePairs& features, const CorrespondOptions& options = {});
+
 /// Each refined target vertex as a point of the target surface (its target face and weights).
 std::vector<SurfacePoint> refined_vertex_points(const TargetEmbedding& te);
 

@@ -41,11 +41,11 @@ struct MorphRun {
   /// From source to target; when `reversed`, from target to source (its alignment maps the target
   /// into the source's frame, its MAPS is the target's).
   Correspondence correspondence;
-  /// The correspondence from source to target failed (the message in forward_failure), and the
-  /// metamesh was made from the one from target to source, with its sides exchanged (see run_morph).
+  /// The metamesh was made from the correspondence from target to source, with its sides exchanged
+  /// (see run_morph); forward_failure says why not from source to target.
   bool reversed = false;
   std::string forward_failure;
-  double seconds_forward = 0;  // when reversed: the time the failed way took
+  double seconds_forward = 0;  // when reversed: the time the way from source to target took
   Metamesh metamesh;  // empty when correspondence_only
   MetameshStats metamesh_stats;
   Certificate certificate;
@@ -56,13 +56,12 @@ struct MorphRun {
 /// Throws InputError/TopologyError for inputs that cannot be morphed, SolverError when a stage
 /// fails, Cancelled when cancelled.
 ///
-/// The correspondence is made from source to target. When that fails (a SolverError: the map of
-/// these shapes is too distorted or folds) or its metamesh is not certified, and nothing ties the
-/// run to the source's base domain (no pins, no reuse, no kept state, the whole morph asked for),
-/// the pair is solved the other way round — M is a bijection, so M⁻¹ from the target's MAPS serves
-/// as well — and the metamesh of that, with its sides exchanged, is the result if it is certified
-/// (or, after a failed correspondence, if it is made at all). Shapes this different are mapped
-/// better from the one whose base domain spreads more evenly over the other (docs/morph.md).
+/// When nothing ties the run to the source's base domain (no pins, no reuse, no kept state, the
+/// whole morph asked for), the correspondence is made whichever way maps the pair
+/// (correspond_either_way: from target to source when from source to target fails or is far more
+/// distorted), and a metamesh from source to target that is not certified is tried the other way
+/// round too. A metamesh from target to source has its sides exchanged (swap_sides): the result is
+/// always the morph from source to target (`reversed` says how it was made; docs/morph.md).
 MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options = {});
 
 /// The certificate as JSON (the "certificate" object of the morph report; docs/formats.md).
