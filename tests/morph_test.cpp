@@ -337,6 +337,18 @@ TEST(MorphCli, TurnsRoundWhenTheMapFailsOneWay) {
   EXPECT_EQ(cow_vertices, cow.positions.size());
   EXPECT_EQ(hand_vertices, hand.positions.size());
 
+  // A target oriented the other way round (every face turned): the metamesh made from it would be
+  // oriented as it, against the source; it is turned to the source's, and certified.
+  // (cactus -> sphere966 turns round for distortion, docs/morph.md.)
+  PolygonSoup turned = read_soup(test::data_mesh("sphere966.off"));
+  for (auto& f : turned.triangles) std::swap(f[1], f[2]);
+  const Mesh inward = build_mesh(turned), cactus = load_mesh(test::data_mesh("cactus.off")).mesh;
+  const MorphRun in_run = run_morph(cactus, inward, {});
+  EXPECT_TRUE(in_run.reversed);
+  EXPECT_TRUE(in_run.certificate.holds()) << (in_run.certificate.failures.empty() ? "" : in_run.certificate.failures[0]);
+  EXPECT_FALSE(in_run.certificate.source.reversed);
+  EXPECT_TRUE(in_run.certificate.target.reversed);
+
   // A run tied to the source's base domain does not turn round: it fails as the first way did.
   MorphRunOptions tied;
   tied.keep_state = true;

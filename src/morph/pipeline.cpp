@@ -56,6 +56,12 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     report("certificate", m1);
     t0 = std::chrono::steady_clock::now();
     out.certificate = certify(source, target, out.metamesh, &features);
+    if (out.reversed && out.certificate.source.reversed) {
+      // Made from target to source, its faces are oriented as the target's, which is opposite to
+      // the source's here (the certificate allows that of the target only): turn every face.
+      for (auto& f : out.metamesh.faces) std::swap(f[1], f[2]);
+      out.certificate = certify(source, target, out.metamesh, &features);
+    }
     out.seconds_certificate = seconds_since(t0);
   };
   auto done = [&](MorphRun& out) {
