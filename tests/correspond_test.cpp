@@ -1440,6 +1440,26 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_FALSE(fs::exists(folded));
 }
 
+// Whether the target turns the other way round: closed meshes say so by the sign of the volume they
+// enclose, not by how their normals happen to meet after aligning shapes this different (bull and
+// dino, both outward, came out "reversed" that way: a mirrored map, a morph turning inside out).
+TEST(Correspond, ClosedMeshesAreMirroredOnlyWhenTheyTurnOpposite) {
+  const Mesh bull = load(test::data_mesh("bull.off")), dino = load(test::data_mesh("dino.off"));
+  const Correspondence c = correspond(bull, dino);
+  EXPECT_FALSE(c.stats.target_reversed);
+  EXPECT_EQ(c.stats.flipped, 0u);
+  // sphere966 with every face turned: reversed, and the map still one to one.
+  const Mesh sphere = load(test::data_mesh("sphere966.off"));
+  PolygonSoup turned = read_soup(test::data_mesh("sphere966.off"));
+  for (auto& f : turned.triangles) std::swap(f[1], f[2]);
+  const Mesh inward = build_mesh(turned);
+  const Correspondence r = correspond(sphere, inward);
+  EXPECT_TRUE(r.stats.target_reversed);
+  EXPECT_EQ(r.stats.flipped, 0u);
+  EXPECT_EQ(r.stats.unmapped, 0u);
+  EXPECT_FALSE(correspond(sphere, sphere).stats.target_reversed);
+}
+
 // A pair mapped far better one way than the other: cactus's base domain traced onto sphere966
 // refines it to 47 faces per input face, sphere966's onto cactus to 3. correspond_either_way takes
 // the second and says why; the first way is kept for a pair of similar shapes and the other order.

@@ -184,6 +184,16 @@ double map_arc(const Chain& c, double s, double ls, double lt) {
   return std::fmod(s - a[0].first + a[0].second + 10 * lt, lt);
 }
 
+// The volume a closed mesh encloses, signed: positive when its faces turn outward.
+double signed_volume(const Mesh& m) {
+  double v = 0;
+  for (Face f : m.topology.faces()) {
+    const auto c = m.topology.face_vertices(f);
+    v += dot(m.positions[c[0].idx], cross(m.positions[c[1].idx], m.positions[c[2].idx]));
+  }
+  return v / 6;
+}
+
 // The traced paths refined the target past CorrespondOptions::max_refined_vertices.
 struct RefinementBudget : SolverError {
   using SolverError::SolverError;
@@ -375,17 +385,25 @@ void Builder::align() {
     out_.stats.icp_iterations = r.iterations;
   }
   out_.alignment = start;
-  // Orientation: the target's normals should agree with the aligned source's.
-  double agree = 0;
-  const std::size_t step = std::max<std::size_t>(1, s_.topology.n_faces() / 2000);
-  for (std::size_t f = 0; f < s_.topology.n_faces(); f += step) {
-    const auto c = s_.topology.face_vertices(Face(static_cast<std::uint32_t>(f)));
-    const Vec3 a = apply_similarity(start, s_.positions[c[0].idx]), b = apply_similarity(start, s_.positions[c[1].idx]),
-               d = apply_similarity(start, s_.positions[c[2].idx]);
-    const SurfacePoint p = closest_->closest((a + b + d) / 3.0);
-    agree += dot(normalized(cross(b - a, d - a)), normalized(t_.face_vector_area(Face(p.face))));
+  // Orientation: whether the target's faces turn the other way round from the source's. Closed
+  // meshes say so themselves: the sign of the volume they enclose (the alignment is a proper
+  // similarity, which keeps it). With a boundary, the target's normals at the aligned source's
+  // faces should agree with theirs (which shapes this different may not: closed ones do not rely on
+  // it, or the map of two outward meshes could come out mirrored and the morph turn inside out).
+  if (boundary_loops(s_).empty() && boundary_loops(t_).empty()) {
+    out_.stats.target_reversed = (signed_volume(s_) < 0) != (signed_volume(t_) < 0);
+  } else {
+    double agree = 0;
+    const std::size_t step = std::max<std::size_t>(1, s_.topology.n_faces() / 2000);
+    for (std::size_t f = 0; f < s_.topology.n_faces(); f += step) {
+      const auto c = s_.topology.face_vertices(Face(static_cast<std::uint32_t>(f)));
+      const Vec3 a = apply_similarity(start, s_.positions[c[0].idx]), b = apply_similarity(start, s_.positions[c[1].idx]),
+                 d = apply_similarity(start, s_.positions[c[2].idx]);
+      const SurfacePoint p = closest_->closest((a + b + d) / 3.0);
+      agree += dot(normalized(cross(b - a, d - a)), normalized(t_.face_vector_area(Face(p.face))));
+    }
+    out_.stats.target_reversed = agree < 0;
   }
-  out_.stats.target_reversed = agree < 0;
   r_ = std::make_unique<RefinedMesh>(t_, out_.stats.target_reversed);
   out_.stats.seconds_align = seconds_since(t0);
 }
