@@ -31,9 +31,7 @@ EitherWay correspond_either_way(const Mesh& source, const Mesh& target, const Fe
   // The other way round: the target's MAPS (of the default size: the size asked for is the
   // source's), the features' sides exchanged. After a distorted map it only has to do better: its
   // traced paths may refine the source to as many vertices as the first refined the target.
-  FeaturePairs turned;
-  turned.source = features.target;
-  turned.target = features.source;
+  const FeaturePairs turned = turned_round(features);
   CorrespondOptions back_options = options;
   back_options.maps.base_size = 0;
   if (distorted) back_options.max_refined_vertices = st.refined_vertices;

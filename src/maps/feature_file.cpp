@@ -247,6 +247,14 @@ FeaturePairs feature_pairs(const FeatureFile& file, const Mesh& source, const Me
   return out;
 }
 
+FeaturePairs turned_round(const FeaturePairs& f) {
+  if (!f.pins.empty()) throw InvariantError("turned_round: pins belong to the source's base domain");
+  FeaturePairs out;
+  out.source = f.target;
+  out.target = f.source;
+  return out;
+}
+
 bool same_feature_vertices(const Features& a, const Features& b) {
   if (a.points != b.points || a.lines.size() != b.lines.size()) return false;
   for (std::size_t i = 0; i < a.lines.size(); ++i)

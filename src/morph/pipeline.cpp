@@ -95,12 +95,9 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   MorphRun back;
   t0 = std::chrono::steady_clock::now();
   try {
-    FeaturePairs turned;
-    turned.source = features.target;
-    turned.target = features.source;
     CorrespondOptions back_options = copts;
     back_options.maps.base_size = 0;  // the size asked for is the source's
-    back.correspondence = correspond(target, source, turned, {}, back_options);
+    back.correspondence = correspond(target, source, turned_round(features), {}, back_options);
     back.reversed = true;
     back.seconds_correspond = seconds_since(t0);
     overlay_and_certify(back);

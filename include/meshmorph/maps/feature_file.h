@@ -81,6 +81,10 @@ FeaturePairs feature_pairs(const FeatureFile& file, const Mesh& source, const Me
 /// Throws InputError naming the feature when an id is out of range or names an unused vertex.
 Features features_for_side(const FeatureFile& file, Side side, const Mesh& mesh);
 
+/// The features of the pair the other way round: source and target exchanged (pins, which belong to
+/// the source's base domain, must be empty).
+FeaturePairs turned_round(const FeaturePairs& f);
+
 /// Whether two feature sets hold the same vertices: the same points in order and the same lines
 /// (names aside) — what a base domain made for one serves the other.
 bool same_feature_vertices(const Features& a, const Features& b);
