@@ -632,6 +632,7 @@ TEST(Serve, AFailedJobSaysWhyAndTheServerGoesOn) {
   ASSERT_EQ(j["job"]["state"], "failed") << j.dump();
   const std::string error = j["job"]["error"];
   EXPECT_NE(error.find("feature points"), std::string::npos) << error;
+  EXPECT_NE(error.find("swap source and target"), std::string::npos) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos) << "one line: " << error;
   EXPECT_TRUE(j["result"].is_null()) << "a failed job leaves no result";
   EXPECT_EQ(s.get("/api/state")["source"]["name"], "camel.off");

@@ -646,7 +646,11 @@ struct Server::Impl {
     } catch (const TopologyError& e) {
       state = "failed", error = e.what(), r.reset();
     } catch (const SolverError& e) {
-      state = "failed", error = std::string("the morph failed: ") + e.what(), r.reset();
+      // The editor keeps to the source's base domain (its pins live there); `meshmorph morph` would
+      // also try the pair the other way round (docs/morph.md, "Turning round").
+      state = "failed", error = std::string("the morph failed: ") + e.what() +
+                                "; shapes this different may map the other way round: swap source and target (meshmorph morph does by itself)",
+      r.reset();
     } catch (const std::bad_alloc&) {
       state = "failed", error = "out of memory", r.reset();
     } catch (const std::exception& e) {
