@@ -2430,7 +2430,6 @@ bool keeps_base_domain(const Correspondence& reuse, const FeaturePairs& features
   return (same_feature_vertices(kept.source, features.source) && same_pinned_vertices(kept, features)) || maps_keeps(reuse.source_param, kept, features);
 }
 
-
 Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,
                           const CorrespondOptions& options) {
   Correspondence out;

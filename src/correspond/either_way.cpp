@@ -8,6 +8,12 @@
 
 namespace meshmorph {
 
+Correspondence correspond_turned_round(const Mesh& source, const Mesh& target, const FeaturePairs& features, const CorrespondOptions& options) {
+  CorrespondOptions back = options;
+  back.maps.base_size = 0;  // the size asked for is the source's
+  return correspond(target, source, turned_round(features), {}, back);
+}
+
 EitherWay correspond_either_way(const Mesh& source, const Mesh& target, const FeaturePairs& features, const CorrespondOptions& options) {
   if (!features.pins.empty() || options.reuse || options.keep_state || options.incremental)
     throw InvariantError("correspond_either_way: pins and reused state belong to the source's base domain");
@@ -28,15 +34,12 @@ EitherWay correspond_either_way(const Mesh& source, const Mesh& target, const Fe
   const bool distorted = failure.empty() && st.refined_faces > kDistortedRefinement * inputs;
   if (failure.empty() && !distorted) return out;
 
-  // The other way round: the target's MAPS (of the default size: the size asked for is the
-  // source's), the features' sides exchanged. After a distorted map it only has to do better: its
-  // traced paths may refine the source to as many vertices as the first refined the target.
-  const FeaturePairs turned = turned_round(features);
+  // The other way round. After a distorted map it only has to do better: its traced paths may
+  // refine the source to as many vertices as the first refined the target.
   CorrespondOptions back_options = options;
-  back_options.maps.base_size = 0;
   if (distorted) back_options.max_refined_vertices = st.refined_vertices;
   try {
-    Correspondence back = correspond(target, source, turned, {}, back_options);
+    Correspondence back = correspond_turned_round(source, target, features, back_options);
     require_bijection(back);
     if (distorted && back.stats.refined_faces >= st.refined_faces) return out;
     out.why = distorted ? "the map is far more distorted that way (the traced paths refined the target to " + std::to_string(st.refined_faces) +

@@ -2081,10 +2081,6 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
   return m;
 }
 
-}  // namespace meshmorph
-
-namespace meshmorph {
-
 Metamesh swap_sides(Metamesh m) {
   std::swap(m.source_position, m.target_position);
   std::swap(m.source_point, m.target_point);

@@ -53,15 +53,13 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     out.metamesh = out.reversed ? swap_sides(build_metamesh(target, source, out.correspondence, &out.metamesh_stats, mopts))
                                 : build_metamesh(source, target, out.correspondence, &out.metamesh_stats, mopts);
     out.seconds_metamesh = seconds_since(t0);
+    // Made from target to source, the faces are oriented as the target's; where that is opposite to
+    // the source's (the correspondence says so), turn them: a metamesh is oriented as the source.
+    if (out.reversed && out.correspondence.stats.target_reversed)
+      for (auto& f : out.metamesh.faces) std::swap(f[1], f[2]);
     report("certificate", m1);
     t0 = std::chrono::steady_clock::now();
     out.certificate = certify(source, target, out.metamesh, &features);
-    if (out.reversed && out.certificate.source.reversed) {
-      // Made from target to source, its faces are oriented as the target's, which is opposite to
-      // the source's here (the certificate allows that of the target only): turn every face.
-      for (auto& f : out.metamesh.faces) std::swap(f[1], f[2]);
-      out.certificate = certify(source, target, out.metamesh, &features);
-    }
     out.seconds_certificate = seconds_since(t0);
   };
   auto done = [&](MorphRun& out) {
@@ -95,9 +93,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   MorphRun back;
   t0 = std::chrono::steady_clock::now();
   try {
-    CorrespondOptions back_options = copts;
-    back_options.maps.base_size = 0;  // the size asked for is the source's
-    back.correspondence = correspond(target, source, turned_round(features), {}, back_options);
+    back.correspondence = correspond_turned_round(source, target, features, copts);
     back.reversed = true;
     back.seconds_correspond = seconds_since(t0);
     overlay_and_certify(back);

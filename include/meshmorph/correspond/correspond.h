@@ -178,6 +178,9 @@ struct EitherWay {
   std::string why;            // when reversed: why not from source to target
   double seconds_first = 0;   // the time the way from source to target took
 };
+/// correspond() of the pair the other way round, from target to source: the target's MAPS (of the
+/// default size: options.maps.base_size is the source's), the features' sides exchanged (no pins).
+Correspondence correspond_turned_round(const Mesh& source, const Mesh& target, const FeaturePairs& features, const CorrespondOptions& options = {});
 EitherWay correspond_either_way(const Mesh& source, const Mesh& target, const FeaturePairs& features, const CorrespondOptions& options = {});
 
 /// Each refined target vertex as a point of the target surface (its target face and weights).
