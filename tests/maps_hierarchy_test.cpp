@@ -7,6 +7,7 @@
 #include <set>
 
 #include "meshmorph/errors.h"
+#include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/maps/inverse.h"
 #include "meshmorph/maps/maps.h"
 #include "test_meshes.h"
@@ -294,6 +295,38 @@ void expect_round_trips(const Mesh& m, const Parameterization& p) {
   }
   EXPECT_LE(worst, tol) << "random surface points";
   EXPECT_LE(worst_base, tol) << "Π of vertices";
+  // And the other way: Π is onto and one to one. Random points of every base face lie in exactly
+  // one fine triangle's chart (points within 1e-9 of a chart's edge are skipped as ambiguous), and
+  // Π(Π⁻¹(b)) = b. (No inverted triangle and every vertex winding once do not alone say this: a
+  // triangle charted across the outside of its arc was positive there and left base faces bare.)
+  std::vector<std::vector<const ParameterizationIndex::Entry*>> over(p.base.faces.size());
+  for (Face f : m.topology.faces())
+    for (const auto& e : index.charts(f.idx)) over[e.base_face].push_back(&e);
+  std::size_t bare = 0, twice = 0, samples = 0;
+  worst = 0;
+  for (std::uint32_t b = 0; b < p.base.faces.size(); ++b)
+    for (int k = 0; k < 24; ++k) {
+      double x = u(rng), y = u(rng);
+      if (x + y > 1) x = 1 - x, y = 1 - y;
+      int inside = 0;
+      bool ambiguous = false;
+      for (const auto* e : over[b]) {
+        const double w = min_weight(barycentric_weights({x, y}, e->corner[0], e->corner[1], e->corner[2]));
+        if (std::abs(w) <= 1e-9) ambiguous = true;
+        if (w > 0) ++inside;
+      }
+      if (ambiguous) continue;
+      ++samples;
+      bare += inside == 0, twice += inside > 1;
+      const BasePoint bp{b, {1 - x - y, x, y}};
+      if (inside == 0) continue;
+      const BasePoint back = index.to_base(index.to_surface(bp));
+      worst = std::max(worst, norm(index.base_position(back) - index.base_position(bp)));
+    }
+  EXPECT_GT(samples, 20 * p.base.faces.size());
+  EXPECT_EQ(bare, 0u) << "base points over no fine triangle";
+  EXPECT_EQ(twice, 0u) << "base points over two fine triangles";
+  EXPECT_LE(worst, tol) << "Π(Π⁻¹(b)) for random base points";
 }
 
 TEST(Maps, InverseRoundTrips) {
@@ -309,6 +342,23 @@ TEST(Maps, InverseRoundTrips) {
   expect_round_trips(cow.mesh, build_maps(cow.mesh, f));
 }
 
+
+// rotor_small (genus 1, flat faces of a few long triangles, so base vertices of higher valence
+// than their fine vertices have triangles) once had fine triangles charted the wrong way round a
+// base vertex: around it the arc of fewest faces turned more than half a turn, a triangle whose
+// corners lay more than half a turn apart along it went round the other way, outside the arc,
+// positive there — and eight base faces at that vertex were left bare (Π⁻¹ found no fine triangle
+// over them; the morph stopped on an internal error). Such triangles are now also judged in the
+// arc they lie in. The reduction stops above the default size here (refused folds).
+TEST(Maps, TrianglesAreJudgedInTheArcTheyLieIn) {
+  const LoadedMesh lm = load_mesh(data_mesh("rotor_small.off"));
+  for (std::size_t size : {std::size_t(0), std::size_t(1)}) {
+    const Parameterization p = build_maps(lm.mesh, {}, sized(size));
+    EXPECT_LT(p.base.vertex.size(), lm.mesh.positions.size() / 8);
+    expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
+    expect_round_trips(lm.mesh, p);
+  }
+}
 
 TEST(Maps, SmoothingLowersDistortionAndKeepsTheProof) {
   for (const char* file : {"armadillo.off", "mannequin-devil.off", "knot1.off"}) {

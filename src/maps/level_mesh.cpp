@@ -478,6 +478,54 @@ void LevelMesh::move_point(std::uint32_t p, std::uint32_t face, Vec3 bary) {
   point_bary_[p] = bary;
 }
 
+// The arc's turn: the angle at the centre from ray `start` across `span` faces.
+[[gnu::always_inline]] inline double LevelMesh::arc_turn(const Fan& fan, std::size_t start, std::size_t span) {
+  const std::size_t nf = fan.faces().size(), end = start + span;
+  return end <= nf ? fan.ray[end].angle - fan.ray[start].angle : fan.ray[nf].angle - fan.ray[start].angle + fan.ray[end - nf].angle;
+}
+
+int LevelMesh::choose_arc(const Fan& fan, const int (&ray)[3], const std::uint8_t (&width)[3], const double (&w0)[3], const double (&w1)[3],
+                          std::size_t& start, std::size_t& span) {
+  constexpr double pi = std::numbers::pi;
+  const std::size_t n = fan.ring_size, nf = fan.faces().size();
+  if (arc_turn(fan, start, span) <= pi) return 0;  // every corner within a half turn of the others
+  // Each corner's angle within its face (0 on a ray), once.
+  double within[3] = {0, 0, 0};
+  for (int k = 0; k < 3; ++k) {
+    if (ray[k] < 0 || w1[k] == 0) continue;
+    const auto r = static_cast<std::size_t>(ray[k]);
+    const Vec2 q = w0[k] * fan_ray_point(fan, r, false) + w1[k] * fan_ray_point(fan, r + 1, false);
+    const Vec2 d = fan.ray[r].dir;
+    within[k] = angle_of(std::max(0.0, cross(d, q)), dot(d, q));
+  }
+  auto spread_from = [&](std::size_t st) {
+    double lo = 1e300, hi = -1e300;
+    for (int k = 0; k < 3; ++k) {
+      if (ray[k] < 0) continue;
+      const auto r = static_cast<std::size_t>(ray[k]);
+      const double u = fan.ray[r].angle - fan.ray[st].angle + (!fan.boundary && r < st ? fan.ray[nf].angle : 0.0) + within[k];
+      lo = std::min(lo, u), hi = std::max(hi, u);
+    }
+    return hi - lo;
+  };
+  std::size_t best = start;
+  double best_spread = spread_from(start);
+  if (best_spread < pi) return 0;
+  if (!fan.boundary)
+    for (int k = 0; k < 3; ++k) {
+      if (ray[k] < 0) continue;
+      const auto st = static_cast<std::size_t>(ray[k]);
+      const double sp = spread_from(st);
+      if (sp < best_spread) best_spread = sp, best = st;
+    }
+  if (!(best_spread < pi)) return -1;
+  start = best, span = 0;
+  for (int k = 0; k < 3; ++k)
+    if (ray[k] >= 0) span = std::max(span, wrap(static_cast<std::size_t>(ray[k]) + n - start, n) + width[k]);
+  if (span > nf) return -1;
+  return arc_turn(fan, start, span) < 2 * pi - 1e-9 ? 1 : -1;  // (its faces would overlap in the plane)
+}
+
 int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
   out.center = kNone;
   out.arc_size = 0;
@@ -564,6 +612,28 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     std::size_t start = n, span = n + 2;
     shortest_arc(first_ray, width, 3, n, fan_w.boundary, start, span);
     if (start == n || span > nf) return 0;
+    // The arc of fewest faces need not be the one the triangle lies in: where it turns more than
+    // a half turn, the straight triangle between corners more than a half turn apart along it goes
+    // round the other way, through the plane outside the arc (positive there, covering none of the
+    // faces it names, and leaving them bare: rotor_small). A triangle that does not hold the
+    // centre is seen from it under less than a half turn, so it lies in the arc, from one of its
+    // corners' rays, along which its corners are least far apart, and only if they are less than a
+    // half turn apart there. (Rare: angles along the arc are taken only past a half turn.)
+    // Such a triangle must be positive both there (the judgement this chart always made) and in
+    // the arc it lies in, or it is refused. Its chart stays the fewest faces' for the hierarchy
+    // (its angles, in the windings and the distortion, and so the parameterizations made before
+    // this check, where no triangle failed it, are bit for bit the same); the Π⁻¹ index, which
+    // needs the faces the triangle covers, gets the arc it lies in.
+    {
+      const std::size_t fewest = start, fewest_span = span;
+      if (const int choice = choose_arc(fan_w, first_ray, width, w0, w1, start, span); choice != 0) {
+        if (choice < 0) return 0;
+        Vec2 q[3];
+        for (int k = 0; k < 3; ++k) q[k] = fan_point(fan_w, start, first_ray[k], w0[k], w1[k]);
+        if (orient2d(q[0], q[1], q[2]) <= 0) return 0;
+        if (!with_faces) start = fewest, span = fewest_span;
+      }
+    }
     out.center = w;
     out.arc_size = span;
     for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_faces[wrap(start + d, n)];

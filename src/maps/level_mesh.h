@@ -167,6 +167,12 @@ class LevelMesh {
   const Fan& fan_ids(std::uint32_t w) const;  // the fan's ring and faces only (what ring() gives)
   bool walk_ring(std::uint32_t v, std::vector<std::uint32_t>& ring, std::vector<std::uint32_t>& faces, bool& boundary) const;
   const Fan& fan_with_directions(std::uint32_t w);
+  static double arc_turn(const Fan& fan, std::size_t start, std::size_t span);
+  // For chart(): whether the straight triangle of these corners lies in the arc of `fan` from
+  // `start` across `span` faces (0), or in another, which `start` and `span` then are (1), or in
+  // none (-1).
+  static int choose_arc(const Fan& fan, const int (&ray)[3], const std::uint8_t (&width)[3], const double (&w0)[3], const double (&w1)[3],
+                         std::size_t& start, std::size_t& span);
   std::array<Vec2, 3> compute_frame(std::uint32_t f) const;
   bool fan_coordinates(const Fan& fan, std::uint32_t w, std::uint32_t x, int& ray, double& w0, double& w1) const;
   static void shortest_arc(const int* ray, const std::uint8_t* width, std::size_t count, std::size_t n, bool boundary, std::size_t& start,
