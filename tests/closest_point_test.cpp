@@ -3,9 +3,12 @@
 // triangle, on real meshes: the same face (ties to the lower id) and the same distance, bit for bit.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
+#include "align.h"
 #include "closest_point.h"
 #include "meshmorph/io/mesh_io.h"
 #include "test_meshes.h"
@@ -111,6 +114,31 @@ TEST(ClosestPoint, FacingSearchFindsTheNearestFacingFace) {
       other_side += closest.closest(q).face != p.face;
     }
     EXPECT_GT(other_side, 20u) << "the facing search is exercised";
+  }
+}
+
+}  // namespace
+}  // namespace meshmorph
+
+namespace meshmorph {
+namespace {
+
+// ICP's point-to-plane steps on a flat source (a turbine blade) leave its in-plane motions
+// unconstrained: from the meshes as given (a residual of 905, the target's diagonal 169) the solve
+// stepped far off (2·10⁹ after ten iterations), where every closest-point query sees the whole
+// target (the rigid refinement then took minutes). Steps are cut to a radian and the sample's size:
+// the residual does not run away and every number stays finite.
+TEST(Icp, AFlatSourceStaysNearTheTarget) {
+  const Mesh s = load_mesh(test::data_mesh("blade.off")).mesh, t = load_mesh(test::data_mesh("ChineseDragon-10kv.off")).mesh;
+  const detail::ClosestPoint closest(t);
+  for (const bool scale : {true, false}) {
+    // One iteration measures the start; ten may not run away from it.
+    const double at_start = detail::icp(s, t, closest, Similarity{}, {}, {}, 1, scale).rms;
+    const detail::IcpResult r = detail::icp(s, t, closest, Similarity{}, {}, {}, 10, scale);
+    std::printf("  fit scale %d: rms %.4g at the start, %.4g after %d iterations\n", scale, at_start, r.rms, r.iterations);
+    EXPECT_TRUE(std::isfinite(r.rms));
+    EXPECT_LT(r.rms, 2 * at_start);
+    EXPECT_TRUE(std::isfinite(r.transform.scale) && r.transform.scale > 0);
   }
 }
 

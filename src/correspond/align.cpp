@@ -186,7 +186,18 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
     out.rms = kept ? std::sqrt(residual / double(kept)) : 0;
     out.iterations = it + 1;
     if (!fit_scale) a(6, 6) = 1;  // sigma = 0
-    const Eigen::Matrix<double, 7, 1> step = a.ldlt().solve(b);
+    Eigen::Matrix<double, 7, 1> step = a.ldlt().solve(b);
+    if (!step.allFinite()) break;
+    // A trust region: a flat source (a plate, a blade) leaves its in-plane motions unconstrained by
+    // point-to-plane distances, and the solve then steps far off, where every closest-point query
+    // sees the whole mesh (blade -> ChineseDragon diverged to 10^9 and took minutes). Steps are cut
+    // to a radian, the sample's size and half the scale: far more than a fit's steps between the
+    // shapes tried (cut to a quarter of each, hand -> cow's alignment changed), and enough to stop
+    // the run-away.
+    {
+      const double cut = std::max({step.head<3>().norm(), step.segment<3>(3).norm() / size, 2 * std::abs(step(6)), 1.0});
+      step /= cut;
+    }
     const Eigen::Vector3d omega = step.head<3>(), dt = step.segment<3>(3);
     const double sigma = step(6);
     const double angle = omega.norm();
