@@ -226,6 +226,20 @@ TEST(Correspond, ARefinementPastTheBudgetStopsWithAClearError) {
 // nose, tail tip, four hooves): the spherical start's paths wind past the refinement budget (594k
 // vertices after 100 of 540 base edges); the second placement from the aligned closest points,
 // relaxed, traces within it and gives a bijection with every feature on its target.
+// A boundary loop of many base vertices (blade: 2 620 base vertices, two loops of 120 edges)
+// placed on a far shorter target loop (ChineseDragon's two holes of 3 edges) puts two base
+// vertices on one point: the base edge between them has no length, its guide none, and the path
+// search's costs were NaN, which never left its queue (the run grew to 24 GB). A clear error now.
+TEST(Correspond, BaseVerticesOnOnePointStopWithAClearError) {
+  const Mesh s = load(test::data_mesh("blade.off")), t = load(test::data_mesh("ChineseDragon-10kv.off"));
+  try {
+    (void)correspond(s, t);
+    ADD_FAILURE() << "no error";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("map to one point of the target"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Correspond, CowToBullWithSixFeaturesTracesOnTheSecondPlacement) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("bull.off"));
   const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-bull.features.json"), s, t);

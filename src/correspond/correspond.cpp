@@ -203,7 +203,7 @@ class Builder {
  public:
   Builder(const Mesh& source, const Mesh& target, const FeaturePairs& features, const std::vector<Pin>& pins,
           const CorrespondOptions& options, Correspondence& out)
-      : s_(source), t_(target), features_(features), pins_(pins), options_(options), out_(out) {}
+      : s_(source), t_(target), target_diagonal_(target.bounding_box().diagonal()), features_(features), pins_(pins), options_(options), out_(out) {}
 
   void run();
 
@@ -258,6 +258,7 @@ class Builder {
 
   const Mesh& s_;
   const Mesh& t_;
+  double target_diagonal_;
   const FeaturePairs& features_;
   std::vector<Pin> pins_;  // (renumbered when MAPS is made anew from a reused result's: full_solve)
   const CorrespondOptions& options_;
@@ -1104,6 +1105,11 @@ bool Builder::trace(std::uint32_t e) {
   ++round_;
   std::unordered_set<std::uint32_t> end_set(end.begin(), end.end());
   const Vec3 goal = r_->position(vb);
+  // Two base vertices on one point (a chain's crowded onto a much shorter target line): no path has
+  // a length to follow, and the map could not be one to one.
+  if (norm(goal - r_->position(va)) <= 1e-12 * target_diagonal_)
+    throw SolverError("correspondence: the base vertices " + std::to_string(a) + " and " + std::to_string(b) +
+                      " map to one point of the target (a feature line or boundary loop far shorter or coarser there?); add feature points along it");
   using Item = std::pair<double, std::uint32_t>;  // (dist + heuristic, vertex)
   std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
   // A direct edge a-b, if both sectors allow it.
@@ -1119,7 +1125,7 @@ bool Builder::trace(std::uint32_t e) {
   const auto& guide = guide_[e];
   double glen = 0;
   for (std::size_t i = 1; i < guide.size(); ++i) glen += norm(guide[i] - guide[i - 1]);
-  const double rho2 = std::pow(0.03 * std::max(glen, 1e-300), 2);
+  const double rho2 = std::pow(0.03 * std::max(glen, 1e-9 * target_diagonal_), 2);  // (a guide of no length: still finite)
   auto penalty = [&](Vec3 x) { return 1 + nearest_on_polyline(guide, x).d2 / rho2; };
   std::vector<std::uint32_t> ring;
   double best = direct ? norm(goal - r_->position(va)) : 1e300;
@@ -1138,7 +1144,7 @@ bool Builder::trace(std::uint32_t e) {
     for (std::uint32_t w : ring) {
       if (blocked_[w]) continue;
       const double d = dv + norm(r_->position(w) - r_->position(v)) * (penalty(r_->position(w)) + (w < near_.size() && near_[w] ? 2.0 : 0.0));
-      if (stamp_[w] == round_ && d >= dist_[w]) continue;
+      if (!(d < 1e300) || (stamp_[w] == round_ && d >= dist_[w])) continue;  // (never a NaN in the queue: it would never leave)
       stamp_[w] = round_;
       dist_[w] = d;
       prev_[w] = v;
