@@ -5,6 +5,8 @@
 // boundaries map onto boundaries, and M is close to the truth.
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -252,6 +254,27 @@ TEST(Correspond, CowToBullWithSixFeaturesTracesOnTheSecondPlacement) {
   for (std::size_t i = 0; i < f.source.points.size(); ++i) {
     const SurfacePoint m = c.map[f.source.points[i]];
     EXPECT_NEAR(norm(surface_position(t, m) - t.positions[f.target.points[i]]), 0.0, 1e-12) << f.source.point_names[i];
+  }
+}
+
+// Different body plans: a biped dinosaur against four-legged animals fails both ways without
+// features (the refinement budget); six pairs — snout, tail tip, hands to front hooves, feet to
+// back hooves (examples/cow-dino.features.json, examples/dino-camel.features.json) — make a
+// bijection with every feature exact, both ways round (the morphs are certified: docs/morph.md).
+TEST(Correspond, ABipedAndQuadrupedsWithSixFeatures) {
+  for (const auto& [a, b, file] : {std::tuple{"cow.off", "dino.off", "cow-dino"}, std::tuple{"dino.off", "camel.off", "dino-camel"}}) {
+    SCOPED_TRACE(file);
+    const Mesh s = load(test::data_mesh(a)), t = load(test::data_mesh(b));
+    const FeaturePairs f =
+        feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/" + file + ".features.json"), s, t);
+    ASSERT_EQ(f.source.points.size(), 6u);
+    const EitherWay c = correspond_either_way(s, t, f);
+    expect_valid(c.reversed ? t : s, c.reversed ? s : t, c.correspondence);
+    for (std::size_t i = 0; i < f.source.points.size(); ++i) {
+      const std::uint32_t from = c.reversed ? f.target.points[i] : f.source.points[i], to = c.reversed ? f.source.points[i] : f.target.points[i];
+      const Mesh& onto = c.reversed ? s : t;
+      EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[from]) - onto.positions[to]), 0.0, 1e-12) << f.source.point_names[i];
+    }
   }
 }
 
