@@ -133,6 +133,22 @@ TEST(Metamesh, DifferentShapesSphereToCowIsCertified) {
   expect_certified(b, s, t);
 }
 
+// Cactus -> camel maps a source edge within 10^-12 of a target vertex: the exact overlay then
+// holds faces of crossings 2.5e-14 apart at P_s and 3e-12 at P_t, which their doubles orient the
+// wrong way (three faces here), too long on the target side for the weld below rounding and thin
+// on both sides, so no needle flip. Their shortest edges are welded (each below a quarter of the
+// certificate's tolerance of its input faces on both sides) and the metamesh is certified.
+TEST(Metamesh, FacesTheirDoublesCannotOrientAreWelded) {
+  const Mesh s = load(test::data_mesh("cactus.off")), t = load(test::data_mesh("camel.off"));
+  const Built b = build(s, t);
+  expect_certified(b, s, t);
+  EXPECT_GE(b.stats.unorientable_welded, 1u);
+  EXPECT_LE(b.stats.unorientable_welded, 10u);
+  EXPECT_LE(b.stats.unorientable_welded, b.stats.welded);
+  EXPECT_LE(b.cert.source.max_outside, 1e-12);
+  EXPECT_LE(b.cert.target.max_outside, 1e-12);
+}
+
 // The default job (scripts/demo: sphere.off -> cow.off with two feature pairs) stays near the size
 // the crossing estimate predicts. A small change of the alignment once made its correspondence so
 // distorted that the metamesh grew 8-fold (and took 80 s): this catches that. The shapes differ

@@ -31,6 +31,7 @@
 #include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/geometry/grid_cover.h"
 #include "meshmorph/geometry/predicates.h"
+#include "meshmorph/metamesh/certificate.h"
 
 namespace meshmorph {
 namespace {
@@ -1881,9 +1882,10 @@ void keep_vertices(Metamesh& m, const std::vector<std::int32_t>& id, std::uint32
 // `rel` times the longest edge of a face it bounds (a needle's short edge) or `abs` times the
 // bounding box diagonal (below the precision of the coordinates), on both sides: a class keeps its source vertex's P_s and its
 // target vertex's P_t (at most one of each), faces that collapse are dropped.
-std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double rel, double abs) {
-  const auto bs = s.bounding_box(), bt = t.bounding_box();
-  const double ds = abs * norm(bs.max - bs.min), dt = abs * norm(bt.max - bt.min);
+// `weld(i, k, ls, lt)`: whether face i's edge k (from corner k), of length ls at P_s and lt at
+// P_t, is to be welded.
+template <class Weld>
+std::size_t weld_edges(Metamesh& m, Weld&& weld) {
   const std::size_t n = m.source_position.size();
   std::vector<std::uint32_t> parent(n);
   for (std::uint32_t v = 0; v < n; ++v) parent[v] = v;
@@ -1892,17 +1894,16 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
     return v;
   };
   std::size_t welded = 0;
-  for (const auto& f : m.faces) {
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    const auto& f = m.faces[i];
     double ls[3], lt[3];
     for (int k = 0; k < 3; ++k) {
       ls[k] = norm(m.source_position[f[k]] - m.source_position[f[(k + 1) % 3]]);
       lt[k] = norm(m.target_position[f[k]] - m.target_position[f[(k + 1) % 3]]);
     }
-    const double ms = std::max({ls[0], ls[1], ls[2]}), mt = std::max({lt[0], lt[1], lt[2]});
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = find(f[k]), b = find(f[(k + 1) % 3]);
-      if (a == b) continue;
-      if (ls[k] > std::max(rel * ms, ds) || lt[k] > std::max(rel * mt, dt)) continue;
+      if (a == b || !weld(i, k, ls, lt)) continue;
       if ((m.source_vertex[a] >= 0 && m.source_vertex[b] >= 0) || (m.target_vertex[a] >= 0 && m.target_vertex[b] >= 0)) continue;
       // b joins a; a takes b's input identities and their exact positions.
       if (m.source_vertex[b] >= 0)
@@ -1925,6 +1926,66 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
   });
   keep_vertices(m, id, next);
   return welded;
+}
+
+std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double rel, double abs) {
+  const auto bs = s.bounding_box(), bt = t.bounding_box();
+  const double ds = abs * norm(bs.max - bs.min), dt = abs * norm(bt.max - bt.min);
+  return weld_edges(m, [&](std::size_t, int k, const double (&ls)[3], const double (&lt)[3]) {
+    const double ms = std::max({ls[0], ls[1], ls[2]}), mt = std::max({lt[0], lt[1], lt[2]});
+    return ls[k] <= std::max(rel * ms, ds) && lt[k] <= std::max(rel * mt, dt);
+  });
+}
+
+// Whether each face is not positive in its input face on one side, judged as the certificate
+// judges it: its corners in the input face's frame, the sign of their exact orientation.
+std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, const Metamesh& m, const std::vector<std::uint32_t>& face_of) {
+  std::vector<char> bad(m.faces.size(), 0);
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    const auto v = in.topology.face_vertices(Face(face_of[i]));
+    const Vec3 a = in.positions[v[0].idx], b = in.positions[v[1].idx], c = in.positions[v[2].idx];
+    const double lab = norm(b - a);
+    const Vec3 n = cross(b - a, c - a);
+    const double nn = norm(n);
+    if (lab == 0 || nn == 0) continue;  // a degenerate input face: not this repair's to judge
+    const Vec3 e1 = (b - a) / lab, e2 = cross(n / nn, e1);
+    Vec2 p[3];
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 d = pos[m.faces[i][k]] - a;
+      p[k] = {dot(d, e1), dot(d, e2)};
+    }
+    bad[i] = orient2d(p[0], p[1], p[2]) <= 0;
+  }
+  return bad;
+}
+
+// The exact overlay can hold faces whose corners are distinct but closer than their doubles can
+// orient: crossings 2.5e-14 apart on one side and 3e-12 on the other, where the map passes that
+// close to a vertex. The global weld leaves them (such edges are not below rounding on both
+// sides), and they are thin on both sides, so no needle flip turns them. Weld the shortest edge of
+// each face that is not positive on a side when on both sides that edge is below a quarter of the
+// certificate's tolerance relative to its input face's longest edge: moving a corner that far
+// keeps the faces at it inside their input faces (the certificate checks that, and the areas,
+// independently).
+std::size_t weld_unorientable(const Mesh& s, const Mesh& t, Metamesh& m) {
+  constexpr double kWeldable = kCertificateTolerance / 4;
+  const std::vector<char> bad_s = not_positive(s, m.source_position, m, m.source_face),
+                          bad_t = not_positive(t, m.target_position, m, m.target_face);
+  if (std::find(bad_s.begin(), bad_s.end(), 1) == bad_s.end() && std::find(bad_t.begin(), bad_t.end(), 1) == bad_t.end()) return 0;
+  auto scale = [](const Mesh& in, std::uint32_t f) {
+    const auto v = in.topology.face_vertices(Face(f));
+    const Vec3 a = in.positions[v[0].idx], b = in.positions[v[1].idx], c = in.positions[v[2].idx];
+    return std::max({norm(b - a), norm(c - b), norm(a - c)});
+  };
+  return weld_edges(m, [&](std::size_t i, int k, const double (&ls)[3], const double (&lt)[3]) {
+    if (!bad_s[i] && !bad_t[i]) return false;
+    // The shortest edge by the larger of its two relative lengths.
+    const double ss = scale(s, m.source_face[i]), st = scale(t, m.target_face[i]);
+    double rel[3];
+    for (int j = 0; j < 3; ++j) rel[j] = std::max(ls[j] / ss, lt[j] / st);
+    const int shortest = int(std::min_element(rel, rel + 3) - rel);
+    return k == shortest && rel[k] <= kWeldable;
+  });
 }
 
 // Welding can fold a sliver strip onto itself: two faces on the same three vertices with opposite
@@ -2072,12 +2133,20 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
   const std::size_t welded = weld_short_edges(source, target, m, 1e-10, 1e-13);
   const std::size_t flaps = welded ? remove_flaps(m) : 0;
   std::size_t flips = 0;
-  for (int pass = 0; pass < 8; ++pass) {  // a flip can leave a needle next to it
-    const std::size_t made = flip_needles(source, target, m);
-    flips += made;
-    if (!made) break;
-  }
-  if (stats) stats->welded = welded, stats->flaps_removed = flaps, stats->needles_flipped = flips;
+  auto flip_all = [&] {
+    for (int pass = 0; pass < 8; ++pass) {  // a flip can leave a needle next to it
+      const std::size_t made = flip_needles(source, target, m);
+      flips += made;
+      if (!made) break;
+    }
+  };
+  flip_all();
+  const std::size_t unorientable = weld_unorientable(source, target, m);
+  const std::size_t more_flaps = unorientable ? remove_flaps(m) : 0;
+  if (unorientable) flip_all();
+  if (stats)
+    stats->welded = welded + unorientable, stats->flaps_removed = flaps + more_flaps, stats->needles_flipped = flips,
+    stats->unorientable_welded = unorientable;
   return m;
 }
 

@@ -36,6 +36,7 @@ struct MetameshStats {
   std::size_t refined_cells = 0;  // target faces whose cell of an overlay was cut by its refinement edges in place of a redone overlay (docs/morph.md)
   std::size_t welded = 0;         // vertices joined across a sub-precision edge (see docs/morph.md, "Weld")
   std::size_t flaps_removed = 0;  // pairs of opposite faces on the same three vertices the weld left (docs/morph.md)
+  std::size_t unorientable_welded = 0;  // of `welded`: short edges of faces their doubles cannot orient (docs/morph.md, "Weld")
   std::size_t needles_flipped = 0;  // faces thinner than rounding turned by an edge flip (see docs/morph.md)
   std::size_t estimate_faces = 0;  // the size the crossing estimate predicts (../shared/DESIGN.md)
   bool reused_source_index = false;  // the correspondence's Π_s⁻¹ served (Correspondence::source_index), not one of its own
