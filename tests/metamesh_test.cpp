@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <random>
 
 #include "meshmorph/correspond/correspond.h"
 #include "meshmorph/maps/feature_file.h"
@@ -256,6 +257,37 @@ TEST(MapDistortion, IdentityAndAStretch) {
   d = map_distortion(m);
   EXPECT_GT(d.angle_max, 1.01);
   EXPECT_GT(d.area_max, 0.01);
+}
+
+// The weighted p95 (found by halving with nth_element, not by sorting a million values) is the
+// value at which the weights summed in ascending order reach 95 %: checked against that sort on
+// 20 000 samples of random stretches and weights, and the mean and max with it.
+TEST(MapDistortion, WeightedPercentileIsTheSortedOne) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> stretch(1, 4), weight(0.01, 1);
+  std::vector<DistortionSample> samples;
+  std::vector<std::pair<double, double>> expected;
+  double total = 0, mean = 0;
+  for (int i = 0; i < 20000; ++i) {
+    DistortionSample j{};
+    j.weight = weight(rng);
+    const double a = i % 7 == 0 ? 2.5 : stretch(rng);  // ties too
+    j.j00 = a, j.j11 = 1;
+    samples.push_back(j);
+    expected.push_back({a, j.weight});
+    total += j.weight, mean += a * j.weight;
+  }
+  std::sort(expected.begin(), expected.end());
+  double acc = 0, p95 = expected.back().first;
+  for (const auto& [x, w] : expected)
+    if ((acc += w) >= 0.95 * total) {
+      p95 = x;
+      break;
+    }
+  const Distortion d = summarize_distortion(samples);
+  EXPECT_NEAR(d.angle_p95, p95, 1e-12);
+  EXPECT_NEAR(d.angle_max, expected.back().first, 1e-12);
+  EXPECT_NEAR(d.angle_mean, mean / total, 1e-12);
 }
 
 // "Inside its input face" is a 3D distance, relative to the face's longest edge: on a sliver input

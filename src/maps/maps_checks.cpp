@@ -1,6 +1,7 @@
 // Checks of MAPS' input and output: feature validation, the fold/overlap count, distortion.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "level_mesh.h"
@@ -84,6 +85,31 @@ DistortionSample linear_map(const TriangleFrame& from, Vec2 e1, Vec2 e2) {
   return s;
 }
 
+namespace {
+
+// The first value, in ascending order of (value, weight), at which the running sum of the weights
+// reaches `target` (the last if none does) — what sorting them all and summing would give, found
+// by halving with nth_element: linear, where the sort of a million metamesh faces' values was a
+// twentieth of a morph.
+double weighted_quantile(std::vector<std::pair<double, double>>& v, double target) {
+  std::size_t lo = 0, hi = v.size();
+  double below = 0;  // the weight of everything before lo
+  while (hi - lo > 64) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    std::nth_element(v.begin() + static_cast<std::ptrdiff_t>(lo), v.begin() + static_cast<std::ptrdiff_t>(mid), v.begin() + static_cast<std::ptrdiff_t>(hi));
+    double w = 0;
+    for (std::size_t i = lo; i < mid; ++i) w += v[i].second;
+    if (below + w >= target) hi = mid;
+    else below += w, lo = mid;
+  }
+  std::sort(v.begin() + static_cast<std::ptrdiff_t>(lo), v.begin() + static_cast<std::ptrdiff_t>(hi));
+  for (std::size_t i = lo; i < hi; ++i)
+    if ((below += v[i].second) >= target) return v[i].first;
+  return hi > lo ? v[hi - 1].first : v.back().first;
+}
+
+}  // namespace
+
 Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bool percentiles) {
   struct Value {
     double weight, angle, det;
@@ -101,28 +127,15 @@ Distortion summarize_distortion(const std::vector<DistortionSample>& samples, bo
   if (values.empty() || !(total > 0)) return d;
   const double scale = weighted_det / total;
   auto summarize = [&](auto value, double& mean, double& p95, double& max) {
-    if (!percentiles) {
-      mean = 0;
-      for (const auto& v : values) mean += value(v) * v.weight;
-      mean /= total;
-      return;
-    }
-    std::vector<std::pair<double, double>> vw;
-    for (const auto& v : values) vw.push_back({value(v), v.weight});
-    std::sort(vw.begin(), vw.end());
-    double acc = 0;
     mean = 0;
-    for (const auto& [x, w] : vw) mean += x * w;
+    for (const auto& v : values) mean += value(v) * v.weight;
     mean /= total;
-    p95 = vw.back().first;
-    for (const auto& [x, w] : vw) {
-      acc += w;
-      if (acc >= 0.95 * total) {
-        p95 = x;
-        break;
-      }
-    }
-    max = vw.back().first;
+    if (!percentiles) return;
+    std::vector<std::pair<double, double>> vw;
+    vw.reserve(values.size());
+    max = -std::numeric_limits<double>::infinity();
+    for (const auto& v : values) vw.push_back({value(v), v.weight}), max = std::max(max, vw.back().first);
+    p95 = weighted_quantile(vw, 0.95 * total);
   };
   summarize([](const Value& v) { return v.angle; }, d.angle_mean, d.angle_p95, d.angle_max);
   summarize([&](const Value& v) { return std::abs(std::log(v.det / scale)); }, d.area_mean, d.area_p95, d.area_max);

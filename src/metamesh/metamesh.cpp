@@ -1937,11 +1937,14 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
   });
 }
 
-// Whether each face is not positive in its input face on one side, judged as the certificate
-// judges it: its corners in the input face's frame, the sign of their exact orientation.
-std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, const Metamesh& m, const std::vector<std::uint32_t>& face_of) {
+// Whether each face `among` those marked is not positive in its input face on one side, judged as
+// the certificate judges it: its corners in the input face's frame, the sign of their exact
+// orientation.
+std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, const Metamesh& m, const std::vector<std::uint32_t>& face_of,
+                               const std::vector<char>& among) {
   std::vector<char> bad(m.faces.size(), 0);
   for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    if (!among[i]) continue;
     const auto v = in.topology.face_vertices(Face(face_of[i]));
     const Vec3 a = in.positions[v[0].idx], b = in.positions[v[1].idx], c = in.positions[v[2].idx];
     const double lab = norm(b - a);
@@ -1969,8 +1972,18 @@ std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, con
 // independently).
 std::size_t weld_unorientable(const Mesh& s, const Mesh& t, Metamesh& m) {
   constexpr double kWeldable = kCertificateTolerance / 4;
-  const std::vector<char> bad_s = not_positive(s, m.source_position, m, m.source_face),
-                          bad_t = not_positive(t, m.target_position, m, m.target_face);
+  // Only faces with an edge that short on both sides can be welded (an input face's longest edge
+  // is at most the bounding box's diagonal): the orientations are judged for them alone.
+  const double ls_max = kWeldable * s.bounding_box().diagonal(), lt_max = kWeldable * t.bounding_box().diagonal();
+  std::vector<char> candidate(m.faces.size(), 0);
+  for (std::size_t i = 0; i < m.faces.size(); ++i) {
+    const auto& f = m.faces[i];
+    for (int k = 0; k < 3 && !candidate[i]; ++k)
+      candidate[i] = squared_norm(m.source_position[f[k]] - m.source_position[f[(k + 1) % 3]]) <= ls_max * ls_max &&
+                     squared_norm(m.target_position[f[k]] - m.target_position[f[(k + 1) % 3]]) <= lt_max * lt_max;
+  }
+  const std::vector<char> bad_s = not_positive(s, m.source_position, m, m.source_face, candidate),
+                          bad_t = not_positive(t, m.target_position, m, m.target_face, candidate);
   if (std::find(bad_s.begin(), bad_s.end(), 1) == bad_s.end() && std::find(bad_t.begin(), bad_t.end(), 1) == bad_t.end()) return 0;
   auto scale = [](const Mesh& in, std::uint32_t f) {
     const auto v = in.topology.face_vertices(Face(f));
