@@ -162,7 +162,7 @@ void require_bijection(const Correspondence& c);
 
 /// A map whose traced paths refine the target to more than this many faces per face of both inputs
 /// is far more distorted than a map of similar shapes (about 0.6; docs/morph.md, "Turning round").
-inline constexpr std::size_t kDistortedRefinement = 8;
+inline constexpr std::size_t kDistortedRefinement = 4;
 
 /// The correspondence of a pair made whichever way maps it (M is a bijection: its inverse serves as
 /// well): from source to target, or from target to source when that way fails (a SolverError, or a
