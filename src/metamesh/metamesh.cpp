@@ -1876,14 +1876,9 @@ void keep_vertices(Metamesh& m, const std::vector<std::int32_t>& id, std::uint32
   m.source_vertex.resize(count), m.target_vertex.resize(count);
 }
 
-// Vertices of the exact overlay can be closer than double precision can tell apart (a target
-// vertex the map puts within 1e-16 of a source vertex or edge: common when the two meshes share
-// vertices). Their faces are exact but round to zero or negative area. Weld every edge shorter than
-// `rel` times the longest edge of a face it bounds (a needle's short edge) or `abs` times the
-// bounding box diagonal (below the precision of the coordinates), on both sides: a class keeps its source vertex's P_s and its
-// target vertex's P_t (at most one of each), faces that collapse are dropped.
-// `weld(i, k, ls, lt)`: whether face i's edge k (from corner k), of length ls at P_s and lt at
-// P_t, is to be welded.
+// Welds the edges `weld(i, k, ls, lt)` picks — face i's edge from corner k, of length ls at P_s
+// and lt at P_t: a class keeps its source vertex's P_s and its target vertex's P_t (at most one of
+// each), faces that collapse are dropped. Returns the vertices joined.
 template <class Weld>
 std::size_t weld_edges(Metamesh& m, Weld&& weld) {
   const std::size_t n = m.source_position.size();
@@ -1928,6 +1923,11 @@ std::size_t weld_edges(Metamesh& m, Weld&& weld) {
   return welded;
 }
 
+// Vertices of the exact overlay can be closer than double precision can tell apart (a target
+// vertex the map puts within 1e-16 of a source vertex or edge: common when the two meshes share
+// vertices). Their faces are exact but round to zero or negative area. Weld every edge shorter than
+// `rel` times the longest edge of a face it bounds (a needle's short edge) or `abs` times the
+// bounding box diagonal (below the precision of the coordinates), on both sides.
 std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double rel, double abs) {
   const auto bs = s.bounding_box(), bt = t.bounding_box();
   const double ds = abs * norm(bs.max - bs.min), dt = abs * norm(bt.max - bt.min);
