@@ -126,8 +126,8 @@ namespace {
 // ICP's point-to-plane steps on a flat source (a turbine blade) leave its in-plane motions
 // unconstrained: from the meshes as given (a residual of 905, the target's diagonal 169) the solve
 // stepped far off (2·10⁹ after ten iterations), where every closest-point query sees the whole
-// target (the rigid refinement then took minutes). Steps are cut to a radian and the sample's size:
-// the residual does not run away and every number stays finite.
+// target (the rigid refinement then took minutes). A step moves the sample at most its size: the
+// residual does not run away and every number stays finite.
 TEST(Icp, AFlatSourceStaysNearTheTarget) {
   const Mesh s = load_mesh(test::data_mesh("blade.off")).mesh, t = load_mesh(test::data_mesh("ChineseDragon-10kv.off")).mesh;
   const detail::ClosestPoint closest(t);

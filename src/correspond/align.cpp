@@ -190,14 +190,12 @@ IcpResult icp(const Mesh& source, const Mesh& target, const ClosestPoint& closes
     if (!step.allFinite()) break;
     // A trust region: a flat source (a plate, a blade) leaves its in-plane motions unconstrained by
     // point-to-plane distances, and the solve then steps far off, where every closest-point query
-    // sees the whole mesh (blade -> ChineseDragon diverged to 10^9 and took minutes). Steps are cut
-    // to a radian, the sample's size and half the scale: far more than a fit's steps between the
-    // shapes tried (cut to a quarter of each, hand -> cow's alignment changed), and enough to stop
-    // the run-away.
-    {
-      const double cut = std::max({step.head<3>().norm(), step.segment<3>(3).norm() / size, 2 * std::abs(step(6)), 1.0});
-      step /= cut;
-    }
+    // sees the whole mesh (blade -> ChineseDragon diverged to 10^9 and took minutes). A step moves
+    // the sample at most its size and changes the scale at most by half: enough to stop the
+    // run-away, and never reached by the fits between the shapes tried. (Rotations are not cut: a
+    // cut at a radian, or a quarter of each, changed the alignments of bull -> camel, cactus -> dino
+    // and hand -> cow, whose early steps turn that far.)
+    step /= std::max({step.segment<3>(3).norm() / size, 2 * std::abs(step(6)), 1.0});
     const Eigen::Vector3d omega = step.head<3>(), dt = step.segment<3>(3);
     const double sigma = step(6);
     const double angle = omega.norm();
