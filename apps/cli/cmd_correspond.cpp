@@ -136,12 +136,11 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             } else {
               c = correspond(ls.mesh, lt.mesh, features, {}, opts);
             }
-            auto is_bijective = [](const Correspondence& x) { return !x.stats.flipped && !x.stats.unmapped; };
             const double t_total = seconds_since(t0);
             const std::vector<SurfacePoint>& m = reversed ? c.inverse : c.map;  // M on the source's vertices
 
             // A map that folds is not written; the picture and the report show where it folds.
-            const bool bijective = is_bijective(c);
+            const bool bijective = !c.stats.flipped && !c.stats.unmapped;
             if (bijective) {
               const PlyData ply = map_ply(ls.mesh, lt.mesh, m);
               write_atomically(o->map, [&](std::ostream& out) { write_ply(ply, out); });

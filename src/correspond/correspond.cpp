@@ -1108,7 +1108,7 @@ bool Builder::trace(std::uint32_t e) {
   // Two base vertices on one point (a chain's crowded onto a much shorter target line): no path has
   // a length to follow, and the map could not be one to one. (Merely close is fine: with its
   // features cow -> dino has two closer than 10^-12 of the diagonal, and its morph is certified.)
-  if (va == vb || !(norm(goal - r_->position(va)) > 0))
+  if (!(norm(goal - r_->position(va)) > 0))
     throw SolverError("correspondence: the base vertices " + std::to_string(a) + " and " + std::to_string(b) +
                       " map to one point of the target (a feature line or boundary loop far shorter or coarser there?); add feature points along it");
   using Item = std::pair<double, std::uint32_t>;  // (dist + heuristic, vertex)

@@ -105,7 +105,7 @@ double weighted_quantile(std::vector<std::pair<double, double>>& v, double targe
   std::sort(v.begin() + static_cast<std::ptrdiff_t>(lo), v.begin() + static_cast<std::ptrdiff_t>(hi));
   for (std::size_t i = lo; i < hi; ++i)
     if ((below += v[i].second) >= target) return v[i].first;
-  return hi > lo ? v[hi - 1].first : v.back().first;
+  return v[hi - 1].first;  // (rounding kept the sum short of the target: the largest)
 }
 
 }  // namespace

@@ -36,13 +36,12 @@ void check_side(const Mesh& in, const std::vector<Vec3>& pos, const std::vector<
     Frame& fr = frame[f.idx];
     fr.corner[0] = a, fr.corner[1] = b, fr.corner[2] = c;
     const double lab = norm(b - a);
-    const Vec3 n = cross(b - a, c - a);
-    const double nn = norm(n);
-    fr.area = nn / 2;
+    fr.area = norm(cross(b - a, c - a)) / 2;
     fr.scale = std::max({lab, norm(c - a), norm(c - b)});
-    if (lab == 0 || nn == 0) continue;
-    fr.e1 = (b - a) / lab, fr.n = n / nn, fr.e2 = cross(fr.n, fr.e1);
-    fr.c[0] = {0, 0}, fr.c[1] = {lab, 0}, fr.c[2] = {dot(c - a, fr.e1), dot(c - a, fr.e2)};
+    const InputFaceFrame in_plane = input_face_frame(a, b, c);
+    if (in_plane.degenerate) continue;
+    fr.e1 = in_plane.e1, fr.n = in_plane.n, fr.e2 = in_plane.e2;
+    fr.c[0] = {0, 0}, fr.c[1] = {lab, 0}, fr.c[2] = in_plane.project(c);
   }
   std::vector<long double> sum(nf, 0);
   std::vector<int> sign(faces.size(), 0);
@@ -233,6 +232,17 @@ void report_side(const char* name, const CertificateSide& s, std::vector<std::st
 }
 
 }  // namespace
+
+InputFaceFrame input_face_frame(Vec3 a, Vec3 b, Vec3 c) {
+  InputFaceFrame f;
+  const double lab = norm(b - a);
+  const Vec3 n = cross(b - a, c - a);
+  const double nn = norm(n);
+  f.origin = a;
+  if (lab == 0 || nn == 0) return f;
+  f.e1 = (b - a) / lab, f.n = n / nn, f.e2 = cross(f.n, f.e1), f.degenerate = false;
+  return f;
+}
 
 Certificate certify(const Mesh& source, const Mesh& target, const Metamesh& m, const FeaturePairs* features) {
   const std::size_t nv = m.source_position.size(), nf = m.faces.size();

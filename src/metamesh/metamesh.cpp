@@ -1946,18 +1946,10 @@ std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, con
   for (std::size_t i = 0; i < m.faces.size(); ++i) {
     if (!among[i]) continue;
     const auto v = in.topology.face_vertices(Face(face_of[i]));
-    const Vec3 a = in.positions[v[0].idx], b = in.positions[v[1].idx], c = in.positions[v[2].idx];
-    const double lab = norm(b - a);
-    const Vec3 n = cross(b - a, c - a);
-    const double nn = norm(n);
-    if (lab == 0 || nn == 0) continue;  // a degenerate input face: not this repair's to judge
-    const Vec3 e1 = (b - a) / lab, e2 = cross(n / nn, e1);
-    Vec2 p[3];
-    for (int k = 0; k < 3; ++k) {
-      const Vec3 d = pos[m.faces[i][k]] - a;
-      p[k] = {dot(d, e1), dot(d, e2)};
-    }
-    bad[i] = orient2d(p[0], p[1], p[2]) <= 0;
+    const InputFaceFrame frame = input_face_frame(in.positions[v[0].idx], in.positions[v[1].idx], in.positions[v[2].idx]);
+    if (frame.degenerate) continue;  // not this repair's to judge
+    const auto& f = m.faces[i];
+    bad[i] = orient2d(frame.project(pos[f[0]]), frame.project(pos[f[1]]), frame.project(pos[f[2]])) <= 0;
   }
   return bad;
 }

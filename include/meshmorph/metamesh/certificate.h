@@ -17,6 +17,20 @@ namespace meshmorph {
 /// relative error.
 inline constexpr double kCertificateTolerance = 1e-9;
 
+/// The plane frame the certificate judges an input face's metamesh faces in: the origin at its
+/// first corner, e1 along its first edge, e2 in its plane (a right-handed pair about its normal).
+/// `degenerate` for a face of no length or area. A metamesh face is positive in its input face when
+/// the exact orientation of its corners' `project`ions is.
+struct InputFaceFrame {
+  Vec3 origin, e1, e2, n;
+  bool degenerate = true;
+  Vec2 project(Vec3 x) const {
+    const Vec3 d = x - origin;
+    return {dot(d, e1), dot(d, e2)};
+  }
+};
+InputFaceFrame input_face_frame(Vec3 a, Vec3 b, Vec3 c);
+
 struct CertificateSide {
   std::size_t faces_outside = 0;       // a corner outside its input face or off its plane
   std::size_t faces_not_positive = 0;  // zero or negative area in the input face's plane
