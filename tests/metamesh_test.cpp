@@ -150,6 +150,21 @@ TEST(Metamesh, FacesTheirDoublesCannotOrientAreWelded) {
   EXPECT_LE(b.cert.target.max_outside, 1e-12);
 }
 
+// The repairs judge a face's orientation at P_t against the target's own: mannequin-devil runs
+// opposite to patch-01, and the weld of unorientable faces once took their correctly (negatively)
+// oriented slivers for unorientable ones — where a target vertex lies 1e-9 off a source edge — and
+// welded that vertex onto a crossing on the edge, which left faces of zero area at P_s: the
+// certificate failed (both ways: `meshmorph morph` makes mannequin-devil -> patch-01 from this
+// correspondence, turned round). Nothing there needs a weld.
+TEST(Metamesh, ATargetOrientedTheOtherWayIsJudgedByItsOwnOrientation) {
+  const Mesh s = load(test::data_mesh("patch-01.off")), t = load(test::data_mesh("mannequin-devil.off"));
+  const Built b = build(s, t);
+  EXPECT_TRUE(b.correspondence.target_reversed);
+  expect_certified(b, s, t);
+  EXPECT_EQ(b.stats.unorientable_welded, 0u);
+  EXPECT_EQ(b.stats.welded, 0u);
+}
+
 // The default job (scripts/demo: sphere.off -> cow.off with two feature pairs) stays near the size
 // the crossing estimate predicts. A small change of the alignment once made its correspondence so
 // distorted that the metamesh grew 8-fold (and took 80 s): this catches that. The shapes differ

@@ -283,6 +283,9 @@ class Overlay {
       : s_(s), t_(t), c_(c), param_(c.source_param), own_index_(reusable(s, c) ? nullptr : std::make_unique<ParameterizationIndex>(s, c.source_param)),
         index_(own_index_ ? *own_index_ : *c.source_index), options_(o) {}
   Metamesh run(MetameshStats* stats);
+  // +1 where the target's faces run the way the base domain's (and the source's) do, -1 where the
+  // target is oriented the other way: the sign a face must have at P_t.
+  int target_sign() const { return target_sign_; }
 
  private:
   struct Piece {  // one oriented segment of a source fine edge or a target refined edge in a base face
@@ -1939,9 +1942,9 @@ std::size_t weld_short_edges(const Mesh& s, const Mesh& t, Metamesh& m, double r
 
 // Whether each face `among` those marked is not positive in its input face on one side, judged as
 // the certificate judges it: its corners in the input face's frame, the sign of their exact
-// orientation.
+// orientation against the side's (`want`: -1 on a target oriented opposite to the source).
 std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, const Metamesh& m, const std::vector<std::uint32_t>& face_of,
-                               const std::vector<char>& among) {
+                               const std::vector<char>& among, int want) {
   std::vector<char> bad(m.faces.size(), 0);
   for (std::size_t i = 0; i < m.faces.size(); ++i) {
     if (!among[i]) continue;
@@ -1949,7 +1952,7 @@ std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, con
     const InputFaceFrame frame = input_face_frame(in.positions[v[0].idx], in.positions[v[1].idx], in.positions[v[2].idx]);
     if (frame.degenerate) continue;  // not this repair's to judge
     const auto& f = m.faces[i];
-    bad[i] = orient2d(frame.project(pos[f[0]]), frame.project(pos[f[1]]), frame.project(pos[f[2]])) <= 0;
+    bad[i] = orient2d(frame.project(pos[f[0]]), frame.project(pos[f[1]]), frame.project(pos[f[2]])) != want;
   }
   return bad;
 }
@@ -1962,7 +1965,7 @@ std::vector<char> not_positive(const Mesh& in, const std::vector<Vec3>& pos, con
 // certificate's tolerance relative to its input face's longest edge: moving a corner that far
 // keeps the faces at it inside their input faces (the certificate checks that, and the areas,
 // independently).
-std::size_t weld_unorientable(const Mesh& s, const Mesh& t, Metamesh& m) {
+std::size_t weld_unorientable(const Mesh& s, const Mesh& t, Metamesh& m, int target_sign) {
   constexpr double kWeldable = kCertificateTolerance / 4;
   // Only faces with an edge that short on both sides can be welded (an input face's longest edge
   // is at most the bounding box's diagonal): the orientations are judged for them alone.
@@ -1974,8 +1977,8 @@ std::size_t weld_unorientable(const Mesh& s, const Mesh& t, Metamesh& m) {
       candidate[i] = squared_norm(m.source_position[f[k]] - m.source_position[f[(k + 1) % 3]]) <= ls_max * ls_max &&
                      squared_norm(m.target_position[f[k]] - m.target_position[f[(k + 1) % 3]]) <= lt_max * lt_max;
   }
-  const std::vector<char> bad_s = not_positive(s, m.source_position, m, m.source_face, candidate),
-                          bad_t = not_positive(t, m.target_position, m, m.target_face, candidate);
+  const std::vector<char> bad_s = not_positive(s, m.source_position, m, m.source_face, candidate, 1),
+                          bad_t = not_positive(t, m.target_position, m, m.target_face, candidate, target_sign);
   if (std::find(bad_s.begin(), bad_s.end(), 1) == bad_s.end() && std::find(bad_t.begin(), bad_t.end(), 1) == bad_t.end()) return 0;
   auto scale = [](const Mesh& in, std::uint32_t f) {
     const auto v = in.topology.face_vertices(Face(f));
@@ -2057,8 +2060,8 @@ std::size_t remove_flaps(Metamesh& m) {
 // Flip ab: (a, b, x) + (b, a, y) become (x, a, y) + (x, y, b). On a side where it is a needle both
 // new faces lie in the neighbour's input face (ab is an edge of it and x is within rounding of
 // ab); on a side where it is not, the two old faces must share their input face and both new faces
-// must be positive in it. Returns the flips made.
-std::size_t flip_needles(const Mesh& source, const Mesh& target, Metamesh& m) {
+// must be positive in it (against the side's orientation: `target_sign`). Returns the flips made.
+std::size_t flip_needles(const Mesh& source, const Mesh& target, Metamesh& m, int target_sign) {
   auto key = [](std::uint32_t a, std::uint32_t b) { return (std::uint64_t(a) << 32) | b; };
   auto needle = [](Vec3 a, Vec3 b, Vec3 x) {
     const Vec3 ab = b - a, ax = x - a;
@@ -2077,7 +2080,7 @@ std::size_t flip_needles(const Mesh& source, const Mesh& target, Metamesh& m) {
     const auto& q = in[side]->positions;
     const Vec3 n = cross(q[v[1].idx] - q[v[0].idx], q[v[2].idx] - q[v[0].idx]);
     const auto& p = *pos[side];
-    return dot(cross(p[f[1]] - p[f[0]], p[f[2]] - p[f[0]]), n) > 0;
+    return (side == 0 ? 1 : target_sign) * dot(cross(p[f[1]] - p[f[0]], p[f[2]] - p[f[0]]), n) > 0;
   };
   // Needles are rare: the edge map covers only the faces at their vertices.
   std::vector<std::uint32_t> candidates;
@@ -2140,13 +2143,13 @@ Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspond
   std::size_t flips = 0;
   auto flip_all = [&] {
     for (int pass = 0; pass < 8; ++pass) {  // a flip can leave a needle next to it
-      const std::size_t made = flip_needles(source, target, m);
+      const std::size_t made = flip_needles(source, target, m, overlay.target_sign());
       flips += made;
       if (!made) break;
     }
   };
   flip_all();
-  const std::size_t unorientable = weld_unorientable(source, target, m);
+  const std::size_t unorientable = weld_unorientable(source, target, m, overlay.target_sign());
   const std::size_t more_flaps = unorientable ? remove_flaps(m) : 0;
   if (unorientable) flip_all();
   if (stats)
