@@ -278,6 +278,33 @@ TEST(Correspond, ABipedAndQuadrupedsWithSixFeatures) {
   }
 }
 
+// Genus 1, different forms: a pipe (a thick tube) against a pinion (a gear with a bore) fails both
+// ways without features (a base edge cannot be traced, or the budget); six pairs on the top rims,
+// outside and in the bore at 0, 120 and 240 degrees about the axis (examples/pipe-pinion.features.json,
+// picked from each mesh's principal axes), make a bijection with every feature exact, both ways
+// round, and a certified metamesh (`meshmorph morph pipe.off pinion.off --features ... --rigid`).
+TEST(Correspond, Genus1ShapesOfDifferentFormWithSixFeatures) {
+  for (const auto& [a, b, file] : {std::tuple{"pipe.off", "pinion.off", "pipe-pinion"}, std::tuple{"pinion.off", "pipe.off", "pinion-pipe"}}) {
+    SCOPED_TRACE(file);
+    const Mesh s = load(test::data_mesh(a)), t = load(test::data_mesh(b));
+    EXPECT_THROW(correspond_either_way(s, t, {}), SolverError);
+    const FeaturePairs f =
+        feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/" + file + ".features.json"), s, t);
+    ASSERT_EQ(f.source.points.size(), 6u);
+    const EitherWay c = correspond_either_way(s, t, f);
+    const Mesh& from_mesh = c.reversed ? t : s;
+    const Mesh& onto = c.reversed ? s : t;
+    expect_valid(from_mesh, onto, c.correspondence);
+    for (std::size_t i = 0; i < f.source.points.size(); ++i) {
+      const std::uint32_t from = c.reversed ? f.target.points[i] : f.source.points[i], to = c.reversed ? f.source.points[i] : f.target.points[i];
+      EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[from]) - onto.positions[to]), 0.0, 1e-12) << f.source.point_names[i];
+    }
+    FeaturePairs g = f;  // (in the direction the map was made)
+    if (c.reversed) std::swap(g.source, g.target);
+    expect_certified(from_mesh, onto, c.correspondence, g);
+  }
+}
+
 // The editor's cancel reaches into the long stages: poll() runs per traced base edge and per
 // embedded region, so a stop requested in the middle of the trace or the embedding takes effect
 // there (in CI, armadillo -> cow spent seconds in the trace, past a cancel, before its budget error).
