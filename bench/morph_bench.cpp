@@ -272,8 +272,9 @@ void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int so
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);
   FeaturePairs changed = f;
-  // (With `source_side`, the source side ends one vertex earlier instead: another source base
-  // domain, so MAPS runs again — the one feature change that is not re-solved from the last map.)
+  // (With `source_side`, the source side ends one vertex earlier instead: the kept MAPS holds the
+  // shorter line once the base edge at its new end is split there, and the chain is placed anew —
+  // local; a line lengthened or redrawn on the source side makes MAPS anew.)
   if (source_side) changed.source.lines[0].vertices.pop_back();
   else changed.target.lines[0].vertices.pop_back();
   state.counters["line_edges"] = double(f.source.lines[0].vertices.size() - 1);

@@ -1283,6 +1283,88 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
   expect_on_target_lines(t, full, far);
 }
 
+// A line shortened on the source side (the editor dropping its last vertices, the target side as
+// it was): the kept MAPS still holds it as a chain once the base edge at its new end is split there
+// (split_base_edge), so the re-solve is local — the old chain's base vertices keep their ids, the
+// new end is base vertex #B, the chain is placed anew on the target line and its stars re-solved,
+// the old end (no feature now) goes where a full solve guesses a free vertex. Where the split would
+// invert a fine triangle (the cow's coarse base has many such edges) MAPS is made anew. Lengthened
+// on the source side (a vertex past the old end, off the base edges): MAPS anew.
+TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  FeaturePairs f;
+  f.source.lines.push_back({shortest_edge_path(s, 700, 1300), "back"});
+  std::vector<std::uint32_t> target{nearest_vertex(t, s.positions[700])};
+  for (std::uint32_t v : f.source.lines[0].vertices) {
+    const std::uint32_t w = nearest_vertex(t, s.positions[v]);
+    if (std::find(target.begin(), target.end(), w) != target.end()) continue;
+    const auto step = shortest_edge_path(t, target.back(), w);
+    target.insert(target.end(), step.begin() + 1, step.end());
+  }
+  f.target.lines.push_back({target, "back"});
+  CorrespondOptions inc;
+  inc.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, inc);
+  inc.incremental = true;
+  inc.reuse = &first;
+  std::vector<char> stars(first.source_param.base.faces.size(), 0);
+  for (std::uint32_t v : f.source.lines[0].vertices)
+    if (const std::int32_t b = first.source_param.base_vertex_of[v]; b >= 0) {
+      const auto star = star_of(first, static_cast<std::uint32_t>(b));
+      for (std::size_t g = 0; g < stars.size(); ++g) stars[g] |= star[g];
+    }
+  std::size_t local = 0, split = 0;
+  const auto& line = f.source.lines[0].vertices;
+  for (const bool at_front : {false, true})
+    for (std::size_t k = 1; k <= 4; ++k) {
+      SCOPED_TRACE(std::string(at_front ? "front" : "back") + " shortened by " + std::to_string(k));
+      FeaturePairs shorter = f;
+      auto& v = shorter.source.lines[0].vertices;
+      if (at_front) v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k));
+      else v.resize(v.size() - k);
+      const Correspondence c = correspond(s, t, shorter, {}, inc);
+      expect_valid(s, t, c);
+      expect_on_target_lines(t, c, shorter);
+      expect_certified(s, t, c, shorter);
+      if (c.stats.resolve != "local") {
+        EXPECT_EQ(c.stats.resolve, "full");
+        EXPECT_GT(c.stats.seconds_maps, 0.0);  // MAPS anew
+        continue;
+      }
+      ++local;
+      EXPECT_EQ(c.stats.seconds_maps, 0.0);
+      const std::uint32_t end = at_front ? v.front() : v.back();
+      const auto& old_base = first.source_param.base.vertex;
+      ASSERT_GE(c.source_param.base.vertex.size(), old_base.size());
+      EXPECT_TRUE(std::equal(old_base.begin(), old_base.end(), c.source_param.base.vertex.begin()));
+      if (first.source_param.base_vertex_of[end] < 0) {
+        ++split;
+        EXPECT_EQ(c.source_param.base.vertex.size(), old_base.size() + 1);
+        EXPECT_EQ(c.source_param.base.vertex.back(), end);
+        EXPECT_EQ(c.source_param.base.faces.size(), first.source_param.base.faces.size() + 2);
+      }
+      const Kept kept = kept_outside(first, c, stars);
+      EXPECT_GE(kept.kept, kept.outside * 9 / 10);
+    }
+  std::printf("  %zu of 8 shortened lines re-solved locally (%zu with a split edge)\n", local, split);
+  EXPECT_GE(split, 2u);
+  // One vertex past the old end, on no base edge of the chain.
+  FeaturePairs longer = f;
+  {
+    auto& v = longer.source.lines[0].vertices;
+    s.topology.for_each_outgoing(Vertex(v.back()), [&](Halfedge h) {
+      const std::uint32_t n = s.topology.to_vertex(h).idx;
+      if (v.back() == line.back() && std::find(v.begin(), v.end(), n) == v.end() && first.source_param.base_vertex_of[n] < 0) v.push_back(n);
+    });
+  }
+  ASSERT_EQ(longer.source.lines[0].vertices.size(), line.size() + 1);
+  const Correspondence c = correspond(s, t, longer, {}, inc);
+  EXPECT_EQ(c.stats.resolve, "full");
+  EXPECT_GT(c.stats.seconds_maps, 0.0);
+  expect_valid(s, t, c);
+  expect_on_target_lines(t, c, longer);
+}
+
 // The same in sphere mode (sphere966 -> cow: images from the base domains' spherical charts): a
 // line whose target side is shortened by one vertex re-solves its chain's stars only, the chain's
 // directions on the target's sphere following its new images; local, valid, on the new target

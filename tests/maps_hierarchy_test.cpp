@@ -10,6 +10,7 @@
 #include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/maps/inverse.h"
 #include "meshmorph/maps/maps.h"
+#include "meshmorph/mesh/edge_paths.h"
 #include "test_meshes.h"
 
 namespace meshmorph {
@@ -466,6 +467,88 @@ TEST(Maps, InsertingABaseVertexSplitsItsFaceAndKeepsTheProof) {
     }
     std::printf("  %s: %zu of %zu splits valid\n", file, split, tried);
     EXPECT_GE(double(split), min_share * double(tried));
+  }
+}
+
+// A feature line's vertices that MAPS removed lie on its base chain's edges: each can become a base
+// vertex by splitting its edge there (the editor shortening the line). The two faces at the edge
+// become four, no other face changes, every point of the two faces is where it was (in the old
+// face's weights), the proof holds — or the split is refused, nothing changed, where the new faces
+// (flat between the 3D positions) would invert a fine triangle. A vertex inside a base face is
+// refused.
+TEST(Maps, SplittingABaseEdgeAtALineVertexKeepsTheProof) {
+  const LoadedMesh lm = load_mesh(data_mesh("cow.off"));
+  const Mesh& m = lm.mesh;
+  const auto a = static_cast<std::uint32_t>(m.positions.size() / 3), b = static_cast<std::uint32_t>(m.positions.size() / 2);
+  Features f;
+  f.lines.push_back({shortest_edge_path(m, a, b), "line"});
+  const Parameterization p = build_maps(m, f);
+  std::size_t tried = 0, split = 0;
+  for (const std::uint32_t v : f.lines[0].vertices) {
+    if (p.base_vertex_of[v] >= 0) continue;
+    ++tried;
+    Parameterization q = p;
+    std::uint32_t e0 = 0, e1 = 0;
+    if (!split_base_edge(m, q, v, &e0, &e1)) {  // (its new charts would invert a fine triangle)
+      EXPECT_EQ(q.base.faces, p.base.faces);
+      EXPECT_EQ(q.base.vertex, p.base.vertex);
+      continue;
+    }
+    ++split;
+    ASSERT_EQ(q.base.vertex.size(), p.base.vertex.size() + 1);
+    ASSERT_EQ(q.base.faces.size(), p.base.faces.size() + 2);
+    EXPECT_EQ(q.base_vertex_of[v], std::int32_t(p.base.vertex.size()));
+    const auto s = static_cast<std::uint32_t>(p.base.vertex.size());
+    // v on the edge e0-e1, at its weights there.
+    const auto& vf = p.base.faces[p.point[v].face];
+    const Vec3 vw = p.point[v].bary;
+    std::vector<std::uint32_t> changed;
+    for (std::uint32_t g = 0; g < p.base.faces.size(); ++g) {
+      const auto& c = p.base.faces[g];
+      const bool at_edge = (c[0] == e0 || c[1] == e0 || c[2] == e0) && (c[0] == e1 || c[1] == e1 || c[2] == e1);
+      if (!at_edge) {
+        EXPECT_EQ(q.base.faces[g], c);
+        continue;
+      }
+      changed.push_back(g);
+    }
+    ASSERT_EQ(changed.size(), 2u);
+    double worst = 0;
+    for (std::uint32_t x = 0; x < m.positions.size(); ++x) {
+      const std::uint32_t g = p.point[x].face;
+      if (std::find(changed.begin(), changed.end(), g) == changed.end()) {
+        EXPECT_TRUE(q.point[x].face == g && q.point[x].bary == p.point[x].bary) << x;
+        continue;
+      }
+      const auto& old_face = p.base.faces[g];
+      const auto& nf = q.base.faces[q.point[x].face];
+      Vec3 at;  // x's point in the old face's weights
+      for (int k = 0; k < 3; ++k) {
+        const double w = q.point[x].bary[k];
+        if (nf[k] == s) {
+          for (int j = 0; j < 3; ++j) {  // s in the old face: its weights on the edge's ends
+            const std::uint32_t c = vf[j];
+            if (c == e0 || c == e1) at[old_face[0] == c ? 0 : old_face[1] == c ? 1 : 2] += w * vw[j];
+          }
+        } else {
+          at[old_face[0] == nf[k] ? 0 : old_face[1] == nf[k] ? 1 : 2] += w;
+        }
+      }
+      worst = std::max(worst, norm(at - p.point[x].bary));
+    }
+    EXPECT_LT(worst, 1e-12);
+    EXPECT_EQ(count_inverted_triangles(m, q), 0u);
+    if (split <= 2) expect_round_trips(m, q);
+  }
+  std::printf("  %zu of %zu line vertices off the base vertices split\n", split, tried);
+  EXPECT_GE(split, 3u);  // (measured: 10 of 28 on the cow's coarse base, whose flat new faces bend the charts)
+  // A vertex inside a base face is no edge's.
+  for (std::uint32_t v = 0; v < m.positions.size(); ++v) {
+    if (p.base_vertex_of[v] >= 0 || min_weight(p.point[v].bary) <= 0) continue;
+    Parameterization q = p;
+    EXPECT_FALSE(split_base_edge(m, q, v));
+    EXPECT_EQ(q.base.faces, p.base.faces);
+    break;
   }
 }
 

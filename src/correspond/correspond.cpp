@@ -57,6 +57,97 @@ bool maps_keeps(const Parameterization& param, const FeaturePairs& kept, const F
   return static_cast<std::size_t>(absent) <= missing;
 }
 
+// Whether fine vertex x lies on the base edge a-b of `param` (Π(x) on it, strictly between).
+bool on_base_edge(const Parameterization& param, std::uint32_t x, std::uint32_t a, std::uint32_t b) {
+  if (param.base_vertex_of[x] >= 0) return false;
+  const BasePoint& p = param.point[x];
+  const auto& f = param.base.faces[p.face];
+  for (int k = 0; k < 3; ++k)
+    if (p.bary[k] == 0 && ((f[(k + 1) % 3] == a && f[(k + 2) % 3] == b) || (f[(k + 1) % 3] == b && f[(k + 2) % 3] == a)))
+      return p.bary[(k + 1) % 3] > 0 && p.bary[(k + 2) % 3] > 0;
+  return false;
+}
+
+// The base edge that fine vertex x lies on (Π(x) strictly inside it), as its two base vertices;
+// false when x is a base vertex or inside a base face.
+bool base_edge_of(const Parameterization& param, std::uint32_t x, std::uint32_t& a, std::uint32_t& b) {
+  if (param.base_vertex_of[x] >= 0) return false;
+  const BasePoint& p = param.point[x];
+  int zero = -1;
+  for (int k = 0; k < 3; ++k)
+    if (p.bary[k] == 0) {
+      if (zero >= 0) return false;
+      zero = k;
+    }
+  if (zero < 0) return false;
+  a = param.base.faces[p.face][(zero + 1) % 3], b = param.base.faces[p.face][(zero + 2) % 3];
+  return true;
+}
+
+// Whether a path of fine vertices is a chain of base edges of `param`: its ends are base vertices,
+// and every vertex between two consecutive base vertices on it lies on the base edge joining them.
+bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_t>& path) {
+  if (path.size() < 2 || param.base_vertex_of[path.front()] < 0 || param.base_vertex_of[path.back()] < 0) return false;
+  std::size_t last = 0;  // the last base vertex on the path
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    if (param.base_vertex_of[path[i]] < 0) continue;
+    const auto a = static_cast<std::uint32_t>(param.base_vertex_of[path[last]]), b = static_cast<std::uint32_t>(param.base_vertex_of[path[i]]);
+    for (std::size_t j = last + 1; j < i; ++j)
+      if (!on_base_edge(param, path[j], a, b)) return false;
+    if (i == last + 1) {  // two base vertices next to each other on the path: a base edge
+      bool edge = false;
+      for (const auto& f : param.base.faces)
+        for (int k = 0; k < 3; ++k) edge = edge || (f[k] == a && f[(k + 1) % 3] == b) || (f[k] == b && f[(k + 1) % 3] == a);
+      if (!edge) return false;
+    }
+    last = i;
+  }
+  return true;
+}
+
+// The ends of a changed source line that are no base vertices of `param` but lie on a base edge
+// that the line runs along from its nearest base vertex inward: where the line was shortened,
+// they are split into the kept MAPS (split_base_edge), after which the line is a chain of it
+// (is_base_chain). False when the line cannot become a chain that way (its inner vertices off the
+// base edges, an end inside a base face, no base vertex on it).
+bool ends_to_split(const Parameterization& param, const std::vector<std::uint32_t>& path, std::vector<std::uint32_t>& ends) {
+  if (path.size() < 2) return false;
+  std::size_t first = path.size(), last = 0;
+  for (std::size_t i = 0; i < path.size(); ++i)
+    if (param.base_vertex_of[path[i]] >= 0) first = std::min(first, i), last = i;
+  if (first == path.size()) return false;
+  for (const bool front : {true, false}) {
+    const std::size_t inner = front ? first : last;
+    const std::uint32_t end = front ? path.front() : path.back();
+    if (param.base_vertex_of[end] >= 0) continue;
+    std::uint32_t a = 0, b = 0;
+    if (!base_edge_of(param, end, a, b)) return false;
+    const auto in = static_cast<std::uint32_t>(param.base_vertex_of[path[inner]]);
+    if (a != in && b != in) return false;
+    // Every vertex from the end to the inner base vertex on that edge.
+    const std::uint32_t other = a == in ? b : a;
+    for (std::size_t j = front ? 0 : inner + 1; j < (front ? inner : path.size()); ++j)
+      if (!on_base_edge(param, path[j], in, other)) return false;
+    ends.push_back(end);
+  }
+  return true;
+}
+
+// Whether a parameterization made for the features `kept` serves `now` after splitting base edges
+// at the ends of lines changed on the source side (`ends`): the same feature points and pins, and
+// every changed line a chain of it once its ends are split (ends_to_split).
+bool maps_keeps_after_splits(const Parameterization& param, const FeaturePairs& kept, const FeaturePairs& now, std::vector<std::uint32_t>& ends) {
+  ends.clear();
+  if (kept.source.lines.size() != now.source.lines.size() || kept.source.points != now.source.points || !same_pinned_vertices(kept, now)) return false;
+  bool changed = false;
+  for (std::size_t i = 0; i < now.source.lines.size(); ++i) {
+    if (kept.source.lines[i].vertices == now.source.lines[i].vertices) continue;
+    changed = true;
+    if (!ends_to_split(param, now.source.lines[i].vertices, ends)) return false;
+  }
+  return changed;
+}
+
 // At most this many feature points added at once at vertices that are no base vertices are
 // inserted into a kept MAPS (the editor's re-solve); more make MAPS anew.
 constexpr std::size_t kMaxInserted = 4;
@@ -214,7 +305,7 @@ class Builder {
                        std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines,
                        std::vector<std::uint32_t>& moved_loops) const;
   Chain line_chain(std::size_t i) const;
-  bool move_chain(const Chain& c, std::size_t line, std::vector<char>& dirty);
+  bool move_chain(const Chain& c, std::size_t line, std::vector<char>& dirty, const std::vector<std::uint32_t>& released = {});
   std::vector<std::pair<double, std::uint32_t>> refined_on_edge(std::uint32_t a, std::uint32_t b) const;
   bool insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty);
   void clear_path(std::uint32_t e, std::vector<char>& dirty);
@@ -224,6 +315,7 @@ class Builder {
   std::uint32_t path_through(std::uint32_t w, const std::vector<std::uint32_t>& edges) const;
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
+  bool split_line_end(std::uint32_t v, std::vector<char>& dirty);
   void save_state();
   void copy_refined_out();
   std::uint32_t locate(SurfacePoint p);
@@ -270,6 +362,10 @@ class Builder {
   // full solve splits them into the kept MAPS (when the splits are valid) rather than making it anew.
   std::vector<std::uint32_t> split_points_;
   bool split_maps_ = false;  // the full solve runs on the kept MAPS with those splits
+  // Lines changed on the source side that a kept MAPS still holds as chains once the base edges at
+  // these ends are split (the editor shortening a line): re-solved locally, or MAPS anew.
+  bool source_lines_changed_ = false;
+  std::vector<std::uint32_t> line_ends_;
   std::shared_ptr<const detail::ClosestPoint> closest_;
   std::shared_ptr<const Parameterization> source_param_;     // a copy of out_.source_param that source_index_ refers to
   std::shared_ptr<const ParameterizationIndex> source_index_;
@@ -1612,7 +1708,12 @@ void Builder::run() {
   // into the kept MAPS too, and makes MAPS anew only when a split is refused.
   const bool insert_some = !same_maps && !kept_maps && same_meshes && options_.incremental &&
                            maps_keeps(reuse->source_param, reuse->state->features, features_, kMaxInserted);
-  if (same_maps || kept_maps || insert_some) {
+  // Lines changed on the source side that the kept MAPS holds as chains once their ends are split
+  // into it (shortened): the local re-solve splits them and places the chains anew; when that
+  // fails, MAPS anew.
+  source_lines_changed_ = !same_maps && !kept_maps && !insert_some && same_meshes && options_.incremental && !reuse->state->sphere &&
+                          maps_keeps_after_splits(reuse->source_param, reuse->state->features, features_, line_ends_);
+  if (same_maps || kept_maps || insert_some || source_lines_changed_) {
     reused_ = reuse->state.get();
     source_param_ = reused_->source_param;
     source_index_ = reused_->source_index;
@@ -1625,6 +1726,8 @@ void Builder::run() {
     if (insert_some) {  // (the reused MAPS lacks the new points)
       for (std::uint32_t v : features_.source.points)
         if (reuse->source_param.base_vertex_of[v] < 0) split_points_.push_back(v);
+    }
+    if (insert_some || source_lines_changed_) {
       reused_ = nullptr;
       source_param_.reset();
       source_index_.reset();
@@ -1901,8 +2004,37 @@ bool Builder::resolve_locally() {
   try {
     for (const auto& [v, w] : inserted)
       if (!insert_vertex(v, w, dirty)) return false;
+    // Lines changed on the source side: their ends split into the kept MAPS, each then a chain of
+    // it. The base vertices of the old chains that no line, feature point or pin holds now are
+    // placed anew with the first chain (`released`).
+    std::vector<std::uint32_t> released_chain;
+    if (source_lines_changed_) {
+      for (std::uint32_t v : line_ends_)
+        if (!split_line_end(v, dirty)) return false;
+      for (std::size_t i : moved_lines)
+        if (!is_base_chain(out_.source_param, features_.source.lines[i].vertices)) return false;
+      const auto& base = out_.source_param.base;
+      auto held = [&](std::uint32_t v) {
+        for (const auto& l : features_.source.lines)
+          if (std::find(l.vertices.begin(), l.vertices.end(), v) != l.vertices.end()) return true;
+        if (std::find(features_.source.points.begin(), features_.source.points.end(), v) != features_.source.points.end()) return true;
+        for (const VertexPin& p : features_.pins)
+          if (p.source_vertex == v) return true;
+        for (const Pin& p : pins_)
+          if (base.vertex[p.base_vertex] == v) return true;
+        return false;
+      };
+      for (const auto& l : reused_->features.source.lines)
+        for (std::uint32_t v : l.vertices) {
+          const std::int32_t b = out_.source_param.base_vertex_of[v];
+          if (b >= 0 && !held(v) && std::find(released_chain.begin(), released_chain.end(), std::uint32_t(b)) == released_chain.end())
+            released_chain.push_back(static_cast<std::uint32_t>(b));
+        }
+      for (std::uint32_t b : released_chain) fixed_[b] = 0;
+    }
     for (std::size_t i : moved_lines) {
-      if (!move_chain(line_chain(i), i, dirty)) return false;
+      if (!move_chain(line_chain(i), i, dirty, released_chain)) return false;
+      released_chain.clear();
       region_ = assign_regions();
     }
     if (!moved_loops.empty()) {  // the boundary loops' chains, anchored at the feature points now
@@ -1969,10 +2101,11 @@ bool Builder::same_feature_targets() const {
 // at a base vertex of the kept MAPS, as pins of their base vertices (`added` lists the new ones),
 // the base vertices of those removed, those added at vertices that are no base vertices
 // (`inserted`, with their targets), the lines whose target side changed (`moved_lines`; a point at
-// their ends moves with them) and the points moved along a boundary loop (`moved_loops`, their
-// source vertices: the loop's chain moves with them). False when anything else about the features
-// changed (a line's source side, the file's pins) or a changed point is held some other way,
-// which a local re-solve cannot follow.
+// their ends moves with them; also those changed on the source side that the kept MAPS holds as
+// chains once their ends are split, source_lines_changed_) and the points moved along a boundary
+// loop (`moved_loops`, their source vertices: the loop's chain moves with them). False when
+// anything else about the features changed (another line's source side, the file's pins) or a
+// changed point is held some other way, which a local re-solve cannot follow.
 bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t>& added, std::vector<std::uint32_t>& removed,
                               std::vector<std::array<std::uint32_t, 2>>& inserted, std::vector<std::size_t>& moved_lines,
                               std::vector<std::uint32_t>& moved_loops) const {
@@ -1983,8 +2116,9 @@ bool Builder::feature_changes(std::vector<Pin>& moved, std::vector<std::uint32_t
   moved_lines.clear();
   moved_loops.clear();
   for (std::size_t i = 0; i < f.source.lines.size(); ++i) {
-    if (a.source.lines[i].vertices != f.source.lines[i].vertices) return false;
-    if (a.target.lines[i].vertices != f.target.lines[i].vertices) moved_lines.push_back(i);  // its target side only
+    const bool source_side = a.source.lines[i].vertices != f.source.lines[i].vertices;
+    if (source_side && !source_lines_changed_) return false;
+    if (source_side || a.target.lines[i].vertices != f.target.lines[i].vertices) moved_lines.push_back(i);
   }
   // A point at an end of a moved line moves with its chain (validate_features checks that it
   // still pairs the two ends).
@@ -2133,13 +2267,16 @@ std::vector<std::pair<double, std::uint32_t>> Builder::refined_on_edge(std::uint
 // the paths of their links) and off the paths that stay: the paths from those base vertices are
 // removed, the chain placed and its forced paths recorded as a full solve does, and the other
 // paths from them traced again inside those regions. Marks the stars' base faces dirty.
-bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& dirty) {
+bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& dirty, const std::vector<std::uint32_t>& released) {
   const auto& base = out_.source_param.base;
   const auto& base_of = out_.source_param.base_vertex_of;
-  std::vector<char> in_chain(base.vertex.size(), 0);
+  std::vector<char> in_chain(base.vertex.size(), 0), centre(base.vertex.size(), 0);
   std::vector<std::uint32_t> chain;
   for (std::uint32_t v : c.source)
-    if (base_of[v] >= 0) in_chain[base_of[v]] = 1, chain.push_back(static_cast<std::uint32_t>(base_of[v]));
+    if (base_of[v] >= 0) in_chain[base_of[v]] = centre[base_of[v]] = 1, chain.push_back(static_cast<std::uint32_t>(base_of[v]));
+  for (std::uint32_t b : released) centre[b] = 1;
+  std::vector<std::uint32_t> moving = chain;  // the base vertices whose images are placed anew
+  moving.insert(moving.end(), released.begin(), released.end());
   // Alone: no other line or boundary holds a vertex of it, on either side.
   for (std::size_t j = 0; j < features_.source.lines.size(); ++j) {
     if (j == line) continue;
@@ -2156,9 +2293,9 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
   }
   std::vector<char> star(base.faces.size(), 0);
   for (std::uint32_t f = 0; f < base.faces.size(); ++f)
-    star[f] = in_chain[base.faces[f][0]] || in_chain[base.faces[f][1]] || in_chain[base.faces[f][2]];
-  std::vector<std::uint32_t> own;  // the paths from the chain's base vertices, cleared below
-  for (std::uint32_t b : chain)
+    star[f] = centre[base.faces[f][0]] || centre[base.faces[f][1]] || centre[base.faces[f][2]];
+  std::vector<std::uint32_t> own;  // the paths from the chain's (and the released) base vertices, cleared below
+  for (std::uint32_t b : moving)
     for (std::uint32_t n : g_.rotation[b]) {
       const std::uint32_t e = g_.edge(b, n);
       if (std::find(own.begin(), own.end(), e) == own.end()) own.push_back(e);
@@ -2167,7 +2304,7 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
   // inside the star.
   std::vector<std::uint32_t> ring;
   auto reachable = [&](std::uint32_t x) {
-    if (x < blocked_.size() && blocked_[x] == 1) return std::any_of(chain.begin(), chain.end(), [&](std::uint32_t b) { return image_[b] == x; });
+    if (x < blocked_.size() && blocked_[x] == 1) return std::any_of(moving.begin(), moving.end(), [&](std::uint32_t b) { return image_[b] == x; });
     if (x < blocked_.size() && blocked_[x] == 2) return path_through(x, own) != none;
     r_->ring(x, ring);
     const std::uint32_t h = r_->find_halfedge(x, ring.front());
@@ -2183,26 +2320,51 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
   for (std::uint32_t e : own) clear_path(e, dirty);
   forced_t_.resize(g_.edges.size());
   for (std::uint32_t e : own) forced_t_[e].clear();
-  for (std::uint32_t b : chain) {
-    blocked_[image_[b]] = 0;
+  for (std::uint32_t b : moving) {
+    if (image_[b] != none) blocked_[image_[b]] = 0;  // (none: a base vertex just split in)
     image_[b] = none;
   }
-  mark_near_link(star, in_chain);
-  out_.stats.forced_paths -= c.closed ? chain.size() : chain.size() - 1;  // place_chain counts them again
+  mark_near_link(star, centre);
+  // (place_chain counts the chain's forced paths again; a line changed on the source side had
+  // its old chain's)
+  std::size_t before = chain.size();
+  if (source_lines_changed_ && line != none && line < reused_->features.source.lines.size()) {
+    before = 0;
+    for (std::uint32_t v : reused_->features.source.lines[line].vertices) before += base_of[v] >= 0;
+    before -= std::count_if(line_ends_.begin(), line_ends_.end(), [&](std::uint32_t v) {
+      return std::find(c.source.begin(), c.source.end(), v) != c.source.end() &&
+             std::find(reused_->features.source.lines[line].vertices.begin(), reused_->features.source.lines[line].vertices.end(), v) !=
+                 reused_->features.source.lines[line].vertices.end();
+    });
+  }
+  out_.stats.forced_paths -= c.closed ? before : before - 1;
   try {
     place_chain(c);
   } catch (const InputError&) {
     return false;
   }
   blocked_.resize(r_->n_vertices(), 0);
+  // A released base vertex goes where a full solve guesses a free one: the target point closest to
+  // its aligned source position, facing its way, inside the star (off the images and paths there).
+  for (std::uint32_t b : released) {
+    const std::uint32_t v = base.vertex[b];
+    Vec3 x;
+    const SurfacePoint tp = closest_->closest_facing(apply_similarity(out_.alignment, s_.positions[v]), to_target_normal(source_normal_[v]), &x);
+    if (!star[region_[locate(tp)]]) return false;
+    const std::uint32_t w = insert_point(tp, false);
+    blocked_.resize(r_->n_vertices(), 0);
+    if (blocked_[w]) return false;
+    image_[b] = w;
+    blocked_[w] = 1;
+  }
   // In sphere mode the paths' guides are great arcs between the images' directions on the
   // target's sphere: the chain's directions follow its new images.
   if (sphere_)
-    for (std::uint32_t b : chain) sphere_image_[b] = sphere_direction(refined_point(image_[b]));
+    for (std::uint32_t b : moving) sphere_image_[b] = sphere_direction(refined_point(image_[b]));
   std::vector<std::uint32_t> on_chain;
   for (std::uint32_t e : own)
     if (traced_[e]) on_chain.insert(on_chain.end(), paths_[e].begin(), paths_[e].end());
-  for (std::uint32_t b : chain) ensure_room(b);
+  for (std::uint32_t b : moving) ensure_room(b);
   split_chords(on_chain);
   near_.resize(r_->n_vertices(), 0);
   // The other paths from the chain.
@@ -2289,6 +2451,58 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   near_.resize(r_->n_vertices(), 0);
   if (!trace_spokes(s, rerouted)) return false;
   region_ = assign_regions();
+  return true;
+}
+
+// The end v of a line shortened on the source side, on the base edge a-b of its kept chain: the
+// edge is split at Π(v) (split_base_edge; the other base vertices and faces keep their ids), its
+// path removed (the chain is placed anew after), and the per-edge state carried to the new base
+// graph's numbering. v's image and its four paths are made by move_chain. Marks the faces at v
+// dirty.
+bool Builder::split_line_end(std::uint32_t v, std::vector<char>& dirty) {
+  std::uint32_t a = 0, b = 0;
+  if (!base_edge_of(out_.source_param, v, a, b)) return false;
+  const std::uint32_t e = g_.edge(a, b);
+  if (e == none) return false;
+  Parameterization param = out_.source_param;
+  if (!split_base_edge(s_, param, v)) return false;
+  clear_path(e, dirty);  // (in the old numbering: the edge is gone from the new one)
+  const BaseGraph old = std::move(g_);
+  g_ = base_graph(param.base);
+  std::vector<std::vector<std::uint32_t>> paths(g_.edges.size());
+  std::vector<std::vector<double>> edge_t(g_.edges.size());
+  for (std::uint32_t k = 0; k < old.edges.size(); ++k) {
+    if (k == e) continue;
+    const auto [x, y] = old.edges[k];
+    const std::uint32_t n = g_.edge(x, y);
+    if (n == none) throw InvariantError("correspondence: a base edge lost by a split");
+    paths[n] = std::move(paths_[k]);
+    edge_t[n] = k < edge_t_.size() ? std::move(edge_t_[k]) : std::vector<double>{};
+    if (g_.edges[n][0] != x) {
+      std::reverse(paths[n].begin(), paths[n].end());
+      std::reverse(edge_t[n].begin(), edge_t[n].end());
+      for (double& t : edge_t[n]) t = 1 - t;
+    }
+  }
+  paths_ = std::move(paths);
+  edge_t_ = std::move(edge_t);
+  const std::size_t nb = param.base.vertex.size(), nf = param.base.faces.size();
+  const auto sv = static_cast<std::uint32_t>(nb - 1);
+  traced_.assign(g_.edges.size(), 1);
+  for (std::uint32_t n : g_.rotation[sv]) traced_[g_.edge(sv, n)] = 0;
+  guide_.assign(g_.edges.size(), {});
+  forced_t_.assign(g_.edges.size(), {});
+  image_.resize(nb, none);
+  if (sphere_) sphere_image_.resize(nb);
+  fixed_.resize(nb, 1);
+  first_steps_.resize(nb);
+  guided_.resize(nf, 0);
+  dirty.resize(nf, 0);
+  for (std::uint32_t f = 0; f < nf; ++f)
+    for (std::uint32_t c : param.base.faces[f]) dirty[f] |= c == sv;
+  out_.source_param = std::move(param);
+  source_param_ = std::make_shared<const Parameterization>(out_.source_param);
+  source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);
   return true;
 }
 

@@ -237,4 +237,75 @@ bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t
   return true;
 }
 
+bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v, std::uint32_t* p_out, std::uint32_t* q_out) {
+  if (v >= param.point.size() || param.base_vertex_of[v] >= 0) return false;
+  const BasePoint at = param.point[v];
+  int zero = -1;  // the corner opposite the edge
+  for (int k = 0; k < 3; ++k)
+    if (at.bary[k] == 0) {
+      if (zero >= 0) return false;  // (a base vertex's own point)
+      zero = k;
+    }
+  if (zero < 0) return false;
+  Parameterization out = param;
+  auto& base = out.base;
+  const std::uint32_t p = base.faces[at.face][(zero + 1) % 3], q = base.faces[at.face][(zero + 2) % 3];
+  const double wp = at.bary[(zero + 1) % 3], wq = at.bary[(zero + 2) % 3];  // v = wp p + wq q
+  const auto s = static_cast<std::uint32_t>(base.vertex.size());
+  base.vertex.push_back(v);
+  out.base_vertex_of[v] = static_cast<std::int32_t>(s);
+  // Each face (p', q', r) at the edge, with p' q' the edge in the face's order, becomes
+  // (p', s, r), keeping its index, and (s, q', r), appended.
+  struct Split {
+    std::uint32_t face, half;  // the half at the first end keeps `face`, the other is `half`
+    int first;                 // the corner of the old face at which the edge starts
+  };
+  std::vector<Split> splits;
+  const std::size_t nf = base.faces.size();
+  for (std::uint32_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = base.faces[f][k], b = base.faces[f][(k + 1) % 3];
+      if ((a == p && b == q) || (a == q && b == p)) splits.push_back({f, static_cast<std::uint32_t>(nf + splits.size()), k});
+    }
+  if (splits.empty() || splits.size() > 2) return false;
+  std::vector<std::array<std::uint32_t, 3>> old_faces;
+  for (const Split& sp : splits) {
+    const auto c = base.faces[sp.face];
+    old_faces.push_back(c);
+    const std::uint32_t a = c[sp.first], b = c[(sp.first + 1) % 3], r = c[(sp.first + 2) % 3];
+    base.faces[sp.face] = {a, s, r};
+    base.faces.push_back({s, b, r});
+  }
+  for (std::uint32_t x = 0; x < out.point.size(); ++x) {
+    BasePoint& pt = out.point[x];
+    for (std::size_t i = 0; i < splits.size(); ++i) {
+      const Split& sp = splits[i];
+      if (pt.face != sp.face) continue;
+      if (x == v) {
+        pt = {sp.face, Vec3{0, 1, 0}};
+        break;
+      }
+      const auto& c = old_faces[i];
+      const int ka = sp.first, kb = (sp.first + 1) % 3, kr = (sp.first + 2) % 3;
+      // s = ua a + ub b in this face's edge (a, b): (wp, wq) in the order the face runs.
+      const double ua = c[ka] == p ? wp : wq, ub = c[ka] == p ? wq : wp;
+      const double alpha = pt.bary[ka], beta = pt.bary[kb], gamma = pt.bary[kr];
+      // In (a, s, r): x = (alpha - m ua) a + m s + gamma r with m ub = beta; in (s, b, r):
+      // x = n s + (beta - n ub) b + gamma r with n ua = alpha. The half where the weights hold.
+      const double m = beta / ub, n = alpha / ua;
+      const Vec3 in_a{alpha - m * ua, m, gamma}, in_b{n, beta - n * ub, gamma};
+      const bool first_half = std::min({in_a.x, in_a.y, in_a.z}) >= std::min({in_b.x, in_b.y, in_b.z});
+      Vec3 w = first_half ? in_a : in_b;
+      w = {std::max(w.x, 0.0), std::max(w.y, 0.0), std::max(w.z, 0.0)};
+      pt = {first_half ? sp.face : sp.half, w / (w.x + w.y + w.z)};
+      break;
+    }
+  }
+  if (count_inverted_triangles(mesh, out) != 0) return false;
+  param = std::move(out);
+  if (p_out) *p_out = p;
+  if (q_out) *q_out = q;
+  return true;
+}
+
 }  // namespace meshmorph

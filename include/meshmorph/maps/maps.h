@@ -131,4 +131,13 @@ std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& p
 /// edge, or the new charts would invert a fine triangle (count_inverted_triangles is not 0).
 bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t v);
 
+/// Makes fine vertex v, whose Π(v) lies on base edge p-q, a base vertex by splitting that edge
+/// there (the editor shortening a feature line: its new end lies on the line's base chain): each
+/// face at the edge is split in two, v becomes base vertex #B (appended), each split face keeps its
+/// index for its half at p and the halves at q are appended, and the points in the faces are
+/// re-expressed in the half holding them. Π does not move. False, with `param` unchanged, when v is
+/// a base vertex already, Π(v) is not on a base edge, or the new charts would invert a fine
+/// triangle. `p` and `q` get the edge's ends when given.
+bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v, std::uint32_t* p = nullptr, std::uint32_t* q = nullptr);
+
 }  // namespace meshmorph
