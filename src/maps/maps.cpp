@@ -28,8 +28,8 @@ class Hierarchy {
         line_prev_(mesh.positions.size(), kNone), line_next_(mesh.positions.size(), kNone),
         centered_(mesh.positions.size()),
         fine_faces_(mesh.topology.n_faces()),
-        face_(mesh.topology.n_faces()), face_stamp_(mesh.topology.n_faces(), 0), face_center_(mesh.topology.n_faces(), kNone), vertex_stamp_(mesh.positions.size(), 0),
-        move_stamp_(mesh.positions.size(), 0), move_index_(mesh.positions.size(), 0), refused_(mesh.positions.size(), 0),
+        face_(mesh.topology.n_faces()), winding_(mesh.positions.size()), face_hot_(mesh.topology.n_faces()),
+        move_mark_(mesh.positions.size()), refused_(mesh.positions.size(), 0),
         measure_(mesh.positions.size()), measure_version_(mesh.positions.size(), kNone) {
     const HalfedgeMesh& t = mesh.topology;
     local_id_.resize(input_id.size());
@@ -54,6 +54,12 @@ class Hierarchy {
           vf_face_[fill[x]] = f.idx;
           vf_corner_[fill[x]++] = k;
         }
+    }
+    // Every fine triangle's angles at the finest level (its own face) and their sums at its corners.
+    for (Face f : t.faces()) {
+      if (level_.chart(f, chart_, false) <= 0) continue;  // (a degenerate input triangle: its windings never hold)
+      face_[f.idx].angle = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
+      for (int k = 0; k < 3; ++k) winding_[fine_faces_[f.idx][k]].sum += chart_.angle[k];
     }
     for (auto p : features.points) role_[p] = Role::fixed;
     for (const auto& line : features.lines) {
@@ -345,8 +351,8 @@ class Hierarchy {
     for (std::uint32_t p : *only)
       for (std::uint32_t i = vf_begin_[p]; i < vf_begin_[p + 1]; ++i) {
         const std::uint32_t f = vf_face_[i];
-        if (face_stamp_[f] == stamp_value_) continue;
-        face_stamp_[f] = stamp_value_;
+        if (face_hot_[f].stamp == stamp_value_) continue;
+        face_hot_[f].stamp = stamp_value_;
         sample(f);
       }
   }
@@ -528,12 +534,11 @@ class Hierarchy {
     ++stamp_value_;
     pending_.clear();
     pending_angles_.clear();
-    pending_invalid_.clear();
     pending_arcs_.clear();
     changed_.clear();
     for (std::uint32_t i = 0; i < moved_.size(); ++i) {
-      move_stamp_[moved_[i].point] = stamp_value_;
-      move_index_[moved_[i].point] = i;
+      move_mark_[moved_[i].point].stamp = stamp_value_;
+      move_mark_[moved_[i].point].index = i;
     }
     // One affine map carries a whole old face into the flattening and a new face back: a triangle
     // all of whose corners follow the same (old face, new face) map keeps its orientation. Corners
@@ -543,8 +548,8 @@ class Hierarchy {
       std::uint32_t old_face = kNone, new_face = kNone;
       const auto& c = fine_faces_[f.idx];
       for (std::uint32_t x : c) {
-        if (move_stamp_[x] != stamp_value_ || x == removed_) continue;
-        const Move& m = moved_[move_index_[x]];
+        if (move_mark_[x].stamp != stamp_value_ || x == removed_) continue;
+        const Move& m = moved_[move_mark_[x].index];
         if (old_face != kNone && (m.old_face != old_face || m.local_face != new_face)) return false;
         old_face = m.old_face, new_face = m.local_face;
       }
@@ -553,8 +558,8 @@ class Hierarchy {
       const auto& nt = tris_[new_face];
       for (std::uint32_t x : c) {
         if (x == removed_) {
-          if (moved_[move_index_[x]].local_face != new_face) return false;
-        } else if (move_stamp_[x] != stamp_value_) {
+          if (moved_[move_mark_[x].index].local_face != new_face) return false;
+        } else if (move_mark_[x].stamp != stamp_value_) {
           if (!level_.alive(x)) return false;
           const bool in_old = of[0] == x || of[1] == x || of[2] == x;
           const bool in_new = ring_[nt[0]] == x || ring_[nt[1]] == x || ring_[nt[2]] == x;
@@ -563,28 +568,40 @@ class Hierarchy {
       }
       return true;
     };
+    // The angles a re-charted triangle will have: kept for the commit, and their change added up at
+    // its corners for the windings.
+    auto record_angles = [&](std::uint32_t f) {
+      const std::array<double, 3> angles = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t x = fine_faces_[f][k];
+        Winding& w = winding_[x];
+        if (w.delta_stamp != stamp_value_) w.delta_stamp = stamp_value_, w.delta = 0;
+        w.delta += angles[k] - face_[f].angle[k];
+      }
+      pending_angles_.push_back({f, angles});
+      return angles;
+    };
     auto check = [&](Face f) {
-      if (face_stamp_[f.idx] == stamp_value_) return true;
-      face_stamp_[f.idx] = stamp_value_;
+      if (face_hot_[f.idx].stamp == stamp_value_) return true;
+      face_hot_[f.idx].stamp = stamp_value_;
       if (affine_move(f)) {
-        face_[f.idx].pending_slot = kNone;
-        pending_invalid_.push_back(f.idx);  // its cached angles are stale once committed
-        return true;  // an affine move of a whole fan keeps every winding
+        // An affine move of a whole fan keeps every winding: charted for its new angles only.
+        if (level_.chart(f, chart_, false) <= 0) return false;
+        record_angles(f.idx);
+        return true;
       }
       if (level_.chart(f, chart_, false) <= 0) return false;
-      if (chart_.center != face_center_[f.idx]) pending_.push_back({f.idx, chart_.center});
+      if (chart_.center != face_hot_[f.idx].center) pending_.push_back({f.idx, chart_.center});
       if (chart_.center != kNone) {
         Arc a;
         a.size = static_cast<std::uint8_t>(std::min<std::size_t>(chart_.arc_size, 255));
         for (std::size_t d = 0; d < chart_.arc_size && d < Arc::kMax; ++d) a.face[d] = chart_.arc[d];
         pending_arcs_.push_back({f.idx, a});
       }
-      const std::array<double, 3> angles = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
+      const std::array<double, 3> old = face_[f.idx].angle;
+      const std::array<double, 3> angles = record_angles(f.idx);
       // Only triangles whose angles changed can change a vertex's winding.
-      const bool same = face_[f.idx].angle_valid && std::abs(face_[f.idx].angle[0] - angles[0]) < 1e-12 &&
-                        std::abs(face_[f.idx].angle[1] - angles[1]) < 1e-12 && std::abs(face_[f.idx].angle[2] - angles[2]) < 1e-12;
-      face_[f.idx].pending_slot = static_cast<std::uint32_t>(pending_angles_.size());
-      pending_angles_.push_back({f.idx, angles});
+      const bool same = std::abs(old[0] - angles[0]) < 1e-12 && std::abs(old[1] - angles[1]) < 1e-12 && std::abs(old[2] - angles[2]) < 1e-12;
       if (!same) changed_.push_back(f.idx);
       return true;
     };
@@ -612,7 +629,7 @@ class Hierarchy {
       if (!has_diagonal) continue;
       for (std::uint32_t i = vf_begin_[w]; i < vf_begin_[w + 1]; ++i) {
         const std::uint32_t f = vf_face_[i];
-        if (face_stamp_[f] == stamp_value_ || face_center_[f] == kNone) continue;  // checked already, or one face
+        if (face_hot_[f].stamp == stamp_value_ || face_hot_[f].center == kNone) continue;  // checked already, or one face
         // Recheck when a new edge joins w to a vertex of one of the triangle's corner faces.
         bool affected = false;
         for (const auto& [x, y] : diagonal_) {
@@ -635,7 +652,7 @@ class Hierarchy {
       for (auto f : g < face_arcs_.size() ? face_arcs_[g] : no_arcs_) {
         // Almost all of them were checked above already (their corners moved): skip those before
         // reading their arcs.
-        if (face_stamp_[f] == stamp_value_ || face_center_[f] == kNone) continue;
+        if (face_hot_[f].stamp == stamp_value_ || face_hot_[f].center == kNone) continue;
         const Arc& a = face_[f].arc;
         bool listed = false;
         for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) listed = listed || a.face[d] == g;
@@ -651,11 +668,11 @@ class Hierarchy {
         auto& list = centered_[w][b];
         std::size_t keep = 0;
         for (auto f : list) {
-          if (face_stamp_[f] == stamp_value_) {  // checked already (kept: stale or not, a later pass sorts it out)
+          if (face_hot_[f].stamp == stamp_value_) {  // checked already (kept: stale or not, a later pass sorts it out)
             list[keep++] = f;
             continue;
           }
-          if (face_center_[f] != w || bucket(face_[f].arc.size) != b) continue;  // stale
+          if (face_hot_[f].center != w || bucket(face_[f].arc.size) != b) continue;  // stale
           list[keep++] = f;
           if (!check(Face(f))) return false;  // the list keeps every live entry (some twice: harmless)
         }
@@ -670,33 +687,13 @@ class Hierarchy {
     winding_vertices_.assign(ring_.begin(), ring_.end());
     winding_vertices_.push_back(removed_);
     for (auto f : changed_) winding_vertices_.insert(winding_vertices_.end(), fine_faces_[f].begin(), fine_faces_[f].end());
-    {
-      for (std::uint32_t v : winding_vertices_) {
-        if (vertex_stamp_[v] == stamp_value_) continue;
-        vertex_stamp_[v] = stamp_value_;
-        double sum = 0;
-        for (std::uint32_t i = vf_begin_[v]; i < vf_begin_[v + 1]; ++i) {
-          const std::uint32_t g = vf_face_[i];
-          const int k = vf_corner_[i];
-          if (face_stamp_[g] == stamp_value_) {
-            if (face_[g].pending_slot == kNone) {  // moved affinely: chart it now, as it will be
-              if (level_.chart(Face(g), chart_, false) <= 0) return false;
-              face_[g].pending_slot = static_cast<std::uint32_t>(pending_angles_.size());
-              pending_angles_.push_back({g, {chart_.angle[0], chart_.angle[1], chart_.angle[2]}});
-            }
-            sum += pending_angles_[face_[g].pending_slot].second[k];
-          } else {
-            // Untouched by this removal: the cache holds its angles, or they are computed now.
-            if (!face_[g].angle_valid) {
-              if (level_.chart(Face(g), chart_, false) <= 0) return false;
-              face_[g].angle = {chart_.angle[0], chart_.angle[1], chart_.angle[2]};
-              face_[g].angle_valid = 1;
-            }
-            sum += face_[g].angle[k];
-          }
-        }
-        if (std::abs(sum - level_.expected_angle(v)) > 1e-6) return false;
-      }
+    // The sum at a vertex: the committed one and the change of its re-charted triangles.
+    for (std::uint32_t v : winding_vertices_) {
+      Winding& w = winding_[v];
+      if (w.stamp == stamp_value_) continue;
+      w.stamp = stamp_value_;
+      const double sum = w.sum + (w.delta_stamp == stamp_value_ ? w.delta : 0.0);
+      if (std::abs(sum - level_.expected_angle(v)) > 1e-6) return false;
     }
     return true;
   }
@@ -706,21 +703,23 @@ class Hierarchy {
   // Keeps what the checks of a committed removal found: charts' centres and arcs (indexed by
   // centre and by face), angles.
   void commit_charts() {
-    for (const auto& [f, c] : pending_) face_center_[f] = c;
+    for (const auto& [f, c] : pending_) face_hot_[f].center = c;
     for (const auto& [f, a] : pending_arcs_) {
       const Arc& old = face_[f].arc;
       bool same = old.size == a.size && old.size <= Arc::kMax;
       for (std::size_t d = 0; same && d < a.size; ++d) same = old.face[d] == a.face[d];
       face_[f].arc = a;
       if (same && !arc_new_centre(f)) continue;
-      centered_[face_center_[f]][bucket(a.size)].push_back(f);
+      centered_[face_hot_[f].center][bucket(a.size)].push_back(f);
       for (std::size_t d = 0; d < a.size && d < Arc::kMax; ++d) {
         if (face_arcs_.size() <= a.face[d]) face_arcs_.resize(a.face[d] + 1);
         face_arcs_[a.face[d]].push_back(f);
       }
     }
-    for (auto f : pending_invalid_) face_[f].angle_valid = 0;
-    for (const auto& [f, a] : pending_angles_) face_[f].angle = a, face_[f].angle_valid = 1;
+    for (const auto& [f, a] : pending_angles_) {
+      for (int k = 0; k < 3; ++k) winding_[fine_faces_[f][k]].sum += a[k] - face_[f].angle[k];
+      face_[f].angle = a;
+    }
   }
   bool arc_new_centre(std::uint32_t f) const {
     for (const auto& [g, c] : pending_)
@@ -760,19 +759,29 @@ class Hierarchy {
   std::vector<std::pair<std::uint32_t, Arc>> pending_arcs_;
   std::vector<std::uint32_t> changed_, winding_vertices_;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> diagonal_;
-  std::vector<std::uint32_t> pending_invalid_;
   // What the checks keep per fine face, together: the chart's arc and angles.
   struct FaceState {
-    std::uint32_t pending_slot = 0;
-    bool angle_valid = false;
     Arc arc;
-    std::array<double, 3> angle{};
+    std::array<double, 3> angle{};  // at its corners, in its chart at the current level
   };
   std::vector<FaceState> face_;  // #F fine
+  // Per fine vertex: the sum of its triangles' angles (face_[].angle), a removal's change of it
+  // (valid where delta_stamp is the removal's stamp), and the stamp of its last winding check.
+  struct Winding {
+    double sum = 0, delta = 0;
+    std::uint32_t delta_stamp = 0, stamp = 0;
+  };
+  std::vector<Winding> winding_;
   // The hottest per-face state apart: the stamp of the last check, the fan its chart unfolds
   // (kNone for a single face).
-  std::vector<std::uint32_t> face_stamp_, face_center_;  // #F fine
-  std::vector<std::uint32_t> vertex_stamp_, move_stamp_, move_index_;
+  struct FaceHot {
+    std::uint32_t stamp = 0, center = kNone;
+  };
+  std::vector<FaceHot> face_hot_;  // #F fine
+  struct MoveMark {  // per fine vertex: moved by the removal stamped, as moved_[index]
+    std::uint32_t stamp = 0, index = 0;
+  };
+  std::vector<MoveMark> move_mark_;
   std::uint32_t removed_ = kNone;  // the vertex being removed
   std::vector<std::uint64_t> refused_;  // #V: fingerprint at the last refusal
   std::vector<RingMeasures> measure_;     // #V: removal priority inputs, valid at measure_version_
