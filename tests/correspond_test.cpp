@@ -441,6 +441,24 @@ TEST(Correspond, ATurnedRemeshAlignsByTheSurfacesAxes) {
   expect_certified(s, t, c, {});
 }
 
+// A source 15 times smaller than the target (a cylinder, diagonal 3.7, against mannequin-devil,
+// 58): ICP from the meshes as given leaves it at its own size lying on the target, with a smaller
+// residual (0.40) than from the principal axes (1.36 at scale 11.3) — compared per unit of the
+// aligned source's size the axes win (0.12 against 0.40), and the map through them makes a
+// metamesh of 1.5 times the estimate, certified (as given: 9 times, and its certificate failed).
+TEST(Correspond, ASourceMuchSmallerThanTheTargetIsAlignedAtTheTargetsSize) {
+  const Mesh s = load(test::data_mesh("cylinder.off")), t = load(test::data_mesh("mannequin-devil.off"));
+  const Correspondence c = correspond(s, t);
+  expect_valid(s, t, c);
+  EXPECT_EQ(c.stats.alignment, "pca+icp");
+  EXPECT_GT(c.alignment.scale, 5.0);
+  MetameshStats st;
+  const Metamesh m = build_metamesh(s, t, c, &st);
+  EXPECT_LT(m.faces.size(), 3 * st.estimate_faces);
+  const Certificate cert = certify(s, t, m);
+  EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+}
+
 // The moved cow with landmarks where a user would put them — the nose, the four hooves and the tail
 // tip, each paired with the remesh vertex nearest its moved position — meets both accuracy targets
 // (relative to the target's diagonal), which four arbitrary vertices do not (0.54 %, 1.93 %).
@@ -1182,15 +1200,9 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   expect_certified(s, t, onto_map, onto);
 }
 
-// The editor redrawing a feature line's target side (cow against its remesh, one line): the
-// source features are the same, so MAPS stays, and the stars of the chain's base vertices are
-// solved again: the chain placed on the new target polyline, the other paths from it traced again
-// inside those stars. Local, valid, the line on its new target, the map outside the stars kept,
-// certified: the line's end moved one vertex back along it, then back again, and the line redrawn
-// with a detour round one vertex. A target line elsewhere (out of the stars' reach): solved in
-// full.
-TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
-  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+// A line along the cow's back (source vertices 700 to 1300) paired with the target's edge path
+// through the target vertices nearest its vertices.
+FeaturePairs back_line(const Mesh& s, const Mesh& t) {
   FeaturePairs f;
   f.source.lines.push_back({shortest_edge_path(s, 700, 1300), "back"});
   std::vector<std::uint32_t> target{nearest_vertex(t, s.positions[700])};
@@ -1201,6 +1213,19 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
     target.insert(target.end(), step.begin() + 1, step.end());
   }
   f.target.lines.push_back({target, "back"});
+  return f;
+}
+
+// The editor redrawing a feature line's target side (cow against its remesh, one line): the
+// source features are the same, so MAPS stays, and the stars of the chain's base vertices are
+// solved again: the chain placed on the new target polyline, the other paths from it traced again
+// inside those stars. Local, valid, the line on its new target, the map outside the stars kept,
+// certified: the line's end moved one vertex back along it, then back again, and the line redrawn
+// with a detour round one vertex. A target line elsewhere (out of the stars' reach): solved in
+// full.
+TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  const FeaturePairs f = back_line(s, t);
   CorrespondOptions keep;
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);
@@ -1292,16 +1317,7 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
 // on the source side (a vertex past the old end, off the base edges): MAPS anew.
 TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
-  FeaturePairs f;
-  f.source.lines.push_back({shortest_edge_path(s, 700, 1300), "back"});
-  std::vector<std::uint32_t> target{nearest_vertex(t, s.positions[700])};
-  for (std::uint32_t v : f.source.lines[0].vertices) {
-    const std::uint32_t w = nearest_vertex(t, s.positions[v]);
-    if (std::find(target.begin(), target.end(), w) != target.end()) continue;
-    const auto step = shortest_edge_path(t, target.back(), w);
-    target.insert(target.end(), step.begin() + 1, step.end());
-  }
-  f.target.lines.push_back({target, "back"});
+  const FeaturePairs f = back_line(s, t);
   CorrespondOptions inc;
   inc.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, inc);

@@ -316,6 +316,7 @@ class Builder {
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
   bool split_line_end(std::uint32_t v, std::vector<char>& dirty);
+  void adopt_split(Parameterization param, std::uint32_t gone, std::vector<char>& dirty);
   void save_state();
   void copy_refined_out();
   std::uint32_t locate(SurfacePoint p);
@@ -459,7 +460,11 @@ void Builder::align() {
       const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
       const bool fits = as_given.rms < 1e-3 * t_.bounding_box().diagonal();
       const auto from_pca = fits ? as_given : detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_), from, to, 10);
-      bool given = fits || as_given.rms <= from_pca.rms;
+      // Residuals compared per unit of the aligned source's size: a source much smaller than the
+      // target, left at its own scale, lies on it with a small residual however badly it covers
+      // it (cylinder -> mannequin-devil, 15 times smaller: 0.40 as given against 1.36 at the
+      // principal axes' scale of 11.3, whose map is the far better one).
+      bool given = fits || as_given.rms / as_given.transform.scale <= from_pca.rms / from_pca.transform.scale;
       start = given ? as_given.transform : from_pca.transform;
       out_.stats.alignment = given ? "icp" : "pca+icp";
       // Neither makes the shapes lie on one another: the principal axes of the surfaces
@@ -2404,39 +2409,10 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   }
   Parameterization param = out_.source_param;
   if (!insert_base_vertex(s_, param, v)) return false;
-  const BaseGraph old = std::move(g_);
-  g_ = base_graph(param.base);
-  // Paths and their parameters by base edge, turned where the new numbering runs the other way.
-  std::vector<std::vector<std::uint32_t>> paths(g_.edges.size());
-  std::vector<std::vector<double>> edge_t(g_.edges.size());
-  for (std::uint32_t e = 0; e < old.edges.size(); ++e) {
-    const auto [a, b] = old.edges[e];
-    const std::uint32_t n = g_.edge(a, b);
-    if (n == none) throw InvariantError("correspondence: a base edge lost by a split");
-    paths[n] = std::move(paths_[e]);
-    edge_t[n] = std::move(edge_t_[e]);
-    if (g_.edges[n][0] != a) {
-      std::reverse(paths[n].begin(), paths[n].end());
-      std::reverse(edge_t[n].begin(), edge_t[n].end());
-      for (double& t : edge_t[n]) t = 1 - t;
-    }
-  }
-  paths_ = std::move(paths);
-  edge_t_ = std::move(edge_t);
-  traced_.assign(g_.edges.size(), 1);
-  guide_.assign(g_.edges.size(), {});
-  const std::size_t nb = param.base.vertex.size(), nf = param.base.faces.size();
-  const auto s = static_cast<std::uint32_t>(nb - 1);
-  image_.resize(nb, none);
-  if (sphere_) sphere_image_.resize(nb);
-  fixed_.resize(nb, 1);
-  first_steps_.resize(nb);
-  guided_.resize(nf, 0);
-  dirty.resize(nf, 0);
+  adopt_split(std::move(param), none, dirty);
+  const std::size_t nf = out_.source_param.base.faces.size();
+  const auto s = static_cast<std::uint32_t>(out_.source_param.base.vertex.size() - 1);
   dirty[face] = dirty[nf - 2] = dirty[nf - 1] = 1;
-  out_.source_param = std::move(param);
-  source_param_ = std::make_shared<const Parameterization>(out_.source_param);
-  source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);
   const std::uint32_t rerouted = reroute[0] != none ? g_.edge(reroute[0], reroute[1]) : none;
   if (rerouted != none) clear_path(rerouted, dirty);
   // The image, exactly at w (not on a path, not at another image), with room around it.
@@ -2467,17 +2443,33 @@ bool Builder::split_line_end(std::uint32_t v, std::vector<char>& dirty) {
   Parameterization param = out_.source_param;
   if (!split_base_edge(s_, param, v)) return false;
   clear_path(e, dirty);  // (in the old numbering: the edge is gone from the new one)
+  adopt_split(std::move(param), e, dirty);
+  const auto& base = out_.source_param.base;
+  const auto sv = static_cast<std::uint32_t>(base.vertex.size() - 1);
+  for (std::uint32_t n : g_.rotation[sv]) traced_[g_.edge(sv, n)] = 0;
+  forced_t_.assign(g_.edges.size(), {});
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
+    for (std::uint32_t c : base.faces[f]) dirty[f] |= c == sv;
+  return true;
+}
+
+// A kept MAPS with one base vertex more (appended: insert_base_vertex, split_base_edge; the other
+// base vertices and faces keep their ids) becomes this solve's: the base graph anew, the paths and
+// their parameters carried to its numbering by their ends (turned where it runs the other way;
+// `gone`: an old edge that is no more, or none), every other path traced, and the per-vertex and
+// per-face state sized for the new base vertex (no image yet) and faces.
+void Builder::adopt_split(Parameterization param, std::uint32_t gone, std::vector<char>& dirty) {
   const BaseGraph old = std::move(g_);
   g_ = base_graph(param.base);
   std::vector<std::vector<std::uint32_t>> paths(g_.edges.size());
   std::vector<std::vector<double>> edge_t(g_.edges.size());
   for (std::uint32_t k = 0; k < old.edges.size(); ++k) {
-    if (k == e) continue;
+    if (k == gone) continue;
     const auto [x, y] = old.edges[k];
     const std::uint32_t n = g_.edge(x, y);
     if (n == none) throw InvariantError("correspondence: a base edge lost by a split");
     paths[n] = std::move(paths_[k]);
-    edge_t[n] = k < edge_t_.size() ? std::move(edge_t_[k]) : std::vector<double>{};
+    if (k < edge_t_.size()) edge_t[n] = std::move(edge_t_[k]);
     if (g_.edges[n][0] != x) {
       std::reverse(paths[n].begin(), paths[n].end());
       std::reverse(edge_t[n].begin(), edge_t[n].end());
@@ -2486,24 +2478,18 @@ bool Builder::split_line_end(std::uint32_t v, std::vector<char>& dirty) {
   }
   paths_ = std::move(paths);
   edge_t_ = std::move(edge_t);
-  const std::size_t nb = param.base.vertex.size(), nf = param.base.faces.size();
-  const auto sv = static_cast<std::uint32_t>(nb - 1);
   traced_.assign(g_.edges.size(), 1);
-  for (std::uint32_t n : g_.rotation[sv]) traced_[g_.edge(sv, n)] = 0;
   guide_.assign(g_.edges.size(), {});
-  forced_t_.assign(g_.edges.size(), {});
+  const std::size_t nb = param.base.vertex.size(), nf = param.base.faces.size();
   image_.resize(nb, none);
   if (sphere_) sphere_image_.resize(nb);
   fixed_.resize(nb, 1);
   first_steps_.resize(nb);
   guided_.resize(nf, 0);
   dirty.resize(nf, 0);
-  for (std::uint32_t f = 0; f < nf; ++f)
-    for (std::uint32_t c : param.base.faces[f]) dirty[f] |= c == sv;
   out_.source_param = std::move(param);
   source_param_ = std::make_shared<const Parameterization>(out_.source_param);
   source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);
-  return true;
 }
 
 // Moves base vertex b's image to the pin, when the pin lies in one of the regions around it: the
