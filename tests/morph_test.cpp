@@ -355,6 +355,30 @@ TEST(MorphCli, TurnsRoundWhenTheMapFailsOneWay) {
   EXPECT_THROW(run_morph(cow, hand, {}, tied), SolverError);
 }
 
+// The map is sensitive to the alignment: bear -> cow's correspondence from ICP's principal-axes
+// start (the one its residuals choose) makes a metamesh that is not certified either way round;
+// the morph then tries both ways again from the meshes as given, and that one holds. Each start
+// can be asked for alone.
+TEST(Morph, NotCertifiedEitherWayTriesICPsOtherStart) {
+  const Mesh bear = load_mesh(test::data_mesh("bear.off")).mesh, cow = load_mesh(test::data_mesh("cow.off")).mesh;
+  const MorphRun run = run_morph(bear, cow, {});
+  EXPECT_TRUE(run.second_start);
+  EXPECT_EQ(run.correspondence.stats.alignment, "icp");
+  EXPECT_NE(run.forward_failure.find("pca+icp"), std::string::npos) << run.forward_failure;
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  // (A pair certified at once does not try the other start.)
+  const Mesh sphere = load_mesh(test::data_mesh("sphere966.off")).mesh;
+  const MorphRun once = run_morph(sphere, cow, {});
+  EXPECT_FALSE(once.second_start);
+  EXPECT_TRUE(once.certificate.holds());
+  for (const auto start : {CorrespondOptions::AlignmentStart::as_given, CorrespondOptions::AlignmentStart::principal_axes}) {
+    CorrespondOptions o;
+    o.alignment_start = start;
+    const Correspondence c = correspond(sphere, cow, {}, {}, o);
+    EXPECT_EQ(c.stats.alignment, start == CorrespondOptions::AlignmentStart::as_given ? "icp" : "pca+icp");
+  }
+}
+
 // The inverse of the alignment (the rigid morph of a turned-round run uses it).
 TEST(Morph, InverseSimilarityUndoesIt) {
   Similarity a;

@@ -141,7 +141,10 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             if (!last_stage.empty()) stage_peak.push_back({{"stage", last_stage}, {"mb", peak_megabytes()}});
             const Metamesh& m = run.metamesh;
             const Certificate& cert = run.certificate;
-            if (run.reversed && !global.quiet)
+            if (run.second_start && !global.quiet)
+              std::cerr << "morph: " << run.forward_failure << " either way round; made from ICP's other start (" << run.correspondence.stats.alignment
+                        << ")\n";
+            else if (run.reversed && !global.quiet)
               std::cerr << "morph: from " << o->source << " to " << o->target << ": " << run.forward_failure << "; made from " << o->target
                         << " to " << o->source << " instead (the correspondence's inverse; the first way took " << run.seconds_forward << " s)\n";
 

@@ -457,26 +457,34 @@ void Builder::align() {
       // kept without trying the axes when its residual is below 0.1% of the target's diagonal:
       // the shapes then lie on one another, and no other pose fits better by more than that.
       // (800 points here change the choice on sphere -> cow, and the correspondence with it.)
-      const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
-      const bool fits = as_given.rms < 1e-3 * t_.bounding_box().diagonal();
-      const auto from_pca = fits ? as_given : detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_), from, to, 10);
-      // Residuals compared per unit of the aligned source's size: a source much smaller than the
-      // target, left at its own scale, lies on it with a small residual however badly it covers
-      // it (cylinder -> mannequin-devil, 15 times smaller: 0.40 as given against 1.36 at the
-      // principal axes' scale of 11.3, whose map is the far better one).
-      bool given = fits || as_given.rms / as_given.transform.scale <= from_pca.rms / from_pca.transform.scale;
-      start = given ? as_given.transform : from_pca.transform;
-      out_.stats.alignment = given ? "icp" : "pca+icp";
-      // Neither makes the shapes lie on one another: the principal axes of the surfaces
-      // (area-weighted) too, kept only when they do — within 0.5 % of the diagonal (a cow against
-      // its remesh turned half round: 0.19 %, where the vertex averages, which follow the two
-      // vertex densities, land 1.9 % off; different shapes: 1.1 % (bear -> bear_bis) and more).
-      // Between different shapes a lower residual is no better map (sphere -> cow and homer ->
-      // man grew by half with these axes), so they stay out.
-      const double diagonal = t_.bounding_box().diagonal();
-      if (!fits && std::min(as_given.rms, from_pca.rms) > 5e-3 * diagonal) {
-        const auto by_area = detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_, true), from, to, 10);
-        if (by_area.rms < 5e-3 * diagonal) start = by_area.transform, out_.stats.alignment = "area pca+icp";
+      using Start = CorrespondOptions::AlignmentStart;
+      const auto pca_start = [&] { return detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_), from, to, 10); };
+      if (options_.alignment_start != Start::automatic) {  // one start alone: the morph's second try
+        const bool given = options_.alignment_start == Start::as_given;
+        start = (given ? detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10) : pca_start()).transform;
+        out_.stats.alignment = given ? "icp" : "pca+icp";
+      } else {
+        const auto as_given = detail::icp(s_, t_, *closest_, Similarity{}, from, to, 10);
+        const bool fits = as_given.rms < 1e-3 * t_.bounding_box().diagonal();
+        const auto from_pca = fits ? as_given : pca_start();
+        // Residuals compared per unit of the aligned source's size: a source much smaller than the
+        // target, left at its own scale, lies on it with a small residual however badly it covers
+        // it (cylinder -> mannequin-devil, 15 times smaller: 0.40 as given against 1.36 at the
+        // principal axes' scale of 11.3, whose map is the far better one).
+        bool given = fits || as_given.rms / as_given.transform.scale <= from_pca.rms / from_pca.transform.scale;
+        start = given ? as_given.transform : from_pca.transform;
+        out_.stats.alignment = given ? "icp" : "pca+icp";
+        // Neither makes the shapes lie on one another: the principal axes of the surfaces
+        // (area-weighted) too, kept only when they do — within 0.5 % of the diagonal (a cow against
+        // its remesh turned half round: 0.19 %, where the vertex averages, which follow the two
+        // vertex densities, land 1.9 % off; different shapes: 1.1 % (bear -> bear_bis) and more).
+        // Between different shapes a lower residual is no better map (sphere -> cow and homer ->
+        // man grew by half with these axes), so they stay out.
+        const double diagonal = t_.bounding_box().diagonal();
+        if (!fits && std::min(as_given.rms, from_pca.rms) > 5e-3 * diagonal) {
+          const auto by_area = detail::icp(s_, t_, *closest_, detail::pca_alignment(s_, t_, *closest_, true), from, to, 10);
+          if (by_area.rms < 5e-3 * diagonal) start = by_area.transform, out_.stats.alignment = "area pca+icp";
+        }
       }
     }
     // (Coarse to fine — 800 points, then 3000 — is faster but lands elsewhere enough to change the

@@ -21,6 +21,7 @@ LevelMesh::LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank)
       point_face_(mesh.positions.size(), kNone),
       point_bary_(mesh.positions.size()),
       version_(mesh.positions.size(), 0),
+      cones_(mesh.positions.size()),
       fans_(mesh.positions.size()) {
   cache_fine_faces();
   // Every per-face array once (a removal adds its new faces before it frees the old slots).
@@ -49,6 +50,7 @@ LevelMesh::LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>>
       point_face_(std::move(point_face)),
       point_bary_(std::move(point_bary)),
       version_(mesh.positions.size(), 0),
+      cones_(mesh.positions.size()),
       fans_(mesh.positions.size()) {
   alive_count_ = static_cast<std::size_t>(std::count(alive_.begin(), alive_.end(), 1));
   cache_fine_faces();
@@ -253,12 +255,15 @@ bool LevelMesh::is_boundary_edge(std::uint32_t a, std::uint32_t b) const {
 }
 
 double LevelMesh::expected_angle(std::uint32_t p) {
-  if (alive_[p]) {  // the cone angle: the sum of the faces' angles at p
+  if (alive_[p]) {  // the cone angle: the sum of the faces' angles at p (kept while they stay)
+    Cone& c = cones_[p];
+    if (c.version == version_[p]) return c.angle;
     double sum = 0;
     for (auto f : vertex_faces_[p]) {
       const auto& t = faces_[f];
       sum += face_angles_[f][t[0] == p ? 0 : t[1] == p ? 1 : 2];
     }
+    c = {version_[p], sum};
     return sum;
   }
   const Vec3 b = point_bary_[p];

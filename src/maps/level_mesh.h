@@ -205,6 +205,11 @@ class LevelMesh {
   std::vector<std::uint32_t> point_face_;
   std::vector<Vec3> point_bary_;
   std::vector<std::uint32_t> version_;
+  struct Cone {  // a level vertex's cone angle, valid while its version is this one
+    std::uint32_t version = kNone;
+    double angle = 0;
+  };
+  std::vector<Cone> cones_;
   mutable std::vector<Fan> fans_;  // made when asked for: ring() is const
   std::vector<int> rays_;  // scratch for unfold
   std::vector<std::uint8_t> widths_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <string>
 
 namespace meshmorph {
@@ -80,30 +81,65 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     overlay_and_certify(run);
     return done(run);
   }
-  EitherWay ew = correspond_either_way(source, target, features, copts);
-  run.correspondence = std::move(ew.correspondence);
-  run.reversed = ew.reversed;
-  run.forward_failure = std::move(ew.why);
-  run.seconds_forward = ew.reversed ? ew.seconds_first : 0;
-  run.seconds_correspond = seconds_since(t0) - run.seconds_forward;
-  overlay_and_certify(run);
-  if (run.certificate.holds() || run.reversed) return done(run);
-
-  // Not certified from source to target: the other way round, kept if certified.
-  MorphRun back;
-  t0 = std::chrono::steady_clock::now();
+  // Whichever way maps the pair; a metamesh from source to target that is not certified, the other
+  // way round too. The first certified is kept (else the first made).
+  auto either_way = [&](const CorrespondOptions& o) {
+    auto t1 = std::chrono::steady_clock::now();
+    EitherWay ew = correspond_either_way(source, target, features, o);
+    MorphRun first;
+    first.correspondence = std::move(ew.correspondence);
+    first.reversed = ew.reversed;
+    first.forward_failure = std::move(ew.why);
+    first.seconds_forward = ew.reversed ? ew.seconds_first : 0;
+    first.seconds_correspond = seconds_since(t1) - first.seconds_forward;
+    overlay_and_certify(first);
+    if (first.certificate.holds() || first.reversed) return first;
+    MorphRun back;
+    t1 = std::chrono::steady_clock::now();
+    try {
+      back.correspondence = correspond_turned_round(source, target, features, o);
+      back.reversed = true;
+      back.seconds_correspond = seconds_since(t1);
+      overlay_and_certify(back);
+    } catch (const SolverError&) {
+      return first;
+    }
+    if (!back.certificate.holds()) return first;
+    back.forward_failure = "the metamesh is not certified";
+    back.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
+    return back;
+  };
+  // Not mapped, or not certified, either way: once more from ICP's other start (the meshes as
+  // given, or their principal axes: the one the first try did not take), kept if certified. The
+  // map is that sensitive to the alignment: cow <-> bull's from the principal axes is not certified
+  // either way, from the meshes as given it is.
+  const bool other_start = features.source.points.size() < 3 && copts.align;
+  std::string used = "pca+icp";  // (a first try that throws before it aligns: the axes are the other start)
+  std::optional<SolverError> failed;
   try {
-    back.correspondence = correspond_turned_round(source, target, features, copts);
-    back.reversed = true;
-    back.seconds_correspond = seconds_since(t0);
-    overlay_and_certify(back);
-  } catch (const SolverError&) {
-    return done(run);
+    run = either_way(copts);
+    if (run.certificate.holds() || !other_start) return done(run);
+    used = run.correspondence.stats.alignment;
+  } catch (const SolverError& e) {
+    if (!other_start) throw;
+    failed = e;
   }
-  if (!back.certificate.holds()) return done(run);
-  back.forward_failure = "the metamesh is not certified";
-  back.seconds_forward = run.seconds_correspond + run.seconds_metamesh + run.seconds_certificate;
-  return done(back);
+  CorrespondOptions other = copts;
+  other.alignment_start = used == "icp" ? CorrespondOptions::AlignmentStart::principal_axes : CorrespondOptions::AlignmentStart::as_given;
+  const double first_seconds = seconds_since(t0);
+  try {
+    MorphRun second = either_way(other);
+    if (second.certificate.holds() || failed) {
+      second.second_start = true;
+      second.forward_failure = failed ? std::string("from ICP's first start: ") + failed->what()
+                                      : "the metamesh from ICP's first start (" + used + ") is not certified";
+      second.seconds_forward = first_seconds;
+      return done(second);
+    }
+  } catch (const SolverError&) {
+    if (failed) throw *failed;
+  }
+  return done(run);
 }
 
 nlohmann::json certificate_json(const Certificate& c) {
@@ -134,7 +170,7 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   r["metamesh"] = {{"vertices", m.source_position.size()}, {"faces", m.faces.size()},       {"intersections", ms.intersections},
                    {"coincident", ms.coincident},          {"welded", ms.welded},           {"flaps_removed", ms.flaps_removed}, {"redone_overlays", ms.redone_faces}, {"refined_cells", ms.refined_cells}, {"needles_flipped", ms.needles_flipped}, {"unorientable_welded", ms.unorientable_welded},
                    {"triangulated_overlays", ms.triangulated_overlays}, {"exact_base_faces", ms.exact_faces},   {"estimate_faces", ms.estimate_faces}};
-  r["correspondence"] = {{"direction", run.reversed ? "target to source" : "source to target"}, {"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths},
+  r["correspondence"] = {{"direction", run.reversed ? "target to source" : "source to target"}, {"second_start", run.second_start}, {"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths},
                          {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused},
                          {"resolve", st.resolve}, {"resolved_regions", st.resolved_regions}};
   r["certificate"] = certificate_json(run.certificate);

@@ -45,6 +45,11 @@ struct CorrespondState;
 struct CorrespondOptions {
   MapsOptions maps;        // for the source's MAPS
   bool align = true;       // global alignment (Procrustes / PCA, then ICP); false: the meshes are aligned as given
+  /// With fewer than three feature points, ICP's start: the better fit of the meshes as given and
+  /// their principal axes (automatic), or one of them alone (the morph's second try when the first
+  /// metamesh is not certified either way round).
+  enum class AlignmentStart { automatic, as_given, principal_axes };
+  AlignmentStart alignment_start = AlignmentStart::automatic;
   int icp_iterations = 30;
   int relax_iterations = 0;    // §3.2: relaxation of M0 on the base vertices (0: the closest-point guess)
   double relax_factor = 0.5;   // under-relaxation: the fraction of the way to the goal per step

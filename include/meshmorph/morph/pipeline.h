@@ -44,6 +44,9 @@ struct MorphRun {
   /// The metamesh was made from the correspondence from target to source, with its sides exchanged
   /// (see run_morph); forward_failure says why not from source to target.
   bool reversed = false;
+  /// Made from ICP's other start (the meshes as given, or their principal axes) after the first
+  /// start's metamesh was not certified either way round; forward_failure says so.
+  bool second_start = false;
   std::string forward_failure;
   double seconds_forward = 0;  // when reversed: the time the way from source to target took
   Metamesh metamesh;  // empty when correspondence_only
@@ -60,8 +63,10 @@ struct MorphRun {
 /// whole morph asked for), the correspondence is made whichever way maps the pair
 /// (correspond_either_way: from target to source when from source to target fails or is far more
 /// distorted), and a metamesh from source to target that is not certified is tried the other way
-/// round too. A metamesh from target to source has its sides exchanged (swap_sides): the result is
-/// always the morph from source to target (`reversed` says how it was made; docs/morph.md).
+/// round too; when neither is certified (and fewer than three feature points leave ICP its choice of
+/// start), both ways again from ICP's other start (`second_start`). A metamesh from target to
+/// source has its sides exchanged (swap_sides): the result is always the morph from source to
+/// target (`reversed` says how it was made; docs/morph.md).
 MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options = {});
 
 /// The certificate as JSON (the "certificate" object of the morph report; docs/formats.md).
