@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <optional>
 #include <string>
 
 namespace meshmorph {
@@ -109,35 +108,26 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     back.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
     return back;
   };
-  // Not mapped, or not certified, either way: once more from ICP's other start (the meshes as
-  // given, or their principal axes: the one the first try did not take), kept if certified. The
-  // map is that sensitive to the alignment: cow <-> bull's from the principal axes is not certified
-  // either way, from the meshes as given it is.
-  const bool other_start = features.source.points.size() < 3 && copts.align;
-  std::string used = "pca+icp";  // (a first try that throws before it aligns: the axes are the other start)
-  std::optional<SolverError> failed;
-  try {
-    run = either_way(copts);
-    if (run.certificate.holds() || !other_start) return done(run);
-    used = run.correspondence.stats.alignment;
-  } catch (const SolverError& e) {
-    if (!other_start) throw;
-    failed = e;
-  }
+  // Not certified either way: once more from ICP's other start (the meshes as given, or their
+  // principal axes: the one the first try did not take), kept if certified. The map is that
+  // sensitive to the alignment: cow <-> bull's from the principal axes is not certified either
+  // way, from the meshes as given it is. (Not when neither way maps the pair: no pair tried was
+  // mapped from the other start then, and the failure took twice as long.)
+  run = either_way(copts);
+  if (run.certificate.holds() || features.source.points.size() >= 3 || !copts.align) return done(run);
+  const std::string used = run.correspondence.stats.alignment;
   CorrespondOptions other = copts;
   other.alignment_start = used == "icp" ? CorrespondOptions::AlignmentStart::principal_axes : CorrespondOptions::AlignmentStart::as_given;
   const double first_seconds = seconds_since(t0);
   try {
     MorphRun second = either_way(other);
-    if (second.certificate.holds() || failed) {
+    if (second.certificate.holds()) {
       second.second_start = true;
-      second.forward_failure = failed ? std::string("from ICP's first start: ") + failed->what()
-                                      : "the metamesh from ICP's first start (" + used + ") is not certified";
+      second.forward_failure = "the metamesh from ICP's first start (" + used + ") is not certified";
       second.seconds_forward = first_seconds;
       return done(second);
     }
   } catch (const SolverError&) {
-    if (failed) throw *failed;
   }
   return done(run);
 }
