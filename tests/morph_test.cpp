@@ -357,8 +357,9 @@ TEST(MorphCli, TurnsRoundWhenTheMapFailsOneWay) {
 
 // The map is sensitive to the alignment: bear -> cow's correspondence from ICP's principal-axes
 // start (the one its residuals choose) makes a metamesh that is not certified either way round;
-// the morph then tries both ways again from the meshes as given, and that one holds. Each start
-// can be asked for alone.
+// the morph then tries both ways again from the meshes as given, and that one holds. So it does
+// for a certified metamesh more than four times the estimate, keeping the smaller. Each start can
+// be asked for alone.
 TEST(Morph, NotCertifiedEitherWayTriesICPsOtherStart) {
   const Mesh bear = load_mesh(test::data_mesh("bear.off")).mesh, cow = load_mesh(test::data_mesh("cow.off")).mesh;
   const MorphRun run = run_morph(bear, cow, {});
@@ -366,8 +367,15 @@ TEST(Morph, NotCertifiedEitherWayTriesICPsOtherStart) {
   EXPECT_EQ(run.correspondence.stats.alignment, "icp");
   EXPECT_NE(run.forward_failure.find("pca+icp"), std::string::npos) << run.forward_failure;
   EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
-  // (A pair certified at once does not try the other start.)
-  const Mesh sphere = load_mesh(test::data_mesh("sphere966.off")).mesh;
+  // Certified but far larger than the estimate: spool -> sphere966 from the principal axes makes
+  // 9.3 times it, from the meshes as given 1.9 times; the smaller is kept.
+  const Mesh sphere = load_mesh(test::data_mesh("sphere966.off")).mesh, spool = load_mesh(test::data_mesh("spool.off")).mesh;
+  const MorphRun large = run_morph(spool, sphere, {});
+  EXPECT_TRUE(large.second_start);
+  EXPECT_TRUE(large.certificate.holds());
+  EXPECT_LT(large.metamesh.faces.size(), 4 * large.metamesh_stats.estimate_faces);
+  EXPECT_NE(large.forward_failure.find("times the estimate"), std::string::npos) << large.forward_failure;
+  // (A pair certified at once, within four times the estimate, does not try the other start.)
   const MorphRun once = run_morph(sphere, cow, {});
   EXPECT_FALSE(once.second_start);
   EXPECT_TRUE(once.certificate.holds());

@@ -142,8 +142,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             const Metamesh& m = run.metamesh;
             const Certificate& cert = run.certificate;
             if (run.second_start && !global.quiet)
-              std::cerr << "morph: " << run.forward_failure << " either way round; made from ICP's other start (" << run.correspondence.stats.alignment
-                        << ")\n";
+              std::cerr << "morph: " << run.forward_failure << "; made from ICP's other start (" << run.correspondence.stats.alignment << ")\n";
             else if (run.reversed && !global.quiet)
               std::cerr << "morph: from " << o->source << " to " << o->target << ": " << run.forward_failure << "; made from " << o->target
                         << " to " << o->source << " instead (the correspondence's inverse; the first way took " << run.seconds_forward << " s)\n";

@@ -23,6 +23,10 @@ double stage_start(std::string_view stage) {
   return 0.0;
 }
 
+// A certified metamesh more than this many times the crossing estimate (pairs of similar shapes
+// come within 1.2) makes the morph try ICP's other start too (run_morph).
+constexpr double kLargeMetamesh = 4;
+
 }  // namespace
 
 MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
@@ -108,22 +112,32 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     back.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
     return back;
   };
-  // Not certified either way: once more from ICP's other start (the meshes as given, or their
-  // principal axes: the one the first try did not take), kept if certified. The map is that
-  // sensitive to the alignment: cow <-> bull's from the principal axes is not certified either
-  // way, from the meshes as given it is. (Not when neither way maps the pair: no pair tried was
+  // Not certified either way, or certified but far larger than the crossing estimate says a map
+  // that keeps the shapes' proportions makes: once more from ICP's other start (the meshes as
+  // given, or their principal axes: the one the first try did not take); the second is kept if it
+  // is certified and the first is not, or it is smaller. The map is that sensitive to the
+  // alignment: cow <-> bull's from the principal axes is not certified either way, from the meshes
+  // as given it is; spool -> sphere966's is 9.3 times the estimate from the axes, 1.9 from the
+  // meshes as given. After a certified first try the second may refine no more than it did, so it
+  // stops early when it would be larger. (Not when neither way maps the pair: no pair tried was
   // mapped from the other start then, and the failure took twice as long.)
   run = either_way(copts);
-  if (run.certificate.holds() || features.source.points.size() >= 3 || !copts.align) return done(run);
+  const bool certified = run.certificate.holds();
+  const bool large = certified && double(run.metamesh.faces.size()) > kLargeMetamesh * double(run.metamesh_stats.estimate_faces);
+  if ((certified && !large) || features.source.points.size() >= 3 || !copts.align) return done(run);
   const std::string used = run.correspondence.stats.alignment;
   CorrespondOptions other = copts;
   other.alignment_start = used == "icp" ? CorrespondOptions::AlignmentStart::principal_axes : CorrespondOptions::AlignmentStart::as_given;
+  if (certified) other.max_refined_vertices = run.correspondence.stats.refined_vertices;
   const double first_seconds = seconds_since(t0);
   try {
     MorphRun second = either_way(other);
-    if (second.certificate.holds()) {
+    if (second.certificate.holds() && (!certified || second.metamesh.faces.size() < run.metamesh.faces.size())) {
       second.second_start = true;
-      second.forward_failure = "the metamesh from ICP's first start (" + used + ") is not certified";
+      second.forward_failure = certified ? "the metamesh from ICP's first start (" + used + ") is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
+                                               std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
+                                               " times the estimate"
+                                         : "the metamesh from ICP's first start (" + used + ") is not certified either way round";
       second.seconds_forward = first_seconds;
       return done(second);
     }
