@@ -2339,16 +2339,11 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
   }
   mark_near_link(star, centre);
   // (place_chain counts the chain's forced paths again; a line changed on the source side had
-  // its old chain's)
+  // its old chain's: the base vertices of the kept MAPS on its old path)
   std::size_t before = chain.size();
-  if (source_lines_changed_ && line != none && line < reused_->features.source.lines.size()) {
+  if (source_lines_changed_ && line != none) {
     before = 0;
-    for (std::uint32_t v : reused_->features.source.lines[line].vertices) before += base_of[v] >= 0;
-    before -= std::count_if(line_ends_.begin(), line_ends_.end(), [&](std::uint32_t v) {
-      return std::find(c.source.begin(), c.source.end(), v) != c.source.end() &&
-             std::find(reused_->features.source.lines[line].vertices.begin(), reused_->features.source.lines[line].vertices.end(), v) !=
-                 reused_->features.source.lines[line].vertices.end();
-    });
+    for (std::uint32_t v : reused_->features.source.lines[line].vertices) before += options_.reuse->source_param.base_vertex_of[v] >= 0;
   }
   out_.stats.forced_paths -= c.closed ? before : before - 1;
   try {
@@ -2444,12 +2439,11 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
 // graph's numbering. v's image and its four paths are made by move_chain. Marks the faces at v
 // dirty.
 bool Builder::split_line_end(std::uint32_t v, std::vector<char>& dirty) {
-  std::uint32_t a = 0, b = 0;
-  if (!base_edge_of(out_.source_param, v, a, b)) return false;
-  const std::uint32_t e = g_.edge(a, b);
-  if (e == none) return false;
   Parameterization param = out_.source_param;
-  if (!split_base_edge(s_, param, v)) return false;
+  std::uint32_t a = 0, b = 0;
+  if (!split_base_edge(s_, param, v, &a, &b)) return false;
+  const std::uint32_t e = g_.edge(a, b);  // (the old graph's, still this solve's)
+  if (e == none) return false;
   clear_path(e, dirty);  // (in the old numbering: the edge is gone from the new one)
   adopt_split(std::move(param), e, dirty);
   const auto& base = out_.source_param.base;

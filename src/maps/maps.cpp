@@ -527,9 +527,10 @@ class Hierarchy {
   // Every fine triangle whose chart may have changed is positive in it: those with a corner that
   // moved (v and the points of its old faces), those unfolded around a ring vertex (whose fan
   // changed), and fan-charted ones at a ring vertex. Any other chart lies in faces that did not change. A triangle whose
-  // three corners moved from one old face into one new face is skipped: the move is affine and
-  // orientation-preserving on it. The charts' new centres are kept in pending_ until the removal
-  // is committed.
+  // three corners moved from one old face into one new face moved affinely (orientation and
+  // windings kept): it is charted for its new angles only, and its corners' windings are not
+  // checked for it. The charts' new centres and angles are kept in pending_ and pending_angles_
+  // until the removal is committed.
   bool charts_valid() {
     ++stamp_value_;
     pending_.clear();
@@ -585,7 +586,8 @@ class Hierarchy {
       if (face_hot_[f.idx].stamp == stamp_value_) return true;
       face_hot_[f.idx].stamp = stamp_value_;
       if (affine_move(f)) {
-        // An affine move of a whole fan keeps every winding: charted for its new angles only.
+        // An affine move of a whole fan keeps every winding: charted for its new angles (the sums at
+        // its corners), its centre and arc left as they were.
         if (level_.chart(f, chart_, false) <= 0) return false;
         record_angles(f.idx);
         return true;
