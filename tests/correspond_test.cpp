@@ -1330,7 +1330,6 @@ TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
       for (std::size_t g = 0; g < stars.size(); ++g) stars[g] |= star[g];
     }
   std::size_t local = 0, split = 0;
-  const auto& line = f.source.lines[0].vertices;
   for (const bool at_front : {false, true})
     for (std::size_t k = 1; k <= 4; ++k) {
       SCOPED_TRACE(std::string(at_front ? "front" : "back") + " shortened by " + std::to_string(k));
@@ -1364,21 +1363,95 @@ TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
     }
   std::printf("  %zu of 8 shortened lines re-solved locally (%zu with a split edge)\n", local, split);
   EXPECT_GE(split, 2u);
-  // One vertex past the old end, on no base edge of the chain.
-  FeaturePairs longer = f;
-  {
-    auto& v = longer.source.lines[0].vertices;
-    s.topology.for_each_outgoing(Vertex(v.back()), [&](Halfedge h) {
+}
+
+// The editor lengthening a line on the source side, or drawing it anew there (cow against its
+// remesh, the back line): the kept MAPS takes the new vertices as base vertices (make_base_chain),
+// and only the stars of the chain, old and new, are solved again. Lengthened by 1 to 4 vertices
+// at either end (straight on), and redrawn as the edge path between the vertices next to the old
+// ends: each valid, on its target line, certified; local for most (the others MAPS anew), with
+// the map outside the stars kept and the old base vertices kept in order.
+TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  const FeaturePairs f = back_line(s, t);
+  CorrespondOptions inc;
+  inc.keep_state = true;
+  const Correspondence first = correspond(s, t, f, {}, inc);
+  inc.incremental = true;
+  inc.reuse = &first;
+  const auto& line = f.source.lines[0].vertices;
+  // Straight on from an end: the neighbour most in the line's direction there.
+  auto extend = [&](std::vector<std::uint32_t> v, bool at_front, std::size_t k) {
+    if (at_front) std::reverse(v.begin(), v.end());
+    for (std::size_t i = 0; i < k; ++i) {
+      const std::uint32_t e = v.back(), p = v[v.size() - 2];
+      std::uint32_t next = e;
+      double best = -1e300;
+      s.topology.for_each_outgoing(Vertex(e), [&](Halfedge h) {
+        const std::uint32_t n = s.topology.to_vertex(h).idx;
+        if (std::find(v.begin(), v.end(), n) != v.end()) return;
+        const double d = dot(normalized(s.positions[n] - s.positions[e]), normalized(s.positions[e] - s.positions[p]));
+        if (d > best) best = d, next = n;
+      });
+      v.push_back(next);
+    }
+    if (at_front) std::reverse(v.begin(), v.end());
+    return v;
+  };
+  std::vector<std::vector<std::uint32_t>> edits;
+  for (const bool at_front : {false, true})
+    for (std::size_t k = 1; k <= 4; ++k) edits.push_back(extend(line, at_front, k));
+  // Drawn anew: between a neighbour of each old end off the line.
+  auto off_line = [&](std::uint32_t v) {
+    std::uint32_t out = v;
+    s.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
       const std::uint32_t n = s.topology.to_vertex(h).idx;
-      if (v.back() == line.back() && std::find(v.begin(), v.end(), n) == v.end() && first.source_param.base_vertex_of[n] < 0) v.push_back(n);
+      if (out == v && std::find(line.begin(), line.end(), n) == line.end()) out = n;
     });
+    return out;
+  };
+  edits.push_back(shortest_edge_path(s, off_line(line.front()), off_line(line.back())));
+  std::size_t local = 0;
+  for (std::size_t i = 0; i < edits.size(); ++i) {
+    SCOPED_TRACE("edit " + std::to_string(i));
+    FeaturePairs changed = f;
+    changed.source.lines[0].vertices = edits[i];
+    const Correspondence c = correspond(s, t, changed, {}, inc);
+    expect_valid(s, t, c);
+    expect_on_target_lines(t, c, changed);
+    expect_certified(s, t, c, changed);
+    EXPECT_TRUE(is_base_chain(c.source_param, edits[i]));
+    if (c.stats.resolve != "local") {
+      EXPECT_EQ(c.stats.resolve, "full");
+      EXPECT_GT(c.stats.seconds_maps, 0.0);  // MAPS anew
+      continue;
+    }
+    ++local;
+    EXPECT_EQ(c.stats.seconds_maps, 0.0);
+    const auto& old_base = first.source_param.base.vertex;
+    ASSERT_GE(c.source_param.base.vertex.size(), old_base.size());
+    EXPECT_TRUE(std::equal(old_base.begin(), old_base.end(), c.source_param.base.vertex.begin()));
+    // The stars of the chain's base vertices, old and new, in the old base domain: every base face
+    // with a corner on either line, or holding a vertex of the new one.
+    std::vector<char> near(first.source_param.base.faces.size(), 0);
+    for (const std::vector<std::uint32_t>* l : std::array<const std::vector<std::uint32_t>*, 2>{&line, &edits[i]})
+      for (std::uint32_t v : *l) {
+        if (const std::int32_t b = first.source_param.base_vertex_of[v]; b >= 0) {
+          const auto star = star_of(first, static_cast<std::uint32_t>(b));
+          for (std::size_t g = 0; g < near.size(); ++g) near[g] |= star[g];
+        } else {
+          const auto& c3 = first.source_param.base.faces[first.source_param.point[v].face];
+          for (std::uint32_t b : c3) {
+            const auto star = star_of(first, b);
+            for (std::size_t g = 0; g < near.size(); ++g) near[g] |= star[g];
+          }
+        }
+      }
+    const Kept kept = kept_outside(first, c, near);
+    EXPECT_GE(kept.kept, kept.outside * 9 / 10);
   }
-  ASSERT_EQ(longer.source.lines[0].vertices.size(), line.size() + 1);
-  const Correspondence c = correspond(s, t, longer, {}, inc);
-  EXPECT_EQ(c.stats.resolve, "full");
-  EXPECT_GT(c.stats.seconds_maps, 0.0);
-  expect_valid(s, t, c);
-  expect_on_target_lines(t, c, longer);
+  std::printf("  %zu of %zu lengthened or redrawn lines re-solved locally\n", local, edits.size());
+  EXPECT_GE(local, 6u);
 }
 
 // The same in sphere mode (sphere966 -> cow: images from the base domains' spherical charts): a

@@ -414,11 +414,11 @@ TEST(Maps, SmoothingAcrossBaseEdgesMovesPointsIntoOtherFacesAndKeepsTheProof) {
 // The editor's new feature point at a vertex that is no base vertex: its base face is split in
 // three at Π(v). Π does not move (every point is where it was in the old face), the other base
 // vertices and faces keep their ids, the proof holds and Π⁻¹ round-trips; a refused split leaves
-// the parameterization as it was. How often a split is valid depends on how far the base faces
-// are from the surface (docs/maps.md): measured 11 of 29 on cow (5.8k faces, 180 base vertices),
-// 37 of 40 on bunny00 (75k faces).
+// the parameterization as it was (the new vertex sits where Π put it, so the faces keep their
+// shapes, but a fine triangle near it can reach past the faces its chart names): measured 16 of
+// 29 on cow (5.8k faces, 179 base vertices), 37 of 40 on bunny00 (75k faces).
 TEST(Maps, InsertingABaseVertexSplitsItsFaceAndKeepsTheProof) {
-  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.3}, std::pair{"bunny00.off", 0.85}}) {
+  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.45}, std::pair{"bunny00.off", 0.85}}) {
     SCOPED_TRACE(file);
     const LoadedMesh lm = load_mesh(data_mesh(file));
     const Mesh& m = lm.mesh;
@@ -473,9 +473,10 @@ TEST(Maps, InsertingABaseVertexSplitsItsFaceAndKeepsTheProof) {
 // A feature line's vertices that MAPS removed lie on its base chain's edges: each can become a base
 // vertex by splitting its edge there (the editor shortening the line). The two faces at the edge
 // become four, no other face changes, every point of the two faces is where it was (in the old
-// face's weights), the proof holds — or the split is refused, nothing changed, where the new faces
-// (flat between the 3D positions) would invert a fine triangle. A vertex inside a base face is
-// refused.
+// face's weights), the proof holds — or the split is refused, nothing changed, where a fine
+// triangle would have no valid chart (the new vertex sits where Π put it, on the edge, so the
+// faces keep their shapes; a triangle can still reach past the faces its chart names). A vertex
+// inside a base face is refused.
 TEST(Maps, SplittingABaseEdgeAtALineVertexKeepsTheProof) {
   const LoadedMesh lm = load_mesh(data_mesh("cow.off"));
   const Mesh& m = lm.mesh;
@@ -541,7 +542,7 @@ TEST(Maps, SplittingABaseEdgeAtALineVertexKeepsTheProof) {
     if (split <= 2) expect_round_trips(m, q);
   }
   std::printf("  %zu of %zu line vertices off the base vertices split\n", split, tried);
-  EXPECT_GE(split, 3u);  // (measured: 10 of 28 on the cow's coarse base, whose flat new faces bend the charts)
+  EXPECT_GE(split, 12u);  // (measured: 19 of 28 on the cow's coarse base)
   // A vertex inside a base face is no edge's.
   for (std::uint32_t v = 0; v < m.positions.size(); ++v) {
     if (p.base_vertex_of[v] >= 0 || min_weight(p.point[v].bary) <= 0) continue;
@@ -549,6 +550,53 @@ TEST(Maps, SplittingABaseEdgeAtALineVertexKeepsTheProof) {
     EXPECT_FALSE(split_base_edge(m, q, v));
     EXPECT_EQ(q.base.faces, p.base.faces);
     break;
+  }
+}
+
+// A path of mesh edges made a base chain without a new hierarchy (the editor lengthening a line or
+// drawing one anew): paths of a random walk's ends, 8 steps apart, on the cow (with a feature line
+// kept) and on bunny00. Each made chain: the path a chain, every old base vertex kept with its id,
+// the kept line still a chain, no fine triangle inverted, the round trips and Π one to one and
+// onto — or refused with nothing changed. Most are made.
+TEST(Maps, MakingAPathABaseChainKeepsTheProof) {
+  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.6}, std::pair{"bunny00.off", 0.6}}) {
+    SCOPED_TRACE(file);
+    const LoadedMesh lm = load_mesh(data_mesh(file));
+    const Mesh& m = lm.mesh;
+    Features f;
+    f.lines.push_back({shortest_edge_path(m, static_cast<std::uint32_t>(m.positions.size() / 3), static_cast<std::uint32_t>(m.positions.size() / 2)), "kept"});
+    const Parameterization p = build_maps(m, f);
+    const auto& kept = f.lines[0].vertices;
+    std::mt19937 rng(7);
+    std::size_t tried = 0, made = 0, checked = 0;
+    while (tried < 20) {
+      std::uint32_t a = static_cast<std::uint32_t>(rng() % m.positions.size()), b = a;
+      for (int k = 0; k < 8; ++k) {
+        std::vector<std::uint32_t> ring;
+        m.topology.for_each_outgoing(Vertex(b), [&](Halfedge h) { ring.push_back(m.topology.to_vertex(h).idx); });
+        b = ring[rng() % ring.size()];
+      }
+      const std::vector<std::uint32_t> path = shortest_edge_path(m, a, b);
+      if (path.size() < 3 || std::any_of(path.begin(), path.end(), [&](std::uint32_t v) { return std::find(kept.begin(), kept.end(), v) != kept.end(); }))
+        continue;
+      ++tried;
+      Parameterization q = p;
+      if (!make_base_chain(m, q, path, f)) {
+        EXPECT_EQ(q.base.faces, p.base.faces);
+        EXPECT_EQ(q.base.vertex, p.base.vertex);
+        continue;
+      }
+      ++made;
+      EXPECT_TRUE(is_base_chain(q, path));
+      EXPECT_TRUE(is_base_chain(q, kept));
+      ASSERT_GE(q.base.vertex.size(), p.base.vertex.size());
+      EXPECT_TRUE(std::equal(p.base.vertex.begin(), p.base.vertex.end(), q.base.vertex.begin()));
+      EXPECT_LE(q.base.vertex.size(), p.base.vertex.size() + path.size());  // (at most the path's vertices added)
+      EXPECT_EQ(count_inverted_triangles(m, q), 0u);
+      if (checked++ < 3) expect_round_trips(m, q);
+    }
+    std::printf("  %s: %zu of %zu paths made base chains\n", file, made, tried);
+    EXPECT_GE(double(made), min_share * double(tried));
   }
 }
 

@@ -57,17 +57,6 @@ bool maps_keeps(const Parameterization& param, const FeaturePairs& kept, const F
   return static_cast<std::size_t>(absent) <= missing;
 }
 
-// Whether fine vertex x lies on the base edge a-b of `param` (Π(x) on it, strictly between).
-bool on_base_edge(const Parameterization& param, std::uint32_t x, std::uint32_t a, std::uint32_t b) {
-  if (param.base_vertex_of[x] >= 0) return false;
-  const BasePoint& p = param.point[x];
-  const auto& f = param.base.faces[p.face];
-  for (int k = 0; k < 3; ++k)
-    if (p.bary[k] == 0 && ((f[(k + 1) % 3] == a && f[(k + 2) % 3] == b) || (f[(k + 1) % 3] == b && f[(k + 2) % 3] == a)))
-      return p.bary[(k + 1) % 3] > 0 && p.bary[(k + 2) % 3] > 0;
-  return false;
-}
-
 // The base edge that fine vertex x lies on (Π(x) strictly inside it), as its two base vertices;
 // false when x is a base vertex or inside a base face.
 bool base_edge_of(const Parameterization& param, std::uint32_t x, std::uint32_t& a, std::uint32_t& b) {
@@ -81,27 +70,6 @@ bool base_edge_of(const Parameterization& param, std::uint32_t x, std::uint32_t&
     }
   if (zero < 0) return false;
   a = param.base.faces[p.face][(zero + 1) % 3], b = param.base.faces[p.face][(zero + 2) % 3];
-  return true;
-}
-
-// Whether a path of fine vertices is a chain of base edges of `param`: its ends are base vertices,
-// and every vertex between two consecutive base vertices on it lies on the base edge joining them.
-bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_t>& path) {
-  if (path.size() < 2 || param.base_vertex_of[path.front()] < 0 || param.base_vertex_of[path.back()] < 0) return false;
-  std::size_t last = 0;  // the last base vertex on the path
-  for (std::size_t i = 1; i < path.size(); ++i) {
-    if (param.base_vertex_of[path[i]] < 0) continue;
-    const auto a = static_cast<std::uint32_t>(param.base_vertex_of[path[last]]), b = static_cast<std::uint32_t>(param.base_vertex_of[path[i]]);
-    for (std::size_t j = last + 1; j < i; ++j)
-      if (!on_base_edge(param, path[j], a, b)) return false;
-    if (i == last + 1) {  // two base vertices next to each other on the path: a base edge
-      bool edge = false;
-      for (const auto& f : param.base.faces)
-        for (int k = 0; k < 3; ++k) edge = edge || (f[k] == a && f[(k + 1) % 3] == b) || (f[k] == b && f[(k + 1) % 3] == a);
-      if (!edge) return false;
-    }
-    last = i;
-  }
   return true;
 }
 
@@ -133,17 +101,23 @@ bool ends_to_split(const Parameterization& param, const std::vector<std::uint32_
   return true;
 }
 
-// Whether a parameterization made for the features `kept` serves `now` after splitting base edges
-// at the ends of lines changed on the source side (`ends`): the same feature points and pins, and
-// every changed line a chain of it once its ends are split (ends_to_split).
-bool maps_keeps_after_splits(const Parameterization& param, const FeaturePairs& kept, const FeaturePairs& now, std::vector<std::uint32_t>& ends) {
+// Whether a parameterization made for the features `kept` can serve `now`, whose lines changed on
+// the source side: the same feature points and pins. Each changed line is either a chain of it
+// once the base edges at its ends are split (`ends`, ends_to_split: a shortened line), or is to be
+// made one by inserting base vertices and flipping base edges (`to_chain`, make_base_chain: a line
+// lengthened or drawn anew), which the local re-solve tries.
+bool maps_keeps_for_lines(const Parameterization& param, const FeaturePairs& kept, const FeaturePairs& now, std::vector<std::uint32_t>& ends,
+                          std::vector<std::size_t>& to_chain) {
   ends.clear();
+  to_chain.clear();
   if (kept.source.lines.size() != now.source.lines.size() || kept.source.points != now.source.points || !same_pinned_vertices(kept, now)) return false;
   bool changed = false;
   for (std::size_t i = 0; i < now.source.lines.size(); ++i) {
-    if (kept.source.lines[i].vertices == now.source.lines[i].vertices) continue;
+    const auto& line = now.source.lines[i].vertices;
+    if (kept.source.lines[i].vertices == line) continue;
     changed = true;
-    if (!ends_to_split(param, now.source.lines[i].vertices, ends)) return false;
+    if (std::vector<std::uint32_t> e; ends_to_split(param, line, e)) ends.insert(ends.end(), e.begin(), e.end());
+    else to_chain.push_back(i);
   }
   return changed;
 }
@@ -316,7 +290,8 @@ class Builder {
   bool same_feature_targets() const;
   bool move_image(const Pin& pin, std::vector<char>& dirty);
   bool split_line_end(std::uint32_t v, std::vector<char>& dirty);
-  void adopt_split(Parameterization param, std::uint32_t gone, std::vector<char>& dirty);
+  bool chain_line(std::size_t line, std::vector<char>& dirty);
+  void adopt_split(Parameterization param, const std::vector<std::uint32_t>& gone, std::vector<char>& dirty);
   void save_state();
   void copy_refined_out();
   std::uint32_t locate(SurfacePoint p);
@@ -364,9 +339,11 @@ class Builder {
   std::vector<std::uint32_t> split_points_;
   bool split_maps_ = false;  // the full solve runs on the kept MAPS with those splits
   // Lines changed on the source side that a kept MAPS still holds as chains once the base edges at
-  // these ends are split (the editor shortening a line): re-solved locally, or MAPS anew.
+  // these ends are split (the editor shortening a line), or that base vertices inserted into it
+  // make chains of (lengthened, drawn anew: lines_to_chain_): re-solved locally, or MAPS anew.
   bool source_lines_changed_ = false;
   std::vector<std::uint32_t> line_ends_;
+  std::vector<std::size_t> lines_to_chain_;
   std::shared_ptr<const detail::ClosestPoint> closest_;
   std::shared_ptr<const Parameterization> source_param_;     // a copy of out_.source_param that source_index_ refers to
   std::shared_ptr<const ParameterizationIndex> source_index_;
@@ -1721,11 +1698,11 @@ void Builder::run() {
   // into the kept MAPS too, and makes MAPS anew only when a split is refused.
   const bool insert_some = !same_maps && !kept_maps && same_meshes && options_.incremental &&
                            maps_keeps(reuse->source_param, reuse->state->features, features_, kMaxInserted);
-  // Lines changed on the source side that the kept MAPS holds as chains once their ends are split
-  // into it (shortened): the local re-solve splits them and places the chains anew; when that
-  // fails, MAPS anew.
+  // Lines changed on the source side, with the same feature points: the local re-solve splits the
+  // ends of shortened ones into the kept MAPS, makes the others chains of it (make_base_chain), and
+  // places the chains anew; when that fails, MAPS anew.
   source_lines_changed_ = !same_maps && !kept_maps && !insert_some && same_meshes && options_.incremental && !reuse->state->sphere &&
-                          maps_keeps_after_splits(reuse->source_param, reuse->state->features, features_, line_ends_);
+                          maps_keeps_for_lines(reuse->source_param, reuse->state->features, features_, line_ends_, lines_to_chain_);
   if (same_maps || kept_maps || insert_some || source_lines_changed_) {
     reused_ = reuse->state.get();
     source_param_ = reused_->source_param;
@@ -2024,6 +2001,8 @@ bool Builder::resolve_locally() {
     if (source_lines_changed_) {
       for (std::uint32_t v : line_ends_)
         if (!split_line_end(v, dirty)) return false;
+      for (std::size_t i : lines_to_chain_)
+        if (!chain_line(i, dirty)) return false;
       for (std::size_t i : moved_lines)
         if (!is_base_chain(out_.source_param, features_.source.lines[i].vertices)) return false;
       const auto& base = out_.source_param.base;
@@ -2048,6 +2027,18 @@ bool Builder::resolve_locally() {
     for (std::size_t i : moved_lines) {
       if (!move_chain(line_chain(i), i, dirty, released_chain)) return false;
       released_chain.clear();
+      region_ = assign_regions();
+    }
+    // Edges a chain's flips made away from the chains (their ends' images kept): traced now.
+    std::vector<std::uint32_t> left;
+    for (std::uint32_t e = 0; e < g_.edges.size(); ++e)
+      if (!traced_[e]) {
+        if (image_[g_.edges[e][0]] == none || image_[g_.edges[e][1]] == none) return false;
+        left.push_back(e);
+      }
+    if (!left.empty()) {
+      if (!trace_shortest_first(left)) return false;
+      for (std::uint32_t e : left) edge_t_[e] = edge_parameter(e);
       region_ = assign_regions();
     }
     if (!moved_loops.empty()) {  // the boundary loops' chains, anchored at the feature points now
@@ -2412,7 +2403,7 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   }
   Parameterization param = out_.source_param;
   if (!insert_base_vertex(s_, param, v)) return false;
-  adopt_split(std::move(param), none, dirty);
+  adopt_split(std::move(param), {}, dirty);
   const std::size_t nf = out_.source_param.base.faces.size();
   const auto s = static_cast<std::uint32_t>(out_.source_param.base.vertex.size() - 1);
   dirty[face] = dirty[nf - 2] = dirty[nf - 1] = 1;
@@ -2445,7 +2436,7 @@ bool Builder::split_line_end(std::uint32_t v, std::vector<char>& dirty) {
   const std::uint32_t e = g_.edge(a, b);  // (the old graph's, still this solve's)
   if (e == none) return false;
   clear_path(e, dirty);  // (in the old numbering: the edge is gone from the new one)
-  adopt_split(std::move(param), e, dirty);
+  adopt_split(std::move(param), {e}, dirty);
   const auto& base = out_.source_param.base;
   const auto sv = static_cast<std::uint32_t>(base.vertex.size() - 1);
   for (std::uint32_t n : g_.rotation[sv]) traced_[g_.edge(sv, n)] = 0;
@@ -2455,22 +2446,54 @@ bool Builder::split_line_end(std::uint32_t v, std::vector<char>& dirty) {
   return true;
 }
 
-// A kept MAPS with one base vertex more (appended: insert_base_vertex, split_base_edge; the other
-// base vertices and faces keep their ids) becomes this solve's: the base graph anew, the paths and
-// their parameters carried to its numbering by their ends (turned where it runs the other way;
-// `gone`: an old edge that is no more, or none), every other path traced, and the per-vertex and
-// per-face state sized for the new base vertex (no image yet) and faces.
-void Builder::adopt_split(Parameterization param, std::uint32_t gone, std::vector<char>& dirty) {
+// Source line `line`, lengthened or drawn anew, made a chain of the kept MAPS (make_base_chain:
+// its vertices inserted as base vertices, base edges flipped; the other lines' chains kept): the
+// paths of the edges that are no more removed, the per-edge state carried to the new base graph,
+// the new base vertices' edges untraced (their images and paths are made by move_chain, an edge
+// flipped elsewhere traced after it). Marks the faces that changed dirty.
+bool Builder::chain_line(std::size_t line, std::vector<char>& dirty) {
+  Parameterization param = out_.source_param;
+  Features keep = features_.source;
+  keep.lines.erase(keep.lines.begin() + static_cast<std::ptrdiff_t>(line));
+  if (!make_base_chain(s_, param, features_.source.lines[line].vertices, keep)) return false;
+  const BaseGraph next = base_graph(param.base);
+  std::vector<std::uint32_t> gone;
+  for (std::uint32_t k = 0; k < g_.edges.size(); ++k)
+    if (next.edge(g_.edges[k][0], g_.edges[k][1]) == none) {
+      gone.push_back(k);
+      clear_path(k, dirty);  // (in the old numbering)
+    }
+  const auto old_faces = out_.source_param.base.faces;
+  const std::size_t old_vertices = out_.source_param.base.vertex.size();
+  adopt_split(std::move(param), gone, dirty);
+  const auto& base = out_.source_param.base;
+  for (auto b = static_cast<std::uint32_t>(old_vertices); b < base.vertex.size(); ++b)
+    for (std::uint32_t n : g_.rotation[b]) traced_[g_.edge(b, n)] = 0;
+  forced_t_.assign(g_.edges.size(), {});
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
+    if (f >= old_faces.size() || base.faces[f] != old_faces[f]) dirty[f] = 1;
+  return true;
+}
+
+// A kept MAPS with base vertices more (appended: insert_base_vertex, split_base_edge,
+// make_base_chain; the other base vertices keep their ids) becomes this solve's: the base graph
+// anew, the paths and their parameters carried to its numbering by their ends (turned where it
+// runs the other way; `gone`: the old edges that are no more, their paths cleared), every other
+// path traced, an edge new to the graph untraced, and the per-vertex and per-face state sized for
+// the new base vertices (no image yet) and faces.
+void Builder::adopt_split(Parameterization param, const std::vector<std::uint32_t>& gone, std::vector<char>& dirty) {
   const BaseGraph old = std::move(g_);
   g_ = base_graph(param.base);
   std::vector<std::vector<std::uint32_t>> paths(g_.edges.size());
   std::vector<std::vector<double>> edge_t(g_.edges.size());
+  std::vector<char> carried(g_.edges.size(), 0);
   for (std::uint32_t k = 0; k < old.edges.size(); ++k) {
-    if (k == gone) continue;
+    if (std::find(gone.begin(), gone.end(), k) != gone.end()) continue;
     const auto [x, y] = old.edges[k];
     const std::uint32_t n = g_.edge(x, y);
     if (n == none) throw InvariantError("correspondence: a base edge lost by a split");
     paths[n] = std::move(paths_[k]);
+    carried[n] = 1;
     if (k < edge_t_.size()) edge_t[n] = std::move(edge_t_[k]);
     if (g_.edges[n][0] != x) {
       std::reverse(paths[n].begin(), paths[n].end());
@@ -2480,7 +2503,7 @@ void Builder::adopt_split(Parameterization param, std::uint32_t gone, std::vecto
   }
   paths_ = std::move(paths);
   edge_t_ = std::move(edge_t);
-  traced_.assign(g_.edges.size(), 1);
+  traced_.assign(carried.begin(), carried.end());
   guide_.assign(g_.edges.size(), {});
   const std::size_t nb = param.base.vertex.size(), nf = param.base.faces.size();
   image_.resize(nb, none);

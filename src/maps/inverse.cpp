@@ -101,8 +101,8 @@ Vec3 ParameterizationIndex::position(SurfacePoint p) const {
 
 Vec3 ParameterizationIndex::base_position(BasePoint b) const {
   const auto& f = param_.base.faces[b.face];
-  return b.bary.x * mesh_.positions[param_.base.vertex[f[0]]] + b.bary.y * mesh_.positions[param_.base.vertex[f[1]]] +
-         b.bary.z * mesh_.positions[param_.base.vertex[f[2]]];
+  const auto& base = param_.base;
+  return b.bary.x * base.at(mesh_.positions, f[0]) + b.bary.y * base.at(mesh_.positions, f[1]) + b.bary.z * base.at(mesh_.positions, f[2]);
 }
 
 }  // namespace meshmorph

@@ -14,6 +14,7 @@ namespace meshmorph::detail {
 
 LevelMesh::LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank)
     : mesh_(mesh),
+      pos_(mesh.positions.data()),
       rank_(rank),
       vertex_faces_(mesh.positions.size()),
       alive_(mesh.positions.size(), 1),
@@ -43,8 +44,11 @@ void LevelMesh::cache_fine_faces() {
 }
 
 LevelMesh::LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>> faces, std::vector<char> alive,
-                     std::vector<std::uint32_t> point_face, std::vector<Vec3> point_bary)
+                     std::vector<std::uint32_t> point_face, std::vector<Vec3> point_bary,
+                     std::shared_ptr<const std::vector<Vec3>> positions)
     : mesh_(mesh),
+      own_positions_(std::move(positions)),
+      pos_(own_positions_ ? own_positions_->data() : mesh.positions.data()),
       vertex_faces_(mesh.positions.size()),
       alive_(std::move(alive)),
       point_face_(std::move(point_face)),
@@ -70,7 +74,12 @@ LevelMesh LevelMesh::from_parameterization(const Mesh& mesh, const Parameterizat
   std::vector<Vec3> bary(nv);
   for (std::uint32_t v = 0; v < nv; ++v)
     if (!alive[v]) face[v] = param.point[v].face, bary[v] = param.point[v].bary;
-  return LevelMesh(mesh, std::move(faces), std::move(alive), std::move(face), std::move(bary));
+  std::shared_ptr<std::vector<Vec3>> positions;
+  if (!param.base.position.empty()) {
+    positions = std::make_shared<std::vector<Vec3>>(mesh.positions);
+    for (std::size_t b = 0; b < param.base.vertex.size(); ++b) (*positions)[param.base.vertex[b]] = param.base.position[b];
+  }
+  return LevelMesh(mesh, std::move(faces), std::move(alive), std::move(face), std::move(bary), std::move(positions));
 }
 
 void LevelMesh::link(std::uint32_t f) {
@@ -106,7 +115,7 @@ std::uint32_t LevelMesh::add_face(std::array<std::uint32_t, 3> f) {
   }
   frames_[id] = compute_frame(id);
   for (int k = 0; k < 3; ++k) {
-    const Vec3 a = mesh_.positions[f[k]], b = mesh_.positions[f[(k + 1) % 3]], c = mesh_.positions[f[(k + 2) % 3]];
+    const Vec3 a = pos_[f[k]], b = pos_[f[(k + 1) % 3]], c = pos_[f[(k + 2) % 3]];
     const double sn = norm(cross(b - a, c - a)), cs = dot(b - a, c - a);
     face_angles_[id][k] = angle_of(sn, cs);
     const double len = std::sqrt(sn * sn + cs * cs);
@@ -294,7 +303,7 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
   const std::size_t nf = faces.size();
   if (f.ray.capacity() < nf + 1) f.ray.reserve(nf + 4);
   f.ray.resize(nf + 1);
-  const Vec3 c = mesh_.positions[w];
+  const Vec3 c = pos_[w];
   double angle = 0;
   for (std::size_t i = 0; i < nf; ++i) {
     const std::uint32_t g = faces[i];
@@ -303,7 +312,7 @@ const LevelMesh::Fan& LevelMesh::fan(std::uint32_t w) {
     angle += face_angles_[g][t[0] == w ? 0 : t[1] == w ? 1 : 2];
   }
   f.ray[nf].angle = angle;
-  for (std::size_t i = 0; i < ring.size(); ++i) f.ray[i].radius = norm(mesh_.positions[ring[i]] - c);
+  for (std::size_t i = 0; i < ring.size(); ++i) f.ray[i].radius = norm(pos_[ring[i]] - c);
   return f;
 }
 
@@ -346,7 +355,7 @@ void set_angles(LevelMesh::Chart& out, const Vec2 (&iso)[3]) {
 
 std::array<Vec2, 3> LevelMesh::compute_frame(std::uint32_t f) const {
   const auto& t = faces_[f];
-  const Vec3 a = mesh_.positions[t[0]], b = mesh_.positions[t[1]], c = mesh_.positions[t[2]];
+  const Vec3 a = pos_[t[0]], b = pos_[t[1]], c = pos_[t[2]];
   const double l01 = norm(b - a), l02 = norm(c - a);
   const double x = dot(b - a, c - a) / l01;
   return {Vec2{0, 0}, Vec2{l01, 0}, Vec2{x, std::sqrt(std::max(0.0, l02 * l02 - x * x))}};
@@ -528,7 +537,10 @@ int LevelMesh::choose_arc(const Fan& fan, const int (&ray)[3], const std::uint8_
   for (int k = 0; k < 3; ++k)
     if (ray[k] >= 0) span = std::max(span, wrap(static_cast<std::size_t>(ray[k]) + n - start, n) + width[k]);
   if (span > nf) return -1;
-  return arc_turn(fan, start, span) < 2 * pi - 1e-9 ? 1 : -1;  // (its faces would overlap in the plane)
+  // Its faces would overlap in the plane past a full turn; a whole fan that turns exactly once
+  // (a flat centre: a base vertex inserted on a face or edge) closes up in it.
+  const double turn = arc_turn(fan, start, span);
+  return turn < 2 * pi - 1e-9 || (!fan.boundary && span == nf && turn <= 2 * pi + 1e-9) ? 1 : -1;
 }
 
 int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
@@ -639,44 +651,95 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
         if (!with_faces) start = fewest, span = fewest_span;
       }
     }
-    out.center = w;
-    out.arc_size = span;
-    for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_faces[wrap(start + d, n)];
     // Rays before the start lie past the cut: a full turn on. Orientation does not mind that the
     // unfolding is not rotated to start at angle 0.
     auto ray_point = [&](std::size_t ray, bool wrapped) { return fan_ray_point(fan_w, ray, wrapped); };
+    // The triangle in the arc from ray `st` (span faces): its orientation, or 0 when it is not a
+    // valid chart there.
     Vec2 q[3];
-    for (int k = 0; k < 3; ++k) q[k] = fan_point(fan_w, start, first_ray[k], w0[k], w1[k]);
+    auto evaluate = [&](std::size_t st) {
+      for (int k = 0; k < 3; ++k) q[k] = fan_point(fan_w, st, first_ray[k], w0[k], w1[k]);
+      // Corners on one ray of the fan (or its centre) are collinear, whatever the rounding says.
+      {
+        long ray = -2;
+        bool one_ray = true;
+        for (int k = 0; k < 3 && one_ray; ++k) {
+          if (first_ray[k] < 0) continue;
+          // A point weighing only ray i, or only ray i + 1, lies on that ray.
+          const long on = w1[k] == 0 ? first_ray[k] : w0[k] == 0 ? static_cast<long>(wrap(static_cast<std::size_t>(first_ray[k]) + 1, n)) : -1;
+          if (on < 0 || (ray != -2 && ray != on)) one_ray = false;
+          ray = on;
+        }
+        if (one_ray) return 0;
+      }
+      const int o = orient2d(q[0], q[1], q[2]);
+      if (o <= 0) return o;
+      // A valid chart holds no level vertex strictly inside the triangle: the centre (unless it
+      // is a corner) and the arc's rays are fine vertices with triangles of their own.
+      const double lo_x = std::min({q[0].x, q[1].x, q[2].x}), hi_x = std::max({q[0].x, q[1].x, q[2].x});
+      const double lo_y = std::min({q[0].y, q[1].y, q[2].y}), hi_y = std::max({q[0].y, q[1].y, q[2].y});
+      auto inside = [&](Vec2 x) {
+        if (x.x <= lo_x || x.x >= hi_x || x.y <= lo_y || x.y >= hi_y) return false;  // not strictly inside the box
+        return orient2d(q[0], q[1], x) > 0 && orient2d(q[1], q[2], x) > 0 && orient2d(q[2], q[0], x) > 0;
+      };
+      if (inside({0, 0})) return 0;
+      for (std::size_t d = 0; d <= span; ++d) {
+        const std::size_t i = wrap(st + d, n);
+        if (inside(ray_point(i, !fan_w.boundary && i < st))) return 0;
+      }
+      // In a base domain with inserted vertices the triangle must also stay inside the arc's
+      // faces: it may reach past the centre's star into a small face at an inserted vertex, or
+      // past the arc's end, which the chart would not name (a hierarchy's triangles stay inside).
+      if (own_positions_) {
+        // Crossing by more than rounding (a corner on a base edge is on it only up to rounding).
+        auto side = [](Vec2 a, Vec2 b, Vec2 x) {
+          const Vec2 ab = b - a, ax = x - a;
+          const double c = ab.x * ax.y - ab.y * ax.x, tol = 1e-9 * (ab.x * ab.x + ab.y * ab.y + ax.x * ax.x + ax.y * ax.y);
+          return c > tol ? 1 : c < -tol ? -1 : 0;
+        };
+        auto crosses = [&](Vec2 a, Vec2 b) {
+          for (int k = 0; k < 3; ++k) {
+            const Vec2 c = q[k], d = q[(k + 1) % 3];
+            if (side(a, b, c) * side(a, b, d) < 0 && side(c, d, a) * side(c, d, b) < 0) return true;
+          }
+          return false;
+        };
+        for (std::size_t d = 0; d < span; ++d) {
+          const std::size_t i = wrap(st + d, n);
+          const bool wrapped = !fan_w.boundary && i < st;
+          if (crosses(ray_point(i, wrapped), ray_point(i + 1, wrapped))) return 0;
+        }
+        if (fan_w.boundary || span < nf) {
+          const std::size_t last = wrap(st + span, n);
+          if (crosses({0, 0}, ray_point(st, false)) || crosses({0, 0}, ray_point(last, !fan_w.boundary && last < st))) return 0;
+        }
+      }
+      return o;
+    };
+    int o = evaluate(start);
+    if (o <= 0 && own_positions_ && !fan_w.boundary) {
+      // Two arcs of as few faces, round either side of the centre (corners in faces across a fan:
+      // a base face split by an inserted vertex): the triangle lies in one of them. When it is
+      // not valid in the first, the other, if it is there. Only for a base domain with inserted
+      // vertices (a hierarchy's levels keep the first).
+      for (int j = 0; j < 3 && o <= 0; ++j) {
+        if (first_ray[j] < 0 || static_cast<std::size_t>(first_ray[j]) == start) continue;
+        const auto st = static_cast<std::size_t>(first_ray[j]);
+        std::size_t sp = 0;
+        for (int k = 0; k < 3; ++k)
+          if (first_ray[k] >= 0) sp = std::max(sp, wrap(static_cast<std::size_t>(first_ray[k]) + n - st, n) + width[k]);
+        if (sp != span) continue;
+        if (const int alt = evaluate(st); alt > 0) o = alt, start = st;
+      }
+      if (o <= 0) o = evaluate(start);  // (the first's judgement)
+    }
+    if (o == 0) return 0;
+    out.center = w;
+    out.arc_size = span;
+    for (std::size_t d = 0; d < span && d < Chart::kArc; ++d) out.arc[d] = fan_faces[wrap(start + d, n)];
     for (int k = 0; k < 3; ++k) out.corner[k] = out.position[k] = q[k];
     set_angles(out, q);
-    // Corners on one ray of the fan (or its centre) are collinear, whatever the rounding says.
-    {
-      long ray = -2;
-      bool one_ray = true;
-      for (int k = 0; k < 3 && one_ray; ++k) {
-        if (first_ray[k] < 0) continue;
-        // A point weighing only ray i, or only ray i + 1, lies on that ray.
-        const long on = w1[k] == 0 ? first_ray[k] : w0[k] == 0 ? static_cast<long>(wrap(static_cast<std::size_t>(first_ray[k]) + 1, n)) : -1;
-        if (on < 0 || (ray != -2 && ray != on)) one_ray = false;
-        ray = on;
-      }
-      if (one_ray) return 0;
-    }
-    const int o = orient2d(q[0], q[1], q[2]);
-    if (o <= 0) return o;
-    // A valid chart holds no level vertex strictly inside the triangle: the centre (unless it is
-    // a corner) and the arc's rays are fine vertices with triangles of their own.
-    const double lo_x = std::min({q[0].x, q[1].x, q[2].x}), hi_x = std::max({q[0].x, q[1].x, q[2].x});
-    const double lo_y = std::min({q[0].y, q[1].y, q[2].y}), hi_y = std::max({q[0].y, q[1].y, q[2].y});
-    auto inside = [&](Vec2 x) {
-      if (x.x <= lo_x || x.x >= hi_x || x.y <= lo_y || x.y >= hi_y) return false;  // not strictly inside the box
-      return orient2d(q[0], q[1], x) > 0 && orient2d(q[1], q[2], x) > 0 && orient2d(q[2], q[0], x) > 0;
-    };
-    if (inside({0, 0})) return 0;
-    for (std::size_t d = 0; d <= span; ++d) {
-      const std::size_t i = wrap(start + d, n);
-      if (inside(ray_point(i, !fan_w.boundary && i < start))) return 0;
-    }
+    if (o < 0) return o;
     if (with_faces)
       for (std::size_t d = 0; d < span; ++d) {
         const std::size_t i = wrap(start + d, n);

@@ -63,9 +63,11 @@ class LevelMesh {
   /// copy of a mesh gets the charts of the original.
   explicit LevelMesh(const Mesh& mesh, const std::vector<std::uint32_t>* rank = nullptr);
   /// A given level: `faces` over fine vertex ids, `alive` level vertices, and for every other fine
-  /// vertex its face and barycentric weights.
+  /// vertex its face and barycentric weights. `positions` (#V, optional) replaces the mesh's
+  /// positions as the level vertices' positions (base vertices inserted where Π put them).
   LevelMesh(const Mesh& mesh, std::vector<std::array<std::uint32_t, 3>> faces, std::vector<char> alive,
-            std::vector<std::uint32_t> point_face, std::vector<Vec3> point_bary);
+            std::vector<std::uint32_t> point_face, std::vector<Vec3> point_bary,
+            std::shared_ptr<const std::vector<Vec3>> positions = nullptr);
 
   /// The base level of a parameterization.
   static LevelMesh from_parameterization(const Mesh& mesh, const Parameterization& param);
@@ -189,6 +191,8 @@ class LevelMesh {
   std::uint32_t rank(std::uint32_t v) const { return rank_ ? (*rank_)[v] : v; }
 
   const Mesh& mesh_;
+  std::shared_ptr<const std::vector<Vec3>> own_positions_;  // when the level's positions are not the mesh's
+  const Vec3* pos_;  // the level vertices' positions: the mesh's, or own_positions_
   const std::vector<std::uint32_t>* rank_ = nullptr;
   std::vector<std::array<std::uint32_t, 3>> fine_faces_;  // #F fine: corners (face_vertices order)
   std::vector<std::array<std::uint32_t, 3>> faces_;

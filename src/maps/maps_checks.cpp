@@ -170,7 +170,10 @@ Distortion measure_distortion(const Mesh& mesh, const Parameterization& param) {
   return summarize_distortion(samples);
 }
 
-std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param) {
+namespace {
+
+// The fine triangles count_inverted_triangles counts, marked.
+std::vector<char> inverted_triangles(const Mesh& mesh, const Parameterization& param) {
   LevelMesh level = LevelMesh::from_parameterization(mesh, param);
   const HalfedgeMesh& t = mesh.topology;
   std::vector<char> bad(t.n_faces(), 0);
@@ -192,18 +195,109 @@ std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& p
       if (!t.is_boundary(h)) bad[t.face(h).idx] = 1;
     });
   }
+  return bad;
+}
+
+// What count_inverted_triangles finds, kept to be brought up to date after a local change: per
+// fine triangle whether it has no positive chart and its angles there, per fine vertex whether
+// its triangles fail to wind once around it.
+struct ChartState {
+  std::vector<char> chart_bad;
+  std::vector<std::array<double, 3>> angle;
+  std::vector<char> winding_bad;
+
+  // The triangles count_inverted_triangles counts.
+  std::size_t count(const Mesh& mesh) const {
+    std::size_t n = 0;
+    for (Face f : mesh.topology.faces()) {
+      bool bad = chart_bad[f.idx];
+      for (Vertex v : mesh.topology.face_vertices(f)) bad = bad || winding_bad[v.idx];
+      n += bad;
+    }
+    return n;
+  }
+  bool bad(const Mesh& mesh, Face f) const {
+    if (chart_bad[f.idx]) return true;
+    for (Vertex v : mesh.topology.face_vertices(f))
+      if (winding_bad[v.idx]) return true;
+    return false;
+  }
+
+  // Charts again the fine triangles with a corner in a base face marked in `faces` (a point in it,
+  // or a corner of it), then the windings at their corners. A change that alters only the marked
+  // faces and the fans of their corners is then fully accounted for.
+  void update(const Mesh& mesh, const Parameterization& param, const std::vector<char>& faces) {
+    LevelMesh level = LevelMesh::from_parameterization(mesh, param);
+    const HalfedgeMesh& t = mesh.topology;
+    std::vector<char> corner_of_marked(param.base.vertex.size(), 0);
+    for (std::uint32_t g = 0; g < param.base.faces.size(); ++g)
+      if (faces[g])
+        for (std::uint32_t c : param.base.faces[g]) corner_of_marked[c] = 1;
+    auto touched = [&](std::uint32_t x) {
+      const std::int32_t b = param.base_vertex_of[x];
+      return b >= 0 ? corner_of_marked[static_cast<std::size_t>(b)] != 0 : faces[param.point[x].face] != 0;
+    };
+    std::vector<std::uint32_t> corners;
+    LevelMesh::Chart chart;
+    for (Face f : t.faces()) {
+      const auto v = t.face_vertices(f);
+      if (!touched(v[0].idx) && !touched(v[1].idx) && !touched(v[2].idx)) continue;
+      chart_bad[f.idx] = level.chart(f, chart, false) <= 0;
+      angle[f.idx] = chart_bad[f.idx] ? std::array<double, 3>{0, 0, 0} : std::array<double, 3>{chart.angle[0], chart.angle[1], chart.angle[2]};
+      for (Vertex x : v) corners.push_back(x.idx);
+    }
+    std::sort(corners.begin(), corners.end());
+    corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
+    for (std::uint32_t x : corners) {
+      double sum = 0;
+      t.for_each_outgoing(Vertex(x), [&](Halfedge h) {
+        if (t.is_boundary(h)) return;
+        const Face f = t.face(h);
+        const auto v = t.face_vertices(f);
+        sum += angle[f.idx][v[0].idx == x ? 0 : v[1].idx == x ? 1 : 2];
+      });
+      winding_bad[x] = !(std::abs(sum - level.expected_angle(x)) <= 1e-6);
+    }
+  }
+};
+
+ChartState chart_state(const Mesh& mesh, const Parameterization& param) {
+  ChartState st;
+  st.chart_bad.assign(mesh.topology.n_faces(), 0);
+  st.angle.assign(mesh.topology.n_faces(), {0, 0, 0});
+  st.winding_bad.assign(mesh.positions.size(), 0);
+  st.update(mesh, param, std::vector<char>(param.base.faces.size(), 1));
+  return st;
+}
+
+}  // namespace
+
+std::size_t count_inverted_triangles(const Mesh& mesh, const Parameterization& param) {
+  const std::vector<char> bad = inverted_triangles(mesh, param);
   return static_cast<std::size_t>(std::count(bad.begin(), bad.end(), 1));
 }
 
-bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t v) {
-  if (v >= param.point.size() || param.base_vertex_of[v] >= 0) return false;
-  const BasePoint at = param.point[v];
+namespace {
+
+// The position of a base vertex about to be appended (the others' kept, at their fine vertices
+// when they had none).
+void add_base_position(const Mesh& mesh, BaseDomain& base, Vec3 x) {
+  if (base.position.empty())
+    for (std::uint32_t v : base.vertex) base.position.push_back(mesh.positions[v]);
+  base.position.push_back(x);
+}
+
+// insert_base_vertex without the check of the new charts: false (out unchanged) only when v is a
+// base vertex or Π(v) lies on (or all but on) a base edge.
+bool insert_unchecked(const Mesh& mesh, Parameterization& out, std::uint32_t v) {
+  if (v >= out.point.size() || out.base_vertex_of[v] >= 0) return false;
+  const BasePoint at = out.point[v];
   const Vec3 sv = at.bary;
   if (!(std::min({sv.x, sv.y, sv.z}) > 1e-9)) return false;  // on (or all but on) a base edge
-  Parameterization out = param;
   auto& base = out.base;
   const std::array<std::uint32_t, 3> corner = base.faces[at.face];
   const auto s = static_cast<std::uint32_t>(base.vertex.size());
+  add_base_position(mesh, base, sv.x * base.at(mesh.positions, corner[0]) + sv.y * base.at(mesh.positions, corner[1]) + sv.z * base.at(mesh.positions, corner[2]));
   base.vertex.push_back(v);
   out.base_vertex_of[v] = static_cast<std::int32_t>(s);
   // Third k: (corner k, corner k + 1, s); the first keeps the face's index.
@@ -232,14 +326,14 @@ bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t
     best_w = {std::max(best_w.x, 0.0), std::max(best_w.y, 0.0), std::max(best_w.z, 0.0)};
     p = {third[best], best_w / (best_w.x + best_w.y + best_w.z)};
   }
-  if (count_inverted_triangles(mesh, out) != 0) return false;
-  param = std::move(out);
   return true;
 }
 
-bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v, std::uint32_t* p_out, std::uint32_t* q_out) {
-  if (v >= param.point.size() || param.base_vertex_of[v] >= 0) return false;
-  const BasePoint at = param.point[v];
+// split_base_edge without the check of the new charts: false (out unchanged) when v is a base
+// vertex or Π(v) is not on a base edge.
+bool split_unchecked(const Mesh& mesh, Parameterization& out, std::uint32_t v, std::uint32_t* p_out, std::uint32_t* q_out) {
+  if (v >= out.point.size() || out.base_vertex_of[v] >= 0) return false;
+  const BasePoint at = out.point[v];
   int zero = -1;  // the corner opposite the edge
   for (int k = 0; k < 3; ++k)
     if (at.bary[k] == 0) {
@@ -247,13 +341,10 @@ bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v,
       zero = k;
     }
   if (zero < 0) return false;
-  Parameterization out = param;
   auto& base = out.base;
   const std::uint32_t p = base.faces[at.face][(zero + 1) % 3], q = base.faces[at.face][(zero + 2) % 3];
   const double wp = at.bary[(zero + 1) % 3], wq = at.bary[(zero + 2) % 3];  // v = wp p + wq q
   const auto s = static_cast<std::uint32_t>(base.vertex.size());
-  base.vertex.push_back(v);
-  out.base_vertex_of[v] = static_cast<std::int32_t>(s);
   // Each face (p', q', r) at the edge, with p' q' the edge in the face's order, becomes
   // (p', s, r), keeping its index, and (s, q', r), appended.
   struct Split {
@@ -268,6 +359,9 @@ bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v,
       if ((a == p && b == q) || (a == q && b == p)) splits.push_back({f, static_cast<std::uint32_t>(nf + splits.size()), k});
     }
   if (splits.empty() || splits.size() > 2) return false;
+  add_base_position(mesh, base, wp * base.at(mesh.positions, p) + wq * base.at(mesh.positions, q));
+  base.vertex.push_back(v);
+  out.base_vertex_of[v] = static_cast<std::int32_t>(s);
   std::vector<std::array<std::uint32_t, 3>> old_faces;
   for (const Split& sp : splits) {
     const auto c = base.faces[sp.face];
@@ -301,10 +395,275 @@ bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v,
       break;
     }
   }
-  if (count_inverted_triangles(mesh, out) != 0) return false;
-  param = std::move(out);
   if (p_out) *p_out = p;
   if (q_out) *q_out = q;
+  return true;
+}
+
+// The faces holding base edge x-y: the one running x to y and the one running y to x, with the
+// corner each holds at x; false unless there are both (a boundary edge has one).
+bool faces_at_edge(const BaseDomain& base, std::uint32_t x, std::uint32_t y, std::uint32_t& f1, int& k1, std::uint32_t& f2, int& k2) {
+  int found = 0;
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      if (base.faces[f][k] == x && base.faces[f][(k + 1) % 3] == y) f1 = f, k1 = k, found |= 1;
+      if (base.faces[f][k] == y && base.faces[f][(k + 1) % 3] == x) f2 = f, k2 = (k + 1) % 3, found |= 2;
+    }
+  return found == 3;
+}
+
+bool has_base_edge(const BaseDomain& base, std::uint32_t x, std::uint32_t y) {
+  for (const auto& f : base.faces)
+    for (int k = 0; k < 3; ++k)
+      if ((f[k] == x && f[(k + 1) % 3] == y) || (f[k] == y && f[(k + 1) % 3] == x)) return true;
+  return false;
+}
+
+// Flips base edge c-d of the faces (c, d, a) and (d, c, b) to a-b, in their isometric unfolding
+// (the base vertices' positions): the faces become (a, c, b), keeping the first's index, and
+// (b, d, a), keeping the second's, and the points in them are re-expressed in the one holding them
+// there (on a kept side exactly, with its zero weight). False (out unchanged) when c-d is no
+// interior base edge, its opposite corners are not a and b, a-b is an edge already, or the quad
+// a c b d is not strictly convex in the unfolding.
+bool flip_unchecked(const Mesh& mesh, Parameterization& out, std::uint32_t c, std::uint32_t d, std::uint32_t a, std::uint32_t b) {
+  auto& base = out.base;
+  std::uint32_t f1 = 0, f2 = 0;
+  int k1 = 0, k2 = 0;
+  if (!faces_at_edge(base, c, d, f1, k1, f2, k2)) return false;
+  if (base.faces[f1][(k1 + 2) % 3] != a || base.faces[f2][(k2 + 1) % 3] != b || has_base_edge(base, a, b)) return false;
+  // The unfolding: c at 0, d on the x axis, a above, b below.
+  auto at = [&](std::uint32_t x) { return base.at(mesh.positions, x); };
+  const TriangleFrame fa = triangle_frame(at(c), at(d), at(a)), fb = triangle_frame(at(c), at(d), at(b));
+  const Vec2 pc{0, 0}, pd{fa.l1, 0}, pa{fa.px, fa.py}, pb{fb.px, -fb.py};
+  if (!(fa.py > 0 && fb.py > 0)) return false;
+  // a-b crosses c-d strictly inside it (the quad convex at c and d; at a and b it is, by the faces).
+  const double cross_at = (pa.x * -pb.y + pb.x * pa.y) / (pa.y - pb.y);  // where a-b meets the x axis
+  if (!(cross_at > 1e-9 * fa.l1 && cross_at < (1 - 1e-9) * fa.l1)) return false;
+  const std::array<std::uint32_t, 3> n1{a, c, b}, n2{b, d, a};
+  const std::array<Vec2, 3> q1{pa, pc, pb}, q2{pb, pd, pa};
+  auto weights = [](const std::array<Vec2, 3>& q, Vec2 x) {
+    const double area = (q[1].x - q[0].x) * (q[2].y - q[0].y) - (q[1].y - q[0].y) * (q[2].x - q[0].x);
+    auto w = [&](Vec2 p, Vec2 r) { return ((p.x - x.x) * (r.y - x.y) - (p.y - x.y) * (r.x - x.x)) / area; };
+    return Vec3{w(q[1], q[2]), w(q[2], q[0]), w(q[0], q[1])};
+  };
+  const std::array<std::uint32_t, 3> o1 = base.faces[f1], o2 = base.faces[f2];
+  auto place = [&](std::uint32_t x) { return x == c ? pc : x == d ? pd : x == a ? pa : pb; };
+  for (std::uint32_t x = 0; x < out.point.size(); ++x) {
+    BasePoint& pt = out.point[x];
+    if (pt.face != f1 && pt.face != f2) continue;
+    const auto& o = pt.face == f1 ? o1 : o2;
+    double w[4] = {0, 0, 0, 0};  // weights of a, b, c, d
+    for (int k = 0; k < 3; ++k) w[o[k] == a ? 0 : o[k] == b ? 1 : o[k] == c ? 2 : 3] = pt.bary[k];
+    if (out.base_vertex_of[x] >= 0) {  // a corner: exactly, in a new face holding it
+      const std::uint32_t y = static_cast<std::uint32_t>(out.base_vertex_of[x]);
+      const bool in1 = y != d;
+      const auto& n = in1 ? n1 : n2;
+      pt = {in1 ? f1 : f2, Vec3{n[0] == y ? 1.0 : 0.0, n[1] == y ? 1.0 : 0.0, n[2] == y ? 1.0 : 0.0}};
+      continue;
+    }
+    // On a side that stays (the weight of d or of c zero; one of a's and b's is, by its face):
+    // exactly on it in the new face of that side.
+    if (w[3] == 0) {
+      pt = {f1, Vec3{w[0], w[2], w[1]}};  // side a-c or c-b of (a, c, b)
+      continue;
+    }
+    if (w[2] == 0) {
+      pt = {f2, Vec3{w[1], w[3], w[0]}};  // side b-d or d-a of (b, d, a)
+      continue;
+    }
+    Vec2 x2{0, 0};
+    for (int k = 0; k < 3; ++k) {
+      const Vec2 p = place(o[k]);
+      x2 = {x2.x + pt.bary[k] * p.x, x2.y + pt.bary[k] * p.y};
+    }
+    const Vec3 in1 = weights(q1, x2), in2 = weights(q2, x2);
+    const bool first = std::min({in1.x, in1.y, in1.z}) >= std::min({in2.x, in2.y, in2.z});
+    Vec3 v = first ? in1 : in2;
+    v = {std::max(v.x, 0.0), std::max(v.y, 0.0), std::max(v.z, 0.0)};
+    pt = {first ? f1 : f2, v / (v.x + v.y + v.z)};
+  }
+  base.faces[f1] = n1;
+  base.faces[f2] = n2;
+  return true;
+}
+
+}  // namespace
+
+bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t v) {
+  Parameterization out = param;
+  if (!insert_unchecked(mesh, out, v) || count_inverted_triangles(mesh, out) != 0) return false;
+  param = std::move(out);
+  return true;
+}
+
+bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v, std::uint32_t* p, std::uint32_t* q) {
+  Parameterization out = param;
+  std::uint32_t a = 0, b = 0;
+  if (!split_unchecked(mesh, out, v, &a, &b) || count_inverted_triangles(mesh, out) != 0) return false;
+  param = std::move(out);
+  if (p) *p = a;
+  if (q) *q = b;
+  return true;
+}
+
+}  // namespace meshmorph
+
+namespace meshmorph {
+
+bool on_base_edge(const Parameterization& param, std::uint32_t x, std::uint32_t a, std::uint32_t b) {
+  if (param.base_vertex_of[x] >= 0) return false;
+  const BasePoint& p = param.point[x];
+  const auto& f = param.base.faces[p.face];
+  for (int k = 0; k < 3; ++k)
+    if (p.bary[k] == 0 && ((f[(k + 1) % 3] == a && f[(k + 2) % 3] == b) || (f[(k + 1) % 3] == b && f[(k + 2) % 3] == a)))
+      return p.bary[(k + 1) % 3] > 0 && p.bary[(k + 2) % 3] > 0;
+  return false;
+}
+
+bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_t>& path) {
+  if (path.size() < 2 || param.base_vertex_of[path.front()] < 0 || param.base_vertex_of[path.back()] < 0) return false;
+  std::size_t last = 0;  // the last base vertex on the path
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    if (param.base_vertex_of[path[i]] < 0) continue;
+    const auto a = static_cast<std::uint32_t>(param.base_vertex_of[path[last]]), b = static_cast<std::uint32_t>(param.base_vertex_of[path[i]]);
+    for (std::size_t j = last + 1; j < i; ++j)
+      if (!on_base_edge(param, path[j], a, b)) return false;
+    if (i == last + 1 && !has_base_edge(param.base, a, b)) return false;  // two base vertices next to each other on the path
+    last = i;
+  }
+  return true;
+}
+
+bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vector<std::uint32_t>& path, const Features& keep) {
+  if (path.size() < 2) return false;
+  if (is_base_chain(param, path)) return true;
+  Parameterization out = param;
+  const auto& base_of = out.base_vertex_of;
+  // Which vertices become base vertices: every one between two base vertices of the path that
+  // the path does not join by a base edge, and every one before the first or after the last.
+  std::vector<char> make(path.size(), 1);
+  {
+    std::size_t last = path.size();
+    for (std::size_t i = 0; i < path.size(); ++i) {
+      if (base_of[path[i]] < 0) continue;
+      if (last < path.size()) {
+        const auto a = static_cast<std::uint32_t>(base_of[path[last]]), b = static_cast<std::uint32_t>(base_of[path[i]]);
+        bool along = i > last + 1 || has_base_edge(out.base, a, b);
+        for (std::size_t j = last + 1; j < i && along; ++j) along = on_base_edge(out, path[j], a, b);
+        if (along)
+          for (std::size_t j = last + 1; j < i; ++j) make[j] = 0;
+      }
+      make[i] = 0;
+      last = i;
+    }
+  }
+  // The base edges that must stay: the chains of the lines kept.
+  std::vector<std::array<std::uint32_t, 2>> fixed;
+  for (const FeatureLine& l : keep.lines) {
+    std::int32_t prev = -1;
+    for (std::uint32_t v : l.vertices)
+      if (const std::int32_t b = base_of[v]; b >= 0) {
+        if (prev >= 0) fixed.push_back({static_cast<std::uint32_t>(std::min(prev, b)), static_cast<std::uint32_t>(std::max(prev, b))});
+        prev = b;
+      }
+  }
+  // Joins base vertices a and b, neighbours on the mesh, by a base edge: when their fine edge
+  // crosses one base edge of b's star, that edge flipped.
+  auto join = [&](std::uint32_t a, std::uint32_t b) {
+    if (has_base_edge(out.base, a, b)) return true;
+    for (std::uint32_t f = 0; f < out.base.faces.size(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        if (out.base.faces[f][k] != b) continue;
+        const std::uint32_t c = out.base.faces[f][(k + 1) % 3], d = out.base.faces[f][(k + 2) % 3];
+        const std::array<std::uint32_t, 2> cd{std::min(c, d), std::max(c, d)};
+        if (std::find(fixed.begin(), fixed.end(), cd) == fixed.end() && flip_unchecked(mesh, out, c, d, b, a)) return true;
+      }
+    return false;
+  };
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const std::uint32_t v = path[i];
+    if (!make[i]) continue;
+    const BasePoint& at = out.point[v];
+    const bool on_edge = at.bary.x == 0 || at.bary.y == 0 || at.bary.z == 0;
+    if (!(on_edge ? split_unchecked(mesh, out, v, nullptr, nullptr) : insert_unchecked(mesh, out, v))) return false;
+    // Its fine edges to base vertices must be base edges (the one to the path's previous vertex
+    // among them); where one flip does not do, the repair below may.
+    const auto b = static_cast<std::uint32_t>(base_of[v]);
+    mesh.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
+      const std::int32_t a = base_of[mesh.topology.to_vertex(h).idx];
+      if (a >= 0) join(static_cast<std::uint32_t>(a), b);
+    });
+  }
+  // The path's own edges once made stay.
+  auto unjoined = [&](const Parameterization& q) {
+    std::size_t n = 0;
+    for (std::size_t i = 1; i < path.size(); ++i) {
+      const std::int32_t a = q.base_vertex_of[path[i - 1]], b = q.base_vertex_of[path[i]];
+      if (a >= 0 && b >= 0 && !has_base_edge(q.base, static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b))) ++n;
+    }
+    return n;
+  };
+  for (std::size_t i = 1; i < path.size(); ++i) {
+    const std::int32_t a = base_of[path[i - 1]], b = base_of[path[i]];
+    if (a >= 0 && b >= 0 && has_base_edge(out.base, static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b)))
+      fixed.push_back({static_cast<std::uint32_t>(std::min(a, b)), static_cast<std::uint32_t>(std::max(a, b))});
+  }
+  // Fine triangles left without a chart (their corners' faces round no common base vertex) or
+  // inverted in it: the base edges of the faces holding their corners are flipped where that
+  // lowers their number, the best flip first, until none is left (or no flip helps).
+  ChartState state = chart_state(mesh, out);
+  std::size_t count = state.count(mesh) + unjoined(out);
+  for (int round = 0; count > 0 && round < 8; ++round) {
+    std::vector<std::array<std::uint32_t, 2>> edges;
+    auto candidate = [&](std::uint32_t x, std::uint32_t y) {
+      const std::array<std::uint32_t, 2> e{std::min(x, y), std::max(x, y)};
+      if (std::find(edges.begin(), edges.end(), e) == edges.end() && std::find(fixed.begin(), fixed.end(), e) == fixed.end()) edges.push_back(e);
+    };
+    for (Face f : mesh.topology.faces()) {
+      if (!state.bad(mesh, f)) continue;
+      for (Vertex x : mesh.topology.face_vertices(f)) {
+        if (const std::int32_t b = base_of[x.idx]; b >= 0) {  // the edges of its link
+          for (const auto& c : out.base.faces)
+            for (int k = 0; k < 3; ++k)
+              if (c[k] == static_cast<std::uint32_t>(b)) candidate(c[(k + 1) % 3], c[(k + 2) % 3]);
+          continue;
+        }
+        const auto& c = out.base.faces[out.point[x.idx].face];
+        for (int k = 0; k < 3; ++k) candidate(c[k], c[(k + 1) % 3]);
+      }
+    }
+    std::size_t best = count;
+    Parameterization best_out;
+    ChartState best_state;
+    for (const auto& e : edges) {
+      std::uint32_t f1 = 0, f2 = 0;
+      int k1 = 0, k2 = 0;
+      if (!faces_at_edge(out.base, e[0], e[1], f1, k1, f2, k2)) continue;
+      const std::uint32_t a = out.base.faces[f1][(k1 + 2) % 3], b = out.base.faces[f2][(k2 + 1) % 3];
+      Parameterization trial = out;
+      if (!flip_unchecked(mesh, trial, e[0], e[1], a, b)) continue;
+      // Changed: the two faces, and the fans at the four corners.
+      std::vector<char> marked(trial.base.faces.size(), 0);
+      for (std::uint32_t g = 0; g < trial.base.faces.size(); ++g)
+        for (std::uint32_t c : trial.base.faces[g]) marked[g] |= c == a || c == b || c == e[0] || c == e[1];
+      ChartState st = state;
+      st.update(mesh, trial, marked);
+      const std::size_t n = st.count(mesh) + unjoined(trial);
+      if (n < best) best = n, best_out = std::move(trial), best_state = std::move(st);
+    }
+    if (best == count) break;
+    out = std::move(best_out), state = std::move(best_state), count = best;
+    for (std::size_t i = 1; i < path.size(); ++i) {
+      const std::int32_t a = base_of[path[i - 1]], b = base_of[path[i]];
+      const std::array<std::uint32_t, 2> e{static_cast<std::uint32_t>(std::min(a, b)), static_cast<std::uint32_t>(std::max(a, b))};
+      if (a >= 0 && b >= 0 && has_base_edge(out.base, e[0], e[1]) && std::find(fixed.begin(), fixed.end(), e) == fixed.end()) fixed.push_back(e);
+    }
+  }
+  // (The kept state is checked once more in full.)
+  if (count != 0 || count_inverted_triangles(mesh, out) != 0 || !is_base_chain(out, path)) return false;
+  for (const FeatureLine& l : keep.lines)
+    if (is_base_chain(param, l.vertices) && !is_base_chain(out, l.vertices)) return false;
+  param = std::move(out);
   return true;
 }
 

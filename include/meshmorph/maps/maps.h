@@ -38,6 +38,12 @@ struct BasePoint {
 struct BaseDomain {
   std::vector<std::uint32_t> vertex;                  // #B: the Mesh vertex each base vertex is
   std::vector<std::array<std::uint32_t, 3>> faces;  // #BF: counter-clockwise base vertex ids
+  /// #B, or empty: where each base vertex is in the base domain's own geometry (its faces' shapes,
+  /// the charts). Empty for a hierarchy: every base vertex at its fine vertex. A base vertex
+  /// inserted afterwards (insert_base_vertex, split_base_edge) sits where Π put it, on the face or
+  /// edge it split, so that the charts stay as they were; the others stay at their fine vertices.
+  std::vector<Vec3> position;
+  Vec3 at(const std::vector<Vec3>& fine, std::uint32_t b) const { return position.empty() ? fine[vertex[b]] : position[b]; }
 };
 
 struct MapsOptions {
@@ -140,4 +146,21 @@ bool insert_base_vertex(const Mesh& mesh, Parameterization& param, std::uint32_t
 /// triangle. `p` and `q` get the edge's ends when given.
 bool split_base_edge(const Mesh& mesh, Parameterization& param, std::uint32_t v, std::uint32_t* p = nullptr, std::uint32_t* q = nullptr);
 
+/// Whether fine vertex x lies on base edge a-b (Π(x) strictly inside it; false for a base vertex).
+bool on_base_edge(const Parameterization& param, std::uint32_t x, std::uint32_t a, std::uint32_t b);
+/// Whether a path of fine vertices is a chain of base edges: its ends are base vertices, and every
+/// vertex between two consecutive base vertices on it lies on the base edge joining them.
+bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_t>& path);
+/// Makes a path of mesh edges a chain of base edges without a new hierarchy (the editor
+/// lengthening or redrawing a feature line): every vertex of it that is not a base vertex, or
+/// that lies between two base vertices of it not joined along a base edge, becomes one (the base
+/// face split in three at it, or the base edge it lies on split in two; appended as
+/// insert_base_vertex and split_base_edge do, where Π put it), and where its fine edges to base
+/// vertices are not base edges, the base edge they cross is flipped (its two faces keep their
+/// indices; never an edge of a chain of `keep`'s lines or of the path). Fine triangles then left
+/// without a valid chart are repaired by further flips, the one that leaves fewest first, while
+/// that helps. Π does not move. False, with `param` unchanged, when a vertex lies all but on a base
+/// edge, some triangle stays invalid (count_inverted_triangles), the path is not a chain, or a
+/// chain of `keep` would break; true at once for a chain already.
+bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vector<std::uint32_t>& path, const Features& keep = {});
 }  // namespace meshmorph
