@@ -254,7 +254,7 @@ void BM_ReSolveAfterFeatureAddition(benchmark::State& state, const char* name, i
 // with the target's edge path between the vertices nearest its ends; then the target side ends
 // one vertex earlier. The source features are the same, so MAPS is reused; incremental (Arg 1)
 // re-solves the stars of the chain's base vertices, Arg 0 solves M0 in full.
-void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int source_faces, int target_faces, bool source_side = false) {
+void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int source_faces, int target_faces, int source_side = 0) {
   const Mesh s = load_mesh(input(name, source_faces)).mesh, t = load_mesh(input(name, target_faces)).mesh;
   const auto a = static_cast<std::uint32_t>(s.positions.size() / 3);
   const EdgePaths from_a = edge_paths(s, {a});
@@ -272,11 +272,37 @@ void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int so
   keep.keep_state = true;
   const Correspondence first = correspond(s, t, f, {}, keep);
   FeaturePairs changed = f;
-  // (With `source_side`, the source side ends one vertex earlier instead: the kept MAPS holds the
-  // shorter line once the base edge at its new end is split there, and the chain is placed anew —
-  // local; a line lengthened or redrawn on the source side makes MAPS anew.)
-  if (source_side) changed.source.lines[0].vertices.pop_back();
-  else changed.target.lines[0].vertices.pop_back();
+  // With `source_side` the source side changes instead: 1 it ends one vertex earlier (the kept MAPS
+  // holds the shorter line once the base edge at its new end is split there), 2 it goes two
+  // vertices further, straight on, 3 it is drawn anew between a neighbour of each old end off
+  // the line (both: its new vertices inserted into the kept MAPS, make_base_chain); then the chain
+  // is placed anew.
+  auto& line = changed.source.lines[0].vertices;
+  if (source_side == 0) changed.target.lines[0].vertices.pop_back();
+  if (source_side == 1) line.pop_back();
+  if (source_side == 2)
+    for (int k = 0; k < 2; ++k) {
+      const std::uint32_t e = line.back(), p = line[line.size() - 2];
+      std::uint32_t next = e;
+      double best = -1e300;
+      s.topology.for_each_outgoing(Vertex(e), [&](Halfedge h) {
+        const std::uint32_t n = s.topology.to_vertex(h).idx;
+        const double d = dot(normalized(s.positions[n] - s.positions[e]), normalized(s.positions[e] - s.positions[p]));
+        if (std::find(line.begin(), line.end(), n) == line.end() && d > best) best = d, next = n;
+      });
+      line.push_back(next);
+    }
+  if (source_side == 3) {
+    auto off_line = [&](std::uint32_t v) {
+      std::uint32_t out = v;
+      s.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
+        const std::uint32_t n = s.topology.to_vertex(h).idx;
+        if (out == v && std::find(line.begin(), line.end(), n) == line.end()) out = n;
+      });
+      return out;
+    };
+    line = shortest_edge_path(s, off_line(line.front()), off_line(line.back()));
+  }
   state.counters["line_edges"] = double(f.source.lines[0].vertices.size() - 1);
   time_resolves(state, s, t, first, changed, {});
 }
@@ -287,7 +313,9 @@ BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, bunny_21k_21k, "bunny00.off", 2100
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureRemoval, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureMove, boundary_mannequin_21k_22k, "mannequin-devil.off", 21000, 22000, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, bunny_21k_21k, "bunny00.off", 21000, 22000)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
-BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, source_side_bunny_21k_21k, "bunny00.off", 21000, 22000, true)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(10);
+BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, source_side_bunny_21k_21k, "bunny00.off", 21000, 22000, 1)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(10);
+BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, lengthened_source_side_bunny_21k_21k, "bunny00.off", 21000, 22000, 2)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(10);
+BENCHMARK_CAPTURE(BM_ReSolveAfterLineChange, redrawn_source_side_bunny_21k_21k, "bunny00.off", 21000, 22000, 3)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(10);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, bunny_21k_21k, "bunny00.off", 21000, 22000, 1, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, two_bunny_21k_21k, "bunny00.off", 21000, 22000, 2, false)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);
 BENCHMARK_CAPTURE(BM_ReSolveAfterFeatureAddition, far_bunny_21k_21k, "bunny00.off", 21000, 22000, 1, true)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(20);

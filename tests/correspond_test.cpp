@@ -1412,6 +1412,7 @@ TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
   };
   edits.push_back(shortest_edge_path(s, off_line(line.front()), off_line(line.back())));
   std::size_t local = 0;
+  std::string how;  // per edit: L local, F full
   for (std::size_t i = 0; i < edits.size(); ++i) {
     SCOPED_TRACE("edit " + std::to_string(i));
     FeaturePairs changed = f;
@@ -1421,6 +1422,7 @@ TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
     expect_on_target_lines(t, c, changed);
     expect_certified(s, t, c, changed);
     EXPECT_TRUE(is_base_chain(c.source_param, edits[i]));
+    how += c.stats.resolve == "local" ? 'L' : 'F';
     if (c.stats.resolve != "local") {
       EXPECT_EQ(c.stats.resolve, "full");
       EXPECT_GT(c.stats.seconds_maps, 0.0);  // MAPS anew
@@ -1450,7 +1452,7 @@ TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
     const Kept kept = kept_outside(first, c, near);
     EXPECT_GE(kept.kept, kept.outside * 9 / 10);
   }
-  std::printf("  %zu of %zu lengthened or redrawn lines re-solved locally\n", local, edits.size());
+  std::printf("  %zu of %zu lengthened or redrawn lines re-solved locally (%s: back 1-4, front 1-4, redrawn)\n", local, edits.size(), how.c_str());
   EXPECT_GE(local, 6u);
 }
 

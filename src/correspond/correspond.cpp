@@ -2343,12 +2343,19 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
     return false;
   }
   blocked_.resize(r_->n_vertices(), 0);
-  // A released base vertex goes where a full solve guesses a free one: the target point closest to
-  // its aligned source position, facing its way, inside the star (off the images and paths there).
+  // A released base vertex goes amid its neighbours' images (the chain's new ones among them, so
+  // that it stays on its side of the chain): the target point closest to their mean, facing its
+  // way, inside the star (off the images and paths there). Without three placed neighbours: the
+  // point a full solve guesses for a free one, closest to its aligned source position.
   for (std::uint32_t b : released) {
     const std::uint32_t v = base.vertex[b];
+    Vec3 mean;
+    std::size_t placed = 0;
+    for (std::uint32_t n : g_.rotation[b])
+      if (image_[n] != none) mean += r_->position(image_[n]), ++placed;
+    const Vec3 guess = placed >= 3 ? mean / double(placed) : apply_similarity(out_.alignment, s_.positions[v]);
     Vec3 x;
-    const SurfacePoint tp = closest_->closest_facing(apply_similarity(out_.alignment, s_.positions[v]), to_target_normal(source_normal_[v]), &x);
+    const SurfacePoint tp = closest_->closest_facing(guess, to_target_normal(source_normal_[v]), &x);
     if (!star[region_[locate(tp)]]) return false;
     const std::uint32_t w = insert_point(tp, false);
     blocked_.resize(r_->n_vertices(), 0);
