@@ -883,9 +883,9 @@ TEST(Correspond, FeatureEditsAndPinRemovalResolveLocally) {
   // A feature added at a vertex that is no base vertex: it joins the kept MAPS, splitting the base
   // face that holds it in three; local, exact, valid, certified, the map outside that face kept.
   // (One whose split keeps every chart valid, with its target inside its face's region.)
-  auto splits = [&](std::uint32_t v) {
+  auto splits = [&](std::uint32_t v) {  // (as the re-solve inserts a point)
     Parameterization p = first.source_param;
-    return insert_base_vertex(s, p, v);
+    return make_base_chain(s, p, {v}, f.source);
   };
   auto in_its_region = [&](std::uint32_t v) { return inside_region(first, first.source_param.point[v].face, nearest(s.positions[v])); };
   // The first interior vertex from `from` on that is no base vertex and passes `ok`, or #V.
@@ -1061,9 +1061,9 @@ TEST(Correspond, AFeatureAddedWhilePinnedKeepsThePins) {
     }
   };
   on_pins(first, pins);
-  auto splits = [&](std::uint32_t v) {
+  auto splits = [&](std::uint32_t v) {  // (as the re-solve inserts a point)
     Parameterization p = first.source_param;
-    return insert_base_vertex(s, p, v);
+    return make_base_chain(s, p, {v}, f.source);
   };
   auto fresh_vertex = [&](auto ok) {
     std::uint32_t v = 0;
@@ -1102,7 +1102,7 @@ TEST(Correspond, AFeatureAddedWhilePinnedKeepsThePins) {
 // A feature change the editor makes most: a feature point's target moved a little. MAPS stays (the
 // source features are the same) and the base vertex's star is re-solved like a pin's: local, the
 // feature exact at its new target, valid and certified, the rest of the map kept. A moved source
-// vertex needs MAPS anew (solved in full).
+// vertex is solved in full (on the kept MAPS with it inserted, or MAPS anew).
 TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   const Mesh s = load(test::data_mesh("sphere.off")), t = load(test::data_mesh("cow.off"));
   const FeaturePairs f = nose_and_tail();
@@ -1148,15 +1148,23 @@ TEST(Correspond, MovingAFeatureTargetResolvesOnlyItsStar) {
   EXPECT_EQ(back.stats.resolve, "local");
   expect_valid(s, t, back);
   EXPECT_LT(norm(surface_position(t, back.map[117]) - t.positions[1156]) / diag, 1e-12);
-  // Another source vertex, one that is no base vertex: MAPS anew (a different base domain), solved
-  // in full. (At a base vertex the kept MAPS would do: see FeatureEditsAndPinRemovalResolveLocally.)
+  // Another source vertex, one that is no base vertex: solved in full, on the kept MAPS with the
+  // new vertex inserted (make_base_chain; MAPS anew where it is refused). (At a base vertex the
+  // kept MAPS would do as it is: see FeatureEditsAndPinRemovalResolveLocally.)
   std::uint32_t other_vertex = 116;
   while (first.source_param.base_vertex_of[other_vertex] >= 0) --other_vertex;
   FeaturePairs other = f;
   other.source.points[0] = other_vertex;
   const Correspondence full = correspond(s, t, other, {}, inc);
   EXPECT_EQ(full.stats.resolve, "full");
-  EXPECT_FALSE(full.stats.reused);
+  {
+    Parameterization p = first.source_param;
+    const bool inserted = make_base_chain(s, p, {other_vertex}, {});
+    EXPECT_EQ(full.stats.reused, inserted);
+    if (inserted) {
+      EXPECT_EQ(full.source_param.base.vertex.size(), first.source_param.base.vertex.size() + 1);
+    }
+  }
   EXPECT_GE(full.source_param.base_vertex_of[other_vertex], 0);
   expect_valid(s, t, full);
   // The target moved far (the vertex nearest to 30% of the diagonal from the nose; on this

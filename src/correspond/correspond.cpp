@@ -1750,7 +1750,7 @@ void Builder::full_solve() {
   if (!split_points_.empty()) {
     split = options_.reuse->source_param;
     for (std::uint32_t v : split_points_)
-      if (!insert_base_vertex(s_, *split, v)) {
+      if (!make_base_chain(s_, *split, {v}, features_.source)) {
         split.reset();
         break;
       }
@@ -2383,37 +2383,56 @@ bool Builder::move_chain(const Chain& c, std::size_t line, std::vector<char>& di
 }
 
 // A feature point added at a source vertex v that is no base vertex (the editor's new feature,
-// target vertex w): v joins the kept MAPS as a new base vertex, splitting the base face F that
-// holds it in three (insert_base_vertex); its image is w, which must lie in F's region, and the
-// three paths from it to the images of F's corners are traced inside that region, which its
-// boundary paths enclose. The per-edge state is carried over to the new base graph's numbering.
-// Marks the three faces dirty.
+// target vertex w): v joins the kept MAPS as a new base vertex (make_base_chain of v alone: the
+// base face F that holds it split in three, and where its fine edges to base vertices or the
+// charts ask for it, base edges flipped). Its image is w. With F split only, w must lie in F's
+// region, or in a neighbour's (the path of the edge they share is traced again, last, around the
+// new image) or on one of F's boundary paths (that path too); the three paths from it to the
+// images of F's corners are traced inside, which its boundary paths enclose. With flips, w must
+// lie in the region of a face that changed (the paths of the edges flipped away are removed), and
+// every path now missing is traced: v's spokes, then the flipped edges away from v. The per-edge
+// state is carried over to the new base graph's numbering. Marks the faces that changed dirty.
 bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>& dirty) {
   const SurfacePoint tp = vertex_point(t_, w);
   const std::uint32_t face = out_.source_param.point[v].face;
-  // A target on a path of the face's boundary: that path is traced again, around it.
-  std::array<std::uint32_t, 2> reroute{none, none};
-  if (w < blocked_.size() && blocked_[w] == 2) {
-    const auto& c = out_.source_param.base.faces[face];
-    const std::uint32_t e = path_through(w, {g_.edge(c[0], c[1]), g_.edge(c[1], c[2]), g_.edge(c[2], c[0])});
-    if (e == none) return false;
-    reroute = g_.edges[e];
-  } else if (const std::uint32_t g = region_[locate(tp)]; g != face) {
-    // In the region of a neighbouring base face: the path of the edge they share is traced again,
-    // last, around the new image (the two regions are solved again).
-    const auto& c = out_.source_param.base.faces[face];
-    const auto& d = out_.source_param.base.faces[g];
-    auto corner_of_g = [&](std::uint32_t x) { return d[0] == x || d[1] == x || d[2] == x; };
-    for (int k = 0; k < 3 && reroute[0] == none; ++k)
-      if (corner_of_g(c[k]) && corner_of_g(c[(k + 1) % 3])) reroute = {c[k], c[(k + 1) % 3]};
-    if (reroute[0] == none) return false;
-  }
   Parameterization param = out_.source_param;
-  if (!insert_base_vertex(s_, param, v)) return false;
-  adopt_split(std::move(param), {}, dirty);
-  const std::size_t nf = out_.source_param.base.faces.size();
-  const auto s = static_cast<std::uint32_t>(out_.source_param.base.vertex.size() - 1);
-  dirty[face] = dirty[nf - 2] = dirty[nf - 1] = 1;
+  if (!make_base_chain(s_, param, {v}, features_.source)) return false;
+  const auto old_faces = out_.source_param.base.faces;
+  bool split_only = param.base.faces.size() == old_faces.size() + 2;
+  for (std::uint32_t f = 0; f < old_faces.size() && split_only; ++f) split_only = f == face || param.base.faces[f] == old_faces[f];
+  std::array<std::uint32_t, 2> reroute{none, none};  // an edge whose path is traced again, around the image
+  std::vector<std::uint32_t> gone;                   // (with flips) the edges that are no more
+  if (split_only) {
+    if (w < blocked_.size() && blocked_[w] == 2) {  // on a path of F's boundary
+      const auto& c = old_faces[face];
+      const std::uint32_t e = path_through(w, {g_.edge(c[0], c[1]), g_.edge(c[1], c[2]), g_.edge(c[2], c[0])});
+      if (e == none) return false;
+      reroute = g_.edges[e];
+    } else if (const std::uint32_t g = region_[locate(tp)]; g != face) {  // in a neighbour's region
+      const auto& c = old_faces[face];
+      const auto& d = old_faces[g];
+      auto corner_of_g = [&](std::uint32_t x) { return d[0] == x || d[1] == x || d[2] == x; };
+      for (int k = 0; k < 3 && reroute[0] == none; ++k)
+        if (corner_of_g(c[k]) && corner_of_g(c[(k + 1) % 3])) reroute = {c[k], c[(k + 1) % 3]};
+      if (reroute[0] == none) return false;
+    }
+  } else {
+    const BaseGraph next = base_graph(param.base);
+    for (std::uint32_t k = 0; k < g_.edges.size(); ++k)
+      if (next.edge(g_.edges[k][0], g_.edges[k][1]) == none) gone.push_back(k);
+    if (w < blocked_.size() && blocked_[w] == 1) return false;  // at another image
+    if (w < blocked_.size() && blocked_[w] == 2 && path_through(w, gone) == none) return false;  // on a path that stays
+    if (!(w < blocked_.size() && blocked_[w] == 2)) {
+      const std::uint32_t g = region_[locate(tp)];
+      if (param.base.faces[g] == old_faces[g]) return false;  // in a region that stays
+    }
+    for (std::uint32_t k : gone) clear_path(k, dirty);  // (in the old numbering)
+  }
+  adopt_split(std::move(param), gone, dirty);
+  const auto& base = out_.source_param.base;
+  const auto s = static_cast<std::uint32_t>(base.vertex.size() - 1);
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
+    if (f >= old_faces.size() || base.faces[f] != old_faces[f]) dirty[f] = 1;
   const std::uint32_t rerouted = reroute[0] != none ? g_.edge(reroute[0], reroute[1]) : none;
   if (rerouted != none) clear_path(rerouted, dirty);
   // The image, exactly at w (not on a path, not at another image), with room around it.
@@ -2427,6 +2446,13 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   split_chords({x});
   near_.resize(r_->n_vertices(), 0);
   if (!trace_spokes(s, rerouted)) return false;
+  std::vector<std::uint32_t> left;  // edges flipped away from v
+  for (std::uint32_t e = 0; e < g_.edges.size(); ++e)
+    if (!traced_[e]) left.push_back(e);
+  if (!left.empty()) {
+    if (!trace_shortest_first(left)) return false;
+    for (std::uint32_t e : left) edge_t_[e] = edge_parameter(e);
+  }
   region_ = assign_regions();
   return true;
 }

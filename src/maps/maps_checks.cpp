@@ -238,16 +238,16 @@ struct ChartState {
       return b >= 0 ? corner_of_marked[static_cast<std::size_t>(b)] != 0 : faces[param.point[x].face] != 0;
     };
     std::vector<std::uint32_t> corners;
+    std::vector<char> seen(mesh.positions.size(), 0);
     LevelMesh::Chart chart;
     for (Face f : t.faces()) {
       const auto v = t.face_vertices(f);
       if (!touched(v[0].idx) && !touched(v[1].idx) && !touched(v[2].idx)) continue;
       chart_bad[f.idx] = level.chart(f, chart, false) <= 0;
       angle[f.idx] = chart_bad[f.idx] ? std::array<double, 3>{0, 0, 0} : std::array<double, 3>{chart.angle[0], chart.angle[1], chart.angle[2]};
-      for (Vertex x : v) corners.push_back(x.idx);
+      for (Vertex x : v)
+        if (!seen[x.idx]++) corners.push_back(x.idx);
     }
-    std::sort(corners.begin(), corners.end());
-    corners.erase(std::unique(corners.begin(), corners.end()), corners.end());
     for (std::uint32_t x : corners) {
       double sum = 0;
       t.for_each_outgoing(Vertex(x), [&](Halfedge h) {
@@ -521,7 +521,7 @@ bool on_base_edge(const Parameterization& param, std::uint32_t x, std::uint32_t 
 }
 
 bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_t>& path) {
-  if (path.size() < 2 || param.base_vertex_of[path.front()] < 0 || param.base_vertex_of[path.back()] < 0) return false;
+  if (path.empty() || param.base_vertex_of[path.front()] < 0 || param.base_vertex_of[path.back()] < 0) return false;
   std::size_t last = 0;  // the last base vertex on the path
   for (std::size_t i = 1; i < path.size(); ++i) {
     if (param.base_vertex_of[path[i]] < 0) continue;
@@ -535,7 +535,7 @@ bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_
 }
 
 bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vector<std::uint32_t>& path, const Features& keep) {
-  if (path.size() < 2) return false;
+  if (path.empty()) return false;
   if (is_base_chain(param, path)) return true;
   Parameterization out = param;
   const auto& base_of = out.base_vertex_of;
@@ -613,6 +613,7 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
   // lowers their number, the best flip first, until none is left (or no flip helps).
   ChartState state = chart_state(mesh, out);
   std::size_t count = state.count(mesh) + unjoined(out);
+  bool repaired = false;
   for (int round = 0; count > 0 && round < 8; ++round) {
     std::vector<std::array<std::uint32_t, 2>> edges;
     auto candidate = [&](std::uint32_t x, std::uint32_t y) {
@@ -653,14 +654,15 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
     }
     if (best == count) break;
     out = std::move(best_out), state = std::move(best_state), count = best;
+    repaired = true;
     for (std::size_t i = 1; i < path.size(); ++i) {
       const std::int32_t a = base_of[path[i - 1]], b = base_of[path[i]];
       const std::array<std::uint32_t, 2> e{static_cast<std::uint32_t>(std::min(a, b)), static_cast<std::uint32_t>(std::max(a, b))};
       if (a >= 0 && b >= 0 && has_base_edge(out.base, e[0], e[1]) && std::find(fixed.begin(), fixed.end(), e) == fixed.end()) fixed.push_back(e);
     }
   }
-  // (The kept state is checked once more in full.)
-  if (count != 0 || count_inverted_triangles(mesh, out) != 0 || !is_base_chain(out, path)) return false;
+  // (After a repair the kept state is checked once more in full; without one it was.)
+  if (count != 0 || (repaired && count_inverted_triangles(mesh, out) != 0) || !is_base_chain(out, path)) return false;
   for (const FeatureLine& l : keep.lines)
     if (is_base_chain(param, l.vertices) && !is_base_chain(out, l.vertices)) return false;
   param = std::move(out);

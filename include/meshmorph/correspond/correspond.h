@@ -85,7 +85,7 @@ struct CorrespondOptions {
   /// removed (the vertex goes back to the closest-point guess; not in sphere mode), and feature
   /// points added at a base vertex: the reused MAPS is kept whenever it has every feature point
   /// as a base vertex (keeps_base_domain). Up to four feature points added at vertices that are
-  /// no base vertices are inserted into the reused MAPS (insert_base_vertex), each traced inside
+  /// no base vertices are inserted into the reused MAPS (make_base_chain of the vertex), each traced inside
   /// the region of the base face it splits, or of that face and the neighbour whose region holds
   /// its target. A pin moved out of its star, or a local trace that fails: M0 is recomputed as
   /// without `incremental` (on the reused MAPS with the insertions, when they are valid, and with
