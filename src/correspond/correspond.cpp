@@ -1999,9 +1999,17 @@ bool Builder::resolve_locally() {
     // placed anew with the first chain (`released`).
     std::vector<std::uint32_t> released_chain;
     if (source_lines_changed_) {
-      for (std::uint32_t v : line_ends_)
-        if (!split_line_end(v, dirty)) return false;
-      for (std::size_t i : lines_to_chain_)
+      // (An end whose split is refused: its line made a chain with flips instead.)
+      std::vector<std::size_t> to_chain = lines_to_chain_;
+      for (std::uint32_t v : line_ends_) {
+        if (split_line_end(v, dirty)) continue;
+        std::size_t line = features_.source.lines.size();
+        for (std::size_t i = 0; i < features_.source.lines.size(); ++i)
+          if (const auto& l = features_.source.lines[i].vertices; l.front() == v || l.back() == v) line = i;
+        if (line == features_.source.lines.size()) return false;
+        if (std::find(to_chain.begin(), to_chain.end(), line) == to_chain.end()) to_chain.push_back(line);
+      }
+      for (std::size_t i : to_chain)
         if (!chain_line(i, dirty)) return false;
       for (std::size_t i : moved_lines)
         if (!is_base_chain(out_.source_param, features_.source.lines[i].vertices)) return false;
