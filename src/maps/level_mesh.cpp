@@ -657,7 +657,7 @@ int LevelMesh::chart(Face t, Chart& out, bool with_faces) {
     // The triangle in the arc from ray `st` (span faces): its orientation, or 0 when it is not a
     // valid chart there.
     Vec2 q[3];
-    auto evaluate = [&](std::size_t st) {
+    auto evaluate = [&](std::size_t st) __attribute__((always_inline)) {
       for (int k = 0; k < 3; ++k) q[k] = fan_point(fan_w, st, first_ray[k], w0[k], w1[k]);
       // Corners on one ray of the fan (or its centre) are collinear, whatever the rounding says.
       {
