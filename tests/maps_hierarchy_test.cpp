@@ -559,7 +559,7 @@ TEST(Maps, SplittingABaseEdgeAtALineVertexKeepsTheProof) {
 // the kept line still a chain, no fine triangle inverted, the round trips and Π one to one and
 // onto — or refused with nothing changed. Most are made.
 TEST(Maps, MakingAPathABaseChainKeepsTheProof) {
-  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.6}, std::pair{"bunny00.off", 0.6}}) {
+  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.75}, std::pair{"bunny00.off", 0.9}}) {
     SCOPED_TRACE(file);
     const LoadedMesh lm = load_mesh(data_mesh(file));
     const Mesh& m = lm.mesh;
@@ -591,7 +591,7 @@ TEST(Maps, MakingAPathABaseChainKeepsTheProof) {
       EXPECT_TRUE(is_base_chain(q, kept));
       ASSERT_GE(q.base.vertex.size(), p.base.vertex.size());
       EXPECT_TRUE(std::equal(p.base.vertex.begin(), p.base.vertex.end(), q.base.vertex.begin()));
-      EXPECT_LE(q.base.vertex.size(), p.base.vertex.size() + path.size());  // (at most the path's vertices added)
+      EXPECT_LE(q.base.vertex.size(), p.base.vertex.size() + path.size() + 8);  // (the path's vertices, and one a repair round at most)
       EXPECT_EQ(count_inverted_triangles(m, q), 0u);
       if (checked++ < 3) expect_round_trips(m, q);
     }

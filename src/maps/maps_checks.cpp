@@ -567,33 +567,55 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
         prev = b;
       }
   }
-  // Joins base vertices a and b, neighbours on the mesh, by a base edge: when their fine edge
+  // Joins base vertices a and b of q, neighbours on the mesh, by a base edge: when their fine edge
   // crosses one base edge of b's star, that edge flipped.
-  auto join = [&](std::uint32_t a, std::uint32_t b) {
-    if (has_base_edge(out.base, a, b)) return true;
-    for (std::uint32_t f = 0; f < out.base.faces.size(); ++f)
+  auto join = [&](Parameterization& q, std::uint32_t a, std::uint32_t b) {
+    if (has_base_edge(q.base, a, b)) return true;
+    for (std::uint32_t f = 0; f < q.base.faces.size(); ++f)
       for (int k = 0; k < 3; ++k) {
-        if (out.base.faces[f][k] != b) continue;
-        const std::uint32_t c = out.base.faces[f][(k + 1) % 3], d = out.base.faces[f][(k + 2) % 3];
+        if (q.base.faces[f][k] != b) continue;
+        const std::uint32_t c = q.base.faces[f][(k + 1) % 3], d = q.base.faces[f][(k + 2) % 3];
         const std::array<std::uint32_t, 2> cd{std::min(c, d), std::max(c, d)};
-        if (std::find(fixed.begin(), fixed.end(), cd) == fixed.end() && flip_unchecked(mesh, out, c, d, b, a)) return true;
+        if (std::find(fixed.begin(), fixed.end(), cd) == fixed.end() && flip_unchecked(mesh, q, c, d, b, a)) return true;
       }
     return false;
   };
-  for (std::size_t i = 0; i < path.size(); ++i) {
-    const std::uint32_t v = path[i];
-    if (!make[i]) continue;
-    const BasePoint& at = out.point[v];
+  // Makes fine vertex v a base vertex of q (its face split in three, or its edge in two), its fine
+  // edges to base vertices joined where one flip does; false when v lies all but on a base edge.
+  auto insert_joined = [&](Parameterization& q, std::uint32_t v, bool pull) {
+    const BasePoint& at = q.point[v];
     const bool on_edge = at.bary.x == 0 || at.bary.y == 0 || at.bary.z == 0;
-    if (!(on_edge ? split_unchecked(mesh, out, v, nullptr, nullptr) : insert_unchecked(mesh, out, v))) return false;
-    // Its fine edges to base vertices must be base edges (the one to the path's previous vertex
-    // among them); where one flip does not do, the repair below may.
-    const auto b = static_cast<std::uint32_t>(base_of[v]);
+    if (!(on_edge ? split_unchecked(mesh, q, v, nullptr, nullptr) : insert_unchecked(mesh, q, v))) return false;
+    const auto b = static_cast<std::uint32_t>(q.base_vertex_of[v]);
     mesh.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
-      const std::int32_t a = base_of[mesh.topology.to_vertex(h).idx];
-      if (a >= 0) join(static_cast<std::uint32_t>(a), b);
+      const std::int32_t a = q.base_vertex_of[mesh.topology.to_vertex(h).idx];
+      if (a >= 0) join(q, static_cast<std::uint32_t>(a), b);
     });
-  }
+    // With `pull`, its fine neighbours' faces into its star: a neighbour in a face across an edge
+    // c-d of the star (the face (d, c, e)) gets there by flipping c-d to b-e.
+    for (int pass = 0; pass < (pull ? 2 : 0); ++pass)
+      mesh.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
+        const std::uint32_t n = mesh.topology.to_vertex(h).idx;
+        if (q.base_vertex_of[n] >= 0) return;
+        const auto& g = q.base.faces[q.point[n].face];
+        if (g[0] == b || g[1] == b || g[2] == b) return;
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t d = g[k], c = g[(k + 1) % 3], e = g[(k + 2) % 3];  // (d, c, e): edge d-c
+          std::uint32_t f1 = 0, f2 = 0;
+          int k1 = 0, k2 = 0;
+          if (!faces_at_edge(q.base, c, d, f1, k1, f2, k2) || q.base.faces[f1][(k1 + 2) % 3] != b) continue;
+          const std::array<std::uint32_t, 2> cd{std::min(c, d), std::max(c, d)};
+          if (std::find(fixed.begin(), fixed.end(), cd) == fixed.end() && flip_unchecked(mesh, q, c, d, b, e)) return;
+        }
+      });
+    return true;
+  };
+  // (Where one flip does not join the path's vertices, the repair below may.) First without
+  // pulling the neighbours' faces in (fewer flips: the base domain changes least), then, when that
+  // leaves triangles without a valid chart, with.
+  const Parameterization start = out;
+  for (std::size_t i = 0; i < path.size(); ++i)
+    if (make[i] && !insert_joined(out, path[i], false)) return false;
   // The path's own edges once made stay.
   auto unjoined = [&](const Parameterization& q) {
     std::size_t n = 0;
@@ -614,8 +636,17 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
   ChartState state = chart_state(mesh, out);
   std::size_t count = state.count(mesh) + unjoined(out);
   bool repaired = false;
+  if (count > 0) {
+    out = start;
+    for (std::size_t i = 0; i < path.size(); ++i)
+      if (make[i] && !insert_joined(out, path[i], true)) return false;
+    state = chart_state(mesh, out);
+    count = state.count(mesh) + unjoined(out);
+  }
   for (int round = 0; count > 0 && round < 8; ++round) {
     std::vector<std::array<std::uint32_t, 2>> edges;
+    constexpr std::size_t kLoose = 16;
+    std::vector<std::uint32_t> loose;  // corners of failing triangles that are no base vertices
     auto candidate = [&](std::uint32_t x, std::uint32_t y) {
       const std::array<std::uint32_t, 2> e{std::min(x, y), std::max(x, y)};
       if (std::find(edges.begin(), edges.end(), e) == edges.end() && std::find(fixed.begin(), fixed.end(), e) == fixed.end()) edges.push_back(e);
@@ -631,26 +662,39 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
         }
         const auto& c = out.base.faces[out.point[x.idx].face];
         for (int k = 0; k < 3; ++k) candidate(c[k], c[(k + 1) % 3]);
+        if (loose.size() < kLoose && std::find(loose.begin(), loose.end(), x.idx) == loose.end()) loose.push_back(x.idx);
       }
     }
     std::size_t best = count;
     Parameterization best_out;
     ChartState best_state;
+    // A trial: its count, counted again around what changed (the faces that changed or are new,
+    // and the fans at their corners).
+    auto judge = [&](Parameterization trial) {
+      std::vector<char> corner(trial.base.vertex.size(), 0);
+      for (std::uint32_t g = 0; g < trial.base.faces.size(); ++g)
+        if (g >= out.base.faces.size() || trial.base.faces[g] != out.base.faces[g])
+          for (std::uint32_t c : trial.base.faces[g]) corner[c] = 1;
+      std::vector<char> marked(trial.base.faces.size(), 0);
+      for (std::uint32_t g = 0; g < trial.base.faces.size(); ++g)
+        for (std::uint32_t c : trial.base.faces[g]) marked[g] |= corner[c];
+      ChartState st = state;
+      st.update(mesh, trial, marked);
+      const std::size_t n = st.count(mesh) + unjoined(trial);
+      if (n < best) best = n, best_out = std::move(trial), best_state = std::move(st);
+    };
     for (const auto& e : edges) {
       std::uint32_t f1 = 0, f2 = 0;
       int k1 = 0, k2 = 0;
       if (!faces_at_edge(out.base, e[0], e[1], f1, k1, f2, k2)) continue;
       const std::uint32_t a = out.base.faces[f1][(k1 + 2) % 3], b = out.base.faces[f2][(k2 + 1) % 3];
       Parameterization trial = out;
-      if (!flip_unchecked(mesh, trial, e[0], e[1], a, b)) continue;
-      // Changed: the two faces, and the fans at the four corners.
-      std::vector<char> marked(trial.base.faces.size(), 0);
-      for (std::uint32_t g = 0; g < trial.base.faces.size(); ++g)
-        for (std::uint32_t c : trial.base.faces[g]) marked[g] |= c == a || c == b || c == e[0] || c == e[1];
-      ChartState st = state;
-      st.update(mesh, trial, marked);
-      const std::size_t n = st.count(mesh) + unjoined(trial);
-      if (n < best) best = n, best_out = std::move(trial), best_state = std::move(st);
+      if (flip_unchecked(mesh, trial, e[0], e[1], a, b)) judge(std::move(trial));
+    }
+    // Or a corner of a failing triangle made a base vertex too (the base domain finer there).
+    for (std::uint32_t x : loose) {
+      Parameterization trial = out;
+      if (insert_joined(trial, x, true)) judge(std::move(trial));
     }
     if (best == count) break;
     out = std::move(best_out), state = std::move(best_state), count = best;
