@@ -2000,6 +2000,7 @@ bool Builder::resolve_locally() {
     std::vector<std::uint32_t> released_chain;
     if (source_lines_changed_) {
       // (An end whose split is refused: its line made a chain with flips instead.)
+      const std::size_t kept_vertices = out_.source_param.base.vertex.size();
       std::vector<std::size_t> to_chain = lines_to_chain_;
       for (std::uint32_t v : line_ends_) {
         if (split_line_end(v, dirty)) continue;
@@ -2030,6 +2031,9 @@ bool Builder::resolve_locally() {
           if (b >= 0 && !held(v) && std::find(released_chain.begin(), released_chain.end(), std::uint32_t(b)) == released_chain.end())
             released_chain.push_back(static_cast<std::uint32_t>(b));
         }
+      // And the base vertices a chain's repair added off the line: free, placed with it.
+      for (auto b = static_cast<std::uint32_t>(kept_vertices); b < base.vertex.size(); ++b)
+        if (!held(base.vertex[b])) released_chain.push_back(b);
       for (std::uint32_t b : released_chain) fixed_[b] = 0;
     }
     for (std::size_t i : moved_lines) {
@@ -2405,6 +2409,8 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   const std::uint32_t face = out_.source_param.point[v].face;
   Parameterization param = out_.source_param;
   if (!make_base_chain(s_, param, {v}, features_.source)) return false;
+  // (A repair that made another vertex a base vertex too: left to the full solve.)
+  if (param.base.vertex.size() != out_.source_param.base.vertex.size() + 1) return false;
   const auto old_faces = out_.source_param.base.faces;
   bool split_only = param.base.faces.size() == old_faces.size() + 2;
   for (std::uint32_t f = 0; f < old_faces.size() && split_only; ++f) split_only = f == face || param.base.faces[f] == old_faces[f];
@@ -2644,6 +2650,8 @@ bool Builder::trace_spokes(std::uint32_t b, std::uint32_t rerouted) {
 // before the first trace. False when one cannot be traced.
 bool Builder::trace_shortest_first(const std::vector<std::uint32_t>& edges) {
   std::vector<double> len;
+  for (std::uint32_t e : edges)
+    if (image_[g_.edges[e][0]] == none || image_[g_.edges[e][1]] == none) return false;  // (an end not placed: not traced here)
   for (std::uint32_t e : edges) len.push_back(norm(r_->position(image_[g_.edges[e][0]]) - r_->position(image_[g_.edges[e][1]])));
   std::vector<std::size_t> order(edges.size());
   std::iota(order.begin(), order.end(), std::size_t{0});

@@ -583,7 +583,14 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
   // Makes fine vertex v a base vertex of q (its face split in three, or its edge in two), its fine
   // edges to base vertices joined where one flip does; false when v lies all but on a base edge.
   auto insert_joined = [&](Parameterization& q, std::uint32_t v, bool pull) {
-    const BasePoint& at = q.point[v];
+    BasePoint& at = q.point[v];
+    // A vertex all but on a base edge (a weight up to 1e-9) is put on it: a face split there would
+    // make a face of no area. (Π moves by at most 1e-9 of the face.)
+    for (int k = 0; k < 3; ++k)
+      if (at.bary[k] > 0 && at.bary[k] <= 1e-9 && q.base_vertex_of[v] < 0) {
+        at.bary[k] = 0;
+        at.bary = at.bary / (at.bary.x + at.bary.y + at.bary.z);
+      }
     const bool on_edge = at.bary.x == 0 || at.bary.y == 0 || at.bary.z == 0;
     if (!(on_edge ? split_unchecked(mesh, q, v, nullptr, nullptr) : insert_unchecked(mesh, q, v))) return false;
     const auto b = static_cast<std::uint32_t>(q.base_vertex_of[v]);
@@ -637,11 +644,14 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
   std::size_t count = state.count(mesh) + unjoined(out);
   bool repaired = false;
   if (count > 0) {
-    out = start;
-    for (std::size_t i = 0; i < path.size(); ++i)
-      if (make[i] && !insert_joined(out, path[i], true)) return false;
-    state = chart_state(mesh, out);
-    count = state.count(mesh) + unjoined(out);
+    Parameterization pulled = start;
+    bool made = true;
+    for (std::size_t i = 0; i < path.size() && made; ++i) made = !make[i] || insert_joined(pulled, path[i], true);
+    if (made) {
+      ChartState st = chart_state(mesh, pulled);
+      const std::size_t n = st.count(mesh) + unjoined(pulled);
+      if (n <= count) out = std::move(pulled), state = std::move(st), count = n;
+    }
   }
   for (int round = 0; count > 0 && round < 8; ++round) {
     std::vector<std::array<std::uint32_t, 2>> edges;
