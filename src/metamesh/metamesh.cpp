@@ -349,7 +349,7 @@ class Overlay {
     const Parameterization& p = c.source_index->parameterization();
     if (&p == &c.source_param) return true;
     const Parameterization& q = c.source_param;
-    if (p.base.vertex != q.base.vertex || p.base.faces != q.base.faces || p.point.size() != q.point.size()) return false;
+    if (p.base.vertex != q.base.vertex || p.base.faces != q.base.faces || p.base.position != q.base.position || p.point.size() != q.point.size()) return false;
     for (std::size_t i = 0; i < p.point.size(); ++i)
       if (p.point[i].face != q.point[i].face || p.point[i].bary.x != q.point[i].bary.x || p.point[i].bary.y != q.point[i].bary.y ||
           p.point[i].bary.z != q.point[i].bary.z)
