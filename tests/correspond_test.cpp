@@ -1461,7 +1461,7 @@ TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
     EXPECT_GE(kept.kept, kept.outside * 9 / 10);
   }
   std::printf("  %zu of %zu lengthened or redrawn lines re-solved locally (%s: back 1-4, front 1-4, redrawn)\n", local, edits.size(), how.c_str());
-  EXPECT_GE(local, 7u);
+  EXPECT_GE(local, 8u);
 }
 
 // The same in sphere mode (sphere966 -> cow: images from the base domains' spherical charts): a

@@ -559,7 +559,7 @@ TEST(Maps, SplittingABaseEdgeAtALineVertexKeepsTheProof) {
 // the kept line still a chain, no fine triangle inverted, the round trips and Π one to one and
 // onto — or refused with nothing changed. Most are made.
 TEST(Maps, MakingAPathABaseChainKeepsTheProof) {
-  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.75}, std::pair{"bunny00.off", 0.9}}) {
+  for (const auto& [file, min_share] : {std::pair{"cow.off", 0.85}, std::pair{"bunny00.off", 0.9}}) {
     SCOPED_TRACE(file);
     const LoadedMesh lm = load_mesh(data_mesh(file));
     const Mesh& m = lm.mesh;

@@ -225,8 +225,9 @@ struct ChartState {
 
   // Charts again the fine triangles with a corner in a base face marked in `faces` (a point in it,
   // or a corner of it), then the windings at their corners. A change that alters only the marked
-  // faces and the fans of their corners is then fully accounted for.
-  void update(const Mesh& mesh, const Parameterization& param, const std::vector<char>& faces) {
+  // faces and the fans of their corners is then fully accounted for. `near` (optional): fine
+  // vertices among which every such corner is (the triangles around them are looked at, not all).
+  void update(const Mesh& mesh, const Parameterization& param, const std::vector<char>& faces, const std::vector<std::uint32_t>* near = nullptr) {
     LevelMesh level = LevelMesh::from_parameterization(mesh, param);
     const HalfedgeMesh& t = mesh.topology;
     std::vector<char> corner_of_marked(param.base.vertex.size(), 0);
@@ -237,16 +238,27 @@ struct ChartState {
       const std::int32_t b = param.base_vertex_of[x];
       return b >= 0 ? corner_of_marked[static_cast<std::size_t>(b)] != 0 : faces[param.point[x].face] != 0;
     };
+    if (stamp.size() != mesh.positions.size()) stamp.assign(mesh.positions.size(), 0), face_stamp.assign(t.n_faces(), 0), round = 0;
+    ++round;
     std::vector<std::uint32_t> corners;
-    std::vector<char> seen(mesh.positions.size(), 0);
     LevelMesh::Chart chart;
-    for (Face f : t.faces()) {
+    auto visit = [&](Face f) {
+      if (face_stamp[f.idx] == round) return;
+      face_stamp[f.idx] = round;
       const auto v = t.face_vertices(f);
-      if (!touched(v[0].idx) && !touched(v[1].idx) && !touched(v[2].idx)) continue;
+      if (!touched(v[0].idx) && !touched(v[1].idx) && !touched(v[2].idx)) return;
       chart_bad[f.idx] = level.chart(f, chart, false) <= 0;
       angle[f.idx] = chart_bad[f.idx] ? std::array<double, 3>{0, 0, 0} : std::array<double, 3>{chart.angle[0], chart.angle[1], chart.angle[2]};
       for (Vertex x : v)
-        if (!seen[x.idx]++) corners.push_back(x.idx);
+        if (stamp[x.idx] != round) stamp[x.idx] = round, corners.push_back(x.idx);
+    };
+    if (near) {
+      for (std::uint32_t x : *near)
+        t.for_each_outgoing(Vertex(x), [&](Halfedge h) {
+          if (!t.is_boundary(h)) visit(t.face(h));
+        });
+    } else {
+      for (Face f : t.faces()) visit(f);
     }
     for (std::uint32_t x : corners) {
       double sum = 0;
@@ -259,6 +271,10 @@ struct ChartState {
       winding_bad[x] = !(std::abs(sum - level.expected_angle(x)) <= 1e-6);
     }
   }
+
+ private:
+  std::vector<std::uint32_t> stamp, face_stamp;  // (update's marks, by round)
+  std::uint32_t round = 0;
 };
 
 ChartState chart_state(const Mesh& mesh, const Parameterization& param) {
@@ -534,6 +550,10 @@ bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_
   return true;
 }
 
+// The repair's rounds at most, and the moves among them that may leave as many as before.
+using detail::kNone;
+constexpr int kRounds = 24, kSideways = 10;
+
 bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vector<std::uint32_t>& path, const Features& keep) {
   if (path.empty()) return false;
   if (is_base_chain(param, path)) return true;
@@ -647,13 +667,17 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
     Parameterization pulled = start;
     bool made = true;
     for (std::size_t i = 0; i < path.size() && made; ++i) made = !make[i] || insert_joined(pulled, path[i], true);
-    if (made) {
-      ChartState st = chart_state(mesh, pulled);
-      const std::size_t n = st.count(mesh) + unjoined(pulled);
-      if (n <= count) out = std::move(pulled), state = std::move(st), count = n;
+    if (made) {  // (else the first try goes on to the repair)
+      state = chart_state(mesh, pulled);
+      count = state.count(mesh) + unjoined(pulled);
+      out = std::move(pulled);
     }
   }
-  for (int round = 0; count > 0 && round < 8; ++round) {
+  // A move that leaves as many is taken a few times when none leaves fewer (out of a local
+  // minimum), never undoing a flip just made.
+  int sideways = kSideways;
+  std::vector<std::array<std::uint32_t, 2>> made_edges;
+  for (int round = 0; count > 0 && round < kRounds; ++round) {
     std::vector<std::array<std::uint32_t, 2>> edges;
     constexpr std::size_t kLoose = 16;
     std::vector<std::uint32_t> loose;  // corners of failing triangles that are no base vertices
@@ -675,11 +699,16 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
         if (loose.size() < kLoose && std::find(loose.begin(), loose.end(), x.idx) == loose.end()) loose.push_back(x.idx);
       }
     }
-    std::size_t best = count;
+    std::vector<std::vector<std::uint32_t>> points_of(out.base.faces.size());  // out's points by face
+    for (std::uint32_t x = 0; x < out.point.size(); ++x)
+      if (base_of[x] < 0) points_of[out.point[x].face].push_back(x);
+    std::size_t best = sideways > 0 ? count + 1 : count;
     Parameterization best_out;
     ChartState best_state;
+    std::array<std::uint32_t, 2> best_edge{kNone, kNone};
     // A trial: its count, counted again around what changed (the faces that changed or are new,
     // and the fans at their corners).
+    std::array<std::uint32_t, 2> trial_edge{kNone, kNone};  // the diagonal a trial flip makes
     auto judge = [&](Parameterization trial) {
       std::vector<char> corner(trial.base.vertex.size(), 0);
       for (std::uint32_t g = 0; g < trial.base.faces.size(); ++g)
@@ -688,25 +717,39 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
       std::vector<char> marked(trial.base.faces.size(), 0);
       for (std::uint32_t g = 0; g < trial.base.faces.size(); ++g)
         for (std::uint32_t c : trial.base.faces[g]) marked[g] |= corner[c];
+      // The vertices a triangle to chart again has a corner at: the points of the marked faces
+      // (those of a split face were its points before) and the marked faces' corners.
+      std::vector<std::uint32_t> near;
+      for (std::uint32_t g = 0; g < out.base.faces.size(); ++g)
+        if (marked[g]) near.insert(near.end(), points_of[g].begin(), points_of[g].end());
+      for (std::uint32_t b = 0; b < trial.base.vertex.size(); ++b)
+        if (corner[b]) near.push_back(trial.base.vertex[b]);
       ChartState st = state;
-      st.update(mesh, trial, marked);
+      st.update(mesh, trial, marked, &near);
       const std::size_t n = st.count(mesh) + unjoined(trial);
-      if (n < best) best = n, best_out = std::move(trial), best_state = std::move(st);
+      if (n < best) best = n, best_out = std::move(trial), best_state = std::move(st), best_edge = trial_edge;
     };
     for (const auto& e : edges) {
       std::uint32_t f1 = 0, f2 = 0;
       int k1 = 0, k2 = 0;
       if (!faces_at_edge(out.base, e[0], e[1], f1, k1, f2, k2)) continue;
       const std::uint32_t a = out.base.faces[f1][(k1 + 2) % 3], b = out.base.faces[f2][(k2 + 1) % 3];
+      if (std::find(made_edges.begin(), made_edges.end(), e) != made_edges.end()) continue;
       Parameterization trial = out;
+      trial_edge = {std::min(a, b), std::max(a, b)};
       if (flip_unchecked(mesh, trial, e[0], e[1], a, b)) judge(std::move(trial));
     }
+    trial_edge = {kNone, kNone};
     // Or a corner of a failing triangle made a base vertex too (the base domain finer there).
     for (std::uint32_t x : loose) {
       Parameterization trial = out;
       if (insert_joined(trial, x, true)) judge(std::move(trial));
     }
-    if (best == count) break;
+    if (best >= count + (sideways > 0 ? 1 : 0)) break;
+    if (best == count) {  // (sideways: not to be undone)
+      --sideways;
+      if (best_edge[0] != kNone) made_edges.push_back(best_edge);
+    }
     out = std::move(best_out), state = std::move(best_state), count = best;
     repaired = true;
     for (std::size_t i = 1; i < path.size(); ++i) {

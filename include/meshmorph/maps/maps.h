@@ -155,14 +155,16 @@ bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_
 /// lengthening or redrawing a feature line): every vertex of it that is not a base vertex, or
 /// that lies between two base vertices of it not joined along a base edge, becomes one (the base
 /// face split in three at it, or the base edge it lies on split in two; appended as
-/// insert_base_vertex and split_base_edge do, where Π put it); where its fine edges to base
-/// vertices are not base edges, or a fine neighbour lies in a face across its star, the base edge
-/// between is flipped (its two faces keep their indices; never an edge of a chain of `keep`'s
-/// lines or of the path). Fine triangles then left without a valid chart are repaired, round by
-/// round (at most eight), by the move that leaves fewest: another flip at their corners' faces, or
-/// one of their corners made a base vertex too. Π does not move. False, with `param` unchanged,
-/// when a vertex lies all but on a base edge, some triangle stays invalid
-/// (count_inverted_triangles), the path is not a chain, or a chain of `keep` would break; true at
-/// once for a chain already. A path of one vertex makes it a base vertex.
+/// insert_base_vertex and split_base_edge do, where Π put it; a vertex within 1e-9 in weight of a
+/// base edge is put on it); where its fine edges to base vertices are not base edges (and, in a
+/// second try when the first leaves invalid charts, where a fine neighbour lies in a face across
+/// its star), the base edge between is flipped (its two faces keep their indices; never an edge
+/// of a chain of `keep`'s lines or of the path). Fine triangles then left without a valid chart
+/// are repaired round by round (at most 24) by the move that leaves fewest — another flip at their
+/// corners' faces, or one of their corners made a base vertex too — or, where none leaves fewer,
+/// up to ten times by one that leaves as many. Π does not move (but for those snapped weights).
+/// False, with `param` unchanged, when some triangle stays invalid (count_inverted_triangles),
+/// the path is not a chain, or a chain of `keep` would break; true at once for a chain already.
+/// A path of one vertex makes it a base vertex.
 bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vector<std::uint32_t>& path, const Features& keep = {});
 }  // namespace meshmorph
