@@ -601,7 +601,7 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
     return false;
   };
   // Makes fine vertex v a base vertex of q (its face split in three, or its edge in two), its fine
-  // edges to base vertices joined where one flip does; false when v lies all but on a base edge.
+  // edges to base vertices joined where one flip does; false when the split cannot be made.
   auto insert_joined = [&](Parameterization& q, std::uint32_t v, bool pull) {
     BasePoint& at = q.point[v];
     // A vertex all but on a base edge (a weight up to 1e-9) is put on it: a face split there would
