@@ -1320,9 +1320,10 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
 // it was): the kept MAPS still holds it as a chain once the base edge at its new end is split there
 // (split_base_edge), so the re-solve is local — the old chain's base vertices keep their ids, the
 // new end is base vertex #B, the chain is placed anew on the target line and its stars re-solved,
-// the old end (no feature now) goes where a full solve guesses a free vertex. Where the split would
-// invert a fine triangle (the cow's coarse base has many such edges) MAPS is made anew. Lengthened
-// on the source side (a vertex past the old end, off the base edges): MAPS anew.
+// the old end (no feature now) goes amid its neighbours' images. Where the split would
+// leave a fine triangle without a valid chart, the line is made a chain with flips instead
+// (make_base_chain), and failing that MAPS is made anew. Lengthened or redrawn on the source side:
+// the next test.
 TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
   const FeaturePairs f = back_line(s, t);
