@@ -552,7 +552,7 @@ bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_
 
 // The repair's rounds at most, and the moves among them that may leave as many as before.
 using detail::kNone;
-constexpr int kRounds = 24, kSideways = 10;
+constexpr int kRounds = 16, kSideways = 6;
 
 bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vector<std::uint32_t>& path, const Features& keep) {
   if (path.empty()) return false;
@@ -679,11 +679,12 @@ bool make_base_chain(const Mesh& mesh, Parameterization& param, const std::vecto
   std::vector<std::array<std::uint32_t, 2>> made_edges;
   for (int round = 0; count > 0 && round < kRounds; ++round) {
     std::vector<std::array<std::uint32_t, 2>> edges;
-    constexpr std::size_t kLoose = 16;
+    constexpr std::size_t kLoose = 8, kEdges = 32;  // candidates a round at most
     std::vector<std::uint32_t> loose;  // corners of failing triangles that are no base vertices
     auto candidate = [&](std::uint32_t x, std::uint32_t y) {
       const std::array<std::uint32_t, 2> e{std::min(x, y), std::max(x, y)};
-      if (std::find(edges.begin(), edges.end(), e) == edges.end() && std::find(fixed.begin(), fixed.end(), e) == fixed.end()) edges.push_back(e);
+      if (edges.size() < kEdges && std::find(edges.begin(), edges.end(), e) == edges.end() && std::find(fixed.begin(), fixed.end(), e) == fixed.end())
+        edges.push_back(e);
     };
     for (Face f : mesh.topology.faces()) {
       if (!state.bad(mesh, f)) continue;

@@ -160,9 +160,9 @@ bool is_base_chain(const Parameterization& param, const std::vector<std::uint32_
 /// second try when the first leaves invalid charts, where a fine neighbour lies in a face across
 /// its star), the base edge between is flipped (its two faces keep their indices; never an edge
 /// of a chain of `keep`'s lines or of the path). Fine triangles then left without a valid chart
-/// are repaired round by round (at most 24) by the move that leaves fewest — another flip at their
+/// are repaired round by round (at most 16) by the move that leaves fewest — another flip at their
 /// corners' faces, or one of their corners made a base vertex too — or, where none leaves fewer,
-/// up to ten times by one that leaves as many. Π does not move (but for those snapped weights).
+/// up to six times by one that leaves as many. Π does not move (but for those snapped weights).
 /// False, with `param` unchanged, when some triangle stays invalid (count_inverted_triangles),
 /// the path is not a chain, or a chain of `keep` would break; true at once for a chain already.
 /// A path of one vertex makes it a base vertex.
