@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "bench_meshes.h"
+#include "line_edits.h"
 #include "meshmorph/correspond/correspond.h"
 #include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/metamesh/certificate.h"
@@ -280,29 +281,8 @@ void BM_ReSolveAfterLineChange(benchmark::State& state, const char* name, int so
   auto& line = changed.source.lines[0].vertices;
   if (source_side == 0) changed.target.lines[0].vertices.pop_back();
   if (source_side == 1) line.pop_back();
-  if (source_side == 2)
-    for (int k = 0; k < 2; ++k) {
-      const std::uint32_t e = line.back(), p = line[line.size() - 2];
-      std::uint32_t next = e;
-      double best = -1e300;
-      s.topology.for_each_outgoing(Vertex(e), [&](Halfedge h) {
-        const std::uint32_t n = s.topology.to_vertex(h).idx;
-        const double d = dot(normalized(s.positions[n] - s.positions[e]), normalized(s.positions[e] - s.positions[p]));
-        if (std::find(line.begin(), line.end(), n) == line.end() && d > best) best = d, next = n;
-      });
-      line.push_back(next);
-    }
-  if (source_side == 3) {
-    auto off_line = [&](std::uint32_t v) {
-      std::uint32_t out = v;
-      s.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
-        const std::uint32_t n = s.topology.to_vertex(h).idx;
-        if (out == v && std::find(line.begin(), line.end(), n) == line.end()) out = n;
-      });
-      return out;
-    };
-    line = shortest_edge_path(s, off_line(line.front()), off_line(line.back()));
-  }
+  if (source_side == 2) line = test::extend_straight(s, line, 2);
+  if (source_side == 3) line = shortest_edge_path(s, test::off_line(s, line, line.front()), test::off_line(s, line, line.back()));
   state.counters["line_edges"] = double(f.source.lines[0].vertices.size() - 1);
   time_resolves(state, s, t, first, changed, {});
 }

@@ -26,6 +26,7 @@
 #include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/metamesh/certificate.h"
 #include "meshmorph/metamesh/metamesh.h"
+#include "line_edits.h"
 #include "remeshed.h"
 #include "run_cli.h"
 #include "test_meshes.h"
@@ -674,6 +675,20 @@ std::vector<char> star_of(const Correspondence& c, std::uint32_t b) {
   return star;
 }
 
+// Marks the star of base vertex b in `marks` (one flag per base face of c).
+void add_star(const Correspondence& c, std::uint32_t b, std::vector<char>& marks) {
+  const auto star = star_of(c, b);
+  for (std::size_t g = 0; g < marks.size(); ++g) marks[g] |= star[g];
+}
+
+// The stars of the base vertices on a source line: the base faces its chain's re-solve touches.
+std::vector<char> chain_stars(const Correspondence& c, const std::vector<std::uint32_t>& line) {
+  std::vector<char> stars(c.source_param.base.faces.size(), 0);
+  for (std::uint32_t v : line)
+    if (const std::int32_t b = c.source_param.base_vertex_of[v]; b >= 0) add_star(c, static_cast<std::uint32_t>(b), stars);
+  return stars;
+}
+
 // A pin half way from base vertex b's image to the centre of the target face the image lies in.
 // sphere.off -> cow.off's two feature points (the demo's nose and tail tip).
 FeaturePairs nose_and_tail() {
@@ -1224,6 +1239,30 @@ FeaturePairs back_line(const Mesh& s, const Mesh& t) {
   return f;
 }
 
+// The cow against its remesh with the back line, solved once with its state kept (for the
+// editor's re-solves from it; the meshes stay where the kept state points).
+struct BackLineSolved {
+  static CorrespondOptions keeping() {
+    CorrespondOptions o;
+    o.keep_state = true;
+    return o;
+  }
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
+  const FeaturePairs f = back_line(s, t);
+  const CorrespondOptions keep = keeping();
+  const Correspondence first = correspond(s, t, f, {}, keep);
+  BackLineSolved() = default;
+  BackLineSolved(const BackLineSolved&) = delete;
+  BackLineSolved& operator=(const BackLineSolved&) = delete;
+  // Options that re-solve incrementally from `first`.
+  CorrespondOptions incremental() const {
+    CorrespondOptions o = keep;
+    o.incremental = true;
+    o.reuse = &first;
+    return o;
+  }
+};
+
 // The editor redrawing a feature line's target side (cow against its remesh, one line): the
 // source features are the same, so MAPS stays, and the stars of the chain's base vertices are
 // solved again: the chain placed on the new target polyline, the other paths from it traced again
@@ -1232,20 +1271,13 @@ FeaturePairs back_line(const Mesh& s, const Mesh& t) {
 // with a detour round one vertex. A target line elsewhere (out of the stars' reach): solved in
 // full.
 TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
-  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
-  const FeaturePairs f = back_line(s, t);
-  CorrespondOptions keep;
-  keep.keep_state = true;
-  const Correspondence first = correspond(s, t, f, {}, keep);
+  const BackLineSolved b;
+  const Mesh &s = b.s, &t = b.t;
+  const FeaturePairs& f = b.f;
+  const Correspondence& first = b.first;
   expect_on_target_lines(t, first, f);
-  CorrespondOptions inc = keep;
-  inc.incremental = true;
-  std::vector<char> stars(first.source_param.base.faces.size(), 0);
-  for (std::uint32_t v : f.source.lines[0].vertices)
-    if (const std::int32_t b = first.source_param.base_vertex_of[v]; b >= 0) {
-      const auto star = star_of(first, static_cast<std::uint32_t>(b));
-      for (std::size_t g = 0; g < stars.size(); ++g) stars[g] |= star[g];
-    }
+  CorrespondOptions inc = b.incremental();
+  const std::vector<char> stars = chain_stars(first, f.source.lines[0].vertices);
   auto expect_local = [&](const Correspondence& from, const FeaturePairs& changed) {
     inc.reuse = &from;
     const Correspondence c = correspond(s, t, changed, {}, inc);
@@ -1325,19 +1357,12 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
 // (make_base_chain), and failing that MAPS is made anew. Lengthened or redrawn on the source side:
 // the next test.
 TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
-  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
-  const FeaturePairs f = back_line(s, t);
-  CorrespondOptions inc;
-  inc.keep_state = true;
-  const Correspondence first = correspond(s, t, f, {}, inc);
-  inc.incremental = true;
-  inc.reuse = &first;
-  std::vector<char> stars(first.source_param.base.faces.size(), 0);
-  for (std::uint32_t v : f.source.lines[0].vertices)
-    if (const std::int32_t b = first.source_param.base_vertex_of[v]; b >= 0) {
-      const auto star = star_of(first, static_cast<std::uint32_t>(b));
-      for (std::size_t g = 0; g < stars.size(); ++g) stars[g] |= star[g];
-    }
+  const BackLineSolved b;
+  const Mesh &s = b.s, &t = b.t;
+  const FeaturePairs& f = b.f;
+  const Correspondence& first = b.first;
+  const CorrespondOptions inc = b.incremental();
+  const std::vector<char> stars = chain_stars(first, f.source.lines[0].vertices);
   std::size_t local = 0, split = 0;
   for (const bool at_front : {false, true})
     for (std::size_t k = 1; k <= 4; ++k) {
@@ -1381,45 +1406,16 @@ TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
 // ends: each valid, on its target line, certified; local for most (the others MAPS anew), with
 // the map outside the stars kept and the old base vertices kept in order.
 TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
-  const Mesh s = load(test::data_mesh("cow.off")), t = load(remeshed("cow.off"));
-  const FeaturePairs f = back_line(s, t);
-  CorrespondOptions inc;
-  inc.keep_state = true;
-  const Correspondence first = correspond(s, t, f, {}, inc);
-  inc.incremental = true;
-  inc.reuse = &first;
+  const BackLineSolved b;
+  const Mesh &s = b.s, &t = b.t;
+  const FeaturePairs& f = b.f;
+  const Correspondence& first = b.first;
+  const CorrespondOptions inc = b.incremental();
   const auto& line = f.source.lines[0].vertices;
-  // Straight on from an end: the neighbour most in the line's direction there.
-  auto extend = [&](std::vector<std::uint32_t> v, bool at_front, std::size_t k) {
-    if (at_front) std::reverse(v.begin(), v.end());
-    for (std::size_t i = 0; i < k; ++i) {
-      const std::uint32_t e = v.back(), p = v[v.size() - 2];
-      std::uint32_t next = e;
-      double best = -1e300;
-      s.topology.for_each_outgoing(Vertex(e), [&](Halfedge h) {
-        const std::uint32_t n = s.topology.to_vertex(h).idx;
-        if (std::find(v.begin(), v.end(), n) != v.end()) return;
-        const double d = dot(normalized(s.positions[n] - s.positions[e]), normalized(s.positions[e] - s.positions[p]));
-        if (d > best) best = d, next = n;
-      });
-      v.push_back(next);
-    }
-    if (at_front) std::reverse(v.begin(), v.end());
-    return v;
-  };
-  std::vector<std::vector<std::uint32_t>> edits;
+  std::vector<std::vector<std::uint32_t>> edits;  // straight on from either end, then drawn anew beside
   for (const bool at_front : {false, true})
-    for (std::size_t k = 1; k <= 4; ++k) edits.push_back(extend(line, at_front, k));
-  // Drawn anew: between a neighbour of each old end off the line.
-  auto off_line = [&](std::uint32_t v) {
-    std::uint32_t out = v;
-    s.topology.for_each_outgoing(Vertex(v), [&](Halfedge h) {
-      const std::uint32_t n = s.topology.to_vertex(h).idx;
-      if (out == v && std::find(line.begin(), line.end(), n) == line.end()) out = n;
-    });
-    return out;
-  };
-  edits.push_back(shortest_edge_path(s, off_line(line.front()), off_line(line.back())));
+    for (std::size_t k = 1; k <= 4; ++k) edits.push_back(test::extend_straight(s, line, k, at_front));
+  edits.push_back(shortest_edge_path(s, test::off_line(s, line, line.front()), test::off_line(s, line, line.back())));
   std::size_t local = 0;
   std::string how;  // per edit: L local, F full
   for (std::size_t i = 0; i < edits.size(); ++i) {
@@ -1447,16 +1443,9 @@ TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
     std::vector<char> near(first.source_param.base.faces.size(), 0);
     for (const std::vector<std::uint32_t>* l : std::array<const std::vector<std::uint32_t>*, 2>{&line, &edits[i]})
       for (std::uint32_t v : *l) {
-        if (const std::int32_t b = first.source_param.base_vertex_of[v]; b >= 0) {
-          const auto star = star_of(first, static_cast<std::uint32_t>(b));
-          for (std::size_t g = 0; g < near.size(); ++g) near[g] |= star[g];
-        } else {
-          const auto& c3 = first.source_param.base.faces[first.source_param.point[v].face];
-          for (std::uint32_t b : c3) {
-            const auto star = star_of(first, b);
-            for (std::size_t g = 0; g < near.size(); ++g) near[g] |= star[g];
-          }
-        }
+        if (const std::int32_t bv = first.source_param.base_vertex_of[v]; bv >= 0) add_star(first, static_cast<std::uint32_t>(bv), near);
+        else
+          for (std::uint32_t corner : first.source_param.base.faces[first.source_param.point[v].face]) add_star(first, corner, near);
       }
     const Kept kept = kept_outside(first, c, near);
     EXPECT_GE(kept.kept, kept.outside * 9 / 10);

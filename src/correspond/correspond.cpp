@@ -291,6 +291,8 @@ class Builder {
   bool move_image(const Pin& pin, std::vector<char>& dirty);
   bool split_line_end(std::uint32_t v, std::vector<char>& dirty);
   bool chain_line(std::size_t line, std::vector<char>& dirty);
+  std::vector<std::uint32_t> edges_gone(const Parameterization& param) const;
+  bool trace_untraced(bool& any);
   void adopt_split(Parameterization param, const std::vector<std::uint32_t>& gone, std::vector<char>& dirty);
   void save_state();
   void copy_refined_out();
@@ -2042,17 +2044,9 @@ bool Builder::resolve_locally() {
       region_ = assign_regions();
     }
     // Edges a chain's flips made away from the chains (their ends' images kept): traced now.
-    std::vector<std::uint32_t> left;
-    for (std::uint32_t e = 0; e < g_.edges.size(); ++e)
-      if (!traced_[e]) {
-        if (image_[g_.edges[e][0]] == none || image_[g_.edges[e][1]] == none) return false;
-        left.push_back(e);
-      }
-    if (!left.empty()) {
-      if (!trace_shortest_first(left)) return false;
-      for (std::uint32_t e : left) edge_t_[e] = edge_parameter(e);
-      region_ = assign_regions();
-    }
+    bool traced_more = false;
+    if (!trace_untraced(traced_more)) return false;
+    if (traced_more) region_ = assign_regions();
     if (!moved_loops.empty()) {  // the boundary loops' chains, anchored at the feature points now
       chains_.clear();
       build_chains();
@@ -2431,9 +2425,7 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
       if (reroute[0] == none) return false;
     }
   } else {
-    const BaseGraph next = base_graph(param.base);
-    for (std::uint32_t k = 0; k < g_.edges.size(); ++k)
-      if (next.edge(g_.edges[k][0], g_.edges[k][1]) == none) gone.push_back(k);
+    gone = edges_gone(param);
     if (w < blocked_.size() && blocked_[w] == 1) return false;  // at another image
     if (w < blocked_.size() && blocked_[w] == 2 && path_through(w, gone) == none) return false;  // on a path that stays
     if (!(w < blocked_.size() && blocked_[w] == 2)) {
@@ -2443,10 +2435,7 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
     for (std::uint32_t k : gone) clear_path(k, dirty);  // (in the old numbering)
   }
   adopt_split(std::move(param), gone, dirty);
-  const auto& base = out_.source_param.base;
-  const auto s = static_cast<std::uint32_t>(base.vertex.size() - 1);
-  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
-    if (f >= old_faces.size() || base.faces[f] != old_faces[f]) dirty[f] = 1;
+  const auto s = static_cast<std::uint32_t>(out_.source_param.base.vertex.size() - 1);
   const std::uint32_t rerouted = reroute[0] != none ? g_.edge(reroute[0], reroute[1]) : none;
   if (rerouted != none) clear_path(rerouted, dirty);
   // The image, exactly at w (not on a path, not at another image), with room around it.
@@ -2459,14 +2448,8 @@ bool Builder::insert_vertex(std::uint32_t v, std::uint32_t w, std::vector<char>&
   ensure_room(s);
   split_chords({x});
   near_.resize(r_->n_vertices(), 0);
-  if (!trace_spokes(s, rerouted)) return false;
-  std::vector<std::uint32_t> left;  // edges flipped away from v
-  for (std::uint32_t e = 0; e < g_.edges.size(); ++e)
-    if (!traced_[e]) left.push_back(e);
-  if (!left.empty()) {
-    if (!trace_shortest_first(left)) return false;
-    for (std::uint32_t e : left) edge_t_[e] = edge_parameter(e);
-  }
+  bool flipped_away = false;  // (edges flipped away from v)
+  if (!trace_spokes(s, rerouted) || !trace_untraced(flipped_away)) return false;
   region_ = assign_regions();
   return true;
 }
@@ -2483,13 +2466,8 @@ bool Builder::split_line_end(std::uint32_t v, std::vector<char>& dirty) {
   const std::uint32_t e = g_.edge(a, b);  // (the old graph's, still this solve's)
   if (e == none) return false;
   clear_path(e, dirty);  // (in the old numbering: the edge is gone from the new one)
-  adopt_split(std::move(param), {e}, dirty);
-  const auto& base = out_.source_param.base;
-  const auto sv = static_cast<std::uint32_t>(base.vertex.size() - 1);
-  for (std::uint32_t n : g_.rotation[sv]) traced_[g_.edge(sv, n)] = 0;
+  adopt_split(std::move(param), {e}, dirty);  // (its four new edges untraced, its faces dirty)
   forced_t_.assign(g_.edges.size(), {});
-  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
-    for (std::uint32_t c : base.faces[f]) dirty[f] |= c == sv;
   return true;
 }
 
@@ -2503,22 +2481,33 @@ bool Builder::chain_line(std::size_t line, std::vector<char>& dirty) {
   Features keep = features_.source;
   keep.lines.erase(keep.lines.begin() + static_cast<std::ptrdiff_t>(line));
   if (!make_base_chain(s_, param, features_.source.lines[line].vertices, keep)) return false;
+  const std::vector<std::uint32_t> gone = edges_gone(param);
+  for (std::uint32_t k : gone) clear_path(k, dirty);  // (in the old numbering)
+  adopt_split(std::move(param), gone, dirty);  // (the new vertices' edges untraced, the changed faces dirty)
+  forced_t_.assign(g_.edges.size(), {});
+  return true;
+}
+
+// The edges of this solve's base graph that `param`'s base domain has no more (split or flipped).
+std::vector<std::uint32_t> Builder::edges_gone(const Parameterization& param) const {
   const BaseGraph next = base_graph(param.base);
   std::vector<std::uint32_t> gone;
   for (std::uint32_t k = 0; k < g_.edges.size(); ++k)
-    if (next.edge(g_.edges[k][0], g_.edges[k][1]) == none) {
-      gone.push_back(k);
-      clear_path(k, dirty);  // (in the old numbering)
-    }
-  const auto old_faces = out_.source_param.base.faces;
-  const std::size_t old_vertices = out_.source_param.base.vertex.size();
-  adopt_split(std::move(param), gone, dirty);
-  const auto& base = out_.source_param.base;
-  for (auto b = static_cast<std::uint32_t>(old_vertices); b < base.vertex.size(); ++b)
-    for (std::uint32_t n : g_.rotation[b]) traced_[g_.edge(b, n)] = 0;
-  forced_t_.assign(g_.edges.size(), {});
-  for (std::uint32_t f = 0; f < base.faces.size(); ++f)
-    if (f >= old_faces.size() || base.faces[f] != old_faces[f]) dirty[f] = 1;
+    if (next.edge(g_.edges[k][0], g_.edges[k][1]) == none) gone.push_back(k);
+  return gone;
+}
+
+// Traces every base edge still without a path (the new edges of flips away from the vertices
+// placed anew), shortest first; `any` says whether there were such. False when one fails, or an
+// end has no image.
+bool Builder::trace_untraced(bool& any) {
+  std::vector<std::uint32_t> left;
+  for (std::uint32_t e = 0; e < g_.edges.size(); ++e)
+    if (!traced_[e]) left.push_back(e);
+  any = !left.empty();
+  if (left.empty()) return true;
+  if (!trace_shortest_first(left)) return false;
+  for (std::uint32_t e : left) edge_t_[e] = edge_parameter(e);
   return true;
 }
 
@@ -2526,8 +2515,8 @@ bool Builder::chain_line(std::size_t line, std::vector<char>& dirty) {
 // make_base_chain; the other base vertices keep their ids) becomes this solve's: the base graph
 // anew, the paths and their parameters carried to its numbering by their ends (turned where it
 // runs the other way; `gone`: the old edges that are no more, their paths cleared), every other
-// path traced, an edge new to the graph untraced, and the per-vertex and per-face state sized for
-// the new base vertices (no image yet) and faces.
+// path traced, an edge new to the graph untraced, the per-vertex and per-face state sized for the
+// new base vertices (no image yet) and faces, and the faces that changed or are new marked dirty.
 void Builder::adopt_split(Parameterization param, const std::vector<std::uint32_t>& gone, std::vector<char>& dirty) {
   const BaseGraph old = std::move(g_);
   g_ = base_graph(param.base);
@@ -2559,6 +2548,9 @@ void Builder::adopt_split(Parameterization param, const std::vector<std::uint32_
   first_steps_.resize(nb);
   guided_.resize(nf, 0);
   dirty.resize(nf, 0);
+  const auto& old_faces = out_.source_param.base.faces;
+  for (std::uint32_t f = 0; f < nf; ++f)
+    if (f >= old_faces.size() || param.base.faces[f] != old_faces[f]) dirty[f] = 1;
   out_.source_param = std::move(param);
   source_param_ = std::make_shared<const Parameterization>(out_.source_param);
   source_index_ = std::make_shared<const ParameterizationIndex>(s_, *source_param_);

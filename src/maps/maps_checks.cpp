@@ -209,11 +209,7 @@ struct ChartState {
   // The triangles count_inverted_triangles counts.
   std::size_t count(const Mesh& mesh) const {
     std::size_t n = 0;
-    for (Face f : mesh.topology.faces()) {
-      bool bad = chart_bad[f.idx];
-      for (Vertex v : mesh.topology.face_vertices(f)) bad = bad || winding_bad[v.idx];
-      n += bad;
-    }
+    for (Face f : mesh.topology.faces()) n += bad(mesh, f);
     return n;
   }
   bool bad(const Mesh& mesh, Face f) const {
