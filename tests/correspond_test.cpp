@@ -1348,6 +1348,25 @@ TEST(Correspond, AChangedTargetLineResolvesOnlyItsChainsStars) {
   expect_on_target_lines(t, full, far);
 }
 
+// A re-solve after a source-side line edit, from `first`: valid, on its target lines, certified,
+// and either local — no MAPS, every old base vertex kept with its id — or full with MAPS anew.
+// True when local.
+bool expect_line_edit_resolved(const Mesh& s, const Mesh& t, const Correspondence& first, const Correspondence& c, const FeaturePairs& changed) {
+  expect_valid(s, t, c);
+  expect_on_target_lines(t, c, changed);
+  expect_certified(s, t, c, changed);
+  if (c.stats.resolve != "local") {
+    EXPECT_EQ(c.stats.resolve, "full");
+    EXPECT_GT(c.stats.seconds_maps, 0.0);  // MAPS anew
+    return false;
+  }
+  EXPECT_EQ(c.stats.seconds_maps, 0.0);
+  const auto& old_base = first.source_param.base.vertex;
+  const auto& base = c.source_param.base.vertex;
+  EXPECT_TRUE(base.size() >= old_base.size() && std::equal(old_base.begin(), old_base.end(), base.begin()));
+  return true;
+}
+
 // A line shortened on the source side (the editor dropping its last vertices, the target side as
 // it was): the kept MAPS still holds it as a chain once the base edge at its new end is split there
 // (split_base_edge), so the re-solve is local — the old chain's base vertices keep their ids, the
@@ -1372,20 +1391,10 @@ TEST(Correspond, ALineShortenedOnTheSourceSideResolvesLocally) {
       if (at_front) v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k));
       else v.resize(v.size() - k);
       const Correspondence c = correspond(s, t, shorter, {}, inc);
-      expect_valid(s, t, c);
-      expect_on_target_lines(t, c, shorter);
-      expect_certified(s, t, c, shorter);
-      if (c.stats.resolve != "local") {
-        EXPECT_EQ(c.stats.resolve, "full");
-        EXPECT_GT(c.stats.seconds_maps, 0.0);  // MAPS anew
-        continue;
-      }
+      if (!expect_line_edit_resolved(s, t, first, c, shorter)) continue;
       ++local;
-      EXPECT_EQ(c.stats.seconds_maps, 0.0);
       const std::uint32_t end = at_front ? v.front() : v.back();
       const auto& old_base = first.source_param.base.vertex;
-      ASSERT_GE(c.source_param.base.vertex.size(), old_base.size());
-      EXPECT_TRUE(std::equal(old_base.begin(), old_base.end(), c.source_param.base.vertex.begin()));
       if (first.source_param.base_vertex_of[end] < 0) {
         ++split;
         EXPECT_EQ(c.source_param.base.vertex.size(), old_base.size() + 1);
@@ -1423,21 +1432,10 @@ TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
     FeaturePairs changed = f;
     changed.source.lines[0].vertices = edits[i];
     const Correspondence c = correspond(s, t, changed, {}, inc);
-    expect_valid(s, t, c);
-    expect_on_target_lines(t, c, changed);
-    expect_certified(s, t, c, changed);
     EXPECT_TRUE(is_base_chain(c.source_param, edits[i]));
     how += c.stats.resolve == "local" ? 'L' : 'F';
-    if (c.stats.resolve != "local") {
-      EXPECT_EQ(c.stats.resolve, "full");
-      EXPECT_GT(c.stats.seconds_maps, 0.0);  // MAPS anew
-      continue;
-    }
+    if (!expect_line_edit_resolved(s, t, first, c, changed)) continue;
     ++local;
-    EXPECT_EQ(c.stats.seconds_maps, 0.0);
-    const auto& old_base = first.source_param.base.vertex;
-    ASSERT_GE(c.source_param.base.vertex.size(), old_base.size());
-    EXPECT_TRUE(std::equal(old_base.begin(), old_base.end(), c.source_param.base.vertex.begin()));
     // The stars of the chain's base vertices, old and new, in the old base domain: every base face
     // with a corner on either line, or holding a vertex of the new one.
     std::vector<char> near(first.source_param.base.faces.size(), 0);
