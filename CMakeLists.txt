@@ -38,9 +38,11 @@ add_library(meshmorph
   src/correspond/closest_point.cpp
   src/correspond/align.cpp
   src/correspond/sphere.cpp
+  src/correspond/disk.cpp
   src/correspond/geodesic.cpp
   src/correspond/correspond.cpp
   src/correspond/either_way.cpp
+  src/correspond/join.cpp
   src/metamesh/metamesh.cpp
   src/metamesh/certificate.cpp
   src/metamesh/metamesh_io.cpp

@@ -511,6 +511,59 @@ void expect_on_target_lines(const Mesh& t, const Correspondence& c, const Featur
   }
 }
 
+// Joined feature points (join_feature_points) on one side: a path of lines from point to point
+// through every point, each line a path of mesh edges, no vertex on two lines but the ends they
+// share, no point inside a line.
+void expect_joined(const Mesh& m, const Features& f) {
+  ASSERT_EQ(f.lines.size() + 1, f.points.size());
+  std::vector<int> on(m.positions.size(), 0);
+  std::vector<Vertex> ring;
+  for (std::size_t i = 0; i < f.lines.size(); ++i) {
+    const auto& l = f.lines[i].vertices;
+    ASSERT_GE(l.size(), 2u);
+    if (i > 0) {
+      EXPECT_EQ(l.front(), f.lines[i - 1].vertices.back());
+    }
+    EXPECT_NE(std::find(f.points.begin(), f.points.end(), l.front()), f.points.end());
+    EXPECT_NE(std::find(f.points.begin(), f.points.end(), l.back()), f.points.end());
+    for (std::size_t k = 0; k + 1 < l.size(); ++k) {
+      m.topology.ring(Vertex(l[k]), ring);
+      EXPECT_NE(std::find(ring.begin(), ring.end(), Vertex(l[k + 1])), ring.end()) << "not an edge";
+    }
+    for (std::size_t k = 1; k + 1 < l.size(); ++k) {
+      EXPECT_EQ(std::find(f.points.begin(), f.points.end(), l[k]), f.points.end()) << "a point inside a line";
+      EXPECT_EQ(on[l[k]]++, 0) << "a vertex on two lines";
+    }
+  }
+}
+
+// The disk start (docs/correspond.md): cow -> dino, their six feature points (nose, tail tip, the
+// four hooves or hands and feet) joined by five lines. Without the disk these features wind the
+// traced paths past the refinement budget (from the spherical start and from the closest points);
+// cut open along the lines into one disk, the map is a bijection, every feature exact, every target
+// line a chain of it, the target refined to under 20 times its faces, and certified.
+TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("dino.off"));
+  const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-dino.features.json"), s, t);
+  const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
+  ASSERT_TRUE(joined.has_value());
+  expect_joined(s, joined->source);
+  expect_joined(t, joined->target);
+  EXPECT_FALSE(join_feature_points(s, t, *joined).has_value());  // (lines already)
+  CorrespondOptions no_disk;
+  no_disk.disk_start = false;
+  EXPECT_THROW(correspond(s, t, *joined, {}, no_disk), SolverError);
+  const Correspondence c = correspond(s, t, *joined);
+  EXPECT_EQ(c.stats.initial, "disk");
+  EXPECT_EQ(c.stats.retried, "");
+  expect_valid(s, t, c);
+  for (std::size_t i = 0; i < f.source.points.size(); ++i)
+    EXPECT_NEAR(norm(surface_position(t, c.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 0.0, 1e-12) << f.source.point_names[i];
+  expect_on_target_lines(t, c, *joined);
+  EXPECT_LT(c.stats.refined_faces, 20 * t.topology.n_faces());
+  expect_certified(s, t, c, *joined);
+}
+
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired
 // with the path of remesh edges through the remesh vertices nearest to its vertices. Every source vertex of a line
 // maps onto its target polyline, in order along it, the ends exactly; the map is valid, close to
@@ -1458,12 +1511,13 @@ TEST(Correspond, ALineLengthenedOrRedrawnOnTheSourceSideResolvesLocally) {
 // line, certified.
 TEST(Correspond, AChangedTargetLineResolvesLocallyInSphereMode) {
   const Mesh s = load(test::data_mesh("sphere966.off")), t = load(test::data_mesh("cow.off"));
+  const std::string mode = "sphere";  // (one line: no disk start, which needs three ends)
   CorrespondOptions keep;
   keep.keep_state = true;
   // The line: an edge path on the sphere, its target the edge path between where a map without
   // features puts its ends.
   const Correspondence plain = correspond(s, t, {}, {}, keep);
-  ASSERT_EQ(plain.stats.initial, "sphere");
+  ASSERT_EQ(plain.stats.initial, "sphere");  // (no lines: no disk)
   // (b: of the vertices whose image lies 15-25% of the diagonal from a's, the nearest to a.)
   const std::uint32_t a = 10;
   const double diag = t.bounding_box().diagonal();
@@ -1478,7 +1532,7 @@ TEST(Correspond, AChangedTargetLineResolvesLocallyInSphereMode) {
   f.target.lines.push_back({shortest_edge_path(t, nearest_vertex(t, surface_position(t, plain.map[a])), nearest_vertex(t, surface_position(t, plain.map[b]))), "line"});
   ASSERT_GE(f.target.lines[0].vertices.size(), 4u);
   const Correspondence first = correspond(s, t, f, {}, keep);
-  ASSERT_EQ(first.stats.initial, "sphere");
+  ASSERT_EQ(first.stats.initial, mode);
   expect_valid(s, t, first);
   expect_on_target_lines(t, first, f);
   CorrespondOptions inc = keep;
@@ -1489,10 +1543,51 @@ TEST(Correspond, AChangedTargetLineResolvesLocallyInSphereMode) {
   const Correspondence c = correspond(s, t, shorter, {}, inc);
   EXPECT_EQ(c.stats.resolve, "local");
   EXPECT_EQ(c.stats.seconds_maps, 0.0);
-  EXPECT_EQ(c.stats.initial, "sphere");
+  EXPECT_EQ(c.stats.initial, mode);
   expect_valid(s, t, c);
   expect_on_target_lines(t, c, shorter);
   expect_certified(s, t, c, shorter);
+}
+
+// After a disk start (cow -> dino, six points joined by five lines): a pin near the image of a
+// free base vertex re-solves locally (the re-solve keeps no disk: its paths are guided by chords
+// between the images); valid, on the target lines, every feature exact, certified. (A target line
+// drawn anew is solved in full: lines that share ends are not moved locally.)
+TEST(Correspond, APinResolvesLocallyAfterADiskStart) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("dino.off"));
+  const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-dino.features.json"), s, t);
+  const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
+  ASSERT_TRUE(joined.has_value());
+  CorrespondOptions keep;
+  keep.keep_state = true;
+  const Correspondence first = correspond(s, t, *joined, {}, keep);
+  ASSERT_EQ(first.stats.initial, "disk");
+  // A base vertex on no line, none of whose neighbours is on one.
+  std::vector<char> on_line(s.positions.size(), 0);
+  for (const FeatureLine& l : joined->source.lines)
+    for (std::uint32_t v : l.vertices) on_line[v] = 1;
+  const auto& base = first.source_param.base;
+  std::uint32_t b = 0;
+  auto near_line = [&](std::uint32_t x) {
+    for (const auto& g : base.faces)
+      if (g[0] == x || g[1] == x || g[2] == x)
+        for (std::uint32_t y : g)
+          if (on_line[base.vertex[y]]) return true;
+    return false;
+  };
+  while (near_line(b)) ++b;
+  ASSERT_LT(b, base.vertex.size());
+  CorrespondOptions inc = keep;
+  inc.incremental = true;
+  inc.reuse = &first;
+  const Correspondence c = correspond(s, t, *joined, {pin_near_image(first, b)}, inc);
+  EXPECT_EQ(c.stats.resolve, "local");
+  EXPECT_EQ(c.stats.seconds_maps, 0.0);
+  expect_valid(s, t, c);
+  expect_on_target_lines(t, c, *joined);
+  for (std::size_t i = 0; i < f.source.points.size(); ++i)
+    EXPECT_NEAR(norm(surface_position(t, c.map[f.source.points[i]]) - t.positions[f.target.points[i]]), 0.0, 1e-12) << f.source.point_names[i];
+  expect_certified(s, t, c, *joined);
 }
 
 // The editor moving a feature point along a boundary (mannequin-devil against its remesh, one

@@ -141,7 +141,11 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             if (!last_stage.empty()) stage_peak.push_back({{"stage", last_stage}, {"mb", peak_megabytes()}});
             const Metamesh& m = run.metamesh;
             const Certificate& cert = run.certificate;
-            if (run.second_start && !global.quiet)
+            if (!run.joined_lines.empty() && !global.quiet)
+              std::cerr << "morph: " << run.forward_failure << "; made with the feature points joined by " << run.joined_lines.size()
+                        << (run.joined_lines.size() == 1 ? " line" : " lines") << " (the report names them)"
+                        << (run.reversed ? ", from " + o->target + " to " + o->source + " (the correspondence's inverse)" : std::string()) << "\n";
+            else if (run.second_start && !global.quiet)
               std::cerr << "morph: " << run.forward_failure << "; made from ICP's other start (" << run.correspondence.stats.alignment << ")\n";
             else if (run.reversed && !global.quiet)
               std::cerr << "morph: from " << o->source << " to " << o->target << ": " << run.forward_failure << "; made from " << o->target

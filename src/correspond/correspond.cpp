@@ -15,6 +15,7 @@
 
 #include "align.h"
 #include "closest_point.h"
+#include "disk.h"
 #include "geodesic.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/barycentric.h"
@@ -367,8 +368,24 @@ class Builder {
   // The second placement of M0 after the first start's paths ran out of the refinement budget or
   // its map folded: from the closest points, relaxed (CorrespondStats::retried).
   bool retry_ = false;
+  // The first placement for dissimilar closed genus-0 shapes whose feature lines form one tree on
+  // both: both cut open along the lines and laid out in one disk (detail::TreeCutDisk).
+  bool disk_ = false;
+  bool skip_disk_ = false;  // the disk start failed: the spherical one next, then the second placement
+  std::optional<detail::TreeCutDisk> disk_source_, disk_target_;
+  std::uint32_t disk_cells_ = 0;
+  std::vector<std::vector<std::uint32_t>> disk_cell_faces_;  // per cell of a grid over the disk: the target faces there
+  bool place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at);
+  SurfacePoint from_disk(Vec2 p) const;
   bool retry_again();
+  std::string start_name() const;
+
   static constexpr int kRetryRelaxIterations = 30;
+  void retried(const std::string& why) {
+    out_.stats.retried += (out_.stats.retried.empty() ? "" : "; then ") + why + (retry_ ? ": placed again from the closest points, relaxed" : ": placed again without the disk");
+  }
+  // A re-solve of a map the disk start made (its state keeps no disk): guides are chords between the images.
+  bool chord_guides_ = false;
   int relax_iterations() const { return retry_ ? std::max(options_.relax_iterations, kRetryRelaxIterations) : options_.relax_iterations; }
   std::shared_ptr<const detail::TargetSphere> target_sphere_;
   std::vector<Vec3> sphere_image_;
@@ -591,12 +608,16 @@ void Builder::place_chain(const Chain& c) {
     placed.push_back({static_cast<std::uint32_t>(b), {k, u}});
   }
   // Snap to polyline vertices when within 5% of the segment, else split the refined edge.
-  for (auto& [b, su] : placed) {
+  for (std::size_t j = 0; j < placed.size(); ++j) {
+    auto& [b, su] = placed[j];
     auto& [k, u] = su;
     std::uint32_t v = none;
     const std::uint32_t a0 = c.target[k], a1 = c.target[(k + 1) % c.target.size()];
-    if (u < 0.05 && (!blocked_[a0] || image_[b] == a0)) v = a0, u = 0;
-    else if (u > 0.95 && (!blocked_[a1] || image_[b] == a1)) v = a1, u = 1;
+    // (An open chain's ends are its line's end vertices: no other base vertex of it snaps there,
+    // where a line sharing the end needs it.)
+    auto end_of_other = [&](std::uint32_t a) { return !c.closed && (a == c.target.front() || a == c.target.back()) && j != 0 && j + 1 != placed.size(); };
+    if (u < 0.05 && (!blocked_[a0] || image_[b] == a0) && !end_of_other(a0)) v = a0, u = 0;
+    else if (u > 0.95 && (!blocked_[a1] || image_[b] == a1) && !end_of_other(a1)) v = a1, u = 1;
     // Or to the nearest free refined vertex the segment had, within 5% of it (a re-solve's: a
     // vertex split next to one would make slivers).
     if (v == none) {
@@ -838,9 +859,11 @@ void Builder::place_images() {
   }
   // Shapes that ICP cannot bring together (a residual above sphere_when_residual of the
   // diagonal) make the closest-point guess fold: start from the base domains' spherical charts.
-  if (!retry_ && out_.stats.icp_rms > options_.sphere_when_residual * t_.bounding_box().diagonal() && place_by_sphere(free, x, at))
-    out_.stats.initial = "sphere";
-  if (!sphere_) relax(free, x, at);
+  if (!retry_ && out_.stats.icp_rms > options_.sphere_when_residual * t_.bounding_box().diagonal()) {
+    if (options_.disk_start && !skip_disk_ && place_by_disk(free, x, at)) out_.stats.initial = "disk";
+    else if (place_by_sphere(free, x, at)) out_.stats.initial = "sphere";
+  }
+  if (!sphere_ && !disk_) relax(free, x, at);
   for (std::uint32_t b = 0; b < nb; ++b) {
     if (!free[b]) continue;
     const std::uint32_t v = insert_point(at[b]);
@@ -942,6 +965,117 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   sphere_image_ = std::move(y);
   sphere_ = true;
   return true;
+}
+
+// The first placement of M0 for dissimilar closed genus-0 shapes whose feature lines form one tree
+// (connected, no cycle) on both meshes, the lines meeting in the same cyclic orders: the source
+// base domain and the target mesh cut open along their sides of the lines and laid out in the unit
+// disk, the lines' two sides on the circle at the same angles (by target arc length; the chains'
+// images are already on the target lines by it). Each free base vertex goes to its disk position
+// located among the target's triangles: both layouts are embeddings, so the images keep every
+// cyclic order of the source base domain, and the guides are the straight segments of the disk.
+// False (nothing changed) when the lines form no such tree or a layout fails.
+bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at) {
+  const auto& fs = features_.source;
+  const auto& ft = features_.target;
+  if (fs.lines.empty() || euler_characteristic(s_) != 2 || !boundary_loops(s_).empty()) return false;
+  // (Lines reaching at least three points: one short line leaves the rest of the shapes a disk
+  // whose layout crowds their protrusions; the spherical start does better there.)
+  std::unordered_set<std::uint32_t> ends;
+  for (const FeatureLine& l : fs.lines) ends.insert(l.vertices.front()), ends.insert(l.vertices.back());
+  if (ends.size() < 3) return false;
+  const auto& base = out_.source_param.base;
+  const std::size_t nb = base.vertex.size();
+  // The source tree: consecutive base vertices along each line's chain, each at its image's arc
+  // along the target line; the target tree: the target lines' edges.
+  std::vector<std::array<std::uint32_t, 2>> source_tree, target_tree;
+  std::unordered_map<std::uint64_t, std::pair<std::uint32_t, double>> source_step, target_step;  // edge -> (line, signed length a->b, a < b)
+  std::array<std::uint32_t, 2> source_start{none, none};
+  for (std::uint32_t i = 0; i < fs.lines.size(); ++i) {
+    const auto& tl = ft.lines[i].vertices;
+    std::vector<Vec3> poly;
+    for (std::uint32_t v : tl) poly.push_back(t_.positions[v]);
+    const auto arc = arc_lengths(t_, tl, false);
+    auto tau = [&](std::uint32_t b) {
+      const double at = nearest_on_polyline(poly, r_->position(image_[b])).at;
+      const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(at), tl.size() - 2);
+      return arc[k] + (at - double(k)) * (arc[k + 1] - arc[k]);
+    };
+    std::vector<std::uint32_t> chain;
+    for (std::uint32_t v : fs.lines[i].vertices)
+      if (out_.source_param.base_vertex_of[v] >= 0) chain.push_back(static_cast<std::uint32_t>(out_.source_param.base_vertex_of[v]));
+    for (std::size_t k = 0; k + 1 < chain.size(); ++k) {
+      const std::uint32_t a = chain[k], b = chain[k + 1];
+      source_tree.push_back({a, b});
+      source_step[edge_key(a, b)] = {i, (a < b ? 1 : -1) * (tau(b) - tau(a))};
+    }
+    if (i == 0 && chain.size() >= 2) source_start = {chain[0], chain[1]};
+    for (std::size_t k = 0; k + 1 < tl.size(); ++k) {
+      const std::uint32_t a = tl[k], b = tl[k + 1];
+      target_tree.push_back({a, b});
+      target_step[edge_key(a, b)] = {i, (a < b ? 1 : -1) * (arc[k + 1] - arc[k])};
+    }
+  }
+  if (source_start[0] == none) return false;
+  auto length = [](const std::unordered_map<std::uint64_t, std::pair<std::uint32_t, double>>& steps) {
+    return [&steps](std::uint32_t a, std::uint32_t b) {
+      const auto it = steps.find(edge_key(a, b));
+      return it == steps.end() ? 0.0 : std::abs(it->second.second);
+    };
+  };
+  std::vector<Vec3> source_positions(nb);
+  for (std::uint32_t b = 0; b < nb; ++b) source_positions[b] = base.at(s_.positions, b);
+  auto ds = detail::TreeCutDisk::build(base.faces, source_positions, source_tree, {source_start[0], source_start[1]}, length(source_step));
+  if (!ds || ds->inverted()) return false;
+  std::vector<std::array<std::uint32_t, 3>> target_faces;
+  target_faces.reserve(t_.topology.n_faces());
+  for (Face f : t_.topology.faces()) {
+    const auto c = t_.topology.face_vertices(f);
+    target_faces.push_back(out_.stats.target_reversed ? std::array<std::uint32_t, 3>{c[0].idx, c[2].idx, c[1].idx}
+                                                      : std::array<std::uint32_t, 3>{c[0].idx, c[1].idx, c[2].idx});
+  }
+  const auto& tl0 = ft.lines[0].vertices;
+  auto dt = detail::TreeCutDisk::build(target_faces, t_.positions, target_tree, {tl0[0], tl0[1]}, length(target_step));
+  if (!dt) return false;
+  // The same tours: the lines in the same order and directions on both sides.
+  auto lines_of = [](const std::vector<detail::TreeCutDisk::Step>& tour, const std::unordered_map<std::uint64_t, std::pair<std::uint32_t, double>>& steps) {
+    std::vector<std::int64_t> out;
+    for (const auto& st : tour) {
+      const auto& [line, signed_length] = steps.at(edge_key(st.from, st.to));
+      const bool forward = (st.from < st.to) == (signed_length > 0);
+      const std::int64_t label = 2 * std::int64_t(line) + (forward ? 0 : 1);
+      if (out.empty() || out.back() != label) out.push_back(label);
+    }
+    return out;
+  };
+  if (lines_of(ds->tour(), source_step) != lines_of(dt->tour(), target_step)) return false;
+  // A grid over the disk for locating points among the target's triangles.
+  disk_cells_ = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::sqrt(double(target_faces.size()) / 2)));
+  disk_cell_faces_.assign(std::size_t(disk_cells_) * disk_cells_, {});
+  for (std::uint32_t f = 0; f < target_faces.size(); ++f) {
+    const std::array<Vec2, 3> pts{0.5 * (dt->corner(f, 0) + Vec2{1, 1}), 0.5 * (dt->corner(f, 1) + Vec2{1, 1}), 0.5 * (dt->corner(f, 2) + Vec2{1, 1})};
+    for_each_covered_cell(pts, disk_cells_, 1e-9, [&](std::uint32_t i, std::uint32_t j) { disk_cell_faces_[std::size_t(j) * disk_cells_ + i].push_back(f); });
+  }
+  disk_source_ = std::move(ds);
+  disk_target_ = std::move(dt);
+  for (std::uint32_t b = 0; b < nb; ++b)
+    if (free[b]) at[b] = from_disk(disk_source_->seen_from(b, b)), x[b] = surface_position(t_, at[b]);
+  disk_ = true;
+  return true;
+}
+
+// The target point at a disk position (the target's layout; the nearest triangle when none holds it).
+SurfacePoint Builder::from_disk(Vec2 p) const {
+  const Vec2 q = 0.5 * (p + Vec2{1, 1});
+  const auto cell = [&](double v) { return static_cast<std::uint32_t>(std::clamp(std::floor(v * disk_cells_), 0.0, double(disk_cells_ - 1))); };
+  BestTriangle best;
+  for (std::uint32_t f : disk_cell_faces_[std::size_t(cell(q.y)) * disk_cells_ + cell(q.x)])
+    best.consider(f, p, disk_target_->corner(f, 0), disk_target_->corner(f, 1), disk_target_->corner(f, 2));
+  if (best.id == BestTriangle::none)
+    for (std::uint32_t f = 0; f < disk_target_->faces(); ++f) best.consider(f, p, disk_target_->corner(f, 0), disk_target_->corner(f, 1), disk_target_->corner(f, 2));
+  Vec3 w = clamp_normalize(best.weights);
+  if (out_.stats.target_reversed) std::swap(w.y, w.z);  // (the layout's faces are the target's reversed)
+  return {best.id, w};
 }
 
 // §3.2's relaxation of M0 on the base vertices: each free image moves on the target toward the
@@ -1165,6 +1299,17 @@ void Builder::build_guide(std::uint32_t e) {
   g.push_back(r_->position(image_[a]));
   for (int k = 1; k < steps; ++k) {
     const double u = double(k) / steps;
+    if (disk_) {  // the straight segment of the disk, through the target's layout
+      const Vec2 p = (1 - u) * disk_source_->seen_from(a, b) + u * disk_source_->seen_from(b, a);
+      g.push_back(surface_position(t_, from_disk(p)));
+      continue;
+    }
+    if (chord_guides_) {  // the chord between the images, onto the target (a re-solve of a disk start's map)
+      Vec3 q;
+      closest_->closest((1 - u) * g.front() + u * r_->position(image_[b]), &q);
+      g.push_back(q);
+      continue;
+    }
     if (sphere_) {  // the great arc between the two directions, through the target's chart
       const Vec3 arc = (1 - u) * sphere_image_[a] + u * sphere_image_[b];
       if (norm(arc) > 1e-9) {  // (ends never antipodal in practice)
@@ -1539,7 +1684,7 @@ void Builder::embed_regions(const std::vector<std::vector<std::uint32_t>>& faces
     // right, the Tutte layout is blended toward the goals as far as every face stays positive
     // (λ = 1, 1/2, 1/4, 1/8, else 0): the Tutte embedding is the certified fallback.
     guided_[f] = 0;
-    if (!inner.empty() && options_.align_interior && !sphere_) {
+    if (!inner.empty() && options_.align_interior && !sphere_ && !chord_guides_ && !disk_) {
       std::vector<Vec2> goal(inner.size());
       std::vector<char> has(inner.size(), 0);
       std::uint32_t hint = ~0u;
@@ -1800,6 +1945,8 @@ void Builder::full_solve() {
   // sphere's crowding can wind the paths where the aligned closest points do not: cow -> bull with
   // six features).
   retry_ = false;
+  skip_disk_ = false;
+  chord_guides_ = false;
   for (;;) {
     const std::size_t nb = out_.source_param.base.vertex.size();
     image_.assign(nb, none);
@@ -1813,6 +1960,7 @@ void Builder::full_solve() {
     chains_.clear();
     sphere_ = false;
     sphere_image_.clear();
+    disk_ = false;
     out_.stats.initial = "closest point";
     out_.stats.relax_iterations = 0;
     try {
@@ -1828,36 +1976,55 @@ void Builder::full_solve() {
       }
       trace_all();
     } catch (const RefinementBudget&) {
+      const std::string why = start_name() + " refined the target past the budget (" + std::to_string(r_->n_vertices()) + " vertices)";
       if (!retry_again()) throw;
-      out_.stats.retried = std::string(sphere_ ? "the spherical start" : "the closest-point start") + " refined the target past the budget (" +
-                           std::to_string(r_->n_vertices()) + " vertices): placed again from the closest points, relaxed";
+      retried(why);
+      continue;
+    } catch (const SolverError& e) {  // (a base edge that cannot be traced: from the disk start, the others still may)
+      if (!disk_) throw;
+      const std::string why = start_name() + " failed (" + e.what() + ")";
+      retry_again();
+      retried(why);
       continue;
     }
     copy_refined_out();
     embed();
     dense_map();
     // A map that folds (flipped refined triangles or unmapped vertices): the same second try.
-    if ((out_.stats.flipped || out_.stats.unmapped) && retry_again()) {
-      out_.stats.retried = std::string(sphere_ ? "the spherical start" : "the closest-point start") + "'s map folded (" +
-                           std::to_string(out_.stats.flipped) + " refined triangles flipped, " + std::to_string(out_.stats.unmapped) +
-                           " vertices unmapped): placed again from the closest points, relaxed";
-      continue;
+    if (out_.stats.flipped || out_.stats.unmapped) {
+      const std::string why = start_name() + "'s map folded (" + std::to_string(out_.stats.flipped) + " refined triangles flipped, " +
+                              std::to_string(out_.stats.unmapped) + " vertices unmapped)";
+      if (retry_again()) {
+        retried(why);
+        continue;
+      }
     }
     break;
   }
 }
 
-// Whether full_solve() places M0 a second time (from the closest points, relaxed), and if so makes
-// ready for it: not after a second placement, nor after a closest-point start relaxed as much.
+// Whether full_solve() places M0 again, and if so makes ready for it: after the disk start without
+// it (the spherical or closest-point start), then once more from the closest points, relaxed; not
+// after a second placement, nor after a closest-point start relaxed as much.
 bool Builder::retry_again() {
-  const bool relaxed_closest = !sphere_ && options_.relax_iterations >= kRetryRelaxIterations;
-  if (retry_ || relaxed_closest) return false;
-  retry_ = true;
+  const bool relaxed_closest = !sphere_ && !disk_ && options_.relax_iterations >= kRetryRelaxIterations;
+  if (disk_) {
+    skip_disk_ = true;
+  } else {
+    if (retry_ || relaxed_closest) return false;
+    retry_ = true;
+  }
   out_.target = TargetEmbedding{};
   out_.stats.flipped = out_.stats.unmapped = 0;
   stage("trace");
   r_ = std::make_unique<RefinedMesh>(t_, out_.stats.target_reversed);
   return true;
+}
+
+std::string Builder::start_name() const {
+  if (disk_) return "the disk start (cut open along the lines)";
+  if (sphere_) return "the spherical start";
+  return retry_ ? "the second placement (closest points, relaxed)" : "the closest-point start";
 }
 
 // The refined mesh is final: copy it out.
@@ -1888,6 +2055,7 @@ void Builder::save_state() {
   st->target_sphere = target_sphere_;
   st->sphere = sphere_;
   st->sphere_image = std::move(sphere_image_);
+  st->chord_guides = chord_guides_ || disk_;  // (a re-solve keeps no disk: chords between the images)
   st->refined = std::move(r_);
   st->blocked = std::move(blocked_);
   st->near = std::move(near_);
@@ -1975,6 +2143,7 @@ bool Builder::resolve_locally() {
   // The state the earlier solve left, copied: it stays valid for its own result.
   sphere_ = reused_->sphere;
   sphere_image_ = reused_->sphere_image;
+  chord_guides_ = reused_->chord_guides;
   r_ = std::make_unique<RefinedMesh>(*reused_->refined);
   blocked_ = reused_->blocked;
   near_ = reused_->near;

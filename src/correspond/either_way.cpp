@@ -51,6 +51,11 @@ EitherWay correspond_either_way(const Mesh& source, const Mesh& target, const Fe
   } catch (const SolverError& e) {
     if (distorted || made) return out;  // the first way's map stands (one that folds: require_bijection says where)
     throw SolverError(failure + " (from target to source as well: " + e.what() + ")");
+  } catch (const InputError& e) {
+    // Features that the target's side cannot keep as the source of a map (its chains): the first
+    // way's map stands, or its failure.
+    if (distorted || made) return out;
+    throw SolverError(failure + " (and from target to source the features do not fit: " + e.what() + ")");
   }
 }
 

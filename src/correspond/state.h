@@ -38,6 +38,7 @@ struct CorrespondState {
   // The solve.
   bool sphere = false;
   std::vector<Vec3> sphere_image;  // per base vertex, sphere mode
+  bool chord_guides = false;  // M0 placed by geodesic coordinates or in a disk: a re-solve's guides are chords between the images
   std::unique_ptr<RefinedMesh> refined;
   std::vector<char> blocked, near;
   std::unordered_set<std::uint64_t> path_edges;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <string>
 
 namespace meshmorph {
@@ -26,6 +27,11 @@ double stage_start(std::string_view stage) {
 // A certified metamesh more than this many times the crossing estimate (pairs of similar shapes
 // come within 1.2) makes the morph try ICP's other start too (run_morph).
 constexpr double kLargeMetamesh = 4;
+
+// With feature points that join_feature_points can join, a map refining the target past this many
+// times the inputs' faces (similar shapes: 1-3; cow -> dino with six points 48) goes straight to
+// the joined lines, before its metamesh is made.
+constexpr std::size_t kJoinWhenRefined = 16;
 
 }  // namespace
 
@@ -86,21 +92,27 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   }
   // Whichever way maps the pair; a metamesh from source to target that is not certified, the other
   // way round too. The first certified is kept (else the first made).
-  auto either_way = [&](const CorrespondOptions& o) {
+  // (`skipped`, when given: no metamesh is made for a map that refines more than
+  // kJoinWhenRefined times the inputs' faces, and it is set.)
+  auto either_way = [&](const CorrespondOptions& o, const FeaturePairs& pairs, bool* skipped = nullptr) {
     auto t1 = std::chrono::steady_clock::now();
-    EitherWay ew = correspond_either_way(source, target, features, o);
+    EitherWay ew = correspond_either_way(source, target, pairs, o);
     MorphRun first;
     first.correspondence = std::move(ew.correspondence);
     first.reversed = ew.reversed;
     first.forward_failure = std::move(ew.why);
     first.seconds_forward = ew.reversed ? ew.seconds_first : 0;
     first.seconds_correspond = seconds_since(t1) - first.seconds_forward;
+    if (skipped && first.correspondence.stats.refined_faces > kJoinWhenRefined * (source.topology.n_faces() + target.topology.n_faces())) {
+      *skipped = true;
+      return first;
+    }
     overlay_and_certify(first);
     if (first.certificate.holds() || first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
     try {
-      back.correspondence = correspond_turned_round(source, target, features, o);
+      back.correspondence = correspond_turned_round(source, target, pairs, o);
       back.reversed = true;
       back.seconds_correspond = seconds_since(t1);
       overlay_and_certify(back);
@@ -121,17 +133,59 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   // meshes as given. After a certified first try the second may refine no more than it did, so it
   // stops early when it would be larger. (Not when neither way maps the pair: no pair tried was
   // mapped from the other start then, and the failure took twice as long.)
-  run = either_way(copts);
-  const bool certified = run.certificate.holds();
-  const bool large = certified && double(run.metamesh.faces.size()) > kLargeMetamesh * double(run.metamesh_stats.estimate_faces);
-  if ((certified && !large) || features.source.points.size() >= 3 || !copts.align) return done(run);
+  // Feature points but no lines on a closed genus-0 pair, not certified either way or certified but
+  // far larger than the estimate: once more with the points joined by lines (join_feature_points),
+  // which the correspondence cuts both shapes open along into one disk where they differ
+  // (docs/correspond.md, "The disk start"); kept if it is certified and the first is not, or smaller.
+  // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 261k, 4.5 times, 1.4 s.
+  std::optional<FeaturePairs> joined;
+  const HalfedgeMesh& topo = source.topology;
+  bool closed_sphere = topo.n_vertices() + topo.n_faces() == topo.n_edges() + 2;
+  for (Halfedge h : topo.halfedges()) closed_sphere = closed_sphere && !topo.is_boundary(h);
+  if (closed_sphere && copts.disk_start) joined = join_feature_points(source, target, features);
+  std::string first_failure;
+  bool skipped = false;
+  try {
+    // (With lines to fall back on, the first try stops at that refinement too.)
+    CorrespondOptions first = copts;
+    if (joined) first.max_refined_vertices = kJoinWhenRefined * (source.topology.n_faces() + target.topology.n_faces()) / 2;
+    run = either_way(first, features, joined ? &skipped : nullptr);
+  } catch (const SolverError& e) {
+    if (!joined) throw;
+    first_failure = e.what();
+  }
+  bool certified = first_failure.empty() && !skipped && run.certificate.holds();
+  auto large = [&] { return certified && double(run.metamesh.faces.size()) > kLargeMetamesh * double(run.metamesh_stats.estimate_faces); };
+  if (joined && (!certified || large())) {
+    const double first_seconds = seconds_since(t0);
+    try {
+      MorphRun j = either_way(copts, *joined);
+      if (j.certificate.holds() && (!certified || j.metamesh.faces.size() < run.metamesh.faces.size())) {
+        j.forward_failure = !first_failure.empty() ? "without lines the traced paths wound past " + std::to_string(kJoinWhenRefined) + " times the inputs' faces"
+                            : skipped ? "without lines the traced paths refined the target to " + std::to_string(run.correspondence.stats.refined_faces) + " faces"
+                            : certified ? "without lines the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
+                                              std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
+                                              " times the estimate"
+                                        : "without lines the metamesh is not certified either way round";
+        j.joined_lines = std::move(joined->source.lines);
+        j.seconds_forward = first_seconds;
+        run = std::move(j);
+        return done(run);
+      }
+    } catch (const SolverError&) {
+    } catch (const InputError&) {  // (MAPS or the chains cannot keep the lines)
+    }
+    // (The map without lines after all, with the whole budget: its metamesh now.)
+    if (skipped || !first_failure.empty()) run = either_way(copts, features);
+  }
+  if ((certified && !large()) || features.source.points.size() >= 3 || !copts.align) return done(run);
   const std::string used = run.correspondence.stats.alignment;
   CorrespondOptions other = copts;
   other.alignment_start = used == "icp" ? CorrespondOptions::AlignmentStart::principal_axes : CorrespondOptions::AlignmentStart::as_given;
   if (certified) other.max_refined_vertices = run.correspondence.stats.refined_vertices;
   const double first_seconds = seconds_since(t0);
   try {
-    MorphRun second = either_way(other);
+    MorphRun second = either_way(other, features);
     if (second.certificate.holds() && (!certified || second.metamesh.faces.size() < run.metamesh.faces.size())) {
       second.second_start = true;
       second.forward_failure = certified ? "the metamesh from ICP's first start (" + used + ") is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
@@ -177,6 +231,11 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   r["correspondence"] = {{"direction", run.reversed ? "target to source" : "source to target"}, {"second_start", run.second_start}, {"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths},
                          {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused},
                          {"resolve", st.resolve}, {"resolved_regions", st.resolved_regions}};
+  if (!run.joined_lines.empty()) {
+    nlohmann::json lines = nlohmann::json::array();
+    for (const FeatureLine& l : run.joined_lines) lines.push_back({{"name", l.name}, {"source_vertices", l.vertices.size()}});
+    r["correspondence"]["joined_lines"] = std::move(lines);
+  }
   r["certificate"] = certificate_json(run.certificate);
   if (!m.faces.empty()) {
     const Distortion d = map_distortion(m);

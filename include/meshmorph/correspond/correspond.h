@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -59,6 +60,7 @@ struct CorrespondOptions {
   bool relax_along_shortest_paths = false;
   int relax_steiner_points = 2;  // Steiner points per edge of both meshes, for the shortest paths
   double sphere_when_residual = 0.01;  // closed genus 0: an ICP residual above this fraction of the diagonal starts M0 from spherical charts of both base domains
+  bool disk_start = true;  // ... or, when the feature lines form one tree on both meshes, from both cut open along them into one disk
   /// The traced paths refine the target; when it would grow past this many vertices (0: 50 times the
   /// target's, at least 500k) the base-domain map is too distorted for these shapes and correspond()
   /// stops with a SolverError that asks for feature points, instead of running out of time or memory.
@@ -100,7 +102,7 @@ struct CorrespondStats {
   double icp_rms = 0;         // point-to-plane residual after ICP
   int icp_iterations = 0;
   int relax_iterations = 0;   // relaxation steps made
-  std::string initial = "closest point";  // the initial M0: "closest point" (aligned source projected) or "sphere" (spherical charts)
+  std::string initial = "closest point";  // the initial M0: "closest point" (aligned source projected), "sphere" (spherical charts) or "disk" (both cut open along the feature lines)
   std::string retried;  // why M0 was placed a second time (closest points, relaxed), or "" (docs/correspond.md)
   std::size_t paths = 0;             // traced base edges (= source base edges)
   std::size_t forced_paths = 0;      // of them, along feature lines and boundary loops
@@ -147,6 +149,14 @@ struct Correspondence {
 /// correspond, SolverError when a path cannot be traced.
 Correspondence correspond(const Mesh& source, const Mesh& target, const FeaturePairs& features = {},
                           const std::vector<Pin>& pins = {}, const CorrespondOptions& options = {});
+
+/// The feature points joined by feature lines, for the disk start of dissimilar shapes
+/// (docs/correspond.md): one path through all the points, in the order whose lines are shortest on
+/// both meshes together (edge-path distances over the square root of each area; every order for up
+/// to eight points), each line the shortest edge path between its ends that keeps off the other
+/// points and the lines before it (and, where it can, off their neighbours). Nothing when the pairs
+/// have lines already, fewer than two points, or two points cannot be joined so.
+std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& target, const FeaturePairs& features);
 
 /// Whether an incremental re-solve from `reuse` (made with keep_state) with `features` keeps
 /// reuse's source base domain, so that pins of its base vertices stay meaningful: the same source

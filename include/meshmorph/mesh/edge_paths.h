@@ -16,12 +16,13 @@ struct EdgePaths {
 };
 
 /// Distances from `seeds` along edges; vertices farther than `max_distance` are not expanded, and
-/// the search stops once `target` (if given) is settled.
+/// the search stops once `target` (if given) is settled. Vertices marked in `avoid` (#V, or empty)
+/// are never entered, except `target`.
 EdgePaths edge_paths(const Mesh& mesh, const std::vector<std::uint32_t>& seeds, double max_distance = HUGE_VAL,
-                     std::uint32_t target = UINT32_MAX);
+                     std::uint32_t target = UINT32_MAX, const std::vector<char>& avoid = {});
 
 /// The shortest path along mesh edges from vertex `from` to vertex `to`, both ends included (a
-/// feature line); empty when no path joins them.
-std::vector<std::uint32_t> shortest_edge_path(const Mesh& mesh, std::uint32_t from, std::uint32_t to);
+/// feature line), through no vertex marked in `avoid` but its ends; empty when no path joins them.
+std::vector<std::uint32_t> shortest_edge_path(const Mesh& mesh, std::uint32_t from, std::uint32_t to, const std::vector<char>& avoid = {});
 
 }  // namespace meshmorph

@@ -47,6 +47,9 @@ struct MorphRun {
   /// Made from ICP's other start (the meshes as given, or their principal axes) after the first
   /// start's metamesh was not certified either way round; forward_failure says so.
   bool second_start = false;
+  /// Made with the feature points joined by these lines (join_feature_points; source side) after
+  /// the map without them was not certified or far larger than the estimate; forward_failure says which.
+  std::vector<FeatureLine> joined_lines;
   std::string forward_failure;
   double seconds_forward = 0;  // when reversed: the time the way from source to target took
   Metamesh metamesh;  // empty when correspondence_only

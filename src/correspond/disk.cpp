@@ -1,0 +1,155 @@
+#include "disk.h"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseLU>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <unordered_set>
+
+#include "meshmorph/geometry/predicates.h"
+#include "meshmorph/mesh/halfedge_mesh.h"
+
+namespace meshmorph::detail {
+namespace {
+
+std::uint64_t key(std::uint32_t a, std::uint32_t b) { return (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b); }
+
+}  // namespace
+
+std::uint32_t TreeCutDisk::ring_index(std::uint32_t v, std::uint32_t w) const {
+  for (std::uint32_t j = ring_start_[v]; j < ring_start_[v + 1]; ++j)
+    if (ring_[j] == w) return j;
+  return ~0u;
+}
+
+std::uint32_t TreeCutDisk::wedge(std::uint32_t v, std::uint32_t i, bool sector) const {
+  const std::uint32_t b = ring_start_[v], k = ring_start_[v + 1] - b;
+  std::uint32_t j = i - b;
+  if (!sector) j = (j + k - 1) % k;
+  for (std::uint32_t n = 0; n < k; ++n, j = (j + k - 1) % k)
+    if (tree_edge_[b + j]) return b + j;
+  return ~0u;
+}
+
+Vec2 TreeCutDisk::seen_from(std::uint32_t v, std::uint32_t w) const {
+  if (!on_tree_[v]) return xy_[v];
+  return wedge_xy_[wedge(v, ring_index(v, w), false)];
+}
+
+Vec2 TreeCutDisk::corner(std::uint32_t f, int k) const {
+  const std::uint32_t v = faces_[f][k];
+  if (!on_tree_[v]) return xy_[v];
+  return wedge_xy_[wedge(v, ring_index(v, faces_[f][(k + 1) % 3]), true)];
+}
+
+std::optional<TreeCutDisk> TreeCutDisk::build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
+                                              std::span<const std::array<std::uint32_t, 2>> tree, Step start,
+                                              const std::function<double(std::uint32_t, std::uint32_t)>& step) {
+  const std::size_t n = positions.size();
+  TreeCutDisk d;
+  d.faces_.assign(faces.begin(), faces.end());
+  const HalfedgeMesh hm = HalfedgeMesh::from_triangles(n, faces);
+  std::vector<Vertex> ring;
+  d.ring_start_.assign(n + 1, 0);
+  for (Vertex v : hm.vertices()) {
+    if (hm.is_boundary(v) || hm.is_isolated(v)) return std::nullopt;  // (closed surfaces only)
+    hm.ring(v, ring);
+    for (Vertex w : ring) d.ring_.push_back(w.idx);
+    d.ring_start_[v.idx + 1] = static_cast<std::uint32_t>(d.ring_.size());
+  }
+  // The tree: every edge a mesh edge, nodes one more than edges.
+  std::unordered_set<std::uint64_t> edges;
+  d.on_tree_.assign(n, 0);
+  for (const auto& e : tree) {
+    if (e[0] >= n || e[1] >= n || !edges.insert(key(e[0], e[1])).second) return std::nullopt;
+    d.on_tree_[e[0]] = d.on_tree_[e[1]] = 1;
+  }
+  std::size_t nodes = 0;
+  for (char c : d.on_tree_) nodes += c ? 1 : 0;
+  if (tree.empty() || nodes != tree.size() + 1) return std::nullopt;
+  d.tree_edge_.assign(d.ring_.size(), 0);
+  std::size_t marked = 0;
+  for (std::uint32_t v = 0; v < n; ++v)
+    for (std::uint32_t j = d.ring_start_[v]; j < d.ring_start_[v + 1]; ++j)
+      if (edges.count(key(v, d.ring_[j]))) d.tree_edge_[j] = 1, ++marked;
+  if (marked != 2 * tree.size()) return std::nullopt;  // a tree edge that is no mesh edge
+  // The tour: leaving c toward p (p starts the wedge), then at p the wedge that ends at c.
+  d.wedge_xy_.assign(d.ring_.size(), Vec2{});
+  std::vector<std::uint32_t> corner_of_step;
+  std::uint32_t c = start.from, j = d.ring_index(start.from, start.to);
+  if (j == ~0u || !d.tree_edge_[j]) return std::nullopt;
+  const std::uint32_t first = j;
+  do {
+    const std::uint32_t p = d.ring_[j];
+    d.tour_.push_back({c, p});
+    corner_of_step.push_back(j);
+    if (d.tour_.size() > 2 * tree.size()) return std::nullopt;
+    j = d.wedge(p, d.ring_index(p, c), false);
+    c = p;
+  } while (j != first);
+  if (d.tour_.size() != 2 * tree.size()) return std::nullopt;  // (a cycle or two components)
+  // Angles by the steps' lengths, counter-clockwise.
+  std::vector<double> len(d.tour_.size());
+  double total = 0;
+  for (std::size_t i = 0; i < d.tour_.size(); ++i) total += len[i] = std::max(step(d.tour_[i].from, d.tour_[i].to), 0.0);
+  if (!(total > 0)) return std::nullopt;
+  double run = 0;
+  for (std::size_t i = 0; i < d.tour_.size(); ++i) {
+    const double a = 2 * std::numbers::pi * run / total;
+    d.wedge_xy_[corner_of_step[i]] = {std::cos(a), std::sin(a)};
+    run += len[i];
+  }
+  // Off the tree: Floater's mean value coordinates, the tree's wedges fixed.
+  std::vector<std::int32_t> unknown(n, -1);
+  std::int32_t m = 0;
+  for (std::uint32_t v = 0; v < n; ++v)
+    if (!d.on_tree_[v]) unknown[v] = m++;
+  d.xy_.assign(n, Vec2{});
+  if (m > 0) {
+    std::vector<Eigen::Triplet<double>> entries;
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m, 2);
+    std::vector<double> w;
+    for (std::uint32_t v = 0; v < n; ++v) {
+      if (d.on_tree_[v]) continue;
+      const std::uint32_t b = d.ring_start_[v], k = d.ring_start_[v + 1] - b;
+      w.assign(k, 0.0);
+      double sum = 0;
+      for (std::uint32_t i = 0; i < k; ++i) {
+        const Vec3 p = positions[d.ring_[b + i]] - positions[v], q = positions[d.ring_[b + (i + 1) % k]] - positions[v];
+        const double lp = norm(p), lq = norm(q);
+        const double half_tan = norm(cross(p, q)) / (lp * lq + dot(p, q));  // tan(angle / 2)
+        w[i] += half_tan / lp;
+        w[(i + 1) % k] += half_tan / lq;
+      }
+      for (double x : w) sum += x;
+      if (!(sum > 0) || !std::isfinite(sum) || std::any_of(w.begin(), w.end(), [](double x) { return !(x > 0) || !std::isfinite(x); }))
+        w.assign(k, 1.0), sum = double(k);
+      const std::int32_t r = unknown[v];
+      entries.push_back({r, r, sum});
+      for (std::uint32_t i = 0; i < k; ++i) {
+        const std::uint32_t u = d.ring_[b + i];
+        if (unknown[u] >= 0) {
+          entries.push_back({r, unknown[u], -w[i]});
+        } else {
+          const Vec2 x = d.wedge_xy_[d.wedge(u, d.ring_index(u, v), false)];
+          rhs(r, 0) += w[i] * x.x, rhs(r, 1) += w[i] * x.y;
+        }
+      }
+    }
+    Eigen::SparseMatrix<double> a(m, m);
+    a.setFromTriplets(entries.begin(), entries.end());
+    Eigen::SparseLU<Eigen::SparseMatrix<double>> lu(a);
+    if (lu.info() != Eigen::Success) return std::nullopt;
+    const Eigen::MatrixXd x = lu.solve(rhs);
+    if (lu.info() != Eigen::Success) return std::nullopt;
+    for (std::uint32_t v = 0; v < n; ++v)
+      if (unknown[v] >= 0) d.xy_[v] = {x(unknown[v], 0), x(unknown[v], 1)};
+  }
+  for (std::uint32_t f = 0; f < d.faces_.size(); ++f)
+    if (!(orient2d(d.corner(f, 0), d.corner(f, 1), d.corner(f, 2)) > 0)) ++d.inverted_;
+  return d;
+}
+
+}  // namespace meshmorph::detail

@@ -1,0 +1,117 @@
+// The tree-cut disk layouts of the disk start (src/correspond/disk.h) on a real mesh: cut along a
+// tree of edge paths, the layout tiles the polygon of its tour (every face counter-clockwise, the
+// faces' areas summing to the polygon's), the tour runs round the tree once on either side, and a
+// cycle, two trees or a path off the mesh's edges are refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "disk.h"
+#include "meshmorph/io/mesh_io.h"
+#include "meshmorph/mesh/edge_paths.h"
+#include "test_meshes.h"
+
+namespace meshmorph {
+namespace {
+
+using detail::TreeCutDisk;
+
+struct Cut {
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  std::vector<std::array<std::uint32_t, 2>> tree;
+};
+
+std::vector<std::array<std::uint32_t, 3>> faces_of(const Mesh& m) {
+  std::vector<std::array<std::uint32_t, 3>> out;
+  for (Face f : m.topology.faces()) {
+    const auto c = m.topology.face_vertices(f);
+    out.push_back({c[0].idx, c[1].idx, c[2].idx});
+  }
+  return out;
+}
+
+void add_path(const std::vector<std::uint32_t>& p, std::vector<std::array<std::uint32_t, 2>>& tree) {
+  for (std::size_t i = 0; i + 1 < p.size(); ++i) tree.push_back({p[i], p[i + 1]});
+}
+
+std::function<double(std::uint32_t, std::uint32_t)> edge_length(const Mesh& m) {
+  return [&m](std::uint32_t a, std::uint32_t b) { return norm(m.positions[a] - m.positions[b]); };
+}
+
+double signed_area(Vec2 a, Vec2 b, Vec2 c) { return 0.5 * cross(b - a, c - a); }
+
+TEST(TreeCutDisk, ACowCutAlongABranchingTreeTilesItsPolygon) {
+  const Mesh m = load_mesh(test::data_mesh("cow.off")).mesh;
+  // A path between two far vertices, and a branch from its middle to a third off it.
+  const std::uint32_t a = 0, b = static_cast<std::uint32_t>(m.positions.size() / 2), c = static_cast<std::uint32_t>(m.positions.size() - 1);
+  const auto ab = shortest_edge_path(m, a, b);
+  ASSERT_GE(ab.size(), 5u);
+  std::vector<char> avoid(m.positions.size(), 0);
+  for (std::uint32_t v : ab) avoid[v] = 1;
+  const std::uint32_t mid = ab[ab.size() / 2];
+  const auto branch = shortest_edge_path(m, mid, c, avoid);
+  ASSERT_GE(branch.size(), 3u);
+  std::vector<std::array<std::uint32_t, 2>> tree;
+  add_path(ab, tree);
+  add_path(branch, tree);
+  const auto d = TreeCutDisk::build(faces_of(m), m.positions, tree, {a, ab[1]}, edge_length(m));
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->inverted(), 0u);
+  // The tour: 2E steps, each following the last, every tree edge once each way.
+  const auto& tour = d->tour();
+  ASSERT_EQ(tour.size(), 2 * tree.size());
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> steps;
+  for (std::size_t i = 0; i < tour.size(); ++i) {
+    EXPECT_EQ(tour[i].to, tour[(i + 1) % tour.size()].from);
+    ++steps[{tour[i].from, tour[i].to}];
+  }
+  for (const auto& e : tree) {
+    EXPECT_EQ((steps[{e[0], e[1]}]), 1);
+    EXPECT_EQ((steps[{e[1], e[0]}]), 1);
+  }
+  // Every face counter-clockwise, corners in the closed unit disk, the areas summing to the
+  // tour's polygon (on the circle at the steps' arc lengths): a tiling of it, so an embedding.
+  double faces = 0;
+  for (std::uint32_t f = 0; f < d->faces(); ++f) {
+    const Vec2 p = d->corner(f, 0), q = d->corner(f, 1), r = d->corner(f, 2);
+    for (Vec2 x : {p, q, r}) EXPECT_LE(std::hypot(x.x, x.y), 1 + 1e-12);
+    EXPECT_GT(signed_area(p, q, r), 0.0);
+    faces += signed_area(p, q, r);
+  }
+  double total = 0;
+  for (const auto& s : tour) total += edge_length(m)(s.from, s.to);
+  double polygon = 0, run = 0;
+  for (const auto& s : tour) {
+    const double a0 = 2 * M_PI * run / total, a1 = 2 * M_PI * (run + edge_length(m)(s.from, s.to)) / total;
+    polygon += 0.5 * std::sin(a1 - a0);
+    run += edge_length(m)(s.from, s.to);
+  }
+  EXPECT_NEAR(faces, polygon, 1e-9);
+  // The tree's corners on the circle: the start at angle 0.
+  const Vec2 start = d->seen_from(a, ab[1]);
+  EXPECT_NEAR(std::hypot(start.x - 1, start.y), 0.0, 1e-12);
+}
+
+TEST(TreeCutDisk, RefusesACycleTwoTreesAndAPathOffTheEdges) {
+  const Mesh m = load_mesh(test::data_mesh("cow.off")).mesh;
+  const auto faces = faces_of(m);
+  // A cycle: the ring of a vertex.
+  std::vector<Vertex> ring;
+  m.topology.ring(Vertex(0), ring);
+  std::vector<std::array<std::uint32_t, 2>> cycle;
+  for (std::size_t i = 0; i < ring.size(); ++i) cycle.push_back({ring[i].idx, ring[(i + 1) % ring.size()].idx});
+  EXPECT_FALSE(TreeCutDisk::build(faces, m.positions, cycle, {cycle[0][0], cycle[0][1]}, edge_length(m)).has_value());
+  // Two trees: two paths apart.
+  const auto p = shortest_edge_path(m, 0, 40), q = shortest_edge_path(m, 2000, 2100);
+  std::vector<std::array<std::uint32_t, 2>> two;
+  add_path(p, two);
+  add_path(q, two);
+  EXPECT_FALSE(TreeCutDisk::build(faces, m.positions, two, {p[0], p[1]}, edge_length(m)).has_value());
+  // A "tree edge" that is no mesh edge.
+  std::vector<std::array<std::uint32_t, 2>> off{{0, 2000}};
+  EXPECT_FALSE(TreeCutDisk::build(faces, m.positions, off, {0, 2000}, edge_length(m)).has_value());
+}
+
+}  // namespace
+}  // namespace meshmorph
