@@ -387,6 +387,33 @@ TEST(Morph, NotCertifiedEitherWayTriesICPsOtherStart) {
   }
 }
 
+// Feature points on dissimilar shapes (cow -> dino, six: nose, tail tip, hooves against hands and
+// feet): the map without lines winds its paths past sixteen times the inputs' faces, so the morph
+// joins the points by five lines and cuts both shapes open along them into one disk — certified,
+// within ten times the estimate (without lines: 2.25M faces, 39 times), the report naming the
+// lines. With join_points the joined lines come first, to the same morph.
+TEST(Morph, FeaturePointsOnDissimilarShapesAreJoinedByLines) {
+  const Mesh cow = load_mesh(test::data_mesh("cow.off")).mesh, dino = load_mesh(test::data_mesh("dino.off")).mesh;
+  const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-dino.features.json"), cow, dino);
+  const MorphRun run = run_morph(cow, dino, f);
+  ASSERT_EQ(run.joined_lines.size(), 5u);
+  EXPECT_NE(run.forward_failure.find("without lines"), std::string::npos) << run.forward_failure;
+  EXPECT_EQ(run.correspondence.stats.initial, "disk");
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_EQ(run.certificate.feature_mismatches, 0u);
+  EXPECT_LT(run.metamesh.faces.size(), 10 * run.metamesh_stats.estimate_faces);
+  nlohmann::json r;
+  add_run_to_report(run, r);
+  ASSERT_TRUE(r["correspondence"].contains("joined_lines"));
+  EXPECT_EQ(r["correspondence"]["joined_lines"].size(), 5u);
+  MorphRunOptions first;
+  first.join_points = true;
+  const MorphRun asked = run_morph(cow, dino, f, first);
+  EXPECT_EQ(asked.joined_lines.size(), 5u);
+  EXPECT_TRUE(asked.certificate.holds());
+  EXPECT_EQ(asked.metamesh.faces.size(), run.metamesh.faces.size());
+}
+
 // The inverse of the alignment (the rigid morph of a turned-round run uses it).
 TEST(Morph, InverseSimilarityUndoesIt) {
   Similarity a;

@@ -1,5 +1,5 @@
 // meshmorph morph SOURCE TARGET [--features F] [-o OUT.glb] [--metamesh M.ply]
-//                 [--frames N --frames-dir DIR --format obj|ply] [--schedule S] [--rigid] [--report R.json]
+//                 [--frames N --frames-dir DIR --format obj|ply] [--schedule S] [--rigid] [--join] [--report R.json]
 // meshmorph verify SOURCE TARGET METAMESH.ply [--features F]
 #include <sys/resource.h>
 
@@ -55,7 +55,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
     std::string target_texture, bake, bake_size;
     std::size_t frames = 0, base_size = 0;
     double duration = 2;
-    bool rigid = false;
+    bool rigid = false, join = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("morph", "Morph SOURCE into TARGET: correspondence, metamesh, certificate, and the animation");
@@ -76,6 +76,9 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
                 "Also turn, scale and move the source onto the target as it morphs (the alignment interpolated; the shape morphs in "
                 "the target's frame): for inputs in different poses or frames, whose straight-line morph passes through a "
                 "collapsed middle");
+  sub->add_flag("--join", o->join,
+                "Join the feature points by feature lines and start there (dissimilar shapes: a biped and a quadruped; "
+                "without it the morph joins them only when the map without lines fails or comes out far too large)");
   sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
   sub->add_option("--report", o->report, "Write a JSON report: sizes, time and memory per stage, certificate, feature errors");
   sub->add_option("--target-texture", o->target_texture, "The target's texture (PNG, JPEG, ...), for --bake");
@@ -128,6 +131,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
 
             MorphRunOptions ropts;
             ropts.base_size = o->base_size;
+            ropts.join_points = o->join;
             // Per stage, the peak memory by its end (the process's high-water mark: a stage's own
             // peak is at most its figure, and above the stage before's only where it raised it).
             nlohmann::json stage_peak = nlohmann::json::array({{{"stage", "read"}, {"mb", peak_megabytes()}}});
@@ -142,7 +146,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             const Metamesh& m = run.metamesh;
             const Certificate& cert = run.certificate;
             if (!run.joined_lines.empty() && !global.quiet)
-              std::cerr << "morph: " << run.forward_failure << "; made with the feature points joined by " << run.joined_lines.size()
+              std::cerr << "morph: " << (o->join ? std::string() : run.forward_failure + "; ") << "made with the feature points joined by " << run.joined_lines.size()
                         << (run.joined_lines.size() == 1 ? " line" : " lines") << " (the report names them)"
                         << (run.reversed ? ", from " + o->target + " to " + o->source + " (the correspondence's inverse)" : std::string()) << "\n";
             else if (run.second_start && !global.quiet)

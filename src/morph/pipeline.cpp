@@ -143,6 +143,19 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   bool closed_sphere = topo.n_vertices() + topo.n_faces() == topo.n_edges() + 2;
   for (Halfedge h : topo.halfedges()) closed_sphere = closed_sphere && !topo.is_boundary(h);
   if (closed_sphere && copts.disk_start) joined = join_feature_points(source, target, features);
+  // (Asked for: the joined lines first; without them only when that fails.)
+  if (joined && options.join_points) {
+    try {
+      MorphRun j = either_way(copts, *joined);
+      if (j.certificate.holds()) {
+        j.joined_lines = std::move(joined->source.lines);
+        return done(j);
+      }
+    } catch (const SolverError&) {
+    } catch (const InputError&) {
+    }
+    joined.reset();
+  }
   std::string first_failure;
   bool skipped = false;
   try {

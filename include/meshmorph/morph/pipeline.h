@@ -27,6 +27,7 @@ struct MorphRunOptions {
   std::size_t base_size = 0;  // source base domain size (0: MAPS' default)
   std::vector<Pin> pins;      // user pins of source base vertices (see correspond())
   bool correspondence_only = false;  // stop after the correspondence (the editor's map preview)
+  bool join_points = false;  // join the feature points by lines (join_feature_points) and start there; else only after the map without fails
   const Correspondence* reuse = nullptr;  // an earlier run's correspondence of the same inputs (CorrespondOptions::reuse)
   bool keep_state = false;   // CorrespondOptions::keep_state (the editor: its next run reuses this one)
   bool incremental = false;  // CorrespondOptions::incremental (the editor's re-solve after a pin)
