@@ -137,7 +137,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   // far larger than the estimate: once more with the points joined by lines (join_feature_points),
   // which the correspondence cuts both shapes open along into one disk where they differ
   // (docs/correspond.md, "The disk start"); kept if it is certified and the first is not, or smaller.
-  // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 261k, 4.5 times, 1.4 s.
+  // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 481k, 8.3 times, 3.7 s.
   std::optional<FeaturePairs> joined;
   const HalfedgeMesh& topo = source.topology;
   bool closed_sphere = topo.n_vertices() + topo.n_faces() == topo.n_edges() + 2;
@@ -189,7 +189,10 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     } catch (const InputError&) {  // (MAPS or the chains cannot keep the lines)
     }
     // (The map without lines after all, with the whole budget: its metamesh now.)
-    if (skipped || !first_failure.empty()) run = either_way(copts, features);
+    if (skipped || !first_failure.empty()) {
+      run = either_way(copts, features);
+      certified = run.certificate.holds();
+    }
   }
   if ((certified && !large()) || features.source.points.size() >= 3 || !copts.align) return done(run);
   const std::string used = run.correspondence.stats.alignment;
