@@ -553,6 +553,15 @@ TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
   CorrespondOptions no_disk;
   no_disk.disk_start = false;
   EXPECT_THROW(correspond(s, t, *joined, {}, no_disk), SolverError);
+  // (Points alone past a budget: the error says to join them.)
+  CorrespondOptions small;
+  small.max_refined_vertices = 20000;
+  try {
+    correspond(s, t, f, {}, small);
+    ADD_FAILURE() << "no budget error";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("join the feature points by feature lines"), std::string::npos) << e.what();
+  }
   const Correspondence c = correspond(s, t, *joined);
   EXPECT_EQ(c.stats.initial, "disk");
   EXPECT_EQ(c.stats.retried, "");

@@ -1453,8 +1453,10 @@ void Builder::trace_all() {
       throw RefinementBudget("correspondence: after " + std::to_string(done) + " of " + std::to_string(tree.size()) +
                         " base edges the traced paths have refined the target to " + std::to_string(r_->n_vertices()) +
                         " vertices (it has " + std::to_string(t_.positions.size()) +
-                        "): the base-domain map is too distorted for these shapes; add feature points pairing their "
-                        "extremities (docs/correspond.md)");
+                        "): the base-domain map is too distorted for these shapes; " +
+                        (features_.source.points.size() >= 2 && features_.source.lines.empty()
+                             ? std::string("join the feature points by feature lines, a path from one to the next (meshmorph morph --join does; docs/correspond.md)")
+                             : std::string("add feature points pairing their extremities (docs/correspond.md)")));
     ++done;
     if (!trace_or_refine(e))
       throw SolverError("correspondence: the base edge " + std::to_string(g_.edges[e][0]) + "-" + std::to_string(g_.edges[e][1]) +
