@@ -1775,6 +1775,22 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_NE(folds.err.find("add feature points"), std::string::npos) << folds.err;
   EXPECT_EQ(std::count(folds.err.begin(), folds.err.end(), '\n'), 1) << folds.err;
   EXPECT_FALSE(fs::exists(folded));
+
+  // --join: dino -> cow with its six points joined by lines maps (the disk start); without a
+  // features file it is refused with one line, exit 2, no map.
+  const std::string features = std::string(MESHMORPH_SOURCE_DIR) + "/examples/dino-cow.features.json";
+  const fs::path joined = temp_dir() / "joined.ply", joined_report = temp_dir() / "joined.json";
+  const auto join = test::run_cli({"correspond", test::data_mesh("dino.off").string(), test::data_mesh("cow.off").string(), "--features",
+                                   features, "--join", "--map", joined.string(), "--report", joined_report.string()});
+  EXPECT_EQ(join.exit_code, 0) << join.err;
+  EXPECT_NE(join.err.find("the feature points joined by 5 lines"), std::string::npos) << join.err;
+  EXPECT_TRUE(fs::exists(joined));
+  const auto no_features = test::run_cli({"correspond", test::data_mesh("dino.off").string(), test::data_mesh("cow.off").string(), "--join",
+                                          "--map", (temp_dir() / "nothing.ply").string()});
+  EXPECT_EQ(no_features.exit_code, 2) << no_features.err;
+  EXPECT_NE(no_features.err.find("--join needs --features"), std::string::npos) << no_features.err;
+  EXPECT_EQ(std::count(no_features.err.begin(), no_features.err.end(), '\n'), 1) << no_features.err;
+  EXPECT_FALSE(fs::exists(temp_dir() / "nothing.ply"));
 }
 
 // Whether the target turns the other way round: closed meshes say so by the sign of the volume they

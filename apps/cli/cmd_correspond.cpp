@@ -1,4 +1,4 @@
-// meshmorph correspond SOURCE TARGET [--features F] --map MAP.ply [--report R.json] [--viz V.glb]
+// meshmorph correspond SOURCE TARGET [--features F [--join]] --map MAP.ply [--report R.json] [--viz V.glb]
 #include <unistd.h>
 
 #include <algorithm>
@@ -93,12 +93,16 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
   struct Opts {
     std::string source, target, features, map, report, viz;
     std::size_t base_size = 0;
+    bool join = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("correspond", "Compute the dense correspondence M from SOURCE onto TARGET (base-domain map M0 and MAPS)");
   sub->add_option("SOURCE", o->source, "Source mesh (.obj, .off, .ply, .stl)")->required();
   sub->add_option("TARGET", o->target, "Target mesh, same topology")->required();
   sub->add_option("--features", o->features, "Features file with point and line pairs (JSON; see docs/formats.md)");
+  sub->add_flag("--join", o->join,
+                "Join the feature points by feature lines (a path through them all) before solving: for shapes of different "
+                "body plans (docs/correspond.md, \"Joined feature points\")");
   sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
   sub->add_option("--map", o->map, "Write MAP.ply: the source mesh with M(s) per vertex (binary PLY; docs/formats.md)")->required();
   sub->add_option("--report", o->report, "Write a JSON report: sizes, alignment, paths, validity, accuracy, time per stage");
@@ -117,7 +121,16 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
             auto t0 = std::chrono::steady_clock::now();
             auto [ls, lt] = load_morphable_pair(o->source, o->target, global);
             const double t_read = seconds_since(t0);
-            const FeaturePairs features = o->features.empty() ? FeaturePairs{} : feature_pairs(read_feature_file(o->features), ls.mesh, lt.mesh);
+            FeaturePairs features = o->features.empty() ? FeaturePairs{} : feature_pairs(read_feature_file(o->features), ls.mesh, lt.mesh);
+            if (o->join) {
+              auto joined = join_feature_points(ls.mesh, lt.mesh, features);
+              if (!joined)
+                throw InputError(o->features, 0,
+                                 o->features.empty() ? "--join needs --features with two feature points or more"
+                                                     : "--join: needs two feature points or more, no feature lines, and every two points joinable along the edges");
+              features = std::move(*joined);
+              if (!global.quiet) std::cerr << "correspond: the feature points joined by " << features.source.lines.size() << " lines\n";
+            }
             CorrespondOptions opts;
             opts.maps.base_size = o->base_size;
             if (!global.quiet) opts.on_stage = [](std::string_view s) { std::cerr << "correspond: " << s << '\n'; };
