@@ -225,6 +225,40 @@ TEST(Serve, FeaturesAreValidatedAndARefusalChangesNothing) {
   EXPECT_EQ(s.get("/api/features")["features"], three);
 }
 
+// "Join points": the server joins the feature points by lines (a path through them all, on both
+// sides, as file ids), adds them to the features and answers with them; with lines already, or one
+// point, it refuses (400) and nothing changes. Cow -> dino with its six points: five lines, and the
+// map computed from them starts from one disk.
+TEST(Serve, FeaturePointsAreJoinedByLines) {
+  serve::ServerOptions o;
+  o.source = test::data_mesh("cow.off").string();
+  o.target = test::data_mesh("dino.off").string();
+  o.features = std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-dino.features.json";
+  Running s(o);
+  const json joined = s.send("POST", "/api/features/join", "", 200)["features"];
+  ASSERT_EQ(joined["lines"].size(), 5u);
+  EXPECT_EQ(joined["points"].size(), 6u);
+  EXPECT_EQ(s.get("/api/features")["features"], joined);
+  const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));
+  const auto ids = mesh_vertex_ids(cow.mesh);
+  for (const json& l : joined["lines"]) {
+    const json& p = l["source"];
+    ASSERT_GE(p.size(), 2u);
+    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+      const Vertex a(std::uint32_t(ids[p[i].get<std::size_t>()])), b(std::uint32_t(ids[p[i + 1].get<std::size_t>()]));
+      bool edge = false;
+      cow.mesh.topology.for_each_outgoing(a, [&](Halfedge h) { edge = edge || cow.mesh.topology.to_vertex(h) == b; });
+      EXPECT_TRUE(edge) << p[i] << " - " << p[i + 1];
+    }
+  }
+  EXPECT_NE(s.send("POST", "/api/features/join", "", 400)["error"].get<std::string>().find("no feature lines"), std::string::npos);
+  EXPECT_EQ(s.get("/api/features")["features"], joined);
+  s.send("POST", "/api/morph", R"({"kind": "map"})", 202);
+  const json job = s.wait_for_job();
+  EXPECT_EQ(job["job"]["state"], "done") << job;
+  EXPECT_EQ(s.get("/api/result/report.json")["correspondence"]["initial"], "disk");
+}
+
 TEST(Serve, PathsFollowMeshEdges) {
   Running s(sphere_cow());
   const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));

@@ -635,6 +635,18 @@ $('save-features').addEventListener('click', () => {
   a.click();
   URL.revokeObjectURL(a.href);
 });
+// The server joins the feature points by lines (a path through them all, on both sides).
+$('join-points').addEventListener('click', async () => {
+  try {
+    const r = await api('POST', '/api/features/join');
+    state.features = normalized(r.features);
+    state.pins = (await api('GET', '/api/pins')).pins;
+    say(`${state.features.points.length} feature points joined by ${state.features.lines.length} feature lines`);
+  } catch (e) {
+    say(e.message, true);
+  }
+  drawFeatures();
+});
 $('clear-paint').addEventListener('click', () => { state.paint.clear(); paintColors(); });
 $('clear-pins').addEventListener('click', () => setPins([]));
 window.addEventListener('keydown', (e) => {

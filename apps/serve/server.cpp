@@ -455,6 +455,36 @@ struct Server::Impl {
     res.set_content(json{{"features", features}}.dump(), "application/json");
   }
 
+  // The feature points joined by lines (join_feature_points; docs/correspond.md): for shapes of
+  // different body plans, whose map then starts from one disk. The lines are added to the features.
+  void join_points(httplib::Response& res) {
+    std::lock_guard lock(mutex);
+    if (!sides[0] || !sides[1]) throw HttpError(400, "load a source and a target mesh first");
+    FeaturePairs pairs;
+    try {
+      pairs = feature_pairs_now();
+    } catch (const InputError& e) {
+      throw HttpError(400, e.what());
+    }
+    const auto joined = join_feature_points(sides[0]->loaded.mesh, sides[1]->loaded.mesh, pairs);
+    if (!joined) throw HttpError(400, "joining the points needs two feature points or more and no feature lines");
+    json text = features;
+    json lines = json::array();
+    for (std::size_t i = 0; i < joined->source.lines.size(); ++i) {
+      json source = json::array(), target = json::array();
+      for (std::uint32_t v : joined->source.lines[i].vertices) source.push_back(sides[0]->loaded.mesh.input_vertex[v]);
+      for (std::uint32_t v : joined->target.lines[i].vertices) target.push_back(sides[1]->loaded.mesh.input_vertex[v]);
+      lines.push_back({{"name", joined->source.lines[i].name}, {"source", source}, {"target", target}});
+    }
+    text["lines"] = std::move(lines);
+    try {
+      set_features(parse_feature_file(text.dump(), "features"), text);
+    } catch (const InputError& e) {
+      throw HttpError(400, e.what());
+    }
+    res.set_content(json{{"features", features}}.dump(), "application/json");
+  }
+
   void path(const httplib::Request& req, httplib::Response& res) {
     const json j = parse_body(req);
     const int s = side_index(field<std::string>(j, "side", ""));
@@ -971,6 +1001,7 @@ struct Server::Impl {
              }));
     http.Put("/api/pins", guarded([this](const httplib::Request& req, httplib::Response& res) { put_pins(req, res); }));
     http.Post("/api/path", guarded([this](const httplib::Request& req, httplib::Response& res) { path(req, res); }));
+    http.Post("/api/features/join", guarded([this](const httplib::Request&, httplib::Response& res) { join_points(res); }));
     http.Post("/api/morph", guarded([this](const httplib::Request& req, httplib::Response& res) { start_morph(req, res); }));
     http.Get("/api/job", guarded([this](const httplib::Request&, httplib::Response& res) {
                std::lock_guard lock(mutex);

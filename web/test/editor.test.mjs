@@ -216,6 +216,21 @@ try {
   await page.waitForFunction(() => window.meshmorph.features.lines.length === 0, null, { timeout: 10000 });
   check((await (await fetch(`${url}api/features`)).json()).features.lines.length === 0, 'deleting the line in the list deletes it on the server');
 
+  // Join points: the server joins the feature points by lines (a path through them all), the list
+  // shows them; then they are deleted again.
+  const points = await page.evaluate(() => window.meshmorph.features.points.length);
+  await page.click('#join-points');
+  await page.waitForFunction((n) => window.meshmorph.features.lines.length === n - 1, points, { timeout: 10000 });
+  const joinedLines = (await (await fetch(`${url}api/features`)).json()).features.lines;
+  check(joinedLines.length === points - 1 && joinedLines.every((l) => l.source.length >= 2 && l.target.length >= 2),
+    `Join points joins the ${points} feature points by ${joinedLines.length} lines on the server`);
+  for (let i = 0; i < points - 1; ++i) {
+    const left = await page.evaluate(() => window.meshmorph.features.lines.length);
+    await page.locator('#feature-list li').last().locator('button').click();
+    await page.waitForFunction((n) => window.meshmorph.features.lines.length === n - 1, left, { timeout: 10000 });
+  }
+  check((await (await fetch(`${url}api/features`)).json()).features.lines.length === 0, 'the joined lines deleted in the list are deleted on the server');
+
 
   // Spatial control: paint a region of the source with the brush, compute with the cosine schedule, play.
   await page.check('input[name=mode][value=paint]');
