@@ -388,7 +388,7 @@ TEST(Morph, NotCertifiedEitherWayTriesICPsOtherStart) {
 }
 
 // Feature points on dissimilar shapes (cow -> dino, six: nose, tail tip, hooves against hands and
-// feet): the map without lines winds its paths past sixteen times the inputs' faces, so the morph
+// feet): the map without lines winds its paths past eight times the inputs' faces, so the morph
 // joins the points by five lines and cuts both shapes open along them into one disk — certified,
 // within ten times the estimate (without lines: 2.25M faces, 39 times), the report naming the
 // lines. With join_points the joined lines come first, to the same morph.

@@ -30,8 +30,10 @@ constexpr double kLargeMetamesh = 4;
 
 // With feature points that join_feature_points can join, a map refining the target past this many
 // times the inputs' faces (similar shapes: 1-3; cow -> dino with six points 48) goes straight to
-// the joined lines, before its metamesh is made.
-constexpr std::size_t kJoinWhenRefined = 16;
+// the joined lines, before its metamesh is made; the first try's budget is the same. (At 16 the
+// hard pairs spent twice as long on the map without lines: armadillo -> bunny00 24.7 s -> 13.7 s
+// at 8; a map refining past 8 makes a metamesh past kLargeMetamesh anyway.)
+constexpr std::size_t kJoinWhenRefined = 8;
 
 }  // namespace
 
