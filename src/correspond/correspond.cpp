@@ -858,7 +858,8 @@ void Builder::place_images() {
     at[b] = closest_->closest_facing(apply_similarity(out_.alignment, s_.positions[base.vertex[b]]), to_target_normal(source_normal_[base.vertex[b]]), &x[b]);
   }
   // Shapes that ICP cannot bring together (a residual above sphere_when_residual of the
-  // diagonal) make the closest-point guess fold: start from the base domains' spherical charts.
+  // diagonal) make the closest-point guess fold: start from one disk when the feature lines cut
+  // both open into one (place_by_disk), else from the base domains' spherical charts.
   if (!retry_ && out_.stats.icp_rms > options_.sphere_when_residual * t_.bounding_box().diagonal()) {
     if (options_.disk_start && !skip_disk_ && place_by_disk(free, x, at)) out_.stats.initial = "disk";
     else if (place_by_sphere(free, x, at)) out_.stats.initial = "sphere";
