@@ -571,6 +571,14 @@ TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
   expect_on_target_lines(t, c, *joined);
   EXPECT_LT(c.stats.refined_faces, 20 * t.topology.n_faces());
   expect_certified(s, t, c, *joined);
+  // The other way round: the dinosaur's lines are finer than the cow's, so a chain's base vertex
+  // near a line's end once took the end vertex that the next line's chain starts at (its base
+  // vertices "cannot be placed consistently"); every chain's end is its line's end.
+  const FeaturePairs back = turned_round(*joined);
+  const Correspondence r = correspond(t, s, back);
+  EXPECT_EQ(r.stats.initial, "disk");
+  expect_valid(t, s, r);
+  expect_on_target_lines(s, r, back);
 }
 
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired

@@ -989,8 +989,13 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
   const std::size_t nb = base.vertex.size();
   // The source tree: consecutive base vertices along each line's chain, each at its image's arc
   // along the target line; the target tree: the target lines' edges.
+  struct Step {
+    std::uint32_t line, from;  // the line, and the edge's end that comes first along it
+    double length;
+  };
+  using Steps = std::unordered_map<std::uint64_t, Step>;  // per tree edge
   std::vector<std::array<std::uint32_t, 2>> source_tree, target_tree;
-  std::unordered_map<std::uint64_t, std::pair<std::uint32_t, double>> source_step, target_step;  // edge -> (line, signed length a->b, a < b)
+  Steps source_step, target_step;
   std::array<std::uint32_t, 2> source_start{none, none};
   for (std::uint32_t i = 0; i < fs.lines.size(); ++i) {
     const auto& tl = ft.lines[i].vertices;
@@ -1003,25 +1008,24 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
       return arc[k] + (at - double(k)) * (arc[k + 1] - arc[k]);
     };
     std::vector<std::uint32_t> chain;
+    std::vector<double> chain_tau;
     for (std::uint32_t v : fs.lines[i].vertices)
-      if (out_.source_param.base_vertex_of[v] >= 0) chain.push_back(static_cast<std::uint32_t>(out_.source_param.base_vertex_of[v]));
+      if (const std::int32_t b = out_.source_param.base_vertex_of[v]; b >= 0) chain.push_back(std::uint32_t(b)), chain_tau.push_back(tau(std::uint32_t(b)));
     for (std::size_t k = 0; k + 1 < chain.size(); ++k) {
-      const std::uint32_t a = chain[k], b = chain[k + 1];
-      source_tree.push_back({a, b});
-      source_step[edge_key(a, b)] = {i, (a < b ? 1 : -1) * (tau(b) - tau(a))};
+      source_tree.push_back({chain[k], chain[k + 1]});
+      source_step[edge_key(chain[k], chain[k + 1])] = {i, chain[k], std::abs(chain_tau[k + 1] - chain_tau[k])};
     }
     if (i == 0 && chain.size() >= 2) source_start = {chain[0], chain[1]};
     for (std::size_t k = 0; k + 1 < tl.size(); ++k) {
-      const std::uint32_t a = tl[k], b = tl[k + 1];
-      target_tree.push_back({a, b});
-      target_step[edge_key(a, b)] = {i, (a < b ? 1 : -1) * (arc[k + 1] - arc[k])};
+      target_tree.push_back({tl[k], tl[k + 1]});
+      target_step[edge_key(tl[k], tl[k + 1])] = {i, tl[k], arc[k + 1] - arc[k]};
     }
   }
   if (source_start[0] == none) return false;
-  auto length = [](const std::unordered_map<std::uint64_t, std::pair<std::uint32_t, double>>& steps) {
+  auto length = [](const Steps& steps) {
     return [&steps](std::uint32_t a, std::uint32_t b) {
       const auto it = steps.find(edge_key(a, b));
-      return it == steps.end() ? 0.0 : std::abs(it->second.second);
+      return it == steps.end() ? 0.0 : it->second.length;
     };
   };
   std::vector<Vec3> source_positions(nb);
@@ -1039,12 +1043,11 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
   auto dt = detail::TreeCutDisk::build(target_faces, t_.positions, target_tree, {tl0[0], tl0[1]}, length(target_step));
   if (!dt) return false;
   // The same tours: the lines in the same order and directions on both sides.
-  auto lines_of = [](const std::vector<detail::TreeCutDisk::Step>& tour, const std::unordered_map<std::uint64_t, std::pair<std::uint32_t, double>>& steps) {
+  auto lines_of = [](const std::vector<detail::TreeCutDisk::Step>& tour, const Steps& steps) {
     std::vector<std::int64_t> out;
     for (const auto& st : tour) {
-      const auto& [line, signed_length] = steps.at(edge_key(st.from, st.to));
-      const bool forward = (st.from < st.to) == (signed_length > 0);
-      const std::int64_t label = 2 * std::int64_t(line) + (forward ? 0 : 1);
+      const Step& step = steps.at(edge_key(st.from, st.to));
+      const std::int64_t label = 2 * std::int64_t(step.line) + (st.from == step.from ? 0 : 1);
       if (out.empty() || out.back() != label) out.push_back(label);
     }
     return out;
@@ -2010,7 +2013,7 @@ void Builder::full_solve() {
 // it (the spherical or closest-point start), then once more from the closest points, relaxed; not
 // after a second placement, nor after a closest-point start relaxed as much.
 bool Builder::retry_again() {
-  const bool relaxed_closest = !sphere_ && !disk_ && options_.relax_iterations >= kRetryRelaxIterations;
+  const bool relaxed_closest = !sphere_ && options_.relax_iterations >= kRetryRelaxIterations;
   if (disk_) {
     skip_disk_ = true;
   } else {

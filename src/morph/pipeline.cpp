@@ -142,20 +142,23 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 481k, 8.3 times, 3.7 s.
   std::optional<FeaturePairs> joined;
   const HalfedgeMesh& topo = source.topology;
-  bool closed_sphere = topo.n_vertices() + topo.n_faces() == topo.n_edges() + 2;
-  for (Halfedge h : topo.halfedges()) closed_sphere = closed_sphere && !topo.is_boundary(h);
+  const bool closed_sphere = topo.n_vertices() + topo.n_faces() == topo.n_edges() + 2 && boundary_loops(source).empty();
   if (closed_sphere && copts.disk_start) joined = join_feature_points(source, target, features);
-  // (Asked for: the joined lines first; without them only when that fails.)
-  if (joined && options.join_points) {
+  // The morph with the joined lines, when certified.
+  auto with_joined = [&]() -> std::optional<MorphRun> {
     try {
       MorphRun j = either_way(copts, *joined);
-      if (j.certificate.holds()) {
-        j.joined_lines = std::move(joined->source.lines);
-        return done(j);
-      }
+      if (!j.certificate.holds()) return std::nullopt;
+      j.joined_lines = joined->source.lines;
+      return j;
     } catch (const SolverError&) {
-    } catch (const InputError&) {
+    } catch (const InputError&) {  // (MAPS or the chains cannot keep the lines)
     }
+    return std::nullopt;
+  };
+  // (Asked for: the joined lines first; without them only when that fails.)
+  if (joined && options.join_points) {
+    if (auto j = with_joined()) return done(*j);
     joined.reset();
   }
   std::string first_failure;
@@ -173,22 +176,15 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   auto large = [&] { return certified && double(run.metamesh.faces.size()) > kLargeMetamesh * double(run.metamesh_stats.estimate_faces); };
   if (joined && (!certified || large())) {
     const double first_seconds = seconds_since(t0);
-    try {
-      MorphRun j = either_way(copts, *joined);
-      if (j.certificate.holds() && (!certified || j.metamesh.faces.size() < run.metamesh.faces.size())) {
-        j.forward_failure = !first_failure.empty() ? "without lines the traced paths wound past " + std::to_string(kJoinWhenRefined) + " times the inputs' faces"
-                            : skipped ? "without lines the traced paths refined the target to " + std::to_string(run.correspondence.stats.refined_faces) + " faces"
-                            : certified ? "without lines the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
-                                              std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
-                                              " times the estimate"
-                                        : "without lines the metamesh is not certified either way round";
-        j.joined_lines = std::move(joined->source.lines);
-        j.seconds_forward = first_seconds;
-        run = std::move(j);
-        return done(run);
-      }
-    } catch (const SolverError&) {
-    } catch (const InputError&) {  // (MAPS or the chains cannot keep the lines)
+    if (auto j = with_joined(); j && (!certified || j->metamesh.faces.size() < run.metamesh.faces.size())) {
+      j->forward_failure = !first_failure.empty() ? "without lines the traced paths wound past " + std::to_string(kJoinWhenRefined) + " times the inputs' faces"
+                          : skipped ? "without lines the traced paths refined the target to " + std::to_string(run.correspondence.stats.refined_faces) + " faces"
+                          : certified ? "without lines the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
+                                            std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
+                                            " times the estimate"
+                                      : "without lines the metamesh is not certified either way round";
+      j->seconds_forward = first_seconds;
+      return done(*j);
     }
     // (The map without lines after all, with the whole budget: its metamesh now.)
     if (skipped || !first_failure.empty()) {
