@@ -15,7 +15,7 @@
 namespace meshmorph {
 namespace {
 
-using detail::TreeCutDisk;
+using detail::CutGraphDisk;
 
 struct Cut {
   std::vector<std::array<std::uint32_t, 3>> faces;
@@ -41,7 +41,7 @@ std::function<double(std::uint32_t, std::uint32_t)> edge_length(const Mesh& m) {
 
 double signed_area(Vec2 a, Vec2 b, Vec2 c) { return 0.5 * cross(b - a, c - a); }
 
-TEST(TreeCutDisk, ACowCutAlongABranchingTreeTilesItsPolygon) {
+TEST(CutGraphDisk, ACowCutAlongABranchingTreeTilesItsPolygon) {
   const Mesh m = load_mesh(test::data_mesh("cow.off")).mesh;
   // A path between two far vertices, and a branch from its middle to a third off it.
   const std::uint32_t a = 0, b = static_cast<std::uint32_t>(m.positions.size() / 2), c = static_cast<std::uint32_t>(m.positions.size() - 1);
@@ -55,7 +55,7 @@ TEST(TreeCutDisk, ACowCutAlongABranchingTreeTilesItsPolygon) {
   std::vector<std::array<std::uint32_t, 2>> tree;
   add_path(ab, tree);
   add_path(branch, tree);
-  const auto d = TreeCutDisk::build(faces_of(m), m.positions, tree, {a, ab[1]}, edge_length(m));
+  const auto d = CutGraphDisk::build(faces_of(m), m.positions, tree, {a, ab[1]}, edge_length(m));
   ASSERT_TRUE(d.has_value());
   EXPECT_EQ(d->inverted(), 0u);
   // The tour: 2E steps, each following the last, every tree edge once each way.
@@ -93,7 +93,7 @@ TEST(TreeCutDisk, ACowCutAlongABranchingTreeTilesItsPolygon) {
   EXPECT_NEAR(std::hypot(start.x - 1, start.y), 0.0, 1e-12);
 }
 
-TEST(TreeCutDisk, RefusesACycleTwoTreesAndAPathOffTheEdges) {
+TEST(CutGraphDisk, RefusesACycleTwoTreesAndAPathOffTheEdges) {
   const Mesh m = load_mesh(test::data_mesh("cow.off")).mesh;
   const auto faces = faces_of(m);
   // A cycle: the ring of a vertex.
@@ -101,16 +101,16 @@ TEST(TreeCutDisk, RefusesACycleTwoTreesAndAPathOffTheEdges) {
   m.topology.ring(Vertex(0), ring);
   std::vector<std::array<std::uint32_t, 2>> cycle;
   for (std::size_t i = 0; i < ring.size(); ++i) cycle.push_back({ring[i].idx, ring[(i + 1) % ring.size()].idx});
-  EXPECT_FALSE(TreeCutDisk::build(faces, m.positions, cycle, {cycle[0][0], cycle[0][1]}, edge_length(m)).has_value());
+  EXPECT_FALSE(CutGraphDisk::build(faces, m.positions, cycle, {cycle[0][0], cycle[0][1]}, edge_length(m)).has_value());
   // Two trees: two paths apart.
   const auto p = shortest_edge_path(m, 0, 40), q = shortest_edge_path(m, 2000, 2100);
   std::vector<std::array<std::uint32_t, 2>> two;
   add_path(p, two);
   add_path(q, two);
-  EXPECT_FALSE(TreeCutDisk::build(faces, m.positions, two, {p[0], p[1]}, edge_length(m)).has_value());
+  EXPECT_FALSE(CutGraphDisk::build(faces, m.positions, two, {p[0], p[1]}, edge_length(m)).has_value());
   // A "tree edge" that is no mesh edge.
   std::vector<std::array<std::uint32_t, 2>> off{{0, 2000}};
-  EXPECT_FALSE(TreeCutDisk::build(faces, m.positions, off, {0, 2000}, edge_length(m)).has_value());
+  EXPECT_FALSE(CutGraphDisk::build(faces, m.positions, off, {0, 2000}, edge_length(m)).has_value());
 }
 
 }  // namespace

@@ -368,11 +368,11 @@ class Builder {
   // The second placement of M0 after the first start's paths ran out of the refinement budget or
   // its map folded: from the closest points, relaxed (CorrespondStats::retried).
   bool retry_ = false;
-  // The first placement for dissimilar closed genus-0 shapes whose feature lines form one tree on
-  // both: both cut open along the lines and laid out in one disk (detail::TreeCutDisk).
+  // The first placement for dissimilar closed shapes whose feature lines cut both into one disk
+  // (a tree on a sphere): both cut open along the lines and laid out in it (detail::CutGraphDisk).
   bool disk_ = false;
   bool skip_disk_ = false;  // the disk start failed: the spherical one next, then the second placement
-  std::optional<detail::TreeCutDisk> disk_source_, disk_target_;
+  std::optional<detail::CutGraphDisk> disk_source_, disk_target_;
   std::uint32_t disk_cells_ = 0;
   std::vector<std::vector<std::uint32_t>> disk_cell_faces_;  // per cell of a grid over the disk: the target faces there
   bool place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at);
@@ -660,7 +660,11 @@ void Builder::place_chain(const Chain& c) {
     const std::uint32_t b0 = placed[j].first, b1 = placed[(j + 1) % np].first;
     const std::uint32_t e = g_.edge(b0, b1);
     if (e == none) throw InvariantError("chain \"" + c.name + "\": consecutive base vertices without a base edge");
-    std::size_t i0 = index_of(image_[b0]), i1 = index_of(image_[b1]);
+    // (An open chain's next vertex after this one: a closed feature line's end is its start too.)
+    const std::size_t i0 = index_of(image_[b0]);
+    const std::size_t i1 = c.closed ? index_of(image_[b1])
+                                    : static_cast<std::size_t>(std::find(seq.begin() + std::ptrdiff_t(i0) + 1, seq.end(), image_[b1]) - seq.begin());
+    if (i1 == seq.size()) throw InvariantError("chain \"" + c.name + "\": its base vertices out of order along the line");
     std::vector<std::uint32_t> path;
     for (std::size_t i = i0;; i = (i + 1) % seq.size()) {
       path.push_back(seq[i]);
@@ -968,23 +972,25 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
   return true;
 }
 
-// The first placement of M0 for dissimilar closed genus-0 shapes whose feature lines form one tree
-// (connected, no cycle) on both meshes, the lines meeting in the same cyclic orders: the source
+// The first placement of M0 for dissimilar closed shapes whose feature lines cut both meshes into
+// one disk (a tree on a sphere; of genus g loops, such as a torus's two through one point), the
+// lines meeting in the same cyclic orders: the source
 // base domain and the target mesh cut open along their sides of the lines and laid out in the unit
 // disk, the lines' two sides on the circle at the same angles (by target arc length; the chains'
 // images are already on the target lines by it). Each free base vertex goes to its disk position
 // located among the target's triangles: both layouts are embeddings, so the images keep every
 // cyclic order of the source base domain, and the guides are the straight segments of the disk.
-// False (nothing changed) when the lines form no such tree or a layout fails.
+// False (nothing changed) when the lines form no such graph or a layout fails.
 bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at) {
   const auto& fs = features_.source;
   const auto& ft = features_.target;
-  if (fs.lines.empty() || euler_characteristic(s_) != 2 || !boundary_loops(s_).empty()) return false;
-  // (Lines reaching at least three points: one short line leaves the rest of the shapes a disk
-  // whose layout crowds their protrusions; the spherical start does better there.)
+  if (fs.lines.empty() || !boundary_loops(s_).empty()) return false;
+  // (On a sphere, lines reaching at least three points: one short line leaves the rest of the
+  // shapes a disk whose layout crowds their protrusions; the spherical start does better there.
+  // Of genus g the lines must cut the surface into a disk: loops, each point's at least once.)
   std::unordered_set<std::uint32_t> ends;
   for (const FeatureLine& l : fs.lines) ends.insert(l.vertices.front()), ends.insert(l.vertices.back());
-  if (ends.size() < 3) return false;
+  if (euler_characteristic(s_) == 2 && ends.size() < 3) return false;
   const auto& base = out_.source_param.base;
   const std::size_t nb = base.vertex.size();
   // The source tree: consecutive base vertices along each line's chain, each at its image's arc
@@ -1009,8 +1015,10 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
     };
     std::vector<std::uint32_t> chain;
     std::vector<double> chain_tau;
-    for (std::uint32_t v : fs.lines[i].vertices)
-      if (const std::int32_t b = out_.source_param.base_vertex_of[v]; b >= 0) chain.push_back(std::uint32_t(b)), chain_tau.push_back(tau(std::uint32_t(b)));
+    const auto& sl = fs.lines[i].vertices;
+    for (std::size_t k = 0; k < sl.size(); ++k)  // (the ends at the ends of the target line: a closed one's too)
+      if (const std::int32_t b = out_.source_param.base_vertex_of[sl[k]]; b >= 0)
+        chain.push_back(std::uint32_t(b)), chain_tau.push_back(k == 0 ? 0.0 : k + 1 == sl.size() ? arc.back() : tau(std::uint32_t(b)));
     for (std::size_t k = 0; k + 1 < chain.size(); ++k) {
       source_tree.push_back({chain[k], chain[k + 1]});
       source_step[edge_key(chain[k], chain[k + 1])] = {i, chain[k], std::abs(chain_tau[k + 1] - chain_tau[k])};
@@ -1030,7 +1038,7 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
   };
   std::vector<Vec3> source_positions(nb);
   for (std::uint32_t b = 0; b < nb; ++b) source_positions[b] = base.at(s_.positions, b);
-  auto ds = detail::TreeCutDisk::build(base.faces, source_positions, source_tree, {source_start[0], source_start[1]}, length(source_step));
+  auto ds = detail::CutGraphDisk::build(base.faces, source_positions, source_tree, {source_start[0], source_start[1]}, length(source_step));
   if (!ds || ds->inverted()) return false;
   std::vector<std::array<std::uint32_t, 3>> target_faces;
   target_faces.reserve(t_.topology.n_faces());
@@ -1040,10 +1048,10 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
                                                       : std::array<std::uint32_t, 3>{c[0].idx, c[1].idx, c[2].idx});
   }
   const auto& tl0 = ft.lines[0].vertices;
-  auto dt = detail::TreeCutDisk::build(target_faces, t_.positions, target_tree, {tl0[0], tl0[1]}, length(target_step));
+  auto dt = detail::CutGraphDisk::build(target_faces, t_.positions, target_tree, {tl0[0], tl0[1]}, length(target_step));
   if (!dt) return false;
   // The same tours: the lines in the same order and directions on both sides.
-  auto lines_of = [](const std::vector<detail::TreeCutDisk::Step>& tour, const Steps& steps) {
+  auto lines_of = [](const std::vector<detail::CutGraphDisk::Step>& tour, const Steps& steps) {
     std::vector<std::int64_t> out;
     for (const auto& st : tour) {
       const Step& step = steps.at(edge_key(st.from, st.to));

@@ -18,13 +18,13 @@ std::uint64_t key(std::uint32_t a, std::uint32_t b) { return (std::uint64_t(std:
 
 }  // namespace
 
-std::uint32_t TreeCutDisk::ring_index(std::uint32_t v, std::uint32_t w) const {
+std::uint32_t CutGraphDisk::ring_index(std::uint32_t v, std::uint32_t w) const {
   for (std::uint32_t j = ring_start_[v]; j < ring_start_[v + 1]; ++j)
     if (ring_[j] == w) return j;
   return ~0u;
 }
 
-std::uint32_t TreeCutDisk::wedge(std::uint32_t v, std::uint32_t i, bool sector) const {
+std::uint32_t CutGraphDisk::wedge(std::uint32_t v, std::uint32_t i, bool sector) const {
   const std::uint32_t b = ring_start_[v], k = ring_start_[v + 1] - b;
   std::uint32_t j = i - b;
   if (!sector) j = (j + k - 1) % k;
@@ -33,22 +33,22 @@ std::uint32_t TreeCutDisk::wedge(std::uint32_t v, std::uint32_t i, bool sector) 
   return ~0u;
 }
 
-Vec2 TreeCutDisk::seen_from(std::uint32_t v, std::uint32_t w) const {
+Vec2 CutGraphDisk::seen_from(std::uint32_t v, std::uint32_t w) const {
   if (!on_tree_[v]) return xy_[v];
   return wedge_xy_[wedge(v, ring_index(v, w), false)];
 }
 
-Vec2 TreeCutDisk::corner(std::uint32_t f, int k) const {
+Vec2 CutGraphDisk::corner(std::uint32_t f, int k) const {
   const std::uint32_t v = faces_[f][k];
   if (!on_tree_[v]) return xy_[v];
   return wedge_xy_[wedge(v, ring_index(v, faces_[f][(k + 1) % 3]), true)];
 }
 
-std::optional<TreeCutDisk> TreeCutDisk::build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
+std::optional<CutGraphDisk> CutGraphDisk::build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
                                               std::span<const std::array<std::uint32_t, 2>> tree, Step start,
                                               const std::function<double(std::uint32_t, std::uint32_t)>& step) {
   const std::size_t n = positions.size();
-  TreeCutDisk d;
+  CutGraphDisk d;
   d.faces_.assign(faces.begin(), faces.end());
   const HalfedgeMesh hm = HalfedgeMesh::from_triangles(n, faces);
   std::vector<Vertex> ring;
@@ -59,7 +59,8 @@ std::optional<TreeCutDisk> TreeCutDisk::build(std::span<const std::array<std::ui
     for (Vertex w : ring) d.ring_.push_back(w.idx);
     d.ring_start_[v.idx + 1] = static_cast<std::uint32_t>(d.ring_.size());
   }
-  // The tree: every edge a mesh edge, nodes one more than edges.
+  // The graph: every edge a mesh edge; cut along it the mesh is a disk (Euler characteristic 1)
+  // when its nodes are edges + chi - 1 (a tree on a sphere) and the tour round it is one.
   std::unordered_set<std::uint64_t> edges;
   d.on_tree_.assign(n, 0);
   for (const auto& e : tree) {
@@ -68,7 +69,8 @@ std::optional<TreeCutDisk> TreeCutDisk::build(std::span<const std::array<std::ui
   }
   std::size_t nodes = 0;
   for (char c : d.on_tree_) nodes += c ? 1 : 0;
-  if (tree.empty() || nodes != tree.size() + 1) return std::nullopt;
+  const std::int64_t chi = std::int64_t(n) - std::int64_t(hm.n_edges()) + std::int64_t(faces.size());
+  if (tree.empty() || std::int64_t(nodes) != std::int64_t(tree.size()) + chi - 1) return std::nullopt;
   d.tree_edge_.assign(d.ring_.size(), 0);
   std::size_t marked = 0;
   for (std::uint32_t v = 0; v < n; ++v)
@@ -89,7 +91,7 @@ std::optional<TreeCutDisk> TreeCutDisk::build(std::span<const std::array<std::ui
     j = d.wedge(p, d.ring_index(p, c), false);
     c = p;
   } while (j != first);
-  if (d.tour_.size() != 2 * tree.size()) return std::nullopt;  // (a cycle or two components)
+  if (d.tour_.size() != 2 * tree.size()) return std::nullopt;  // (more than one face, or two components)
   // Angles by the steps' lengths, counter-clockwise.
   std::vector<double> len(d.tour_.size());
   double total = 0;

@@ -1,5 +1,6 @@
-// A closed genus-0 mesh cut open along a tree of its edges (the feature lines), laid out in the unit
-// disk: an initial M0 for dissimilar shapes whose feature lines form such a tree on both meshes.
+// A closed mesh cut open along a cut graph of its edges (the feature lines: a tree on a sphere, a
+// graph whose complement is one disk on a surface of genus g), laid out in the unit disk: an
+// initial M0 for dissimilar shapes whose feature lines form such a graph on both meshes.
 // The source base domain and the target mesh, each cut along its side of the lines and laid out
 // with the lines' two sides on the circle at the same angles, give one disk; a source point's
 // disk position located among the target's triangles is its image. Both layouts are embeddings
@@ -18,20 +19,23 @@
 
 namespace meshmorph::detail {
 
-/// The layout of a closed genus-0 triangle mesh cut along a tree of its edges in the unit disk.
-/// The boundary is the tour round the tree, the cut open side on its left, run counter-clockwise
+/// The layout of a closed triangle mesh cut along a cut graph of its edges in the unit disk: a
+/// connected graph whose complement is one disk (a tree on a sphere; on a surface of genus g, E - V
+/// = 2g - 1 and one face, e.g. two loops through a point of a torus that cross there). The
+/// boundary is the tour round the graph, the cut open side on its left, run counter-clockwise
 /// round the circle; each step a->b of the tour takes an arc in proportion to step(a, b). A vertex
-/// off the tree has one position; a tree vertex one per wedge between its tree edges.
-class TreeCutDisk {
+/// off the graph has one position; a graph vertex one per wedge between its graph edges.
+/// ("tree" below: the graph's edges.)
+class CutGraphDisk {
  public:
   struct Step {
     std::uint32_t from, to;
   };
-  /// Nothing when the tree edges do not form one tree (a cycle, two components) or the layout
-  /// fails. `faces`: counter-clockwise triangles; `positions`: for the mean value weights; the tour
+  /// Nothing when the tree edges do not cut the mesh into one disk (a cycle on a sphere, two
+  /// components, a separating loop, too few loops for the genus) or the layout fails. `faces`: counter-clockwise triangles; `positions`: for the mean value weights; the tour
   /// starts along tree edge start.from -> start.to.
   /// (`inverted`: how many faces of the layout are not counter-clockwise, in floating point.)
-  static std::optional<TreeCutDisk> build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
+  static std::optional<CutGraphDisk> build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
                                           std::span<const std::array<std::uint32_t, 2>> tree, Step start,
                                           const std::function<double(std::uint32_t, std::uint32_t)>& step);
 

@@ -2,6 +2,9 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
+#include <queue>
+#include <unordered_set>
 
 #include "meshmorph/correspond/correspond.h"
 #include "meshmorph/mesh/edge_paths.h"
@@ -67,18 +70,29 @@ std::vector<std::size_t> shortest_order(const std::vector<std::vector<double>>& 
 }
 
 // The lines of one side: the shortest edge path between consecutive points of the order, off the
-// other points and the lines before (and, where it can, off their neighbours too, so that the
-// lines keep apart). Empty when two points cannot be joined so.
-std::vector<FeatureLine> join(const Mesh& mesh, const Features& f, const std::vector<std::size_t>& order) {
+// other points and the lines before (`lines`: a torus's loops, else empty; and, where it can, off
+// their neighbours too, so that the lines keep apart). The first line leaves its point only toward
+// the ring neighbours marked in `first_from` (a sector between the loops), when given. Empty when
+// two points cannot be joined so.
+std::vector<FeatureLine> join(const Mesh& mesh, const Features& f, const std::vector<std::size_t>& order, std::vector<FeatureLine> lines = {},
+                              const std::vector<std::uint32_t>& first_from = {}) {
   const auto& topo = mesh.topology;
   std::vector<char> off(mesh.positions.size(), 0), apart;
   for (std::uint32_t v : f.points) off[v] = 1;
+  for (const FeatureLine& l : lines)
+    for (std::uint32_t v : l.vertices) off[v] = 1;
   apart = off;
-  std::vector<FeatureLine> lines;
+  for (const FeatureLine& l : lines)
+    for (std::uint32_t v : l.vertices) topo.for_each_outgoing(Vertex(v), [&](Halfedge h) { apart[topo.to_vertex(h).idx] = 1; });
   for (std::size_t i = 0; i + 1 < order.size(); ++i) {
     const std::uint32_t a = f.points[order[i]], b = f.points[order[i + 1]];
-    std::vector<std::uint32_t> path = shortest_edge_path(mesh, a, b, apart);
-    if (path.empty()) path = shortest_edge_path(mesh, a, b, off);
+    std::vector<char> sector_off = off, sector_apart = apart;
+    if (i == 0 && !first_from.empty()) {  // (only the sector's neighbours of a may start the line)
+      topo.for_each_outgoing(Vertex(a), [&](Halfedge h) { sector_off[topo.to_vertex(h).idx] = sector_apart[topo.to_vertex(h).idx] = 1; });
+      for (std::uint32_t w : first_from) sector_off[w] = off[w], sector_apart[w] = 0;
+    }
+    std::vector<std::uint32_t> path = shortest_edge_path(mesh, a, b, sector_apart);
+    if (path.empty()) path = shortest_edge_path(mesh, a, b, sector_off);
     if (path.size() < 2) return {};
     for (std::size_t j = 1; j + 1 < path.size(); ++j) {
       off[path[j]] = apart[path[j]] = 1;
@@ -90,11 +104,241 @@ std::vector<FeatureLine> join(const Mesh& mesh, const Features& f, const std::ve
   return lines;
 }
 
+double lines_length(const Mesh& mesh, const std::vector<FeatureLine>& lines) {
+  double l = 0;
+  for (const FeatureLine& line : lines)
+    for (std::size_t i = 0; i + 1 < line.vertices.size(); ++i) l += norm(mesh.positions[line.vertices[i + 1]] - mesh.positions[line.vertices[i]]);
+  return l;
+}
+
+// Whether closed edge path `loop` separates the surface: its faces not all joined across the
+// edges off it.
+bool separates(const Mesh& mesh, const std::vector<std::uint32_t>& loop) {
+  const auto& topo = mesh.topology;
+  std::unordered_set<std::uint64_t> cut;
+  for (std::size_t i = 0; i + 1 < loop.size(); ++i)
+    cut.insert((std::uint64_t(std::min(loop[i], loop[i + 1])) << 32) | std::max(loop[i], loop[i + 1]));
+  std::vector<char> seen(topo.n_faces(), 0);
+  std::vector<Face> stack{Face(0)};
+  seen[0] = 1;
+  std::size_t reached = 1;
+  while (!stack.empty()) {
+    const Face f = stack.back();
+    stack.pop_back();
+    Halfedge h = topo.halfedge(f);
+    for (int c = 0; c < 3; ++c, h = topo.next(h)) {
+      const std::uint32_t a = topo.from_vertex(h).idx, b = topo.to_vertex(h).idx;
+      const Face g = topo.face(HalfedgeMesh::opposite(h));
+      if (!g.valid() || seen[g.idx] || cut.count((std::uint64_t(std::min(a, b)) << 32) | std::max(a, b))) continue;
+      seen[g.idx] = 1, ++reached;
+      stack.push_back(g);
+    }
+  }
+  return reached != topo.n_faces();
+}
+
+// Two loops through vertex p of a closed surface of genus 1 that cut it into one disk, crossing
+// only at p, as closed lines [p, ..., p] (docs/correspond.md, "Joined feature points"). The first:
+// the shortest loop through p that does not separate the surface (two shortest edge paths from p
+// and an edge: Erickson and Har-Peled; the loop's Z/2 homology by tree-cotree, its intersections
+// with the cocycles of the two edges left out of both trees); the second: the shortest edge path
+// from p's ring on the first loop's left (counter-clockwise from its first edge) to its right, off
+// the first loop, closed at p. `reversed` runs the first loop the other way. Off the vertices
+// marked in `off` but p. Nothing when there are no such loops.
+std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed) {
+  const auto& topo = mesh.topology;
+  const std::size_t nv = mesh.positions.size(), ne = topo.n_edges(), nf = topo.n_faces();
+  if (nv + nf != ne || topo.is_boundary(Vertex(p))) return std::nullopt;  // (genus 1, closed)
+  const EdgePaths tree = edge_paths(mesh, {p});
+  auto in_tree = [&](std::uint32_t u, std::uint32_t v) { return tree.previous[u] == v || tree.previous[v] == u; };
+  auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
+  auto ends = [&](std::uint32_t e) {
+    const Halfedge h = HalfedgeMesh::halfedge(Edge(e), 0);
+    return std::array<std::uint32_t, 2>{topo.from_vertex(h).idx, topo.to_vertex(h).idx};
+  };
+  // The cotree: a spanning tree of the faces across edges off the tree, the longest loops first.
+  std::vector<double> loop_length(ne, HUGE_VAL);
+  std::vector<std::uint32_t> cut;
+  for (std::uint32_t e = 0; e < ne; ++e) {
+    const auto [u, v] = ends(e);
+    if (in_tree(u, v)) continue;
+    loop_length[e] = tree.distance[u] + tree.distance[v] + length(u, v);
+    if (!std::isfinite(loop_length[e])) return std::nullopt;
+    cut.push_back(e);
+  }
+  std::sort(cut.begin(), cut.end(), [&](std::uint32_t a, std::uint32_t b) { return loop_length[a] > loop_length[b]; });
+  std::vector<std::uint32_t> parent(nf);
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](std::uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> dual(nf);  // per face: (face, edge) across the cotree
+  std::vector<std::uint32_t> left_out;
+  for (std::uint32_t e : cut) {
+    const std::uint32_t f = topo.face(HalfedgeMesh::halfedge(Edge(e), 0)).idx, g = topo.face(HalfedgeMesh::halfedge(Edge(e), 1)).idx;
+    const std::uint32_t a = find(f), b = find(g);
+    if (a == b) {
+      left_out.push_back(e);
+      continue;
+    }
+    parent[a] = b;
+    dual[f].push_back({g, e});
+    dual[g].push_back({f, e});
+  }
+  if (left_out.size() != 2) return std::nullopt;
+  // Each left-out edge's cocycle: it and the cotree path between its faces.
+  std::vector<std::uint32_t> up(nf, UINT32_MAX), up_edge(nf, UINT32_MAX), depth(nf, 0);
+  std::vector<std::uint32_t> stack{0};
+  up[0] = 0;
+  while (!stack.empty()) {
+    const std::uint32_t f = stack.back();
+    stack.pop_back();
+    for (auto [g, e] : dual[f])
+      if (up[g] == UINT32_MAX) up[g] = f, up_edge[g] = e, depth[g] = depth[f] + 1, stack.push_back(g);
+  }
+  std::vector<std::uint8_t> homology(ne, 0);
+  for (std::size_t j = 0; j < 2; ++j) {
+    const std::uint32_t e = left_out[j];
+    homology[e] ^= std::uint8_t(1u << j);
+    std::uint32_t f = topo.face(HalfedgeMesh::halfedge(Edge(e), 0)).idx, g = topo.face(HalfedgeMesh::halfedge(Edge(e), 1)).idx;
+    while (f != g) {
+      if (depth[f] < depth[g]) std::swap(f, g);
+      homology[up_edge[f]] ^= std::uint8_t(1u << j);
+      f = up[f];
+    }
+  }
+  // The branch of p each vertex's tree path leaves by (p itself its own).
+  auto branch = [&](std::uint32_t v) {
+    while (v != p && tree.previous[v] != p) v = tree.previous[v];
+    return v;
+  };
+  auto path_to_p = [&](std::uint32_t v) {
+    std::vector<std::uint32_t> out{v};
+    while (v != p) out.push_back(v = tree.previous[v]);
+    return out;
+  };
+  std::vector<std::uint32_t> order;
+  for (std::uint32_t e : cut)
+    if (homology[e]) order.push_back(e);
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return loop_length[a] < loop_length[b]; });
+  // The first loops to try, shortest first: each of the shortest few cotree edges of nonzero
+  // homology whose tree paths leave p apart closes one. (A point whose shortest paths all leave it
+  // by one edge, such as a spike's tip, has none: the tree path to one end of such an edge, and
+  // back from the other by the shortest edge path off it, when that does not separate the surface.)
+  std::vector<std::vector<std::uint32_t>> firsts;
+  for (std::uint32_t e : order) {
+    if (firsts.size() == 8) break;
+    const auto [u, v] = ends(e);
+    if (branch(u) == branch(v)) continue;  // (the paths share an edge: no simple loop through p)
+    std::vector<std::uint32_t> loop = path_to_p(u);
+    std::reverse(loop.begin(), loop.end());
+    const std::vector<std::uint32_t> back = path_to_p(v);
+    loop.insert(loop.end(), back.begin(), back.end());
+    if (std::any_of(loop.begin() + 1, loop.end() - 1, [&](std::uint32_t w) { return off[w] != 0; })) continue;
+    if (loop.size() >= 4) firsts.push_back(std::move(loop));  // (three vertices at least)
+  }
+  for (std::size_t i = 0; firsts.empty() && i < order.size() && i < 16; ++i) {
+    const auto [u, v] = ends(order[i]);
+    std::vector<std::uint32_t> loop = path_to_p(u);
+    std::reverse(loop.begin(), loop.end());
+    std::vector<char> avoid = off, apart;
+    for (std::uint32_t w : loop) avoid[w] = 1;
+    avoid[p] = 0;
+    if (avoid[v]) continue;
+    apart = avoid;  // (first off the path's neighbours too, so that it leaves p room on both sides)
+    for (std::size_t j = 1; j < loop.size(); ++j) topo.for_each_outgoing(Vertex(loop[j]), [&](Halfedge h) { apart[topo.to_vertex(h).idx] = 1; });
+    apart[p] = 0;
+    std::vector<std::uint32_t> back = shortest_edge_path(mesh, v, p, apart);  // (its ends may be marked)
+    if (back.size() < 2) back = shortest_edge_path(mesh, v, p, avoid);
+    if (back.size() < 2) continue;
+    loop.insert(loop.end(), back.begin(), back.end());
+    if (loop.size() >= 4 && !separates(mesh, loop)) firsts.push_back(std::move(loop));
+  }
+  std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return lines_length(mesh, {{x, {}}}) < lines_length(mesh, {{y, {}}}); });
+  // The second loop: from p's ring on the left of the first to its right, off the first (Dijkstra
+  // from the left neighbours, at their distance from p, to p through a right neighbour). Empty
+  // when the first hugs a neighbour of p that no path reaches then.
+  std::vector<Vertex> ring;
+  topo.ring(Vertex(p), ring);
+  const std::size_t k = ring.size();
+  auto second_of = [&](const std::vector<std::uint32_t>& first) -> std::vector<std::uint32_t> {
+    std::size_t ia = k, ib = k;
+    for (std::size_t i = 0; i < k; ++i) {
+      if (ring[i].idx == first[1]) ia = i;
+      if (ring[i].idx == first[first.size() - 2]) ib = i;
+    }
+    if (ia == k || ib == k) return {};
+    std::vector<char> blocked = off, left(nv, 0), right(nv, 0);
+    for (std::uint32_t w : first) blocked[w] = 1;
+    for (std::size_t i = (ia + 1) % k; i != ib; i = (i + 1) % k) left[ring[i].idx] = 1;
+    for (std::size_t i = (ib + 1) % k; i != ia; i = (i + 1) % k) right[ring[i].idx] = 1;
+    std::vector<double> dist(nv, HUGE_VAL);
+    std::vector<std::uint32_t> prev(nv, UINT32_MAX);
+    using Item = std::pair<double, std::uint32_t>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+    for (Vertex w : ring)
+      if (left[w.idx] && !blocked[w.idx]) dist[w.idx] = length(p, w.idx), queue.push({dist[w.idx], w.idx});
+    double best = HUGE_VAL;
+    std::uint32_t last = UINT32_MAX;
+    while (!queue.empty()) {
+      const auto [d, u] = queue.top();
+      queue.pop();
+      if (d > dist[u] || d >= best) continue;
+      if (right[u] && d + length(u, p) < best) best = d + length(u, p), last = u;
+      topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
+        const std::uint32_t w = topo.to_vertex(h).idx;
+        if (blocked[w]) return;
+        if (const double dw = d + length(u, w); dw < dist[w]) dist[w] = dw, prev[w] = u, queue.push({dw, w});
+      });
+    }
+    if (last == UINT32_MAX) return {};
+    std::vector<std::uint32_t> second{p};
+    for (std::uint32_t w = last; w != UINT32_MAX; w = prev[w]) second.push_back(w);
+    std::reverse(second.begin() + 1, second.end());
+    second.push_back(p);
+    return second.size() >= 4 ? second : std::vector<std::uint32_t>{};
+  };
+  for (std::vector<std::uint32_t>& first : firsts) {
+    if (reversed) std::reverse(first.begin(), first.end());
+    if (std::vector<std::uint32_t> second = second_of(first); !second.empty())
+      return std::array<std::vector<std::uint32_t>, 2>{std::move(first), std::move(second)};
+  }
+  return std::nullopt;
+}
+
+// The sector of p's ring between its lines that ring neighbour w is in: the lines' ring
+// neighbours `at` in counter-clockwise order, sector i from at[i] to at[i + 1].
+std::size_t sector_of(const Mesh& mesh, std::uint32_t p, const std::vector<std::uint32_t>& at, std::uint32_t w) {
+  std::vector<Vertex> ring;
+  mesh.topology.ring(Vertex(p), ring);
+  std::size_t sector = at.size();
+  for (std::size_t n = 0, i = 0; n < 2 * ring.size(); ++n, i = (i + 1) % ring.size()) {
+    const auto it = std::find(at.begin(), at.end(), ring[i].idx);
+    if (it != at.end()) sector = std::size_t(it - at.begin());
+    else if (ring[i].idx == w && sector < at.size()) return sector;
+  }
+  return at.size();
+}
+
+// p's ring neighbours in sector i of `at` (as for sector_of).
+std::vector<std::uint32_t> sector(const Mesh& mesh, std::uint32_t p, const std::vector<std::uint32_t>& at, std::size_t i) {
+  std::vector<Vertex> ring;
+  mesh.topology.ring(Vertex(p), ring);
+  std::vector<std::uint32_t> out;
+  for (Vertex w : ring)
+    if (std::find(at.begin(), at.end(), w.idx) == at.end() && sector_of(mesh, p, at, w.idx) == i) out.push_back(w.idx);
+  return out;
+}
+
 }  // namespace
 
 std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
   const std::size_t k = features.source.points.size();
-  if (k < 2 || features.target.points.size() != k || !features.source.lines.empty() || !features.target.lines.empty()) return std::nullopt;
+  if (k < 1 || features.target.points.size() != k || !features.source.lines.empty() || !features.target.lines.empty()) return std::nullopt;
+  auto chi = [](const Mesh& m) { return std::int64_t(m.topology.n_vertices()) - std::int64_t(m.topology.n_edges()) + std::int64_t(m.topology.n_faces()); };
+  const bool torus = chi(source) == 0 && chi(target) == 0 && boundary_loops(source).empty() && boundary_loops(target).empty();
+  if (k < 2 && !torus) return std::nullopt;
   const auto ds = point_distances(source, features.source.points), dt = point_distances(target, features.target.points);
   std::vector<std::vector<double>> cost(k, std::vector<double>(k));
   for (std::size_t i = 0; i < k; ++i)
@@ -104,9 +348,57 @@ std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& 
     }
   const std::vector<std::size_t> order = shortest_order(cost);
   FeaturePairs out = features;
-  out.source.lines = join(source, features.source, order);
-  out.target.lines = join(target, features.target, order);
-  if (out.source.lines.empty() || out.target.lines.empty()) return std::nullopt;
+  if (!torus) {
+    out.source.lines = join(source, features.source, order);
+    out.target.lines = join(target, features.target, order);
+    if (out.source.lines.empty() || out.target.lines.empty()) return std::nullopt;
+    return out;
+  }
+  // A torus: two loops through the order's first point, then the path through the rest from it,
+  // leaving it in the same sector between the loops on both sides. The source's first loop runs
+  // either way, the target's too: the shortest lines of each side kept.
+  struct Joined {
+    std::vector<FeatureLine> lines;
+    std::size_t sector = 0;
+    double length = HUGE_VAL;
+  };
+  auto joined = [&](const Mesh& m, const Features& f, bool reversed, std::optional<std::size_t> want) -> std::optional<Joined> {
+    const std::uint32_t p = f.points[order[0]];
+    std::vector<char> off(m.positions.size(), 0);
+    for (std::uint32_t v : f.points) off[v] = 1;
+    const auto loops = torus_loops(m, p, off, reversed);
+    if (!loops) return std::nullopt;
+    const std::string name = order[0] < f.point_names.size() && !f.point_names[order[0]].empty() ? f.point_names[order[0]] : "point " + std::to_string(order[0]);
+    Joined j;
+    j.lines = {{(*loops)[0], "joined: first loop at " + name}, {(*loops)[1], "joined: second loop at " + name}};
+    if (k > 1) {
+      const std::vector<std::uint32_t> at{(*loops)[0][1], (*loops)[1][1], (*loops)[0][(*loops)[0].size() - 2], (*loops)[1][(*loops)[1].size() - 2]};
+      std::vector<FeatureLine> lines;
+      if (want) {
+        lines = join(m, f, order, j.lines, sector(m, p, at, *want));
+        if (lines.empty()) return std::nullopt;
+        j.sector = *want;
+      } else {
+        lines = join(m, f, order, j.lines);
+        if (lines.empty()) return std::nullopt;
+        j.sector = sector_of(m, p, at, lines[2].vertices[1]);
+        if (j.sector >= at.size()) return std::nullopt;
+      }
+      j.lines = std::move(lines);
+    }
+    j.length = lines_length(m, j.lines);
+    return j;
+  };
+  std::optional<Joined> s;
+  for (bool reversed : {false, true})
+    if (auto j = joined(source, features.source, reversed, std::nullopt); j && (!s || j->length < s->length)) s = std::move(j);
+  if (!s) return std::nullopt;
+  std::optional<Joined> t;
+  for (bool reversed : {false, true})
+    if (auto j = joined(target, features.target, reversed, s->sector); j && (!t || j->length < t->length)) t = std::move(j);
+  if (!t) return std::nullopt;
+  out.source.lines = std::move(s->lines);
+  out.target.lines = std::move(t->lines);
   return out;
 }
 
