@@ -486,7 +486,7 @@ TEST(Correspond, MovedCowWithSixLandmarksMeetsTheAccuracyTargets) {
 }
 
 // Every source vertex of each feature line maps onto its target polyline, in order along it, the
-// ends exactly.
+// ends exactly (a closed line's end is its start).
 void expect_on_target_lines(const Mesh& t, const Correspondence& c, const FeaturePairs& f) {
   const double diag = t.bounding_box().diagonal();
   for (std::size_t l = 0; l < f.source.lines.size(); ++l) {
@@ -494,7 +494,10 @@ void expect_on_target_lines(const Mesh& t, const Correspondence& c, const Featur
     std::vector<Vec3> line;
     for (std::uint32_t w : f.target.lines[l].vertices) line.push_back(t.positions[w]);
     double last = -1;
-    for (std::uint32_t v : f.source.lines[l].vertices) {
+    const auto& sl = f.source.lines[l].vertices;
+    for (std::size_t i = 0; i < sl.size(); ++i) {
+      const std::uint32_t v = sl[i];
+      if (i + 1 == sl.size() && sl.size() > 1 && v == sl.front()) break;  // (a closed line's end: its start, checked below)
       const Vec3 x = surface_position(t, c.map[v]);
       double best = 1e300, at = 0;
       for (std::size_t k = 0; k + 1 < line.size(); ++k) {
@@ -579,6 +582,109 @@ TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
   EXPECT_EQ(r.stats.initial, "disk");
   expect_valid(t, s, r);
   expect_on_target_lines(s, r, back);
+}
+
+// Whether closed edge path `loop` leaves the surface in one piece (its faces joined across the
+// edges off it).
+bool leaves_one_piece(const Mesh& m, const std::vector<std::uint32_t>& loop) {
+  std::set<std::pair<std::uint32_t, std::uint32_t>> cut;
+  for (std::size_t i = 0; i + 1 < loop.size(); ++i) cut.insert(std::minmax(loop[i], loop[i + 1]));
+  std::vector<char> seen(m.topology.n_faces(), 0);
+  std::vector<Face> stack{Face(0)};
+  seen[0] = 1;
+  std::size_t reached = 1;
+  while (!stack.empty()) {
+    const Face f = stack.back();
+    stack.pop_back();
+    Halfedge h = m.topology.halfedge(f);
+    for (int c = 0; c < 3; ++c, h = m.topology.next(h)) {
+      const Face g = m.topology.face(HalfedgeMesh::opposite(h));
+      if (!seen[g.idx] && !cut.count(std::minmax(m.topology.from_vertex(h).idx, m.topology.to_vertex(h).idx))) seen[g.idx] = 1, ++reached, stack.push_back(g);
+    }
+  }
+  return reached == m.topology.n_faces();
+}
+
+// The ring neighbours of p that the lines leave it by, in p's counter-clockwise ring order (from
+// the first line's first step), as (line, 0 for its first step or 1 for its last).
+std::vector<std::pair<std::size_t, int>> cyclic_order(const Mesh& m, std::uint32_t p, const Features& f) {
+  std::vector<Vertex> ring;
+  m.topology.ring(Vertex(p), ring);
+  std::vector<std::pair<std::size_t, std::pair<std::size_t, int>>> at;  // (ring index, (line, end))
+  for (std::size_t i = 0; i < f.lines.size(); ++i) {
+    const auto& l = f.lines[i].vertices;
+    for (int end : {0, 1}) {
+      if ((end == 0 ? l.front() : l.back()) != p) continue;
+      const std::uint32_t w = end == 0 ? l[1] : l[l.size() - 2];
+      at.push_back({std::size_t(std::find(ring.begin(), ring.end(), Vertex(w)) - ring.begin()), {i, end}});
+    }
+  }
+  std::sort(at.begin(), at.end());
+  std::vector<std::pair<std::size_t, int>> out;
+  for (const auto& a : at) out.push_back(a.second);
+  const auto first = std::find(out.begin(), out.end(), std::pair<std::size_t, int>{0, 0});
+  std::rotate(out.begin(), first, out.end());
+  return out;
+}
+
+// The highest vertex.
+std::uint32_t top_vertex(const Mesh& m) {
+  return static_cast<std::uint32_t>(std::max_element(m.positions.begin(), m.positions.end(), [](Vec3 a, Vec3 b) { return a.z < b.z; }) - m.positions.begin());
+}
+
+// Tori of different form (docs/correspond.md, "Joined feature points"): a knotted tube (knot1)
+// and a toy elk on wheels, and a CAD rotor of long slivers whose highest vertex has four
+// neighbours, each with one feature point, its highest vertex. Without lines the point alone does
+// not map them; joined, two closed lines through the point on each side, simple, of mesh edges,
+// each leaving the surface in one piece, apart but at the point, where they cross (the same
+// cyclic order on both sides), and from the disk they cut both into the map is a bijection, the
+// point exact, the loops chains of it, certified. (Before, a closed feature line's last chain
+// path ran to its start and back: an internal error.)
+TEST(Correspond, ToriOfDifferentFormJoinedByTwoLoopsStartFromOneDisk) {
+  for (const auto& [a, b] : {std::pair{"knot1.off", "elk.off"}, std::pair{"rotor.off", "knot1.off"}}) {
+    SCOPED_TRACE(std::string(a) + " -> " + b);
+    const Mesh s = load(test::data_mesh(a)), t = load(test::data_mesh(b));
+    FeaturePairs f;
+    f.source.points = {top_vertex(s)};
+    f.target.points = {top_vertex(t)};
+    if (std::string(a) == "knot1.off") {
+      EXPECT_THROW(correspond_either_way(s, t, f), SolverError);
+    }
+    const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
+    ASSERT_TRUE(joined.has_value());
+    for (const auto& [m, side] : {std::pair<const Mesh*, const Features*>{&s, &joined->source}, {&t, &joined->target}}) {
+      ASSERT_EQ(side->lines.size(), 2u);
+      const std::uint32_t p = side->points[0];
+      std::set<std::uint32_t> inside;
+      std::vector<Vertex> ring;
+      for (const FeatureLine& line : side->lines) {
+        const auto& l = line.vertices;
+        ASSERT_GE(l.size(), 4u);
+        EXPECT_EQ(l.front(), p);
+        EXPECT_EQ(l.back(), p);
+        for (std::size_t k = 0; k + 1 < l.size(); ++k) {
+          m->topology.ring(Vertex(l[k]), ring);
+          EXPECT_NE(std::find(ring.begin(), ring.end(), Vertex(l[k + 1])), ring.end()) << "not an edge";
+        }
+        for (std::size_t k = 1; k + 1 < l.size(); ++k) EXPECT_TRUE(inside.insert(l[k]).second) << "a vertex twice";
+        EXPECT_TRUE(leaves_one_piece(*m, l)) << line.name;
+      }
+    }
+    // Crossing at the point: first loop out, second out, first in, second in, counter-clockwise.
+    const std::vector<std::pair<std::size_t, int>> crossing{{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+    EXPECT_EQ(cyclic_order(s, joined->source.points[0], joined->source), crossing);
+    EXPECT_EQ(cyclic_order(t, joined->target.points[0], joined->target), crossing);
+    const EitherWay c = correspond_either_way(s, t, *joined);
+    EXPECT_EQ(c.correspondence.stats.initial, "disk");
+    const Mesh& from_mesh = c.reversed ? t : s;
+    const Mesh& onto = c.reversed ? s : t;
+    FeaturePairs g = *joined;  // (in the direction the map was made)
+    if (c.reversed) std::swap(g.source, g.target);
+    expect_valid(from_mesh, onto, c.correspondence);
+    EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[g.source.points[0]]) - onto.positions[g.target.points[0]]), 0.0, 1e-12);
+    expect_on_target_lines(onto, c.correspondence, g);
+    expect_certified(from_mesh, onto, c.correspondence, g);
+  }
 }
 
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired

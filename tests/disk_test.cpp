@@ -1,13 +1,15 @@
-// The tree-cut disk layouts of the disk start (src/correspond/disk.h) on a real mesh: cut along a
-// tree of edge paths, the layout tiles the polygon of its tour (every face counter-clockwise, the
-// faces' areas summing to the polygon's), the tour runs round the tree once on either side, and a
-// cycle, two trees or a path off the mesh's edges are refused.
+// The cut-graph disk layouts of the disk start (src/correspond/disk.h) on real meshes: a cow cut
+// along a tree of edge paths and a knotted torus cut along two loops through a point, each layout
+// tiles the polygon of its tour (every face counter-clockwise, the faces' areas summing to the
+// polygon's), the tour runs round the graph once on either side; on a sphere a cycle, two trees
+// or a path off the mesh's edges are refused, on the torus one loop alone.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <map>
 
 #include "disk.h"
+#include "meshmorph/correspond/correspond.h"
 #include "meshmorph/io/mesh_io.h"
 #include "meshmorph/mesh/edge_paths.h"
 #include "test_meshes.h"
@@ -41,6 +43,39 @@ std::function<double(std::uint32_t, std::uint32_t)> edge_length(const Mesh& m) {
 
 double signed_area(Vec2 a, Vec2 b, Vec2 c) { return 0.5 * cross(b - a, c - a); }
 
+// The tour: 2E steps, each following the last, every graph edge once each way; every face
+// counter-clockwise, corners in the closed unit disk, the areas summing to the tour's polygon (on
+// the circle at the steps' arc lengths): a tiling of it, so an embedding.
+void expect_tiles(const Mesh& m, const std::vector<std::array<std::uint32_t, 2>>& graph, const CutGraphDisk& d) {
+  const auto& tour = d.tour();
+  ASSERT_EQ(tour.size(), 2 * graph.size());
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> steps;
+  for (std::size_t i = 0; i < tour.size(); ++i) {
+    EXPECT_EQ(tour[i].to, tour[(i + 1) % tour.size()].from);
+    ++steps[{tour[i].from, tour[i].to}];
+  }
+  for (const auto& e : graph) {
+    EXPECT_EQ((steps[{e[0], e[1]}]), 1);
+    EXPECT_EQ((steps[{e[1], e[0]}]), 1);
+  }
+  double faces = 0;
+  for (std::uint32_t f = 0; f < d.faces(); ++f) {
+    const Vec2 p = d.corner(f, 0), q = d.corner(f, 1), r = d.corner(f, 2);
+    for (Vec2 x : {p, q, r}) EXPECT_LE(std::hypot(x.x, x.y), 1 + 1e-12);
+    EXPECT_GT(signed_area(p, q, r), 0.0);
+    faces += signed_area(p, q, r);
+  }
+  double total = 0;
+  for (const auto& s : tour) total += edge_length(m)(s.from, s.to);
+  double polygon = 0, run = 0;
+  for (const auto& s : tour) {
+    const double a0 = 2 * M_PI * run / total, a1 = 2 * M_PI * (run + edge_length(m)(s.from, s.to)) / total;
+    polygon += 0.5 * std::sin(a1 - a0);
+    run += edge_length(m)(s.from, s.to);
+  }
+  EXPECT_NEAR(faces, polygon, 1e-9);
+}
+
 TEST(CutGraphDisk, ACowCutAlongABranchingTreeTilesItsPolygon) {
   const Mesh m = load_mesh(test::data_mesh("cow.off")).mesh;
   // A path between two far vertices, and a branch from its middle to a third off it.
@@ -58,36 +93,7 @@ TEST(CutGraphDisk, ACowCutAlongABranchingTreeTilesItsPolygon) {
   const auto d = CutGraphDisk::build(faces_of(m), m.positions, tree, {a, ab[1]}, edge_length(m));
   ASSERT_TRUE(d.has_value());
   EXPECT_EQ(d->inverted(), 0u);
-  // The tour: 2E steps, each following the last, every tree edge once each way.
-  const auto& tour = d->tour();
-  ASSERT_EQ(tour.size(), 2 * tree.size());
-  std::map<std::pair<std::uint32_t, std::uint32_t>, int> steps;
-  for (std::size_t i = 0; i < tour.size(); ++i) {
-    EXPECT_EQ(tour[i].to, tour[(i + 1) % tour.size()].from);
-    ++steps[{tour[i].from, tour[i].to}];
-  }
-  for (const auto& e : tree) {
-    EXPECT_EQ((steps[{e[0], e[1]}]), 1);
-    EXPECT_EQ((steps[{e[1], e[0]}]), 1);
-  }
-  // Every face counter-clockwise, corners in the closed unit disk, the areas summing to the
-  // tour's polygon (on the circle at the steps' arc lengths): a tiling of it, so an embedding.
-  double faces = 0;
-  for (std::uint32_t f = 0; f < d->faces(); ++f) {
-    const Vec2 p = d->corner(f, 0), q = d->corner(f, 1), r = d->corner(f, 2);
-    for (Vec2 x : {p, q, r}) EXPECT_LE(std::hypot(x.x, x.y), 1 + 1e-12);
-    EXPECT_GT(signed_area(p, q, r), 0.0);
-    faces += signed_area(p, q, r);
-  }
-  double total = 0;
-  for (const auto& s : tour) total += edge_length(m)(s.from, s.to);
-  double polygon = 0, run = 0;
-  for (const auto& s : tour) {
-    const double a0 = 2 * M_PI * run / total, a1 = 2 * M_PI * (run + edge_length(m)(s.from, s.to)) / total;
-    polygon += 0.5 * std::sin(a1 - a0);
-    run += edge_length(m)(s.from, s.to);
-  }
-  EXPECT_NEAR(faces, polygon, 1e-9);
+  expect_tiles(m, tree, *d);
   // The tree's corners on the circle: the start at angle 0.
   const Vec2 start = d->seen_from(a, ab[1]);
   EXPECT_NEAR(std::hypot(start.x - 1, start.y), 0.0, 1e-12);
@@ -111,6 +117,32 @@ TEST(CutGraphDisk, RefusesACycleTwoTreesAndAPathOffTheEdges) {
   // A "tree edge" that is no mesh edge.
   std::vector<std::array<std::uint32_t, 2>> off{{0, 2000}};
   EXPECT_FALSE(CutGraphDisk::build(faces, m.positions, off, {0, 2000}, edge_length(m)).has_value());
+}
+
+// A knotted torus (knot1) cut along the two loops that join_feature_points draws through one point
+// (docs/correspond.md, "Joined feature points"): one disk, its tour 2E steps, tiled; one loop alone
+// leaves an annulus, refused.
+TEST(CutGraphDisk, AKnottedTorusCutAlongTwoLoopsTilesItsPolygon) {
+  const Mesh m = load_mesh(test::data_mesh("knot1.off")).mesh;
+  FeaturePairs f;
+  f.source.points = f.target.points = {0};
+  const auto joined = join_feature_points(m, m, f);
+  ASSERT_TRUE(joined.has_value());
+  ASSERT_EQ(joined->source.lines.size(), 2u);
+  std::vector<std::array<std::uint32_t, 2>> graph, one;
+  add_path(joined->source.lines[0].vertices, graph);
+  add_path(joined->source.lines[0].vertices, one);
+  add_path(joined->source.lines[1].vertices, graph);
+  const auto& l0 = joined->source.lines[0].vertices;
+  const auto d = CutGraphDisk::build(faces_of(m), m.positions, graph, {l0[0], l0[1]}, edge_length(m));
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->inverted(), 0u);
+  expect_tiles(m, graph, *d);
+  // The point is on the circle four times (a corner per wedge between the loops).
+  std::size_t corners = 0;
+  for (const auto& s : d->tour()) corners += s.from == l0[0] ? 1 : 0;
+  EXPECT_EQ(corners, 4u);
+  EXPECT_FALSE(CutGraphDisk::build(faces_of(m), m.positions, one, {l0[0], l0[1]}, edge_length(m)).has_value());
 }
 
 }  // namespace

@@ -226,6 +226,15 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
   // homology whose tree paths leave p apart closes one. (A point whose shortest paths all leave it
   // by one edge, such as a spike's tip, has none: the tree path to one end of such an edge, and
   // back from the other by the shortest edge path off it, when that does not separate the surface.)
+  // (Each loop leaves p room on both sides: its two neighbours at p apart in p's ring.)
+  std::vector<Vertex> ring;
+  topo.ring(Vertex(p), ring);
+  const std::size_t k = ring.size();
+  auto ring_index = [&](std::uint32_t w) { return std::size_t(std::find(ring.begin(), ring.end(), Vertex(w)) - ring.begin()); };
+  auto room = [&](const std::vector<std::uint32_t>& loop) {
+    const std::size_t i = ring_index(loop[1]), j = ring_index(loop[loop.size() - 2]);
+    return i < k && j < k && i != j && (i + 1) % k != j && (j + 1) % k != i;
+  };
   std::vector<std::vector<std::uint32_t>> firsts;
   for (std::uint32_t e : order) {
     if (firsts.size() == 8) break;
@@ -236,7 +245,7 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
     const std::vector<std::uint32_t> back = path_to_p(v);
     loop.insert(loop.end(), back.begin(), back.end());
     if (std::any_of(loop.begin() + 1, loop.end() - 1, [&](std::uint32_t w) { return off[w] != 0; })) continue;
-    if (loop.size() >= 4) firsts.push_back(std::move(loop));  // (three vertices at least)
+    if (loop.size() >= 4 && room(loop)) firsts.push_back(std::move(loop));  // (three vertices at least)
   }
   for (std::size_t i = 0; firsts.empty() && i < order.size() && i < 16; ++i) {
     const auto [u, v] = ends(order[i]);
@@ -245,7 +254,8 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
     std::vector<char> avoid = off, apart;
     for (std::uint32_t w : loop) avoid[w] = 1;
     avoid[p] = 0;
-    if (avoid[v]) continue;
+    if (avoid[v] || loop.size() < 2) continue;
+    if (const std::size_t i1 = ring_index(loop[1]); i1 < k) avoid[ring[(i1 + 1) % k].idx] = avoid[ring[(i1 + k - 1) % k].idx] = 1;
     apart = avoid;  // (first off the path's neighbours too, so that it leaves p room on both sides)
     for (std::size_t j = 1; j < loop.size(); ++j) topo.for_each_outgoing(Vertex(loop[j]), [&](Halfedge h) { apart[topo.to_vertex(h).idx] = 1; });
     apart[p] = 0;
@@ -253,15 +263,12 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
     if (back.size() < 2) back = shortest_edge_path(mesh, v, p, avoid);
     if (back.size() < 2) continue;
     loop.insert(loop.end(), back.begin(), back.end());
-    if (loop.size() >= 4 && !separates(mesh, loop)) firsts.push_back(std::move(loop));
+    if (loop.size() >= 4 && room(loop) && !separates(mesh, loop)) firsts.push_back(std::move(loop));
   }
   std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return lines_length(mesh, {{x, {}}}) < lines_length(mesh, {{y, {}}}); });
   // The second loop: from p's ring on the left of the first to its right, off the first (Dijkstra
   // from the left neighbours, at their distance from p, to p through a right neighbour). Empty
   // when the first hugs a neighbour of p that no path reaches then.
-  std::vector<Vertex> ring;
-  topo.ring(Vertex(p), ring);
-  const std::size_t k = ring.size();
   auto second_of = [&](const std::vector<std::uint32_t>& first) -> std::vector<std::uint32_t> {
     std::size_t ia = k, ib = k;
     for (std::size_t i = 0; i < k; ++i) {
