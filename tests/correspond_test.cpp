@@ -670,10 +670,14 @@ TEST(Correspond, ToriOfDifferentFormJoinedByTwoLoopsStartFromOneDisk) {
         EXPECT_TRUE(leaves_one_piece(*m, l)) << line.name;
       }
     }
-    // Crossing at the point: first loop out, second out, first in, second in, counter-clockwise.
-    const std::vector<std::pair<std::size_t, int>> crossing{{0, 0}, {1, 0}, {0, 1}, {1, 1}};
-    EXPECT_EQ(cyclic_order(s, joined->source.points[0], joined->source), crossing);
-    EXPECT_EQ(cyclic_order(t, joined->target.points[0], joined->target), crossing);
+    // Crossing at the point (the loops' ends alternate round it), in the same order on both sides.
+    const auto order = cyclic_order(s, joined->source.points[0], joined->source);
+    ASSERT_EQ(order.size(), 4u);
+    EXPECT_EQ(order[0].first, 0u);
+    EXPECT_EQ(order[1].first, 1u);
+    EXPECT_EQ(order[2].first, 0u);
+    EXPECT_EQ(order[3].first, 1u);
+    EXPECT_EQ(cyclic_order(t, joined->target.points[0], joined->target), order);
     const EitherWay c = correspond_either_way(s, t, *joined);
     EXPECT_EQ(c.correspondence.stats.initial, "disk");
     const Mesh& from_mesh = c.reversed ? t : s;
@@ -685,6 +689,47 @@ TEST(Correspond, ToriOfDifferentFormJoinedByTwoLoopsStartFromOneDisk) {
     expect_on_target_lines(onto, c.correspondence, g);
     expect_certified(from_mesh, onto, c.correspondence, g);
   }
+}
+
+// Genus 2 (docs/correspond.md, "Joined feature points"): eight (a figure of eight) and joint (a
+// CAD part of two holes), one feature point each at a vertex of the most edges (nine and
+// nineteen: four loops need eight ends). Joined, four closed loops through the point on each side,
+// each simple, together leaving the surface in one piece, meeting at the point in the same cyclic
+// order on both sides; from the disk they cut both into the map is a bijection, certified.
+TEST(Correspond, Genus2ShapesJoinedByFourLoopsThroughAPoint) {
+  const Mesh s = load(test::data_mesh("eight.off")), t = load(test::data_mesh("joint.off"));
+  auto most_edges = [](const Mesh& m) {
+    std::uint32_t best = 0;
+    for (Vertex v : m.topology.vertices())
+      if (m.topology.valence(v) > m.topology.valence(Vertex(best))) best = v.idx;
+    return best;
+  };
+  FeaturePairs f;
+  f.source.points = {most_edges(s)};
+  f.target.points = {most_edges(t)};
+  const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
+  ASSERT_TRUE(joined.has_value());
+  for (const auto& [m, side] : {std::pair<const Mesh*, const Features*>{&s, &joined->source}, {&t, &joined->target}}) {
+    ASSERT_EQ(side->lines.size(), 4u);
+    std::vector<std::uint32_t> all;
+    std::set<std::uint32_t> inside;
+    for (const FeatureLine& line : side->lines) {
+      EXPECT_EQ(line.vertices.front(), side->points[0]);
+      EXPECT_EQ(line.vertices.back(), side->points[0]);
+      for (std::size_t k = 1; k + 1 < line.vertices.size(); ++k) EXPECT_TRUE(inside.insert(line.vertices[k]).second) << "a vertex twice";
+      EXPECT_TRUE(leaves_one_piece(*m, line.vertices)) << line.name;
+    }
+  }
+  EXPECT_EQ(cyclic_order(s, joined->source.points[0], joined->source), cyclic_order(t, joined->target.points[0], joined->target));
+  const EitherWay c = correspond_either_way(s, t, *joined);
+  EXPECT_EQ(c.correspondence.stats.initial, "disk");
+  const Mesh& from_mesh = c.reversed ? t : s;
+  const Mesh& onto = c.reversed ? s : t;
+  FeaturePairs g = *joined;
+  if (c.reversed) std::swap(g.source, g.target);
+  expect_valid(from_mesh, onto, c.correspondence);
+  expect_on_target_lines(onto, c.correspondence, g);
+  expect_certified(from_mesh, onto, c.correspondence, g);
 }
 
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired

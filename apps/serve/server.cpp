@@ -467,7 +467,7 @@ struct Server::Impl {
       throw HttpError(400, e.what());
     }
     const auto joined = join_feature_points(sides[0]->loaded.mesh, sides[1]->loaded.mesh, pairs);
-    if (!joined) throw HttpError(400, "joining the points needs two feature points or more and no feature lines");
+    if (!joined) throw HttpError(400, "joining the points needs no feature lines and two feature points or more (on a closed surface of genus g one, at a vertex of 4g edges or more)");
     json text = features;
     json lines = json::array();
     for (std::size_t i = 0; i < joined->source.lines.size(); ++i) {

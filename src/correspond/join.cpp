@@ -111,13 +111,13 @@ double lines_length(const Mesh& mesh, const std::vector<FeatureLine>& lines) {
   return l;
 }
 
-// Whether closed edge path `loop` separates the surface: its faces not all joined across the
-// edges off it.
+// Whether closed edge paths `loop` (one after another, each ended by UINT32_MAX) separate the
+// surface: its faces not all joined across the edges off them.
 bool separates(const Mesh& mesh, const std::vector<std::uint32_t>& loop) {
   const auto& topo = mesh.topology;
   std::unordered_set<std::uint64_t> cut;
   for (std::size_t i = 0; i + 1 < loop.size(); ++i)
-    cut.insert((std::uint64_t(std::min(loop[i], loop[i + 1])) << 32) | std::max(loop[i], loop[i + 1]));
+    if (loop[i] != UINT32_MAX && loop[i + 1] != UINT32_MAX) cut.insert((std::uint64_t(std::min(loop[i], loop[i + 1])) << 32) | std::max(loop[i], loop[i + 1]));
   std::vector<char> seen(topo.n_faces(), 0);
   std::vector<Face> stack{Face(0)};
   seen[0] = 1;
@@ -137,18 +137,33 @@ bool separates(const Mesh& mesh, const std::vector<std::uint32_t>& loop) {
   return reached != topo.n_faces();
 }
 
-// Two loops through vertex p of a closed surface of genus 1 that cut it into one disk, crossing
-// only at p, as closed lines [p, ..., p] (docs/correspond.md, "Joined feature points"). The first:
-// the shortest loop through p that does not separate the surface (two shortest edge paths from p
-// and an edge: Erickson and Har-Peled; the loop's Z/2 homology by tree-cotree, its intersections
-// with the cocycles of the two edges left out of both trees); the second: the shortest edge path
-// from p's ring on the first loop's left (counter-clockwise from its first edge) to its right, off
-// the first loop, closed at p. `reversed` runs the first loop the other way. Off the vertices
-// marked in `off` but p. Nothing when there are no such loops.
-std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed) {
+// How the loops of a bouquet at p sit round it: per step after the first, the sectors of p's ring
+// (between consecutive loop ends, counter-clockwise from the first loop's first step) its loop
+// leaves and enters by, and, when that is one sector, whether it leaves first.
+struct BouquetPlan {
+  struct Step {
+    std::size_t out = 0, in = 0;
+    bool out_first = true;
+  };
+  std::vector<Step> steps;
+};
+
+// 2g loops through vertex p of a closed surface of genus g that cut it into one disk, meeting only
+// at p, as closed lines [p, ..., p] (docs/correspond.md, "Joined feature points"). The first: the
+// shortest loop through p that does not separate the surface (two shortest edge paths from p and
+// an edge: Erickson and Har-Peled; the loop's Z/2 homology by tree-cotree, its intersections with
+// the cocycles of the 2g edges left out of both trees). Each next: the shortest edge path off the
+// loops before from a sector of p's ring to a sector (seeds in each, their shortest-path forest,
+// an edge between two of its trees) that does not separate the surface cut along them; with a
+// `plan` (the other side's), between the plan's sectors, so that both sides' loops meet at p in
+// the same cyclic order; without, `plan` gets the sectors used. `reversed` runs the first loop the
+// other way. Off the vertices marked in `off` but p. Nothing when there are no such loops.
+std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed, BouquetPlan& plan, bool follow) {
   const auto& topo = mesh.topology;
   const std::size_t nv = mesh.positions.size(), ne = topo.n_edges(), nf = topo.n_faces();
-  if (nv + nf != ne || topo.is_boundary(Vertex(p))) return std::nullopt;  // (genus 1, closed)
+  const std::int64_t chi = std::int64_t(nv) - std::int64_t(ne) + std::int64_t(nf);
+  if (chi > 0 || chi < -126 || topo.is_boundary(Vertex(p))) return std::nullopt;  // (closed, genus 1 to 64)
+  const std::size_t loops_needed = std::size_t(2 - chi);
   const EdgePaths tree = edge_paths(mesh, {p});
   auto in_tree = [&](std::uint32_t u, std::uint32_t v) { return tree.previous[u] == v || tree.previous[v] == u; };
   auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
@@ -186,7 +201,7 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
     dual[f].push_back({g, e});
     dual[g].push_back({f, e});
   }
-  if (left_out.size() != 2) return std::nullopt;
+  if (left_out.size() != loops_needed) return std::nullopt;
   // Each left-out edge's cocycle: it and the cotree path between its faces.
   std::vector<std::uint32_t> up(nf, UINT32_MAX), up_edge(nf, UINT32_MAX), depth(nf, 0);
   std::vector<std::uint32_t> stack{0};
@@ -197,14 +212,14 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
     for (auto [g, e] : dual[f])
       if (up[g] == UINT32_MAX) up[g] = f, up_edge[g] = e, depth[g] = depth[f] + 1, stack.push_back(g);
   }
-  std::vector<std::uint8_t> homology(ne, 0);
-  for (std::size_t j = 0; j < 2; ++j) {
+  std::vector<std::array<std::uint64_t, 2>> homology(ne, {0, 0});  // (2g bits)
+  for (std::size_t j = 0; j < loops_needed; ++j) {
     const std::uint32_t e = left_out[j];
-    homology[e] ^= std::uint8_t(1u << j);
+    homology[e][j / 64] ^= std::uint64_t(1) << (j % 64);
     std::uint32_t f = topo.face(HalfedgeMesh::halfedge(Edge(e), 0)).idx, g = topo.face(HalfedgeMesh::halfedge(Edge(e), 1)).idx;
     while (f != g) {
       if (depth[f] < depth[g]) std::swap(f, g);
-      homology[up_edge[f]] ^= std::uint8_t(1u << j);
+      homology[up_edge[f]][j / 64] ^= std::uint64_t(1) << (j % 64);
       f = up[f];
     }
   }
@@ -220,7 +235,7 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
   };
   std::vector<std::uint32_t> order;
   for (std::uint32_t e : cut)
-    if (homology[e]) order.push_back(e);
+    if (homology[e][0] || homology[e][1]) order.push_back(e);
   std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return loop_length[a] < loop_length[b]; });
   // The first loops to try, shortest first: each of the shortest few cotree edges of nonzero
   // homology whose tree paths leave p apart closes one. (A point whose shortest paths all leave it
@@ -266,50 +281,153 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> torus_loops(const Mesh&
     if (loop.size() >= 4 && room(loop) && !separates(mesh, loop)) firsts.push_back(std::move(loop));
   }
   std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return lines_length(mesh, {{x, {}}}) < lines_length(mesh, {{y, {}}}); });
-  // The second loop: from p's ring on the left of the first to its right, off the first (Dijkstra
-  // from the left neighbours, at their distance from p, to p through a right neighbour). Empty
-  // when the first hugs a neighbour of p that no path reaches then.
-  auto second_of = [&](const std::vector<std::uint32_t>& first) -> std::vector<std::uint32_t> {
-    std::size_t ia = k, ib = k;
-    for (std::size_t i = 0; i < k; ++i) {
-      if (ring[i].idx == first[1]) ia = i;
-      if (ring[i].idx == first[first.size() - 2]) ib = i;
+  // The loop ends at p, counter-clockwise from the first loop's first step: (ring index, loop, end).
+  struct End {
+    std::size_t at, loop;
+    int end;  // 0: the loop's first step, 1: its last
+  };
+  auto ends_at_p = [&](const std::vector<std::vector<std::uint32_t>>& loops) {
+    std::vector<End> out;
+    for (std::size_t i = 0; i < loops.size(); ++i)
+      for (int end : {0, 1}) out.push_back({ring_index(end == 0 ? loops[i][1] : loops[i][loops[i].size() - 2]), i, end});
+    const std::size_t zero = out[0].at;
+    std::sort(out.begin(), out.end(), [&](const End& x, const End& y) { return (x.at + k - zero) % k < (y.at + k - zero) % k; });
+    return out;
+  };
+  // The sector of ring neighbour w (none when w is a loop end).
+  auto sector_at = [&](const std::vector<End>& e, std::size_t i) {
+    const std::size_t zero = e[0].at, r = (i + k - zero) % k;
+    std::size_t s = e.size();
+    for (std::size_t j = 0; j < e.size(); ++j) {
+      const std::size_t q = (e[j].at + k - zero) % k;
+      if (q == r) return e.size();
+      if (q < r) s = j;
     }
-    if (ia == k || ib == k) return {};
-    std::vector<char> blocked = off, left(nv, 0), right(nv, 0);
-    for (std::uint32_t w : first) blocked[w] = 1;
-    for (std::size_t i = (ia + 1) % k; i != ib; i = (i + 1) % k) left[ring[i].idx] = 1;
-    for (std::size_t i = (ib + 1) % k; i != ia; i = (i + 1) % k) right[ring[i].idx] = 1;
+    return s;
+  };
+  // The next loop off `loops`, by the plan's step or any (then recorded).
+  auto next_loop = [&](const std::vector<std::vector<std::uint32_t>>& loops, std::size_t step) -> std::vector<std::uint32_t> {
+    const std::vector<End> e = ends_at_p(loops);
+    std::vector<char> blocked = off;
+    for (const auto& l : loops)
+      for (std::uint32_t w : l) blocked[w] = 1;
+    std::vector<std::size_t> sector_of_seed(nv, e.size());
     std::vector<double> dist(nv, HUGE_VAL);
-    std::vector<std::uint32_t> prev(nv, UINT32_MAX);
+    std::vector<std::uint32_t> prev(nv, UINT32_MAX), root(nv, UINT32_MAX);
     using Item = std::pair<double, std::uint32_t>;
     std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
-    for (Vertex w : ring)
-      if (left[w.idx] && !blocked[w.idx]) dist[w.idx] = length(p, w.idx), queue.push({dist[w.idx], w.idx});
-    double best = HUGE_VAL;
-    std::uint32_t last = UINT32_MAX;
+    const BouquetPlan::Step* want = follow ? &plan.steps[step] : nullptr;
+    for (std::size_t i = 0; i < k; ++i) {
+      const std::uint32_t w = ring[i].idx;
+      const std::size_t sec = sector_at(e, i);
+      if (blocked[w] || sec == e.size() || (want && sec != want->out && sec != want->in)) continue;
+      sector_of_seed[w] = sec;
+      dist[w] = length(p, w), root[w] = w;
+      queue.push({dist[w], w});
+    }
     while (!queue.empty()) {
       const auto [d, u] = queue.top();
       queue.pop();
-      if (d > dist[u] || d >= best) continue;
-      if (right[u] && d + length(u, p) < best) best = d + length(u, p), last = u;
+      if (d > dist[u]) continue;
       topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
         const std::uint32_t w = topo.to_vertex(h).idx;
-        if (blocked[w]) return;
-        if (const double dw = d + length(u, w); dw < dist[w]) dist[w] = dw, prev[w] = u, queue.push({dw, w});
+        if (blocked[w] || w == p) return;
+        if (const double dw = d + length(u, w); dw < dist[w]) dist[w] = dw, prev[w] = u, root[w] = root[u], queue.push({dw, w});
       });
     }
-    if (last == UINT32_MAX) return {};
-    std::vector<std::uint32_t> second{p};
-    for (std::uint32_t w = last; w != UINT32_MAX; w = prev[w]) second.push_back(w);
-    std::reverse(second.begin() + 1, second.end());
-    second.push_back(p);
-    return second.size() >= 4 ? second : std::vector<std::uint32_t>{};
+    // Candidates: edges between two trees (of the plan's sectors), shortest first.
+    std::vector<std::pair<double, std::uint32_t>> candidates;
+    for (std::uint32_t x = 0; x < ne; ++x) {
+      const auto [u, v] = ends(x);
+      if (root[u] == UINT32_MAX || root[v] == UINT32_MAX || root[u] == root[v]) continue;
+      if (want) {
+        const std::size_t su = sector_of_seed[root[u]], sv = sector_of_seed[root[v]];
+        if (!((su == want->out && sv == want->in) || (su == want->in && sv == want->out))) continue;
+      }
+      candidates.push_back({dist[u] + length(u, v) + dist[v], x});
+    }
+    // (Then edges within one tree, whose two paths part after its seed, such as round a handle
+    // far from p: the path to one end, and back from the other by the shortest edge path off it
+    // to a seed of the sector wanted.)
+    const std::size_t between = candidates.size();
+    std::vector<std::pair<double, std::uint32_t>> within;
+    for (std::uint32_t x = 0; x < ne; ++x) {
+      const auto [u, v] = ends(x);
+      if (root[u] == UINT32_MAX || root[u] != root[v] || prev[u] == v || prev[v] == u) continue;
+      within.push_back({dist[u] + length(u, v) + dist[v], x});
+    }
+    std::sort(candidates.begin(), candidates.end());
+    std::sort(within.begin(), within.end());
+    if (within.size() > 32) within.resize(32);
+    candidates.insert(candidates.end(), within.begin(), within.end());
+    std::vector<std::uint32_t> all;
+    for (const auto& l : loops) all.insert(all.end(), l.begin(), l.end()), all.push_back(UINT32_MAX);
+    std::size_t tested = 0;
+    for (std::size_t c = 0; c < candidates.size(); ++c) {
+      if (c < between && ++tested > 4000) continue;
+      const auto [u, v] = ends(candidates[c].second);
+      std::vector<std::uint32_t> loop{p};
+      std::vector<std::uint32_t> half;
+      for (std::uint32_t w = u; w != UINT32_MAX; w = prev[w]) half.push_back(w);
+      loop.insert(loop.end(), half.rbegin(), half.rend());
+      if (c < between) {
+        for (std::uint32_t w = v; w != UINT32_MAX; w = prev[w]) loop.push_back(w);
+      } else {
+        std::vector<char> avoid = blocked;
+        for (std::uint32_t w : loop) avoid[w] = 1;
+        avoid[p] = 1;
+        if (avoid[v]) continue;
+        const EdgePaths back = edge_paths(mesh, {v}, HUGE_VAL, UINT32_MAX, avoid);
+        const std::size_t s_out = sector_of_seed[root[u]];
+        std::uint32_t best = UINT32_MAX;
+        for (std::size_t i = 0; i < k; ++i) {
+          const std::uint32_t w = ring[i].idx;
+          const std::size_t sec = sector_at(e, i);
+          if (avoid[w] || sec == e.size() || !std::isfinite(back.distance[w])) continue;
+          if (want && !((s_out == want->out && sec == want->in) || (s_out == want->in && sec == want->out))) continue;
+          if (best == UINT32_MAX || back.distance[w] + length(w, p) < back.distance[best] + length(best, p)) best = w;
+        }
+        if (best == UINT32_MAX) continue;
+        sector_of_seed[best] = sector_at(e, ring_index(best));
+        std::vector<std::uint32_t> tail;
+        for (std::uint32_t w = best; w != UINT32_MAX; w = back.previous[w]) tail.push_back(w);
+        loop.insert(loop.end(), tail.rbegin(), tail.rend());
+      }
+      loop.push_back(p);
+      // Its direction: out by the plan's sector (one sector: leaving first as the plan does).
+      const std::size_t s_out = sector_of_seed[loop[1]], s_in = sector_of_seed[loop[loop.size() - 2]];
+      if (want) {
+        if (want->out == want->in) {
+          const std::size_t zero = e[0].at;
+          const bool out_first = (ring_index(loop[1]) + k - zero) % k < (ring_index(loop[loop.size() - 2]) + k - zero) % k;
+          if (out_first != want->out_first) std::reverse(loop.begin(), loop.end());
+        } else if (s_out != want->out) {
+          std::reverse(loop.begin(), loop.end());
+        }
+      }
+      if (loop.size() < 4) continue;
+      std::vector<std::uint32_t> cut_by = all;
+      cut_by.insert(cut_by.end(), loop.begin(), loop.end());
+      if (separates(mesh, cut_by)) continue;
+      if (!want) {
+        const std::size_t zero = e[0].at;
+        plan.steps.resize(step + 1);
+        plan.steps[step] = {s_out, s_in, (ring_index(loop[1]) + k - zero) % k < (ring_index(loop[loop.size() - 2]) + k - zero) % k};
+      }
+      return loop;
+    }
+    return {};
   };
   for (std::vector<std::uint32_t>& first : firsts) {
     if (reversed) std::reverse(first.begin(), first.end());
-    if (std::vector<std::uint32_t> second = second_of(first); !second.empty())
-      return std::array<std::vector<std::uint32_t>, 2>{std::move(first), std::move(second)};
+    std::vector<std::vector<std::uint32_t>> loops{first};
+    if (!follow) plan.steps.assign(1, {});
+    while (loops.size() < loops_needed) {
+      std::vector<std::uint32_t> next = next_loop(loops, loops.size());
+      if (next.empty()) break;
+      loops.push_back(std::move(next));
+    }
+    if (loops.size() == loops_needed) return loops;
   }
   return std::nullopt;
 }
@@ -344,8 +462,8 @@ std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& 
   const std::size_t k = features.source.points.size();
   if (k < 1 || features.target.points.size() != k || !features.source.lines.empty() || !features.target.lines.empty()) return std::nullopt;
   auto chi = [](const Mesh& m) { return std::int64_t(m.topology.n_vertices()) - std::int64_t(m.topology.n_edges()) + std::int64_t(m.topology.n_faces()); };
-  const bool torus = chi(source) == 0 && chi(target) == 0 && boundary_loops(source).empty() && boundary_loops(target).empty();
-  if (k < 2 && !torus) return std::nullopt;
+  const bool handles = chi(source) <= 0 && chi(source) == chi(target) && boundary_loops(source).empty() && boundary_loops(target).empty();
+  if (k < 2 && !handles) return std::nullopt;
   const auto ds = point_distances(source, features.source.points), dt = point_distances(target, features.target.points);
   std::vector<std::vector<double>> cost(k, std::vector<double>(k));
   for (std::size_t i = 0; i < k; ++i)
@@ -355,40 +473,50 @@ std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& 
     }
   const std::vector<std::size_t> order = shortest_order(cost);
   FeaturePairs out = features;
-  if (!torus) {
+  if (!handles) {
     out.source.lines = join(source, features.source, order);
     out.target.lines = join(target, features.target, order);
     if (out.source.lines.empty() || out.target.lines.empty()) return std::nullopt;
     return out;
   }
-  // A torus: two loops through the order's first point, then the path through the rest from it,
-  // leaving it in the same sector between the loops on both sides. The source's first loop runs
-  // either way, the target's too: the shortest lines of each side kept.
+  // Genus g: 2g loops through the order's first point (bouquet_loops; the target's after the
+  // source's plan, so that they meet there in the same cyclic order), then the path through the
+  // rest from it, leaving it in the same sector between the loops on both sides. Each side's first
+  // loop runs either way: the shortest lines of each side kept.
   struct Joined {
     std::vector<FeatureLine> lines;
+    BouquetPlan plan;
     std::size_t sector = 0;
     double length = HUGE_VAL;
   };
-  auto joined = [&](const Mesh& m, const Features& f, bool reversed, std::optional<std::size_t> want) -> std::optional<Joined> {
+  auto joined = [&](const Mesh& m, const Features& f, bool reversed, const Joined* like) -> std::optional<Joined> {
     const std::uint32_t p = f.points[order[0]];
     std::vector<char> off(m.positions.size(), 0);
     for (std::uint32_t v : f.points) off[v] = 1;
-    const auto loops = torus_loops(m, p, off, reversed);
+    Joined j;
+    if (like) j.plan = like->plan;
+    const auto loops = bouquet_loops(m, p, off, reversed, j.plan, like != nullptr);
     if (!loops) return std::nullopt;
     const std::string name = order[0] < f.point_names.size() && !f.point_names[order[0]].empty() ? f.point_names[order[0]] : "point " + std::to_string(order[0]);
-    Joined j;
-    j.lines = {{(*loops)[0], "joined: first loop at " + name}, {(*loops)[1], "joined: second loop at " + name}};
+    for (std::size_t i = 0; i < loops->size(); ++i) j.lines.push_back({(*loops)[i], "joined: loop " + std::to_string(i + 1) + " at " + name});
     if (k > 1) {
-      const std::vector<std::uint32_t> at{(*loops)[0][1], (*loops)[1][1], (*loops)[0][(*loops)[0].size() - 2], (*loops)[1][(*loops)[1].size() - 2]};
+      // The loops' ends at p, counter-clockwise from the first loop's first step.
+      std::vector<Vertex> ring;
+      m.topology.ring(Vertex(p), ring);
+      auto index = [&](std::uint32_t w) { return std::size_t(std::find(ring.begin(), ring.end(), Vertex(w)) - ring.begin()); };
+      std::vector<std::uint32_t> at;
+      for (const auto& l : *loops) at.push_back(l[1]), at.push_back(l[l.size() - 2]);
+      const std::size_t zero = index(at[0]), n = ring.size();
+      std::sort(at.begin(), at.end(), [&](std::uint32_t x, std::uint32_t y) { return (index(x) + n - zero) % n < (index(y) + n - zero) % n; });
       std::vector<FeatureLine> lines;
-      if (want) {
-        lines = join(m, f, order, j.lines, sector(m, p, at, *want));
+      if (like) {
+        lines = join(m, f, order, j.lines, sector(m, p, at, like->sector));
         if (lines.empty()) return std::nullopt;
-        j.sector = *want;
+        j.sector = like->sector;
       } else {
         lines = join(m, f, order, j.lines);
         if (lines.empty()) return std::nullopt;
-        j.sector = sector_of(m, p, at, lines[2].vertices[1]);
+        j.sector = sector_of(m, p, at, lines[loops->size()].vertices[1]);
         if (j.sector >= at.size()) return std::nullopt;
       }
       j.lines = std::move(lines);
@@ -398,11 +526,11 @@ std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& 
   };
   std::optional<Joined> s;
   for (bool reversed : {false, true})
-    if (auto j = joined(source, features.source, reversed, std::nullopt); j && (!s || j->length < s->length)) s = std::move(j);
+    if (auto j = joined(source, features.source, reversed, nullptr); j && (!s || j->length < s->length)) s = std::move(j);
   if (!s) return std::nullopt;
   std::optional<Joined> t;
   for (bool reversed : {false, true})
-    if (auto j = joined(target, features.target, reversed, s->sector); j && (!t || j->length < t->length)) t = std::move(j);
+    if (auto j = joined(target, features.target, reversed, &*s); j && (!t || j->length < t->length)) t = std::move(j);
   if (!t) return std::nullopt;
   out.source.lines = std::move(s->lines);
   out.target.lines = std::move(t->lines);

@@ -135,17 +135,17 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   // meshes as given. After a certified first try the second may refine no more than it did, so it
   // stops early when it would be larger. (Not when neither way maps the pair: no pair tried was
   // mapped from the other start then, and the failure took twice as long.)
-  // Feature points but no lines on a closed pair of genus 0 or 1, not certified either way or
-  // certified but far larger than the estimate: once more with the points joined by lines
-  // (join_feature_points; on a torus two loops through one of them, then the path),
+  // Feature points but no lines on a closed pair, not certified either way or certified but far
+  // larger than the estimate: once more with the points joined by lines (join_feature_points; of
+  // genus g 2g loops through one of them, then the path),
   // which the correspondence cuts both shapes open along into one disk where they differ
   // (docs/correspond.md, "The disk start"); kept if it is certified and the first is not, or smaller.
   // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 481k, 8.3 times, 3.7 s.
   std::optional<FeaturePairs> joined;
   const HalfedgeMesh& topo = source.topology;
   const std::int64_t chi = std::int64_t(topo.n_vertices()) - std::int64_t(topo.n_edges()) + std::int64_t(topo.n_faces());
-  const bool closed_sphere_or_torus = (chi == 2 || chi == 0) && boundary_loops(source).empty();
-  if (closed_sphere_or_torus && copts.disk_start) joined = join_feature_points(source, target, features);
+  const bool closed = chi % 2 == 0 && chi <= 2 && boundary_loops(source).empty();
+  if (closed && copts.disk_start) joined = join_feature_points(source, target, features);
   // The morph with the joined lines, when certified.
   auto with_joined = [&]() -> std::optional<MorphRun> {
     try {
