@@ -584,11 +584,12 @@ TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
   expect_on_target_lines(s, r, back);
 }
 
-// Whether closed edge path `loop` leaves the surface in one piece (its faces joined across the
-// edges off it).
-bool leaves_one_piece(const Mesh& m, const std::vector<std::uint32_t>& loop) {
+// Whether edge paths `lines` leave the surface in one piece (its faces joined across the edges
+// off them).
+bool leaves_one_piece(const Mesh& m, const std::vector<std::vector<std::uint32_t>>& lines) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> cut;
-  for (std::size_t i = 0; i + 1 < loop.size(); ++i) cut.insert(std::minmax(loop[i], loop[i + 1]));
+  for (const auto& loop : lines)
+    for (std::size_t i = 0; i + 1 < loop.size(); ++i) cut.insert(std::minmax(loop[i], loop[i + 1]));
   std::vector<char> seen(m.topology.n_faces(), 0);
   std::vector<Face> stack{Face(0)};
   seen[0] = 1;
@@ -606,7 +607,7 @@ bool leaves_one_piece(const Mesh& m, const std::vector<std::uint32_t>& loop) {
 }
 
 // The ring neighbours of p that the lines leave it by, in p's counter-clockwise ring order (from
-// the first line's first step), as (line, 0 for its first step or 1 for its last).
+// the first line's end there), as (line, 0 for its first step or 1 for its last).
 std::vector<std::pair<std::size_t, int>> cyclic_order(const Mesh& m, std::uint32_t p, const Features& f) {
   std::vector<Vertex> ring;
   m.topology.ring(Vertex(p), ring);
@@ -622,8 +623,7 @@ std::vector<std::pair<std::size_t, int>> cyclic_order(const Mesh& m, std::uint32
   std::sort(at.begin(), at.end());
   std::vector<std::pair<std::size_t, int>> out;
   for (const auto& a : at) out.push_back(a.second);
-  const auto first = std::find(out.begin(), out.end(), std::pair<std::size_t, int>{0, 0});
-  std::rotate(out.begin(), first, out.end());
+  std::rotate(out.begin(), std::min_element(out.begin(), out.end()), out.end());
   return out;
 }
 
@@ -667,7 +667,7 @@ TEST(Correspond, ToriOfDifferentFormJoinedByTwoLoopsStartFromOneDisk) {
           EXPECT_NE(std::find(ring.begin(), ring.end(), Vertex(l[k + 1])), ring.end()) << "not an edge";
         }
         for (std::size_t k = 1; k + 1 < l.size(); ++k) EXPECT_TRUE(inside.insert(l[k]).second) << "a vertex twice";
-        EXPECT_TRUE(leaves_one_piece(*m, l)) << line.name;
+        EXPECT_TRUE(leaves_one_piece(*m, {l})) << line.name;
       }
     }
     // Crossing at the point (the loops' ends alternate round it), in the same order on both sides.
@@ -691,45 +691,59 @@ TEST(Correspond, ToriOfDifferentFormJoinedByTwoLoopsStartFromOneDisk) {
   }
 }
 
-// Genus 2 (docs/correspond.md, "Joined feature points"): eight (a figure of eight) and joint (a
-// CAD part of two holes), one feature point each at a vertex of the most edges (nine and
-// nineteen: four loops need eight ends). Joined, four closed loops through the point on each side,
-// each simple, together leaving the surface in one piece, meeting at the point in the same cyclic
-// order on both sides; from the disk they cut both into the map is a bijection, certified.
-TEST(Correspond, Genus2ShapesJoinedByFourLoopsThroughAPoint) {
-  const Mesh s = load(test::data_mesh("eight.off")), t = load(test::data_mesh("joint.off"));
-  auto most_edges = [](const Mesh& m) {
-    std::uint32_t best = 0;
-    for (Vertex v : m.topology.vertices())
-      if (m.topology.valence(v) > m.topology.valence(Vertex(best))) best = v.idx;
-    return best;
-  };
-  FeaturePairs f;
-  f.source.points = {most_edges(s)};
-  f.target.points = {most_edges(t)};
-  const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
-  ASSERT_TRUE(joined.has_value());
-  for (const auto& [m, side] : {std::pair<const Mesh*, const Features*>{&s, &joined->source}, {&t, &joined->target}}) {
-    ASSERT_EQ(side->lines.size(), 4u);
-    std::vector<std::uint32_t> all;
-    std::set<std::uint32_t> inside;
-    for (const FeatureLine& line : side->lines) {
-      EXPECT_EQ(line.vertices.front(), side->points[0]);
-      EXPECT_EQ(line.vertices.back(), side->points[0]);
-      for (std::size_t k = 1; k + 1 < line.vertices.size(); ++k) EXPECT_TRUE(inside.insert(line.vertices[k]).second) << "a vertex twice";
-      EXPECT_TRUE(leaves_one_piece(*m, line.vertices)) << line.name;
+// Genus 2 and 3 (docs/correspond.md, "Joined feature points"): femur -> eight and elephant ->
+// helmet, one feature point each, its highest vertex. Joined handle by handle: per handle two
+// closed loops through its point (the first handle's the feature point, each next a new feature
+// point on both sides), each next handle's point linked to the one before: 3g - 1 lines, g points,
+// of mesh edges, apart but at their ends, together a graph with E - V = 2g - 1 that leaves the
+// surface in one piece (so one disk), meeting at each point in the same cyclic order on both
+// sides; from the disk they cut both into the map is a bijection, every point exact, certified.
+TEST(Correspond, ShapesOfGenus2And3JoinedHandleByHandle) {
+  for (const auto& [a, b, genus] : {std::tuple{"femur.off", "eight.off", 2u}, std::tuple{"elephant.off", "helmet.off", 3u}}) {
+    SCOPED_TRACE(std::string(a) + " -> " + b);
+    const Mesh s = load(test::data_mesh(a)), t = load(test::data_mesh(b));
+    FeaturePairs f;
+    f.source.points = {top_vertex(s)};
+    f.target.points = {top_vertex(t)};
+    const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
+    ASSERT_TRUE(joined.has_value());
+    for (const auto& [m, side] : {std::pair<const Mesh*, const Features*>{&s, &joined->source}, {&t, &joined->target}}) {
+      ASSERT_EQ(side->lines.size(), 3 * genus - 1);
+      ASSERT_EQ(side->points.size(), genus);
+      std::vector<std::vector<std::uint32_t>> all;
+      std::set<std::uint32_t> inside, nodes;
+      std::set<std::pair<std::uint32_t, std::uint32_t>> edges;
+      std::vector<Vertex> ring;
+      for (const FeatureLine& line : side->lines) {
+        const auto& l = line.vertices;
+        EXPECT_NE(std::find(side->points.begin(), side->points.end(), l.front()), side->points.end()) << line.name;
+        EXPECT_NE(std::find(side->points.begin(), side->points.end(), l.back()), side->points.end()) << line.name;
+        for (std::size_t k = 0; k + 1 < l.size(); ++k) {
+          m->topology.ring(Vertex(l[k]), ring);
+          EXPECT_NE(std::find(ring.begin(), ring.end(), Vertex(l[k + 1])), ring.end()) << "not an edge";
+          EXPECT_TRUE(edges.insert(std::minmax(l[k], l[k + 1])).second) << "an edge twice";
+        }
+        for (std::uint32_t v : l) nodes.insert(v);
+        for (std::size_t k = 1; k + 1 < l.size(); ++k) EXPECT_TRUE(inside.insert(l[k]).second) << "a vertex twice";
+        all.push_back(l);
+      }
+      EXPECT_EQ(std::int64_t(edges.size()) - std::int64_t(nodes.size()), std::int64_t(2 * genus) - 1);
+      EXPECT_TRUE(leaves_one_piece(*m, all));
     }
+    for (std::size_t i = 0; i < genus; ++i)
+      EXPECT_EQ(cyclic_order(s, joined->source.points[i], joined->source), cyclic_order(t, joined->target.points[i], joined->target)) << "point " << i;
+    const EitherWay c = correspond_either_way(s, t, *joined);
+    EXPECT_EQ(c.correspondence.stats.initial, "disk");
+    const Mesh& from_mesh = c.reversed ? t : s;
+    const Mesh& onto = c.reversed ? s : t;
+    FeaturePairs g = *joined;
+    if (c.reversed) std::swap(g.source, g.target);
+    expect_valid(from_mesh, onto, c.correspondence);
+    for (std::size_t i = 0; i < genus; ++i)
+      EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[g.source.points[i]]) - onto.positions[g.target.points[i]]), 0.0, 1e-12);
+    expect_on_target_lines(onto, c.correspondence, g);
+    expect_certified(from_mesh, onto, c.correspondence, g);
   }
-  EXPECT_EQ(cyclic_order(s, joined->source.points[0], joined->source), cyclic_order(t, joined->target.points[0], joined->target));
-  const EitherWay c = correspond_either_way(s, t, *joined);
-  EXPECT_EQ(c.correspondence.stats.initial, "disk");
-  const Mesh& from_mesh = c.reversed ? t : s;
-  const Mesh& onto = c.reversed ? s : t;
-  FeaturePairs g = *joined;
-  if (c.reversed) std::swap(g.source, g.target);
-  expect_valid(from_mesh, onto, c.correspondence);
-  expect_on_target_lines(onto, c.correspondence, g);
-  expect_certified(from_mesh, onto, c.correspondence, g);
 }
 
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired

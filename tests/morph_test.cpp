@@ -414,6 +414,24 @@ TEST(Morph, FeaturePointsOnDissimilarShapesAreJoinedByLines) {
   EXPECT_EQ(asked.metamesh.faces.size(), run.metamesh.faces.size());
 }
 
+// Shapes of genus 3 with one feature point each (examples/helmet-elephant.features.json, their
+// highest vertices): without lines the map cannot be traced either way; the morph joins the point
+// handle by handle — two loops per handle, a new point for each handle after the first, linked —
+// from whichever side finds room for them (helmet's own join does not, elephant's does), and
+// the morph is certified from one disk with every feature exact.
+TEST(Morph, AGenus3PairWithOnePointIsJoinedHandleByHandle) {
+  const Mesh helmet = load_mesh(test::data_mesh("helmet.off")).mesh, elephant = load_mesh(test::data_mesh("elephant.off")).mesh;
+  const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/helmet-elephant.features.json"), helmet, elephant);
+  ASSERT_EQ(f.source.points.size(), 1u);
+  const MorphRun run = run_morph(helmet, elephant, f);
+  ASSERT_EQ(run.joined_lines.size(), 8u);  // (3g - 1)
+  EXPECT_NE(run.forward_failure.find("without lines"), std::string::npos) << run.forward_failure;
+  EXPECT_EQ(run.correspondence.stats.initial, "disk");
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_EQ(run.certificate.feature_mismatches, 0u);
+  EXPECT_EQ(run.certificate.euler_characteristic, -4);
+}
+
 // The inverse of the alignment (the rigid morph of a turned-round run uses it).
 TEST(Morph, InverseSimilarityUndoesIt) {
   Similarity a;

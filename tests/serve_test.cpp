@@ -259,6 +259,35 @@ TEST(Serve, FeaturePointsAreJoinedByLines) {
   EXPECT_EQ(s.get("/api/result/report.json")["correspondence"]["initial"], "disk");
 }
 
+// Of genus 3 with one point each (elephant -> helmet): eight lines, two loops per handle, and the
+// handles' two points added to the features, every line's ends among them; the map then starts
+// from one disk and is certified.
+TEST(Serve, OnePointOnShapesOfGenus3IsJoinedHandleByHandle) {
+  serve::ServerOptions o;
+  o.source = test::data_mesh("elephant.off").string();
+  o.target = test::data_mesh("helmet.off").string();
+  o.features = std::string(MESHMORPH_SOURCE_DIR) + "/examples/elephant-helmet.features.json";
+  Running s(o);
+  const json joined = s.send("POST", "/api/features/join", "", 200)["features"];
+  ASSERT_EQ(joined["lines"].size(), 8u);
+  ASSERT_EQ(joined["points"].size(), 3u);
+  EXPECT_EQ(joined["points"][1]["name"], "joined: handle 2");
+  for (const char* side : {"source", "target"}) {
+    std::set<std::int64_t> points;
+    for (const json& p : joined["points"]) points.insert(p[side].get<std::int64_t>());
+    for (const json& l : joined["lines"]) {
+      EXPECT_TRUE(points.count(l[side].front().get<std::int64_t>())) << l["name"];
+      EXPECT_TRUE(points.count(l[side].back().get<std::int64_t>())) << l["name"];
+    }
+  }
+  s.send("POST", "/api/morph", R"({"kind": "morph"})", 202);
+  const json job = s.wait_for_job();
+  EXPECT_EQ(job["job"]["state"], "done") << job;
+  const json report = s.get("/api/result/report.json");
+  EXPECT_EQ(report["correspondence"]["initial"], "disk");
+  EXPECT_TRUE(report["certificate"]["holds"].get<bool>()) << report["certificate"];
+}
+
 TEST(Serve, PathsFollowMeshEdges) {
   Running s(sphere_cow());
   const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));

@@ -101,8 +101,8 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("TARGET", o->target, "Target mesh, same topology")->required();
   sub->add_option("--features", o->features, "Features file with point and line pairs (JSON; see docs/formats.md)");
   sub->add_flag("--join", o->join,
-                "Join the feature points by feature lines (a path through them all; of genus g, 2g loops through the first "
-                "first) before solving: for shapes of different body plans or forms (docs/correspond.md, \"Joined feature points\")");
+                "Join the feature points by feature lines (a path through them all; of genus g, first two loops per handle, "
+                "linked) before solving: for shapes of different body plans or forms (docs/correspond.md, \"Joined feature points\")");
   sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
   sub->add_option("--map", o->map, "Write MAP.ply: the source mesh with M(s) per vertex (binary PLY; docs/formats.md)")->required();
   sub->add_option("--report", o->report, "Write a JSON report: sizes, alignment, paths, validity, accuracy, time per stage");
@@ -127,7 +127,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
               if (!joined)
                 throw InputError(o->features, 0,
                                  o->features.empty() ? "--join needs --features with feature points"
-                                                     : "--join: needs no feature lines and two feature points or more (on a closed surface of genus g one, the first at a vertex of 4g edges or more), every two joinable along the edges");
+                                                     : "--join: needs no feature lines and two feature points or more (one on a closed surface of genus 1 or more), joinable along the edges (of genus g, two loops per handle apart)");
               features = std::move(*joined);
               if (!global.quiet) std::cerr << "correspond: the feature points joined by " << features.source.lines.size() << " lines\n";
             }

@@ -456,7 +456,8 @@ struct Server::Impl {
   }
 
   // The feature points joined by lines (join_feature_points; docs/correspond.md): for shapes of
-  // different body plans, whose map then starts from one disk. The lines are added to the features.
+  // different body plans or forms, whose map then starts from one disk. The lines (and, of genus 2
+  // and more, the handles' points) are added to the features.
   void join_points(httplib::Response& res) {
     std::lock_guard lock(mutex);
     if (!sides[0] || !sides[1]) throw HttpError(400, "load a source and a target mesh first");
@@ -467,7 +468,7 @@ struct Server::Impl {
       throw HttpError(400, e.what());
     }
     const auto joined = join_feature_points(sides[0]->loaded.mesh, sides[1]->loaded.mesh, pairs);
-    if (!joined) throw HttpError(400, "joining the points needs no feature lines and two feature points or more (on a closed surface of genus g one, at a vertex of 4g edges or more)");
+    if (!joined) throw HttpError(400, "joining the points needs no feature lines and two feature points or more (one on a closed surface of genus 1 or more), joinable along the edges");
     json text = features;
     json lines = json::array();
     for (std::size_t i = 0; i < joined->source.lines.size(); ++i) {
@@ -477,6 +478,12 @@ struct Server::Impl {
       lines.push_back({{"name", joined->source.lines[i].name}, {"source", source}, {"target", target}});
     }
     text["lines"] = std::move(lines);
+    // (Of genus 2 and more, each handle after the first has a point of its own: a feature point.)
+    if (!text.contains("points")) text["points"] = json::array();
+    for (std::size_t i = pairs.source.points.size(); i < joined->source.points.size(); ++i)
+      text["points"].push_back({{"name", "joined: handle " + std::to_string(i - pairs.source.points.size() + 2)},
+                                {"source", sides[0]->loaded.mesh.input_vertex[joined->source.points[i]]},
+                                {"target", sides[1]->loaded.mesh.input_vertex[joined->target.points[i]]}});
     try {
       set_features(parse_feature_file(text.dump(), "features"), text);
     } catch (const InputError& e) {

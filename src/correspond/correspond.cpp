@@ -616,8 +616,10 @@ void Builder::place_chain(const Chain& c) {
     // (An open chain's ends are its line's end vertices: no other base vertex of it snaps there,
     // where a line sharing the end needs it.)
     auto end_of_other = [&](std::uint32_t a) { return !c.closed && (a == c.target.front() || a == c.target.back()) && j != 0 && j + 1 != placed.size(); };
-    if (u < 0.05 && (!blocked_[a0] || image_[b] == a0) && !end_of_other(a0)) v = a0, u = 0;
-    else if (u > 0.95 && (!blocked_[a1] || image_[b] == a1) && !end_of_other(a1)) v = a1, u = 1;
+    // (Not past a neighbour placed on the same segment: the images keep the chain's order.)
+    const bool first_here = j == 0 || placed[j - 1].second.first != k, last_here = j + 1 == placed.size() || placed[j + 1].second.first != k;
+    if (u < 0.05 && first_here && (!blocked_[a0] || image_[b] == a0) && !end_of_other(a0)) v = a0, u = 0;
+    else if (u > 0.95 && last_here && (!blocked_[a1] || image_[b] == a1) && !end_of_other(a1)) v = a1, u = 1;
     // Or to the nearest free refined vertex the segment had, within 5% of it (a re-solve's: a
     // vertex split next to one would make slivers).
     if (v == none) {
@@ -664,7 +666,7 @@ void Builder::place_chain(const Chain& c) {
     const std::size_t i0 = index_of(image_[b0]);
     const std::size_t i1 = c.closed ? index_of(image_[b1])
                                     : static_cast<std::size_t>(std::find(seq.begin() + std::ptrdiff_t(i0) + 1, seq.end(), image_[b1]) - seq.begin());
-    if (i1 == seq.size()) throw InvariantError("chain \"" + c.name + "\": its base vertices out of order along the line");
+    if (i1 == seq.size()) throw InputError("", 0, "feature line \"" + c.name + "\": its base vertices cannot be placed in order along it");
     std::vector<std::uint32_t> path;
     for (std::size_t i = i0;; i = (i + 1) % seq.size()) {
       path.push_back(seq[i]);

@@ -1,5 +1,6 @@
 // Feature points joined by feature lines (docs/correspond.md, "The disk start").
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <numeric>
 #include <optional>
@@ -13,6 +14,10 @@ namespace meshmorph {
 namespace {
 
 // The points' distances to one another along the mesh's edges, over the square root of its area.
+std::int64_t euler_characteristic_of(const Mesh& m) {
+  return std::int64_t(m.topology.n_vertices()) - std::int64_t(m.topology.n_edges()) + std::int64_t(m.topology.n_faces());
+}
+
 std::vector<std::vector<double>> point_distances(const Mesh& mesh, const std::vector<std::uint32_t>& points) {
   double area = 0;
   for (Face f : mesh.topology.faces()) area += norm(mesh.face_vector_area(f));
@@ -158,12 +163,15 @@ struct BouquetPlan {
 // `plan` (the other side's), between the plan's sectors, so that both sides' loops meet at p in
 // the same cyclic order; without, `plan` gets the sectors used. `reversed` runs the first loop the
 // other way. Off the vertices marked in `off` but p. Nothing when there are no such loops.
-std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed, BouquetPlan& plan, bool follow) {
+using Homology = std::array<std::uint64_t, 2>;  // Z/2 classes of up to 128 cocycles (2g of them)
+
+std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed, BouquetPlan& plan,
+                                                                     bool follow, std::size_t count, std::vector<Homology>* cocycles = nullptr) {
   const auto& topo = mesh.topology;
   const std::size_t nv = mesh.positions.size(), ne = topo.n_edges(), nf = topo.n_faces();
   const std::int64_t chi = std::int64_t(nv) - std::int64_t(ne) + std::int64_t(nf);
   if (chi > 0 || chi < -126 || topo.is_boundary(Vertex(p))) return std::nullopt;  // (closed, genus 1 to 64)
-  const std::size_t loops_needed = std::size_t(2 - chi);
+  const std::size_t genus2 = std::size_t(2 - chi), loops_needed = std::min(count, genus2);
   const EdgePaths tree = edge_paths(mesh, {p});
   auto in_tree = [&](std::uint32_t u, std::uint32_t v) { return tree.previous[u] == v || tree.previous[v] == u; };
   auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
@@ -201,7 +209,7 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
     dual[f].push_back({g, e});
     dual[g].push_back({f, e});
   }
-  if (left_out.size() != loops_needed) return std::nullopt;
+  if (left_out.size() != genus2) return std::nullopt;
   // Each left-out edge's cocycle: it and the cotree path between its faces.
   std::vector<std::uint32_t> up(nf, UINT32_MAX), up_edge(nf, UINT32_MAX), depth(nf, 0);
   std::vector<std::uint32_t> stack{0};
@@ -212,8 +220,8 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
     for (auto [g, e] : dual[f])
       if (up[g] == UINT32_MAX) up[g] = f, up_edge[g] = e, depth[g] = depth[f] + 1, stack.push_back(g);
   }
-  std::vector<std::array<std::uint64_t, 2>> homology(ne, {0, 0});  // (2g bits)
-  for (std::size_t j = 0; j < loops_needed; ++j) {
+  std::vector<Homology> homology(ne, {0, 0});  // per edge: the cocycles through it (none for tree edges)
+  for (std::size_t j = 0; j < genus2; ++j) {
     const std::uint32_t e = left_out[j];
     homology[e][j / 64] ^= std::uint64_t(1) << (j % 64);
     std::uint32_t f = topo.face(HalfedgeMesh::halfedge(Edge(e), 0)).idx, g = topo.face(HalfedgeMesh::halfedge(Edge(e), 1)).idx;
@@ -223,6 +231,7 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
       f = up[f];
     }
   }
+  if (cocycles) *cocycles = homology;
   // The branch of p each vertex's tree path leaves by (p itself its own).
   auto branch = [&](std::uint32_t v) {
     while (v != p && tree.previous[v] != p) v = tree.previous[v];
@@ -317,6 +326,7 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
     using Item = std::pair<double, std::uint32_t>;
     std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
     const BouquetPlan::Step* want = follow ? &plan.steps[step] : nullptr;
+    const bool cross = count == 2 && step == 1;  // (a handle's second loop crosses its first)
     for (std::size_t i = 0; i < k; ++i) {
       const std::uint32_t w = ring[i].idx;
       const std::size_t sec = sector_at(e, i);
@@ -340,6 +350,7 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
     for (std::uint32_t x = 0; x < ne; ++x) {
       const auto [u, v] = ends(x);
       if (root[u] == UINT32_MAX || root[v] == UINT32_MAX || root[u] == root[v]) continue;
+      if (cross && sector_of_seed[root[u]] == sector_of_seed[root[v]]) continue;
       if (want) {
         const std::size_t su = sector_of_seed[root[u]], sv = sector_of_seed[root[v]];
         if (!((su == want->out && sv == want->in) || (su == want->in && sv == want->out))) continue;
@@ -353,7 +364,7 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
     std::vector<std::pair<double, std::uint32_t>> within;
     for (std::uint32_t x = 0; x < ne; ++x) {
       const auto [u, v] = ends(x);
-      if (root[u] == UINT32_MAX || root[u] != root[v] || prev[u] == v || prev[v] == u) continue;
+      if (cross || root[u] == UINT32_MAX || root[u] != root[v] || prev[u] == v || prev[v] == u) continue;
       within.push_back({dist[u] + length(u, v) + dist[v], x});
     }
     std::sort(candidates.begin(), candidates.end());
@@ -395,7 +406,8 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
       }
       loop.push_back(p);
       // Its direction: out by the plan's sector (one sector: leaving first as the plan does).
-      const std::size_t s_out = sector_of_seed[loop[1]], s_in = sector_of_seed[loop[loop.size() - 2]];
+      std::size_t s_out = sector_of_seed[loop[1]], s_in = sector_of_seed[loop[loop.size() - 2]];
+      if (!want && s_out > s_in) std::reverse(loop.begin(), loop.end()), std::swap(s_out, s_in);  // (out by the earlier sector)
       if (want) {
         if (want->out == want->in) {
           const std::size_t zero = e[0].at;
@@ -456,9 +468,133 @@ std::vector<std::uint32_t> sector(const Mesh& mesh, std::uint32_t p, const std::
   return out;
 }
 
+// The ring neighbours of v where lines end, counter-clockwise from the first line's first end at
+// v (in the lines' order: the same on both sides), for sector_of and sector.
+std::vector<std::uint32_t> line_ends_at(const Mesh& mesh, std::uint32_t v, const std::vector<FeatureLine>& lines) {
+  std::vector<std::uint32_t> at;
+  for (const FeatureLine& l : lines) {
+    const auto& x = l.vertices;
+    if (x.front() == v) at.push_back(x[1]);
+    if (x.back() == v) at.push_back(x[x.size() - 2]);
+  }
+  if (at.empty()) return at;
+  std::vector<Vertex> ring;
+  mesh.topology.ring(Vertex(v), ring);
+  auto index = [&](std::uint32_t w) { return std::size_t(std::find(ring.begin(), ring.end(), Vertex(w)) - ring.begin()); };
+  const std::size_t zero = index(at[0]), n = ring.size();
+  std::sort(at.begin(), at.end(), [&](std::uint32_t x, std::uint32_t y) { return (index(x) + n - zero) % n < (index(y) + n - zero) % n; });
+  return at;
+}
+
+// The shortest edge path from a to b off `blocked` (which may mark a and b), leaving a by one of
+// `from` (a's ring neighbours) and entering b by one of `to`: [a, ..., b], or empty.
+std::vector<std::uint32_t> path_between(const Mesh& mesh, std::uint32_t a, const std::vector<std::uint32_t>& from, std::uint32_t b,
+                                        const std::vector<std::uint32_t>& to, const std::vector<char>& blocked) {
+  const auto& topo = mesh.topology;
+  const std::size_t nv = mesh.positions.size();
+  auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
+  std::vector<double> dist(nv, HUGE_VAL);
+  std::vector<std::uint32_t> prev(nv, UINT32_MAX);
+  std::vector<char> goal(nv, 0);
+  for (std::uint32_t w : to)
+    if (!blocked[w]) goal[w] = 1;
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (std::uint32_t w : from)
+    if (!blocked[w] && length(a, w) < dist[w]) dist[w] = length(a, w), queue.push({dist[w], w});
+  double best = HUGE_VAL;
+  std::uint32_t last = UINT32_MAX;
+  while (!queue.empty()) {
+    const auto [d, u] = queue.top();
+    queue.pop();
+    if (d > dist[u] || d >= best) continue;
+    if (goal[u] && d + length(u, b) < best) best = d + length(u, b), last = u;
+    topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
+      const std::uint32_t w = topo.to_vertex(h).idx;
+      if (blocked[w] || w == a || w == b) return;
+      if (const double dw = d + length(u, w); dw < dist[w]) dist[w] = dw, prev[w] = u, queue.push({dw, w});
+    });
+  }
+  if (last == UINT32_MAX) return {};
+  std::vector<std::uint32_t> path{b};
+  for (std::uint32_t w = last; w != UINT32_MAX; w = prev[w]) path.push_back(w);
+  path.push_back(a);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+// A handle's two loops through q off `blocked`, for the join of genus g after the first handle:
+// the shortest loop through q of nonzero Z/2 homology (by `cocycles`, per edge; off the lines
+// before, on a surface cut along a connected graph with one face left, that is a loop that does not
+// separate what is left), its two paths leaving q apart, then the shortest edge path from q's ring
+// on its left to its right. Nothing when q has none.
+std::optional<std::array<std::vector<std::uint32_t>, 2>> handle_loops(const Mesh& mesh, std::uint32_t q, const std::vector<char>& blocked,
+                                                                      const std::vector<Homology>& cocycles) {
+  const auto& topo = mesh.topology;
+  const std::size_t nv = mesh.positions.size(), ne = topo.n_edges();
+  const EdgePaths tree = edge_paths(mesh, {q}, HUGE_VAL, UINT32_MAX, blocked);
+  auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
+  std::vector<std::uint32_t> by_distance;
+  for (std::uint32_t v = 0; v < nv; ++v)
+    if (std::isfinite(tree.distance[v])) by_distance.push_back(v);
+  std::sort(by_distance.begin(), by_distance.end(), [&](std::uint32_t a, std::uint32_t b) { return tree.distance[a] < tree.distance[b]; });
+  auto edge_of = [&](std::uint32_t u, std::uint32_t v) {
+    std::uint32_t e = UINT32_MAX;
+    topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
+      if (topo.to_vertex(h).idx == v) e = HalfedgeMesh::edge(h).idx;
+    });
+    return e;
+  };
+  std::vector<Homology> along(nv, {0, 0});  // the classes of the tree path from q
+  std::vector<std::uint32_t> branch(nv, UINT32_MAX);
+  for (std::uint32_t v : by_distance) {
+    const std::uint32_t u = tree.previous[v];
+    if (u == UINT32_MAX) {
+      branch[v] = v;
+      continue;
+    }
+    const Homology& c = cocycles[edge_of(u, v)];
+    along[v] = {along[u][0] ^ c[0], along[u][1] ^ c[1]};
+    branch[v] = u == q ? v : branch[u];
+  }
+  std::vector<Vertex> ring;
+  topo.ring(Vertex(q), ring);
+  const std::size_t k = ring.size();
+  auto ring_index = [&](std::uint32_t w) { return std::size_t(std::find(ring.begin(), ring.end(), Vertex(w)) - ring.begin()); };
+  std::vector<std::pair<double, std::uint32_t>> candidates;
+  for (std::uint32_t e = 0; e < ne; ++e) {
+    const Halfedge h = HalfedgeMesh::halfedge(Edge(e), 0);
+    const std::uint32_t u = topo.from_vertex(h).idx, v = topo.to_vertex(h).idx;
+    if (!std::isfinite(tree.distance[u]) || !std::isfinite(tree.distance[v]) || tree.previous[u] == v || tree.previous[v] == u) continue;
+    if (u == q || v == q || branch[u] == branch[v]) continue;
+    const Homology c{along[u][0] ^ along[v][0] ^ cocycles[e][0], along[u][1] ^ along[v][1] ^ cocycles[e][1]};
+    if (c[0] || c[1]) candidates.push_back({tree.distance[u] + length(u, v) + tree.distance[v], e});
+  }
+  std::sort(candidates.begin(), candidates.end());
+  for (std::size_t c = 0; c < candidates.size() && c < 8; ++c) {
+    const Halfedge h = HalfedgeMesh::halfedge(Edge(candidates[c].second), 0);
+    std::vector<std::uint32_t> a;
+    for (std::uint32_t w = topo.from_vertex(h).idx; w != UINT32_MAX; w = tree.previous[w]) a.push_back(w);
+    std::reverse(a.begin(), a.end());
+    for (std::uint32_t w = topo.to_vertex(h).idx; w != UINT32_MAX; w = tree.previous[w]) a.push_back(w);
+    const std::size_t ia = ring_index(a[1]), ib = ring_index(a[a.size() - 2]);
+    if (ia >= k || ib >= k || (ia + 1) % k == ib || (ib + 1) % k == ia) continue;  // (room on both sides)
+    std::vector<std::uint32_t> left, right;
+    for (std::size_t i = (ia + 1) % k; i != ib; i = (i + 1) % k) left.push_back(ring[i].idx);
+    for (std::size_t i = (ib + 1) % k; i != ia; i = (i + 1) % k) right.push_back(ring[i].idx);
+    std::vector<char> off = blocked;
+    for (std::uint32_t w : a) off[w] = 1;
+    std::vector<std::uint32_t> b = path_between(mesh, q, left, q, right, off);
+    if (b.size() >= 4) return std::array<std::vector<std::uint32_t>, 2>{std::move(a), std::move(b)};
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
-std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
+namespace {
+
+std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
   const std::size_t k = features.source.points.size();
   if (k < 1 || features.target.points.size() != k || !features.source.lines.empty() || !features.target.lines.empty()) return std::nullopt;
   auto chi = [](const Mesh& m) { return std::int64_t(m.topology.n_vertices()) - std::int64_t(m.topology.n_edges()) + std::int64_t(m.topology.n_faces()); };
@@ -479,62 +615,198 @@ std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& 
     if (out.source.lines.empty() || out.target.lines.empty()) return std::nullopt;
     return out;
   }
-  // Genus g: 2g loops through the order's first point (bouquet_loops; the target's after the
-  // source's plan, so that they meet there in the same cyclic order), then the path through the
-  // rest from it, leaving it in the same sector between the loops on both sides. Each side's first
-  // loop runs either way: the shortest lines of each side kept.
-  struct Joined {
+  // Genus g, both sides together, handle by handle. The first handle: two loops through the order's
+  // first point (bouquet_loops, the shorter of either way round; the target's second between the
+  // sectors the source's took, so that they cross there alike). Each next: two loops through a new
+  // point off the lines before (handle_loops, of a sample of vertices with room, the shortest first
+  // loops first) and a path from it to the point of the handle before, entering that by the same
+  // sector on both sides (tried for every sector the source's can) and leaving the new point by
+  // the same sector too: the target's loops there are relabelled to make it so (their cyclic order
+  // is the same under each of four relabellings, which turn its sectors round). The handles' points
+  // become feature points. Then the path through the rest of the feature points from the first,
+  // leaving it in the same sector on both sides.
+  const std::size_t genus = std::size_t((2 - chi(source)) / 2);
+  struct Side {
+    const Mesh& m;
+    const Features& f;
+    std::vector<char> off;  // the feature points
+    std::vector<Homology> cocycles;
     std::vector<FeatureLine> lines;
-    BouquetPlan plan;
-    std::size_t sector = 0;
-    double length = HUGE_VAL;
+    std::vector<std::uint32_t> handles;  // the handles' points after the first
+    std::uint32_t p = 0, last = 0;
   };
-  auto joined = [&](const Mesh& m, const Features& f, bool reversed, const Joined* like) -> std::optional<Joined> {
-    const std::uint32_t p = f.points[order[0]];
-    std::vector<char> off(m.positions.size(), 0);
-    for (std::uint32_t v : f.points) off[v] = 1;
-    Joined j;
-    if (like) j.plan = like->plan;
-    const auto loops = bouquet_loops(m, p, off, reversed, j.plan, like != nullptr);
-    if (!loops) return std::nullopt;
-    const std::string name = order[0] < f.point_names.size() && !f.point_names[order[0]].empty() ? f.point_names[order[0]] : "point " + std::to_string(order[0]);
-    for (std::size_t i = 0; i < loops->size(); ++i) j.lines.push_back({(*loops)[i], "joined: loop " + std::to_string(i + 1) + " at " + name});
-    if (k > 1) {
-      // The loops' ends at p, counter-clockwise from the first loop's first step.
-      std::vector<Vertex> ring;
-      m.topology.ring(Vertex(p), ring);
-      auto index = [&](std::uint32_t w) { return std::size_t(std::find(ring.begin(), ring.end(), Vertex(w)) - ring.begin()); };
-      std::vector<std::uint32_t> at;
-      for (const auto& l : *loops) at.push_back(l[1]), at.push_back(l[l.size() - 2]);
-      const std::size_t zero = index(at[0]), n = ring.size();
-      std::sort(at.begin(), at.end(), [&](std::uint32_t x, std::uint32_t y) { return (index(x) + n - zero) % n < (index(y) + n - zero) % n; });
-      std::vector<FeatureLine> lines;
-      if (like) {
-        lines = join(m, f, order, j.lines, sector(m, p, at, like->sector));
-        if (lines.empty()) return std::nullopt;
-        j.sector = like->sector;
-      } else {
-        lines = join(m, f, order, j.lines);
-        if (lines.empty()) return std::nullopt;
-        j.sector = sector_of(m, p, at, lines[loops->size()].vertices[1]);
-        if (j.sector >= at.size()) return std::nullopt;
-      }
-      j.lines = std::move(lines);
+  Side sides[2]{{source, features.source, {}, {}, {}, {}}, {target, features.target, {}, {}, {}, {}}};
+  BouquetPlan plan;
+  for (int i = 0; i < 2; ++i) {
+    Side& side = sides[i];
+    side.p = side.last = side.f.points[order[0]];
+    side.off.assign(side.m.positions.size(), 0);
+    for (std::uint32_t v : side.f.points) side.off[v] = 1;
+    std::optional<std::vector<std::vector<std::uint32_t>>> best;
+    BouquetPlan best_plan = plan;
+    for (bool reversed : {false, true}) {
+      BouquetPlan pl = plan;
+      std::vector<Homology> cocycles;
+      auto loops = bouquet_loops(side.m, side.p, side.off, reversed, pl, i == 1, 2, &cocycles);
+      if (loops && (!best || lines_length(side.m, {{(*loops)[0], {}}, {(*loops)[1], {}}}) < lines_length(side.m, {{(*best)[0], {}}, {(*best)[1], {}}})))
+        best = std::move(loops), best_plan = pl, side.cocycles = std::move(cocycles);
     }
-    j.length = lines_length(m, j.lines);
-    return j;
+    if (!best) return std::nullopt;
+    if (i == 0) plan = best_plan;
+    const std::string name = order[0] < side.f.point_names.size() && !side.f.point_names[order[0]].empty() ? side.f.point_names[order[0]] : "point " + std::to_string(order[0]);
+    for (std::size_t l = 0; l < best->size(); ++l) side.lines.push_back({(*best)[l], "joined: loop " + std::to_string(l + 1) + " at " + name});
+  }
+  struct Found {
+    double length;
+    std::uint32_t q;
+    std::array<std::vector<std::uint32_t>, 2> loops;
   };
-  std::optional<Joined> s;
-  for (bool reversed : {false, true})
-    if (auto j = joined(source, features.source, reversed, nullptr); j && (!s || j->length < s->length)) s = std::move(j);
-  if (!s) return std::nullopt;
-  std::optional<Joined> t;
-  for (bool reversed : {false, true})
-    if (auto j = joined(target, features.target, reversed, &*s); j && (!t || j->length < t->length)) t = std::move(j);
-  if (!t) return std::nullopt;
-  out.source.lines = std::move(s->lines);
-  out.target.lines = std::move(t->lines);
+  auto blocked_of = [](const Side& side) {
+    std::vector<char> blocked = side.off;
+    for (const FeatureLine& l : side.lines)
+      for (std::uint32_t v : l.vertices) blocked[v] = 1;
+    return blocked;
+  };
+  // The candidates for a handle's point: off the lines and their neighbours, with enough edges
+  // (a sample, the more the smaller the mesh: each costs a shortest-path tree), shortest loops first.
+  auto candidates = [&](const Side& side, std::size_t handle) {
+    const auto& topo = side.m.topology;
+    const std::vector<char> blocked = blocked_of(side);
+    const std::size_t edges_needed = handle < genus ? 6 : 5;
+    std::vector<std::uint32_t> points;
+    for (Vertex v : topo.vertices()) {
+      if (blocked[v.idx] || topo.valence(v) < edges_needed) continue;
+      bool room = true;
+      topo.for_each_outgoing(v, [&](Halfedge h) { room = room && !blocked[topo.to_vertex(h).idx]; });
+      if (room) points.push_back(v.idx);
+    }
+    std::vector<Found> found;
+    const std::size_t samples = std::clamp<std::size_t>(2000000 / std::max<std::size_t>(1, side.m.positions.size()), 16, 256);
+    const std::size_t stride = std::max<std::size_t>(1, points.size() / samples);
+    for (std::size_t i = 0; i < points.size(); i += stride)
+      if (auto h = handle_loops(side.m, points[i], blocked, side.cocycles)) found.push_back({lines_length(side.m, {{(*h)[0], {}}}), points[i], std::move(*h)});
+    std::sort(found.begin(), found.end(), [](const Found& x, const Found& y) { return x.length < y.length; });
+    if (found.size() > 8) found.resize(8);
+    return found;
+  };
+  // The path from a handle's point q (loops hl) to the side's last handle point, entering it by
+  // sector `into`: [q, ..., last], or empty; `leaves`: the sector at q it leaves by.
+  auto link = [&](const Side& side, const Found& c, std::size_t into, std::size_t& leaves) {
+    const auto& topo = side.m.topology;
+    std::vector<char> cut = blocked_of(side);
+    for (const auto& l : c.loops)
+      for (std::uint32_t v : l) cut[v] = 1;
+    const std::vector<std::uint32_t> at_q = line_ends_at(side.m, c.q, {{c.loops[0], {}}, {c.loops[1], {}}}), at_last = line_ends_at(side.m, side.last, side.lines);
+    std::vector<std::uint32_t> from;
+    topo.for_each_outgoing(Vertex(c.q), [&](Halfedge h) {
+      if (std::find(at_q.begin(), at_q.end(), topo.to_vertex(h).idx) == at_q.end()) from.push_back(topo.to_vertex(h).idx);
+    });
+    std::vector<std::uint32_t> path = path_between(side.m, c.q, from, side.last, sector(side.m, side.last, at_last, into), cut);
+    if (path.size() >= 2) leaves = sector_of(side.m, c.q, at_q, path[1]);
+    return path;
+  };
+  // The loops of a handle relabelled so that sector i becomes sector i - t (the first loop's first
+  // end moves t ends round, counter-clockwise; the cyclic order stays first out, second out, first
+  // in, second in).
+  auto relabel = [](std::array<std::vector<std::uint32_t>, 2> l, std::size_t t) {
+    auto rev = [](std::vector<std::uint32_t> x) { std::reverse(x.begin(), x.end()); return x; };
+    switch (t % 4) {
+      case 1: return std::array<std::vector<std::uint32_t>, 2>{l[1], rev(l[0])};
+      case 2: return std::array<std::vector<std::uint32_t>, 2>{rev(l[0]), rev(l[1])};
+      case 3: return std::array<std::vector<std::uint32_t>, 2>{rev(l[1]), l[0]};
+      default: return l;
+    }
+  };
+  // Handle by handle, each with a few choices to fall back on when a later one finds no room.
+  std::function<bool(std::size_t)> place = [&](std::size_t handle) -> bool {
+    if (handle > genus) return true;
+    const std::vector<Found> cs = candidates(sides[0], handle), ct = candidates(sides[1], handle);
+    const std::size_t into_sectors = line_ends_at(sides[0].m, sides[0].last, sides[0].lines).size();
+    // (Into the first point, which has only its own loops yet, the target's may enter by any
+    // sector: its loops are relabelled to match.)
+    const bool turn_first = handle == 2;
+    std::size_t tries = 0;
+    for (std::size_t i = 0; i < cs.size() && i < 4; ++i) {
+      // The source's paths into each sector of its last handle point, shortest first.
+      std::vector<std::pair<double, std::size_t>> into;
+      std::vector<std::vector<std::uint32_t>> paths(into_sectors);
+      std::vector<std::size_t> leaves(into_sectors, 0);
+      for (std::size_t sec = 0; sec < into_sectors; ++sec) {
+        paths[sec] = link(sides[0], cs[i], sec, leaves[sec]);
+        if (paths[sec].size() >= 2) into.push_back({lines_length(sides[0].m, {{paths[sec], {}}}), sec});
+      }
+      std::sort(into.begin(), into.end());
+      for (std::size_t j = 0; j < ct.size(); ++j)
+        for (const auto& [len, sec] : into)
+          for (std::size_t turn = 0; turn < (turn_first ? 4u : 1u); ++turn) {
+            const std::size_t sec_t = (sec + turn) % 4;
+            std::size_t leaves_t = 0;
+            std::vector<std::uint32_t> path_t = link(sides[1], ct[j], turn_first ? sec_t : sec, leaves_t);
+            if (path_t.size() < 2) continue;
+            const std::vector<FeatureLine> saved_lines[2] = {sides[0].lines, sides[1].lines};
+            const std::vector<std::uint32_t> saved_handles[2] = {sides[0].handles, sides[1].handles};
+            const std::uint32_t saved_last[2] = {sides[0].last, sides[1].last};
+            if (turn) {  // (sector sec_t of the first point becomes sec)
+              const auto l = relabel({sides[1].lines[0].vertices, sides[1].lines[1].vertices}, turn);
+              sides[1].lines[0].vertices = l[0];
+              sides[1].lines[1].vertices = l[1];
+            }
+            // The target's loops at its new point relabelled so that its path leaves by the source's sector.
+            const auto loops_t = relabel(ct[j].loops, (leaves_t + 4 - leaves[sec]) % 4);
+            const std::string here = "handle " + std::to_string(handle);
+            const std::string to = handle == 2 ? "the first" : "handle " + std::to_string(handle - 1);
+            const std::array<std::vector<std::uint32_t>, 2>* lp[2] = {&cs[i].loops, &loops_t};
+            const std::vector<std::uint32_t>* ls[2] = {&paths[sec], &path_t};
+            const std::uint32_t qs[2] = {cs[i].q, ct[j].q};
+            for (int side = 0; side < 2; ++side) {
+              sides[side].lines.push_back({(*lp[side])[0], "joined: loop 1 of " + here});
+              sides[side].lines.push_back({(*lp[side])[1], "joined: loop 2 of " + here});
+              sides[side].lines.push_back({*ls[side], "joined: " + here + " to " + to});
+              sides[side].handles.push_back(qs[side]);
+              sides[side].last = qs[side];
+            }
+            if (place(handle + 1)) return true;
+            for (int side = 0; side < 2; ++side)
+              sides[side].lines = saved_lines[side], sides[side].handles = saved_handles[side], sides[side].last = saved_last[side];
+            if (++tries == 6) return false;
+          }
+    }
+    return false;
+  };
+  if (!place(2)) return std::nullopt;
+  if (k > 1) {
+    const std::vector<std::uint32_t> at = line_ends_at(sides[0].m, sides[0].p, sides[0].lines);
+    const std::size_t before = sides[0].lines.size();
+    std::vector<FeatureLine> ls = join(sides[0].m, sides[0].f, order, sides[0].lines);
+    if (ls.empty()) return std::nullopt;
+    const std::size_t sec = sector_of(sides[0].m, sides[0].p, at, ls[before].vertices[1]);
+    if (sec >= at.size()) return std::nullopt;
+    const std::vector<std::uint32_t> at_t = line_ends_at(sides[1].m, sides[1].p, sides[1].lines);
+    std::vector<FeatureLine> lt = join(sides[1].m, sides[1].f, order, sides[1].lines, sector(sides[1].m, sides[1].p, at_t, sec));
+    if (lt.empty()) return std::nullopt;
+    sides[0].lines = std::move(ls);
+    sides[1].lines = std::move(lt);
+  }
+  out.source.lines = std::move(sides[0].lines);
+  out.target.lines = std::move(sides[1].lines);
+  for (std::size_t i = 0; i < sides[0].handles.size(); ++i) {
+    out.source.points.push_back(sides[0].handles[i]);
+    out.target.points.push_back(sides[1].handles[i]);
+    if (!out.source.point_names.empty()) out.source.point_names.push_back("joined: handle " + std::to_string(i + 2));
+    if (!out.target.point_names.empty()) out.target.point_names.push_back("joined: handle " + std::to_string(i + 2));
+  }
   return out;
+}
+
+}  // namespace
+
+// (Of genus g the join's choices follow its source; when it finds no room, it is made from the
+// target.)
+std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
+  if (auto j = join_one_way(source, target, features)) return j;
+  if (euler_characteristic_of(source) == 2 || !features.pins.empty()) return std::nullopt;  // (pins belong to the source)
+  if (auto j = join_one_way(target, source, turned_round(features))) return turned_round(*j);
+  return std::nullopt;
 }
 
 }  // namespace meshmorph

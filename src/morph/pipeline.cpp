@@ -146,17 +146,29 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   const std::int64_t chi = std::int64_t(topo.n_vertices()) - std::int64_t(topo.n_edges()) + std::int64_t(topo.n_faces());
   const bool closed = chi % 2 == 0 && chi <= 2 && boundary_loops(source).empty();
   if (closed && copts.disk_start) joined = join_feature_points(source, target, features);
-  // The morph with the joined lines, when certified.
+  // The morph with the joined lines, when certified. (Of genus g the join's choices follow its
+  // source — the handles' loops and where they link — so when its lines fail, the lines joined
+  // from the target are tried too: helmet -> elephant with one point each is certified so.)
   auto with_joined = [&]() -> std::optional<MorphRun> {
-    try {
-      MorphRun j = either_way(copts, *joined);
-      if (!j.certificate.holds()) return std::nullopt;
-      j.joined_lines = joined->source.lines;
-      return j;
-    } catch (const SolverError&) {
-    } catch (const InputError&) {  // (MAPS or the chains cannot keep the lines)
-    }
-    return std::nullopt;
+    auto attempt = [&](const FeaturePairs& lines) -> std::optional<MorphRun> {
+      try {
+        MorphRun j = either_way(copts, lines);
+        if (!j.certificate.holds()) return std::nullopt;
+        j.joined_lines = lines.source.lines;
+        return j;
+      } catch (const SolverError&) {
+      } catch (const InputError&) {  // (MAPS or the chains cannot keep the lines)
+      }
+      return std::nullopt;
+    };
+    if (auto j = attempt(*joined)) return j;
+    if (chi == 2 || !features.pins.empty()) return std::nullopt;
+    check_cancel();
+    const std::optional<FeaturePairs> back = join_feature_points(target, source, turned_round(features));
+    if (!back) return std::nullopt;
+    const FeaturePairs from_target = turned_round(*back);
+    if (same_feature_vertices(from_target.source, joined->source) && same_feature_vertices(from_target.target, joined->target)) return std::nullopt;
+    return attempt(from_target);
   };
   // (Asked for: the joined lines first; without them only when that fails.)
   if (joined && options.join_points) {
