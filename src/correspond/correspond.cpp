@@ -976,9 +976,8 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
 
 // The first placement of M0 for dissimilar closed shapes whose feature lines cut both meshes into
 // one disk (a tree on a sphere; of genus g loops, such as a torus's two through one point), the
-// lines meeting in the same cyclic orders: the source
-// base domain and the target mesh cut open along their sides of the lines and laid out in the unit
-// disk, the lines' two sides on the circle at the same angles (by target arc length; the chains'
+// lines meeting in the same cyclic orders: the source base domain and the target mesh cut open
+// along their sides of the lines and laid out in the unit disk, the lines' two sides on the circle at the same angles (by target arc length; the chains'
 // images are already on the target lines by it). Each free base vertex goes to its disk position
 // located among the target's triangles: both layouts are embeddings, so the images keep every
 // cyclic order of the source base domain, and the guides are the straight segments of the disk.
@@ -989,7 +988,7 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
   if (fs.lines.empty() || !boundary_loops(s_).empty()) return false;
   // (On a sphere, lines reaching at least three points: one short line leaves the rest of the
   // shapes a disk whose layout crowds their protrusions; the spherical start does better there.
-  // Of genus g the lines must cut the surface into a disk: loops, each point's at least once.)
+  // Of genus g, CutGraphDisk checks that the lines leave one disk.)
   std::unordered_set<std::uint32_t> ends;
   for (const FeatureLine& l : fs.lines) ends.insert(l.vertices.front()), ends.insert(l.vertices.back());
   if (euler_characteristic(s_) == 2 && ends.size() < 3) return false;

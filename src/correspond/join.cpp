@@ -1,7 +1,8 @@
-// Feature points joined by feature lines (docs/correspond.md, "The disk start").
+// Feature points joined by feature lines, and of genus g cut graphs through them handle by handle
+// (docs/correspond.md, "Joined feature points").
 #include <algorithm>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <optional>
 #include <queue>
@@ -13,11 +14,11 @@
 namespace meshmorph {
 namespace {
 
-// The points' distances to one another along the mesh's edges, over the square root of its area.
 std::int64_t euler_characteristic_of(const Mesh& m) {
   return std::int64_t(m.topology.n_vertices()) - std::int64_t(m.topology.n_edges()) + std::int64_t(m.topology.n_faces());
 }
 
+// The points' distances to one another along the mesh's edges, over the square root of its area.
 std::vector<std::vector<double>> point_distances(const Mesh& mesh, const std::vector<std::uint32_t>& points) {
   double area = 0;
   for (Face f : mesh.topology.faces()) area += norm(mesh.face_vector_area(f));
@@ -116,13 +117,13 @@ double lines_length(const Mesh& mesh, const std::vector<FeatureLine>& lines) {
   return l;
 }
 
-// Whether closed edge paths `loop` (one after another, each ended by UINT32_MAX) separate the
-// surface: its faces not all joined across the edges off them.
+// Whether closed edge path `loop` separates the surface: its faces not all joined across the
+// edges off it.
 bool separates(const Mesh& mesh, const std::vector<std::uint32_t>& loop) {
   const auto& topo = mesh.topology;
   std::unordered_set<std::uint64_t> cut;
   for (std::size_t i = 0; i + 1 < loop.size(); ++i)
-    if (loop[i] != UINT32_MAX && loop[i + 1] != UINT32_MAX) cut.insert((std::uint64_t(std::min(loop[i], loop[i + 1])) << 32) | std::max(loop[i], loop[i + 1]));
+    cut.insert((std::uint64_t(std::min(loop[i], loop[i + 1])) << 32) | std::max(loop[i], loop[i + 1]));
   std::vector<char> seen(topo.n_faces(), 0);
   std::vector<Face> stack{Face(0)};
   seen[0] = 1;
@@ -142,36 +143,61 @@ bool separates(const Mesh& mesh, const std::vector<std::uint32_t>& loop) {
   return reached != topo.n_faces();
 }
 
-// How the loops of a bouquet at p sit round it: per step after the first, the sectors of p's ring
-// (between consecutive loop ends, counter-clockwise from the first loop's first step) its loop
-// leaves and enters by, and, when that is one sector, whether it leaves first.
-struct BouquetPlan {
-  struct Step {
-    std::size_t out = 0, in = 0;
-    bool out_first = true;
-  };
-  std::vector<Step> steps;
-};
-
-// 2g loops through vertex p of a closed surface of genus g that cut it into one disk, meeting only
-// at p, as closed lines [p, ..., p] (docs/correspond.md, "Joined feature points"). The first: the
-// shortest loop through p that does not separate the surface (two shortest edge paths from p and
-// an edge: Erickson and Har-Peled; the loop's Z/2 homology by tree-cotree, its intersections with
-// the cocycles of the 2g edges left out of both trees). Each next: the shortest edge path off the
-// loops before from a sector of p's ring to a sector (seeds in each, their shortest-path forest,
-// an edge between two of its trees) that does not separate the surface cut along them; with a
-// `plan` (the other side's), between the plan's sectors, so that both sides' loops meet at p in
-// the same cyclic order; without, `plan` gets the sectors used. `reversed` runs the first loop the
-// other way. Off the vertices marked in `off` but p. Nothing when there are no such loops.
 using Homology = std::array<std::uint64_t, 2>;  // Z/2 classes of up to 128 cocycles (2g of them)
 
-std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed, BouquetPlan& plan,
-                                                                     bool follow, std::size_t count, std::vector<Homology>* cocycles = nullptr) {
+// The shortest edge path from a to b off `blocked` (which may mark a and b), leaving a by one of
+// `from` (a's ring neighbours) and entering b by one of `to`: [a, ..., b], or empty.
+std::vector<std::uint32_t> path_between(const Mesh& mesh, std::uint32_t a, const std::vector<std::uint32_t>& from, std::uint32_t b,
+                                        const std::vector<std::uint32_t>& to, const std::vector<char>& blocked) {
+  const auto& topo = mesh.topology;
+  const std::size_t nv = mesh.positions.size();
+  auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
+  std::vector<double> dist(nv, HUGE_VAL);
+  std::vector<std::uint32_t> prev(nv, UINT32_MAX);
+  std::vector<char> goal(nv, 0);
+  for (std::uint32_t w : to)
+    if (!blocked[w]) goal[w] = 1;
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (std::uint32_t w : from)
+    if (!blocked[w] && length(a, w) < dist[w]) dist[w] = length(a, w), queue.push({dist[w], w});
+  double best = HUGE_VAL;
+  std::uint32_t last = UINT32_MAX;
+  while (!queue.empty()) {
+    const auto [d, u] = queue.top();
+    queue.pop();
+    if (d > dist[u] || d >= best) continue;
+    if (goal[u] && d + length(u, b) < best) best = d + length(u, b), last = u;
+    topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
+      const std::uint32_t w = topo.to_vertex(h).idx;
+      if (blocked[w] || w == a || w == b) return;
+      if (const double dw = d + length(u, w); dw < dist[w]) dist[w] = dw, prev[w] = u, queue.push({dw, w});
+    });
+  }
+  if (last == UINT32_MAX) return {};
+  std::vector<std::uint32_t> path{b};
+  for (std::uint32_t w = last; w != UINT32_MAX; w = prev[w]) path.push_back(w);
+  path.push_back(a);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
+// The first handle's two loops through vertex p of a closed surface of genus g ≥ 1, crossing only
+// at p, as closed lines [p, ..., p] (docs/correspond.md, "Joined feature points"); on a torus they
+// cut it into one disk. The first: the shortest loop through p that does not separate the surface
+// (two shortest edge paths from p and an edge: Erickson and Har-Peled; the loop's Z/2 homology by
+// tree-cotree, its intersections with the cocycles of the 2g edges left out of both trees). The
+// second: the shortest edge path off the first from p's ring on its left (counter-clockwise from
+// its first step) to its right, so that the ends meet at p first out, second out, first in, second
+// in, counter-clockwise. `reversed` runs the first loop the other way; `cocycles` gets each edge's
+// cocycles. Off the vertices marked in `off` but p. Nothing when there are no such loops.
+std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed,
+                                                                            std::vector<Homology>& cocycles) {
   const auto& topo = mesh.topology;
   const std::size_t nv = mesh.positions.size(), ne = topo.n_edges(), nf = topo.n_faces();
   const std::int64_t chi = std::int64_t(nv) - std::int64_t(ne) + std::int64_t(nf);
   if (chi > 0 || chi < -126 || topo.is_boundary(Vertex(p))) return std::nullopt;  // (closed, genus 1 to 64)
-  const std::size_t genus2 = std::size_t(2 - chi), loops_needed = std::min(count, genus2);
+  const std::size_t genus2 = std::size_t(2 - chi);
   const EdgePaths tree = edge_paths(mesh, {p});
   auto in_tree = [&](std::uint32_t u, std::uint32_t v) { return tree.previous[u] == v || tree.previous[v] == u; };
   auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
@@ -231,7 +257,7 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
       f = up[f];
     }
   }
-  if (cocycles) *cocycles = homology;
+  cocycles = homology;
   // The branch of p each vertex's tree path leaves by (p itself its own).
   auto branch = [&](std::uint32_t v) {
     while (v != p && tree.previous[v] != p) v = tree.previous[v];
@@ -290,156 +316,16 @@ std::optional<std::vector<std::vector<std::uint32_t>>> bouquet_loops(const Mesh&
     if (loop.size() >= 4 && room(loop) && !separates(mesh, loop)) firsts.push_back(std::move(loop));
   }
   std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return lines_length(mesh, {{x, {}}}) < lines_length(mesh, {{y, {}}}); });
-  // The loop ends at p, counter-clockwise from the first loop's first step: (ring index, loop, end).
-  struct End {
-    std::size_t at, loop;
-    int end;  // 0: the loop's first step, 1: its last
-  };
-  auto ends_at_p = [&](const std::vector<std::vector<std::uint32_t>>& loops) {
-    std::vector<End> out;
-    for (std::size_t i = 0; i < loops.size(); ++i)
-      for (int end : {0, 1}) out.push_back({ring_index(end == 0 ? loops[i][1] : loops[i][loops[i].size() - 2]), i, end});
-    const std::size_t zero = out[0].at;
-    std::sort(out.begin(), out.end(), [&](const End& x, const End& y) { return (x.at + k - zero) % k < (y.at + k - zero) % k; });
-    return out;
-  };
-  // The sector of ring neighbour w (none when w is a loop end).
-  auto sector_at = [&](const std::vector<End>& e, std::size_t i) {
-    const std::size_t zero = e[0].at, r = (i + k - zero) % k;
-    std::size_t s = e.size();
-    for (std::size_t j = 0; j < e.size(); ++j) {
-      const std::size_t q = (e[j].at + k - zero) % k;
-      if (q == r) return e.size();
-      if (q < r) s = j;
-    }
-    return s;
-  };
-  // The next loop off `loops`, by the plan's step or any (then recorded).
-  auto next_loop = [&](const std::vector<std::vector<std::uint32_t>>& loops, std::size_t step) -> std::vector<std::uint32_t> {
-    const std::vector<End> e = ends_at_p(loops);
-    std::vector<char> blocked = off;
-    for (const auto& l : loops)
-      for (std::uint32_t w : l) blocked[w] = 1;
-    std::vector<std::size_t> sector_of_seed(nv, e.size());
-    std::vector<double> dist(nv, HUGE_VAL);
-    std::vector<std::uint32_t> prev(nv, UINT32_MAX), root(nv, UINT32_MAX);
-    using Item = std::pair<double, std::uint32_t>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
-    const BouquetPlan::Step* want = follow ? &plan.steps[step] : nullptr;
-    const bool cross = count == 2 && step == 1;  // (a handle's second loop crosses its first)
-    for (std::size_t i = 0; i < k; ++i) {
-      const std::uint32_t w = ring[i].idx;
-      const std::size_t sec = sector_at(e, i);
-      if (blocked[w] || sec == e.size() || (want && sec != want->out && sec != want->in)) continue;
-      sector_of_seed[w] = sec;
-      dist[w] = length(p, w), root[w] = w;
-      queue.push({dist[w], w});
-    }
-    while (!queue.empty()) {
-      const auto [d, u] = queue.top();
-      queue.pop();
-      if (d > dist[u]) continue;
-      topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
-        const std::uint32_t w = topo.to_vertex(h).idx;
-        if (blocked[w] || w == p) return;
-        if (const double dw = d + length(u, w); dw < dist[w]) dist[w] = dw, prev[w] = u, root[w] = root[u], queue.push({dw, w});
-      });
-    }
-    // Candidates: edges between two trees (of the plan's sectors), shortest first.
-    std::vector<std::pair<double, std::uint32_t>> candidates;
-    for (std::uint32_t x = 0; x < ne; ++x) {
-      const auto [u, v] = ends(x);
-      if (root[u] == UINT32_MAX || root[v] == UINT32_MAX || root[u] == root[v]) continue;
-      if (cross && sector_of_seed[root[u]] == sector_of_seed[root[v]]) continue;
-      if (want) {
-        const std::size_t su = sector_of_seed[root[u]], sv = sector_of_seed[root[v]];
-        if (!((su == want->out && sv == want->in) || (su == want->in && sv == want->out))) continue;
-      }
-      candidates.push_back({dist[u] + length(u, v) + dist[v], x});
-    }
-    // (Then edges within one tree, whose two paths part after its seed, such as round a handle
-    // far from p: the path to one end, and back from the other by the shortest edge path off it
-    // to a seed of the sector wanted.)
-    const std::size_t between = candidates.size();
-    std::vector<std::pair<double, std::uint32_t>> within;
-    for (std::uint32_t x = 0; x < ne; ++x) {
-      const auto [u, v] = ends(x);
-      if (cross || root[u] == UINT32_MAX || root[u] != root[v] || prev[u] == v || prev[v] == u) continue;
-      within.push_back({dist[u] + length(u, v) + dist[v], x});
-    }
-    std::sort(candidates.begin(), candidates.end());
-    std::sort(within.begin(), within.end());
-    if (within.size() > 32) within.resize(32);
-    candidates.insert(candidates.end(), within.begin(), within.end());
-    std::vector<std::uint32_t> all;
-    for (const auto& l : loops) all.insert(all.end(), l.begin(), l.end()), all.push_back(UINT32_MAX);
-    std::size_t tested = 0;
-    for (std::size_t c = 0; c < candidates.size(); ++c) {
-      if (c < between && ++tested > 4000) continue;
-      const auto [u, v] = ends(candidates[c].second);
-      std::vector<std::uint32_t> loop{p};
-      std::vector<std::uint32_t> half;
-      for (std::uint32_t w = u; w != UINT32_MAX; w = prev[w]) half.push_back(w);
-      loop.insert(loop.end(), half.rbegin(), half.rend());
-      if (c < between) {
-        for (std::uint32_t w = v; w != UINT32_MAX; w = prev[w]) loop.push_back(w);
-      } else {
-        std::vector<char> avoid = blocked;
-        for (std::uint32_t w : loop) avoid[w] = 1;
-        avoid[p] = 1;
-        if (avoid[v]) continue;
-        const EdgePaths back = edge_paths(mesh, {v}, HUGE_VAL, UINT32_MAX, avoid);
-        const std::size_t s_out = sector_of_seed[root[u]];
-        std::uint32_t best = UINT32_MAX;
-        for (std::size_t i = 0; i < k; ++i) {
-          const std::uint32_t w = ring[i].idx;
-          const std::size_t sec = sector_at(e, i);
-          if (avoid[w] || sec == e.size() || !std::isfinite(back.distance[w])) continue;
-          if (want && !((s_out == want->out && sec == want->in) || (s_out == want->in && sec == want->out))) continue;
-          if (best == UINT32_MAX || back.distance[w] + length(w, p) < back.distance[best] + length(best, p)) best = w;
-        }
-        if (best == UINT32_MAX) continue;
-        sector_of_seed[best] = sector_at(e, ring_index(best));
-        std::vector<std::uint32_t> tail;
-        for (std::uint32_t w = best; w != UINT32_MAX; w = back.previous[w]) tail.push_back(w);
-        loop.insert(loop.end(), tail.rbegin(), tail.rend());
-      }
-      loop.push_back(p);
-      // Its direction: out by the plan's sector (one sector: leaving first as the plan does).
-      std::size_t s_out = sector_of_seed[loop[1]], s_in = sector_of_seed[loop[loop.size() - 2]];
-      if (!want && s_out > s_in) std::reverse(loop.begin(), loop.end()), std::swap(s_out, s_in);  // (out by the earlier sector)
-      if (want) {
-        if (want->out == want->in) {
-          const std::size_t zero = e[0].at;
-          const bool out_first = (ring_index(loop[1]) + k - zero) % k < (ring_index(loop[loop.size() - 2]) + k - zero) % k;
-          if (out_first != want->out_first) std::reverse(loop.begin(), loop.end());
-        } else if (s_out != want->out) {
-          std::reverse(loop.begin(), loop.end());
-        }
-      }
-      if (loop.size() < 4) continue;
-      std::vector<std::uint32_t> cut_by = all;
-      cut_by.insert(cut_by.end(), loop.begin(), loop.end());
-      if (separates(mesh, cut_by)) continue;
-      if (!want) {
-        const std::size_t zero = e[0].at;
-        plan.steps.resize(step + 1);
-        plan.steps[step] = {s_out, s_in, (ring_index(loop[1]) + k - zero) % k < (ring_index(loop[loop.size() - 2]) + k - zero) % k};
-      }
-      return loop;
-    }
-    return {};
-  };
   for (std::vector<std::uint32_t>& first : firsts) {
     if (reversed) std::reverse(first.begin(), first.end());
-    std::vector<std::vector<std::uint32_t>> loops{first};
-    if (!follow) plan.steps.assign(1, {});
-    while (loops.size() < loops_needed) {
-      std::vector<std::uint32_t> next = next_loop(loops, loops.size());
-      if (next.empty()) break;
-      loops.push_back(std::move(next));
-    }
-    if (loops.size() == loops_needed) return loops;
+    const std::size_t ia = ring_index(first[1]), ib = ring_index(first[first.size() - 2]);
+    std::vector<std::uint32_t> left, right;
+    for (std::size_t i = (ia + 1) % k; i != ib; i = (i + 1) % k) left.push_back(ring[i].idx);
+    for (std::size_t i = (ib + 1) % k; i != ia; i = (i + 1) % k) right.push_back(ring[i].idx);
+    std::vector<char> blocked = off;
+    for (std::uint32_t w : first) blocked[w] = 1;
+    std::vector<std::uint32_t> second = path_between(mesh, p, left, p, right, blocked);
+    if (second.size() >= 4) return std::array<std::vector<std::uint32_t>, 2>{std::move(first), std::move(second)};
   }
   return std::nullopt;
 }
@@ -484,43 +370,6 @@ std::vector<std::uint32_t> line_ends_at(const Mesh& mesh, std::uint32_t v, const
   const std::size_t zero = index(at[0]), n = ring.size();
   std::sort(at.begin(), at.end(), [&](std::uint32_t x, std::uint32_t y) { return (index(x) + n - zero) % n < (index(y) + n - zero) % n; });
   return at;
-}
-
-// The shortest edge path from a to b off `blocked` (which may mark a and b), leaving a by one of
-// `from` (a's ring neighbours) and entering b by one of `to`: [a, ..., b], or empty.
-std::vector<std::uint32_t> path_between(const Mesh& mesh, std::uint32_t a, const std::vector<std::uint32_t>& from, std::uint32_t b,
-                                        const std::vector<std::uint32_t>& to, const std::vector<char>& blocked) {
-  const auto& topo = mesh.topology;
-  const std::size_t nv = mesh.positions.size();
-  auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
-  std::vector<double> dist(nv, HUGE_VAL);
-  std::vector<std::uint32_t> prev(nv, UINT32_MAX);
-  std::vector<char> goal(nv, 0);
-  for (std::uint32_t w : to)
-    if (!blocked[w]) goal[w] = 1;
-  using Item = std::pair<double, std::uint32_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
-  for (std::uint32_t w : from)
-    if (!blocked[w] && length(a, w) < dist[w]) dist[w] = length(a, w), queue.push({dist[w], w});
-  double best = HUGE_VAL;
-  std::uint32_t last = UINT32_MAX;
-  while (!queue.empty()) {
-    const auto [d, u] = queue.top();
-    queue.pop();
-    if (d > dist[u] || d >= best) continue;
-    if (goal[u] && d + length(u, b) < best) best = d + length(u, b), last = u;
-    topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
-      const std::uint32_t w = topo.to_vertex(h).idx;
-      if (blocked[w] || w == a || w == b) return;
-      if (const double dw = d + length(u, w); dw < dist[w]) dist[w] = dw, prev[w] = u, queue.push({dw, w});
-    });
-  }
-  if (last == UINT32_MAX) return {};
-  std::vector<std::uint32_t> path{b};
-  for (std::uint32_t w = last; w != UINT32_MAX; w = prev[w]) path.push_back(w);
-  path.push_back(a);
-  std::reverse(path.begin(), path.end());
-  return path;
 }
 
 // A handle's two loops through q off `blocked`, for the join of genus g after the first handle:
@@ -616,8 +465,8 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     return out;
   }
   // Genus g, both sides together, handle by handle. The first handle: two loops through the order's
-  // first point (bouquet_loops, the shorter of either way round; the target's second between the
-  // sectors the source's took, so that they cross there alike). Each next: two loops through a new
+  // first point (first_handle_loops, the shorter of either way round; they cross there alike on
+  // both sides: first out, second out, first in, second in). Each next: two loops through a new
   // point off the lines before (handle_loops, of a sample of vertices with room, the shortest first
   // loops first) and a path from it to the point of the handle before, entering that by the same
   // sector on both sides (tried for every sector the source's can) and leaving the new point by
@@ -636,25 +485,20 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     std::uint32_t p = 0, last = 0;
   };
   Side sides[2]{{source, features.source, {}, {}, {}, {}}, {target, features.target, {}, {}, {}, {}}};
-  BouquetPlan plan;
-  for (int i = 0; i < 2; ++i) {
-    Side& side = sides[i];
+  for (Side& side : sides) {
     side.p = side.last = side.f.points[order[0]];
     side.off.assign(side.m.positions.size(), 0);
     for (std::uint32_t v : side.f.points) side.off[v] = 1;
-    std::optional<std::vector<std::vector<std::uint32_t>>> best;
-    BouquetPlan best_plan = plan;
+    std::optional<std::array<std::vector<std::uint32_t>, 2>> best;
     for (bool reversed : {false, true}) {
-      BouquetPlan pl = plan;
       std::vector<Homology> cocycles;
-      auto loops = bouquet_loops(side.m, side.p, side.off, reversed, pl, i == 1, 2, &cocycles);
+      auto loops = first_handle_loops(side.m, side.p, side.off, reversed, cocycles);
       if (loops && (!best || lines_length(side.m, {{(*loops)[0], {}}, {(*loops)[1], {}}}) < lines_length(side.m, {{(*best)[0], {}}, {(*best)[1], {}}})))
-        best = std::move(loops), best_plan = pl, side.cocycles = std::move(cocycles);
+        best = std::move(loops), side.cocycles = std::move(cocycles);
     }
     if (!best) return std::nullopt;
-    if (i == 0) plan = best_plan;
     const std::string name = order[0] < side.f.point_names.size() && !side.f.point_names[order[0]].empty() ? side.f.point_names[order[0]] : "point " + std::to_string(order[0]);
-    for (std::size_t l = 0; l < best->size(); ++l) side.lines.push_back({(*best)[l], "joined: loop " + std::to_string(l + 1) + " at " + name});
+    for (std::size_t l = 0; l < 2; ++l) side.lines.push_back({(*best)[l], "joined: loop " + std::to_string(l + 1) + " at " + name});
   }
   struct Found {
     double length;

@@ -151,11 +151,16 @@ Correspondence correspond(const Mesh& source, const Mesh& target, const FeatureP
                           const std::vector<Pin>& pins = {}, const CorrespondOptions& options = {});
 
 /// The feature points joined by feature lines, for the disk start of dissimilar shapes
-/// (docs/correspond.md): one path through all the points, in the order whose lines are shortest on
-/// both meshes together (edge-path distances over the square root of each area; every order for up
-/// to eight points), each line the shortest edge path between its ends that keeps off the other
-/// points and the lines before it (and, where it can, off their neighbours). Nothing when the pairs
-/// have lines already, fewer than two points, or two points cannot be joined so.
+/// (docs/correspond.md, "Joined feature points"): one path through all the points, in the order
+/// whose lines are shortest on both meshes together (edge-path distances over the square root of
+/// each area; every order for up to eight points), each line the shortest edge path between its
+/// ends that keeps off the other points and the lines before it (and, where it can, off their
+/// neighbours). On closed surfaces of genus g ≥ 1 first a cut graph through the first point, handle
+/// by handle: two loops per handle crossing at a point, each handle after the first at a new
+/// feature point (appended to the points on both sides) linked to the handle before, the same
+/// cyclic orders on both sides, so that the lines leave one disk; one point is enough then. Made
+/// from the target when the source's finds no room (without pins). Nothing when the pairs have
+/// lines already, too few points, or the points cannot be joined so.
 std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& target, const FeaturePairs& features);
 
 /// Whether an incremental re-solve from `reuse` (made with keep_state) with `features` keeps
