@@ -697,7 +697,8 @@ TEST(Correspond, ToriOfDifferentFormJoinedByTwoLoopsStartFromOneDisk) {
 // point on both sides), each next handle's point linked to the one before: 3g - 1 lines, g points,
 // of mesh edges, apart but at their ends, together a graph with E - V = 2g - 1 that leaves the
 // surface in one piece (so one disk), meeting at each point in the same cyclic order on both
-// sides; from the disk they cut both into the map is a bijection, every point exact, certified.
+// sides; given a point per handle, the handles go through those; from the disk the lines cut both
+// into the map is a bijection, every point exact, certified.
 TEST(Correspond, ShapesOfGenus2And3JoinedHandleByHandle) {
   for (const auto& [a, b, genus] : {std::tuple{"femur.off", "eight.off", 2u}, std::tuple{"elephant.off", "helmet.off", 3u}}) {
     SCOPED_TRACE(std::string(a) + " -> " + b);
@@ -732,6 +733,19 @@ TEST(Correspond, ShapesOfGenus2And3JoinedHandleByHandle) {
     }
     for (std::size_t i = 0; i < genus; ++i)
       EXPECT_EQ(cyclic_order(s, joined->source.points[i], joined->source), cyclic_order(t, joined->target.points[i], joined->target)) << "point " << i;
+    // A point per handle given: the handles go through them, no point is added.
+    FeaturePairs per_handle;
+    per_handle.source.points = joined->source.points;
+    per_handle.target.points = joined->target.points;
+    const std::optional<FeaturePairs> again = join_feature_points(s, t, per_handle);
+    ASSERT_TRUE(again.has_value());
+    EXPECT_EQ(again->source.points, per_handle.source.points);
+    EXPECT_EQ(again->target.points, per_handle.target.points);
+    ASSERT_EQ(again->source.lines.size(), 3 * genus - 1);
+    for (std::size_t h = 1; h < genus; ++h) {
+      EXPECT_EQ(again->source.lines[3 * h - 1].vertices.front(), per_handle.source.points[h]);
+      EXPECT_EQ(again->target.lines[3 * h - 1].vertices.front(), per_handle.target.points[h]);
+    }
     const EitherWay c = correspond_either_way(s, t, *joined);
     EXPECT_EQ(c.correspondence.stats.initial, "disk");
     const Mesh& from_mesh = c.reversed ? t : s;
@@ -1963,6 +1977,23 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_EQ(no_features.exit_code, 2) << no_features.err;
   EXPECT_NE(no_features.err.find("--join needs --features"), std::string::npos) << no_features.err;
   EXPECT_EQ(std::count(no_features.err.begin(), no_features.err.end(), '\n'), 1) << no_features.err;
+  EXPECT_FALSE(fs::exists(temp_dir() / "nothing.ply"));
+  // One point on tori (examples/knot1-elk.features.json): joined by two loops; one point on spheres
+  // cannot be joined (one line, exit 2, no map).
+  const fs::path torus_map = temp_dir() / "knot1-elk.ply";
+  const auto torus = test::run_cli({"correspond", test::data_mesh("knot1.off").string(), test::data_mesh("elk.off").string(), "--features",
+                                    std::string(MESHMORPH_SOURCE_DIR) + "/examples/knot1-elk.features.json", "--join", "--map", torus_map.string()});
+  EXPECT_EQ(torus.exit_code, 0) << torus.err;
+  EXPECT_NE(torus.err.find("the feature points joined by 2 lines"), std::string::npos) << torus.err;
+  EXPECT_TRUE(fs::exists(torus_map));
+  const fs::path one = temp_dir() / "one-point.json";
+  {
+    std::ofstream(one) << R"({"points": [{"source": 0, "target": 0}]})";
+  }
+  const auto sphere = test::run_cli({"correspond", test::data_mesh("dino.off").string(), test::data_mesh("cow.off").string(), "--features",
+                                     one.string(), "--join", "--map", (temp_dir() / "nothing.ply").string()});
+  EXPECT_EQ(sphere.exit_code, 2) << sphere.err;
+  EXPECT_NE(sphere.err.find("two feature points or more"), std::string::npos) << sphere.err;
   EXPECT_FALSE(fs::exists(temp_dir() / "nothing.ply"));
 }
 

@@ -466,14 +466,15 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
   }
   // Genus g, both sides together, handle by handle. The first handle: two loops through the order's
   // first point (first_handle_loops, the shorter of either way round; they cross there alike on
-  // both sides: first out, second out, first in, second in). Each next: two loops through a new
+  // both sides: first out, second out, first in, second in). Each next: two loops through one of
+  // the other feature points when its pair has room for them (in the order), else through a new
   // point off the lines before (handle_loops, of a sample of vertices with room, the shortest first
   // loops first) and a path from it to the point of the handle before, entering that by the same
   // sector on both sides (tried for every sector the source's can) and leaving the new point by
   // the same sector too: the target's loops there are relabelled to make it so (their cyclic order
-  // is the same under each of four relabellings, which turn its sectors round). The handles' points
-  // become feature points. Then the path through the rest of the feature points from the first,
-  // leaving it in the same sector on both sides.
+  // is the same under each of four relabellings, which turn its sectors round). New handles' points
+  // become feature points. Then the path through the feature points that are no handle's from the
+  // first, leaving it in the same sector on both sides.
   const std::size_t genus = std::size_t((2 - chi(source)) / 2);
   struct Side {
     const Mesh& m;
@@ -562,14 +563,39 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     }
   };
   // Handle by handle, each with a few choices to fall back on when a later one finds no room.
+  // The handle loops through feature point `index` on one side, when it is off the lines.
+  auto at_feature = [&](const Side& side, std::size_t index) -> std::optional<Found> {
+    const std::uint32_t q = side.f.points[index];
+    std::vector<char> blocked = blocked_of(side);
+    for (const FeatureLine& l : side.lines)
+      if (std::find(l.vertices.begin(), l.vertices.end(), q) != l.vertices.end()) return std::nullopt;
+    blocked[q] = 0;
+    auto h = handle_loops(side.m, q, blocked, side.cocycles);
+    if (!h) return std::nullopt;
+    return Found{lines_length(side.m, {{(*h)[0], {}}}), q, std::move(*h)};
+  };
+  std::vector<std::size_t> used;  // the feature points (indices) that are handles' points after the first
   std::function<bool(std::size_t)> place = [&](std::size_t handle) -> bool {
     if (handle > genus) return true;
-    const std::vector<Found> cs = candidates(sides[0], handle), ct = candidates(sides[1], handle);
+    // The other feature points first, each as a pair (the user's say where the handles go), then
+    // the sampled vertices.
+    struct Attempt {
+      std::vector<Found> cs, ct;
+      std::size_t feature;
+    };
+    std::vector<Attempt> attempts;
+    for (std::size_t o = 1; o < order.size(); ++o) {
+      if (std::find(used.begin(), used.end(), order[o]) != used.end()) continue;
+      auto fs = at_feature(sides[0], order[o]), ft = at_feature(sides[1], order[o]);
+      if (fs && ft) attempts.push_back({{std::move(*fs)}, {std::move(*ft)}, order[o]});
+    }
+    attempts.push_back({candidates(sides[0], handle), candidates(sides[1], handle), SIZE_MAX});
     const std::size_t into_sectors = line_ends_at(sides[0].m, sides[0].last, sides[0].lines).size();
     // (Into the first point, which has only its own loops yet, the target's may enter by any
     // sector: its loops are relabelled to match.)
     const bool turn_first = handle == 2;
     std::size_t tries = 0;
+    for (const auto& [cs, ct, feature] : attempts)
     for (std::size_t i = 0; i < cs.size() && i < 4; ++i) {
       // The source's paths into each sector of its last handle point, shortest first.
       std::vector<std::pair<double, std::size_t>> into;
@@ -606,10 +632,12 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
               sides[side].lines.push_back({(*lp[side])[0], "joined: loop 1 of " + here});
               sides[side].lines.push_back({(*lp[side])[1], "joined: loop 2 of " + here});
               sides[side].lines.push_back({*ls[side], "joined: " + here + " to " + to});
-              sides[side].handles.push_back(qs[side]);
+              if (feature == SIZE_MAX) sides[side].handles.push_back(qs[side]);
               sides[side].last = qs[side];
             }
+            if (feature != SIZE_MAX) used.push_back(feature);
             if (place(handle + 1)) return true;
+            if (feature != SIZE_MAX) used.pop_back();
             for (int side = 0; side < 2; ++side)
               sides[side].lines = saved_lines[side], sides[side].handles = saved_handles[side], sides[side].last = saved_last[side];
             if (++tries == 6) return false;
@@ -618,15 +646,19 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     return false;
   };
   if (!place(2)) return std::nullopt;
-  if (k > 1) {
+  // (The path through the points that are no handle's, from the first: a tree off the cut graph.)
+  std::vector<std::size_t> rest;
+  for (std::size_t o : order)
+    if (std::find(used.begin(), used.end(), o) == used.end()) rest.push_back(o);
+  if (rest.size() > 1) {
     const std::vector<std::uint32_t> at = line_ends_at(sides[0].m, sides[0].p, sides[0].lines);
     const std::size_t before = sides[0].lines.size();
-    std::vector<FeatureLine> ls = join(sides[0].m, sides[0].f, order, sides[0].lines);
+    std::vector<FeatureLine> ls = join(sides[0].m, sides[0].f, rest, sides[0].lines);
     if (ls.empty()) return std::nullopt;
     const std::size_t sec = sector_of(sides[0].m, sides[0].p, at, ls[before].vertices[1]);
     if (sec >= at.size()) return std::nullopt;
     const std::vector<std::uint32_t> at_t = line_ends_at(sides[1].m, sides[1].p, sides[1].lines);
-    std::vector<FeatureLine> lt = join(sides[1].m, sides[1].f, order, sides[1].lines, sector(sides[1].m, sides[1].p, at_t, sec));
+    std::vector<FeatureLine> lt = join(sides[1].m, sides[1].f, rest, sides[1].lines, sector(sides[1].m, sides[1].p, at_t, sec));
     if (lt.empty()) return std::nullopt;
     sides[0].lines = std::move(ls);
     sides[1].lines = std::move(lt);

@@ -156,8 +156,9 @@ Correspondence correspond(const Mesh& source, const Mesh& target, const FeatureP
 /// each area; every order for up to eight points), each line the shortest edge path between its
 /// ends that keeps off the other points and the lines before it (and, where it can, off their
 /// neighbours). On closed surfaces of genus g ≥ 1 first a cut graph through the first point, handle
-/// by handle: two loops per handle crossing at a point, each handle after the first at a new
-/// feature point (appended to the points on both sides) linked to the handle before, the same
+/// by handle: two loops per handle crossing at a point, each handle after the first at another
+/// feature point that has room or else a new one (appended to the points on both sides), linked
+/// to the handle before, the same
 /// cyclic orders on both sides, so that the lines leave one disk; one point is enough then. Made
 /// from the target when the source's finds no room (without pins). Nothing when the pairs have
 /// lines already, too few points, or the points cannot be joined so.
