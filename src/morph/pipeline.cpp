@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <numeric>
 #include <optional>
 #include <string>
+#include <unordered_map>
 
 namespace meshmorph {
 namespace {
@@ -37,7 +39,9 @@ constexpr std::size_t kJoinWhenRefined = 8;
 
 }  // namespace
 
-MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
+namespace {
+
+MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
   auto check_cancel = [&] {
     if (options.cancel && options.cancel->load(std::memory_order_relaxed)) throw Cancelled();
   };
@@ -228,6 +232,118 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   return done(run);
 }
 
+// Below this many faces a closed shape with handles may be too coarse for the joined lines (3torus,
+// 19 vertices and 46 triangles, cannot hold the six loops of its three handles apart).
+constexpr std::size_t kCoarseFaces = 500;
+
+// Flat midpoint refinement: each triangle into four, the new vertices at its edges' midpoints —
+// the same surface with shorter edges. The input's vertices keep their ids (first).
+struct FlatRefinement {
+  Mesh mesh;
+  std::vector<std::uint32_t> parent;         // per face: the input face it lies in
+  std::vector<std::array<Vec3, 3>> corners;  // per face: its corners' barycentric weights in the parent
+  std::size_t input_vertices = 0;
+};
+
+FlatRefinement refine_flat(const Mesh& m, std::size_t min_faces) {
+  FlatRefinement r;
+  r.input_vertices = m.positions.size();
+  std::vector<Vec3> positions = m.positions;
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  for (Face f : m.topology.faces()) {
+    const auto c = m.topology.face_vertices(f);
+    faces.push_back({c[0].idx, c[1].idx, c[2].idx});
+    r.parent.push_back(f.idx);
+    r.corners.push_back({Vec3{1, 0, 0}, Vec3{0, 1, 0}, Vec3{0, 0, 1}});
+  }
+  while (faces.size() < min_faces) {
+    std::unordered_map<std::uint64_t, std::uint32_t> middle;
+    auto mid = [&](std::uint32_t a, std::uint32_t b) {
+      const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
+      const auto [it, fresh] = middle.try_emplace(key, static_cast<std::uint32_t>(positions.size()));
+      if (fresh) positions.push_back(0.5 * (positions[a] + positions[b]));
+      return it->second;
+    };
+    std::vector<std::array<std::uint32_t, 3>> finer;
+    std::vector<std::uint32_t> parent;
+    std::vector<std::array<Vec3, 3>> corners;
+    for (std::size_t i = 0; i < faces.size(); ++i) {
+      const auto [a, b, c] = faces[i];
+      const std::uint32_t ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+      const auto& [wa, wb, wc] = r.corners[i];
+      const Vec3 wab = 0.5 * (wa + wb), wbc = 0.5 * (wb + wc), wca = 0.5 * (wc + wa);
+      finer.insert(finer.end(), {{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}});
+      corners.insert(corners.end(), {{wa, wab, wca}, {wab, wb, wbc}, {wca, wbc, wc}, {wab, wbc, wca}});
+      parent.insert(parent.end(), 4, r.parent[i]);
+    }
+    faces = std::move(finer);
+    r.parent = std::move(parent);
+    r.corners = std::move(corners);
+  }
+  r.mesh.topology = HalfedgeMesh::from_triangles(positions.size(), faces);
+  r.mesh.positions = std::move(positions);
+  r.mesh.input_vertex.resize(r.mesh.positions.size());
+  std::iota(r.mesh.input_vertex.begin(), r.mesh.input_vertex.end(), 0u);
+  return r;
+}
+
+// A metamesh of refined inputs as a metamesh of the inputs: its points in the input faces, the
+// refinement's new vertices no input vertex.
+void onto_inputs(Metamesh& m, const FlatRefinement* source, const FlatRefinement* target) {
+  auto side = [&](const FlatRefinement& r, std::vector<SurfacePoint>& points, std::vector<std::int32_t>& vertex, std::vector<std::uint32_t>& face) {
+    for (std::size_t v = 0; v < points.size(); ++v) {
+      SurfacePoint& p = points[v];
+      const auto& w = r.corners[p.face];
+      p.bary = p.bary.x * w[0] + p.bary.y * w[1] + p.bary.z * w[2];
+      p.face = r.parent[p.face];
+      if (vertex[v] >= 0 && std::size_t(vertex[v]) >= r.input_vertices) vertex[v] = -1;
+    }
+    for (std::uint32_t& f : face) f = r.parent[f];
+  };
+  if (source) side(*source, m.source_point, m.source_vertex, m.source_face);
+  if (target) side(*target, m.target_point, m.target_vertex, m.target_face);
+}
+
+}  // namespace
+
+MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
+  // Closed shapes with handles, one of them coarse, whose feature points cannot be joined: when the
+  // morph without lines fails, both coarse ones refined flat (to kCoarseFaces faces or more) and
+  // the morph made between them, its metamesh then of the inputs as given and certified against
+  // them. (Only for a plain run: pins and kept states belong to the inputs' base domains.)
+  const HalfedgeMesh& topo = source.topology;
+  const std::int64_t chi = std::int64_t(topo.n_vertices()) - std::int64_t(topo.n_edges()) + std::int64_t(topo.n_faces());
+  const bool coarse = source.topology.n_faces() < kCoarseFaces || target.topology.n_faces() < kCoarseFaces;
+  const bool plain = options.pins.empty() && features.pins.empty() && !options.reuse && !options.keep_state && !options.incremental &&
+                     !options.correspondence_only && features.source.lines.empty() && !features.source.points.empty();
+  if (!(coarse && plain && chi <= 0 && boundary_loops(source).empty() && !join_feature_points(source, target, features)))
+    return run_morph_once(source, target, features, options);
+  std::string why;
+  try {
+    MorphRun run = run_morph_once(source, target, features, options);
+    if (run.certificate.holds()) return run;
+    why = "the metamesh is not certified";
+  } catch (const SolverError& e) {
+    why = e.what();
+  }
+  std::optional<FlatRefinement> rs, rt;
+  if (source.topology.n_faces() < kCoarseFaces) rs = refine_flat(source, kCoarseFaces);
+  if (target.topology.n_faces() < kCoarseFaces) rt = refine_flat(target, kCoarseFaces);
+  const Mesh& s = rs ? rs->mesh : source;
+  const Mesh& t = rt ? rt->mesh : target;
+  if (!join_feature_points(s, t, features)) throw SolverError("correspondence: " + why + "; the feature points cannot be joined by lines, even on the inputs refined");
+  MorphRun run = run_morph_once(s, t, features, options);
+  onto_inputs(run.metamesh, rs ? &*rs : nullptr, rt ? &*rt : nullptr);
+  run.certificate = certify(source, target, run.metamesh, &features);
+  auto said = [](const char* name, const Mesh& from, const std::optional<FlatRefinement>& r) {
+    return r ? std::string(name) + " " + std::to_string(from.topology.n_faces()) + " -> " + std::to_string(r->mesh.topology.n_faces()) + " faces" : std::string();
+  };
+  run.refined_inputs = said("source", source, rs) + (rs && rt ? ", " : "") + said("target", target, rt);
+  run.forward_failure = "the inputs as given are too coarse for the joined lines (" + why + "): refined flat, " + run.refined_inputs +
+                        (run.forward_failure.empty() ? "" : "; then " + run.forward_failure);
+  return run;
+}
+
 nlohmann::json certificate_json(const Certificate& c) {
   auto side = [](const CertificateSide& s) {
     return nlohmann::json{{"faces_outside", s.faces_outside},   {"faces_not_positive", s.faces_not_positive},
@@ -259,6 +375,7 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   r["correspondence"] = {{"direction", run.reversed ? "target to source" : "source to target"}, {"second_start", run.second_start}, {"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths},
                          {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused},
                          {"resolve", st.resolve}, {"resolved_regions", st.resolved_regions}};
+  if (!run.refined_inputs.empty()) r["correspondence"]["refined_inputs"] = run.refined_inputs;
   if (!run.joined_lines.empty()) {
     nlohmann::json lines = nlohmann::json::array();
     for (const FeatureLine& l : run.joined_lines) lines.push_back({{"name", l.name}, {"source_vertices", l.vertices.size()}});

@@ -51,6 +51,10 @@ struct MorphRun {
   /// Made with the feature points joined by these lines (join_feature_points; source side) after
   /// the map without them was not certified or far larger than the estimate; forward_failure says which.
   std::vector<FeatureLine> joined_lines;
+  /// Made between the inputs refined flat (each triangle into four, the new vertices at the edges'
+  /// midpoints: the same surfaces) because one was too coarse for the joined lines; says how. The
+  /// metamesh and the certificate are of the inputs as given, the correspondence of the refined.
+  std::string refined_inputs;
   std::string forward_failure;
   double seconds_forward = 0;  // when reversed: the time the way from source to target took
   Metamesh metamesh;  // empty when correspondence_only
