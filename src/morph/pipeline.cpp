@@ -37,10 +37,6 @@ constexpr double kLargeMetamesh = 4;
 // at 8; a map refining past 8 makes a metamesh past kLargeMetamesh anyway.)
 constexpr std::size_t kJoinWhenRefined = 8;
 
-}  // namespace
-
-namespace {
-
 MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
   auto check_cancel = [&] {
     if (options.cancel && options.cancel->load(std::memory_order_relaxed)) throw Cancelled();
@@ -141,7 +137,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   // mapped from the other start then, and the failure took twice as long.)
   // Feature points but no lines on a closed pair, not certified either way or certified but far
   // larger than the estimate: once more with the points joined by lines (join_feature_points; of
-  // genus g 2g loops through one of them, then the path),
+  // genus g two loops per handle first),
   // which the correspondence cuts both shapes open along into one disk where they differ
   // (docs/correspond.md, "The disk start"); kept if it is certified and the first is not, or smaller.
   // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 481k, 8.3 times, 3.7 s.
