@@ -182,14 +182,31 @@ std::vector<std::uint32_t> path_between(const Mesh& mesh, std::uint32_t a, const
   return path;
 }
 
+// The loop through p that crosses closed line `first` there: the shortest edge path off it (and
+// off `blocked`) from p's ring on its left (counter-clockwise from its first step) to its right,
+// closed at p, so that the ends meet at p first out, second out, first in, second in,
+// counter-clockwise. Empty when there is none.
+std::vector<std::uint32_t> crossing_loop(const Mesh& mesh, std::uint32_t p, const std::vector<std::uint32_t>& first, std::vector<char> blocked) {
+  std::vector<Vertex> ring;
+  mesh.topology.ring(Vertex(p), ring);
+  const std::size_t k = ring.size();
+  auto index = [&](std::uint32_t w) { return std::size_t(std::find(ring.begin(), ring.end(), Vertex(w)) - ring.begin()); };
+  const std::size_t ia = index(first[1]), ib = index(first[first.size() - 2]);
+  if (ia >= k || ib >= k) return {};
+  std::vector<std::uint32_t> left, right;
+  for (std::size_t i = (ia + 1) % k; i != ib; i = (i + 1) % k) left.push_back(ring[i].idx);
+  for (std::size_t i = (ib + 1) % k; i != ia; i = (i + 1) % k) right.push_back(ring[i].idx);
+  for (std::uint32_t w : first) blocked[w] = 1;
+  std::vector<std::uint32_t> second = path_between(mesh, p, left, p, right, blocked);
+  return second.size() >= 4 ? second : std::vector<std::uint32_t>{};
+}
+
 // The first handle's two loops through vertex p of a closed surface of genus g ≥ 1, crossing only
 // at p, as closed lines [p, ..., p] (docs/correspond.md, "Joined feature points"); on a torus they
 // cut it into one disk. The first: the shortest loop through p that does not separate the surface
 // (two shortest edge paths from p and an edge: Erickson and Har-Peled; the loop's Z/2 homology by
 // tree-cotree, its intersections with the cocycles of the 2g edges left out of both trees). The
-// second: the shortest edge path off the first from p's ring on its left (counter-clockwise from
-// its first step) to its right, so that the ends meet at p first out, second out, first in, second
-// in, counter-clockwise. `reversed` runs the first loop the other way; `cocycles` gets each edge's
+// second: crossing_loop. `reversed` runs the first loop the other way; `cocycles` gets each edge's
 // cocycles. Off the vertices marked in `off` but p. Nothing when there are no such loops.
 std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed,
                                                                             std::vector<Homology>& cocycles) {
@@ -318,14 +335,8 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(cons
   std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return lines_length(mesh, {{x, {}}}) < lines_length(mesh, {{y, {}}}); });
   for (std::vector<std::uint32_t>& first : firsts) {
     if (reversed) std::reverse(first.begin(), first.end());
-    const std::size_t ia = ring_index(first[1]), ib = ring_index(first[first.size() - 2]);
-    std::vector<std::uint32_t> left, right;
-    for (std::size_t i = (ia + 1) % k; i != ib; i = (i + 1) % k) left.push_back(ring[i].idx);
-    for (std::size_t i = (ib + 1) % k; i != ia; i = (i + 1) % k) right.push_back(ring[i].idx);
-    std::vector<char> blocked = off;
-    for (std::uint32_t w : first) blocked[w] = 1;
-    std::vector<std::uint32_t> second = path_between(mesh, p, left, p, right, blocked);
-    if (second.size() >= 4) return std::array<std::vector<std::uint32_t>, 2>{std::move(first), std::move(second)};
+    if (std::vector<std::uint32_t> second = crossing_loop(mesh, p, first, off); !second.empty())
+      return std::array<std::vector<std::uint32_t>, 2>{std::move(first), std::move(second)};
   }
   return std::nullopt;
 }
@@ -375,8 +386,8 @@ std::vector<std::uint32_t> line_ends_at(const Mesh& mesh, std::uint32_t v, const
 // A handle's two loops through q off `blocked`, for the join of genus g after the first handle:
 // the shortest loop through q of nonzero Z/2 homology (by `cocycles`, per edge; off the lines
 // before, on a surface cut along a connected graph with one face left, that is a loop that does not
-// separate what is left), its two paths leaving q apart, then the shortest edge path from q's ring
-// on its left to its right. Nothing when q has none.
+// separate what is left), its two paths leaving q apart, then crossing_loop. Nothing when q has
+// none.
 std::optional<std::array<std::vector<std::uint32_t>, 2>> handle_loops(const Mesh& mesh, std::uint32_t q, const std::vector<char>& blocked,
                                                                       const std::vector<Homology>& cocycles) {
   const auto& topo = mesh.topology;
@@ -428,13 +439,8 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> handle_loops(const Mesh
     for (std::uint32_t w = topo.to_vertex(h).idx; w != UINT32_MAX; w = tree.previous[w]) a.push_back(w);
     const std::size_t ia = ring_index(a[1]), ib = ring_index(a[a.size() - 2]);
     if (ia >= k || ib >= k || (ia + 1) % k == ib || (ib + 1) % k == ia) continue;  // (room on both sides)
-    std::vector<std::uint32_t> left, right;
-    for (std::size_t i = (ia + 1) % k; i != ib; i = (i + 1) % k) left.push_back(ring[i].idx);
-    for (std::size_t i = (ib + 1) % k; i != ia; i = (i + 1) % k) right.push_back(ring[i].idx);
-    std::vector<char> off = blocked;
-    for (std::uint32_t w : a) off[w] = 1;
-    std::vector<std::uint32_t> b = path_between(mesh, q, left, q, right, off);
-    if (b.size() >= 4) return std::array<std::vector<std::uint32_t>, 2>{std::move(a), std::move(b)};
+    if (std::vector<std::uint32_t> b = crossing_loop(mesh, q, a, blocked); !b.empty())
+      return std::array<std::vector<std::uint32_t>, 2>{std::move(a), std::move(b)};
   }
   return std::nullopt;
 }
