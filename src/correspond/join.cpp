@@ -386,18 +386,28 @@ std::vector<std::uint32_t> line_ends_at(const Mesh& mesh, std::uint32_t v, const
 // A handle's two loops through q off `blocked`, for the join of genus g after the first handle:
 // the shortest loop through q of nonzero Z/2 homology (by `cocycles`, per edge; off the lines
 // before, on a surface cut along a connected graph with one face left, that is a loop that does not
-// separate what is left), its two paths leaving q apart, then crossing_loop. Nothing when q has
-// none.
+// separate what is left), its two paths leaving q apart, then crossing_loop; only a first loop
+// shorter than `shorter_than`. Nothing when q has none.
 std::optional<std::array<std::vector<std::uint32_t>, 2>> handle_loops(const Mesh& mesh, std::uint32_t q, const std::vector<char>& blocked,
-                                                                      const std::vector<Homology>& cocycles) {
+                                                                      const std::vector<Homology>& cocycles, double shorter_than = HUGE_VAL) {
   const auto& topo = mesh.topology;
   const std::size_t nv = mesh.positions.size(), ne = topo.n_edges();
-  const EdgePaths tree = edge_paths(mesh, {q}, HUGE_VAL, UINT32_MAX, blocked);
+  // (A loop shorter than `shorter_than` has its far edge within half of that: no farther search.)
+  const EdgePaths tree = edge_paths(mesh, {q}, 0.5 * shorter_than, UINT32_MAX, blocked);
   auto length = [&](std::uint32_t u, std::uint32_t v) { return norm(mesh.positions[u] - mesh.positions[v]); };
-  std::vector<std::uint32_t> by_distance;
+  // The tree from q, parents before children.
+  std::vector<std::uint32_t> child_begin(nv + 1, 0), children, by_distance{q};
   for (std::uint32_t v = 0; v < nv; ++v)
-    if (std::isfinite(tree.distance[v])) by_distance.push_back(v);
-  std::sort(by_distance.begin(), by_distance.end(), [&](std::uint32_t a, std::uint32_t b) { return tree.distance[a] < tree.distance[b]; });
+    if (tree.previous[v] != UINT32_MAX) ++child_begin[tree.previous[v] + 1];
+  for (std::size_t v = 0; v < nv; ++v) child_begin[v + 1] += child_begin[v];
+  children.resize(child_begin[nv]);
+  {
+    std::vector<std::uint32_t> fill(child_begin.begin(), child_begin.end() - 1);
+    for (std::uint32_t v = 0; v < nv; ++v)
+      if (tree.previous[v] != UINT32_MAX) children[fill[tree.previous[v]]++] = v;
+  }
+  for (std::size_t i = 0; i < by_distance.size(); ++i)
+    for (std::uint32_t j = child_begin[by_distance[i]]; j < child_begin[by_distance[i] + 1]; ++j) by_distance.push_back(children[j]);
   auto edge_of = [&](std::uint32_t u, std::uint32_t v) {
     std::uint32_t e = UINT32_MAX;
     topo.for_each_outgoing(Vertex(u), [&](Halfedge h) {
@@ -428,7 +438,11 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> handle_loops(const Mesh
     if (!std::isfinite(tree.distance[u]) || !std::isfinite(tree.distance[v]) || tree.previous[u] == v || tree.previous[v] == u) continue;
     if (u == q || v == q || branch[u] == branch[v]) continue;
     const Homology c{along[u][0] ^ along[v][0] ^ cocycles[e][0], along[u][1] ^ along[v][1] ^ cocycles[e][1]};
-    if (c[0] || c[1]) candidates.push_back({tree.distance[u] + length(u, v) + tree.distance[v], e});
+    // (Both ends within half the bound, where the distances are final: a loop shorter than the
+    // bound has them there, d(u) <= d(v) + |uv| giving d(u) <= its length / 2.)
+    const double loop = tree.distance[u] + length(u, v) + tree.distance[v];
+    if ((c[0] || c[1]) && loop < shorter_than && tree.distance[u] <= 0.5 * shorter_than && tree.distance[v] <= 0.5 * shorter_than)
+      candidates.push_back({loop, e});
   }
   std::sort(candidates.begin(), candidates.end());
   for (std::size_t c = 0; c < candidates.size() && c < 8; ++c) {
@@ -532,12 +546,18 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
       if (room) points.push_back(v.idx);
     }
     std::vector<Found> found;
-    const std::size_t samples = std::clamp<std::size_t>(2000000 / std::max<std::size_t>(1, side.m.positions.size()), 16, 256);
+    const std::size_t samples = std::clamp<std::size_t>(1000000 / std::max<std::size_t>(1, side.m.positions.size()), 16, 256);
     const std::size_t stride = std::max<std::size_t>(1, points.size() / samples);
-    for (std::size_t i = 0; i < points.size(); i += stride)
-      if (auto h = handle_loops(side.m, points[i], blocked, side.cocycles)) found.push_back({lines_length(side.m, {{(*h)[0], {}}}), points[i], std::move(*h)});
-    std::sort(found.begin(), found.end(), [](const Found& x, const Found& y) { return x.length < y.length; });
-    if (found.size() > 8) found.resize(8);
+    // (Only loops shorter than the eighth shortest so far are looked for.)
+    auto by_length = [](const Found& x, const Found& y) { return x.length < y.length || (x.length == y.length && x.q < y.q); };
+    for (std::size_t i = 0; i < points.size(); i += stride) {
+      const double shorter_than = found.size() < 8 ? HUGE_VAL : found[7].length;
+      if (auto h = handle_loops(side.m, points[i], blocked, side.cocycles, shorter_than)) {
+        found.push_back({lines_length(side.m, {{(*h)[0], {}}}), points[i], std::move(*h)});
+        std::sort(found.begin(), found.end(), by_length);
+        if (found.size() > 8) found.resize(8);
+      }
+    }
     return found;
   };
   // The path from a handle's point q (loops hl) to the side's last handle point, entering it by
