@@ -588,7 +588,6 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
       default: return l;
     }
   };
-  // Handle by handle, each with a few choices to fall back on when a later one finds no room.
   // The handle loops through feature point `index` on one side, when it is off the lines.
   auto at_feature = [&](const Side& side, std::size_t index) -> std::optional<Found> {
     const std::uint32_t q = side.f.points[index];
@@ -601,6 +600,7 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     return Found{lines_length(side.m, {{(*h)[0], {}}}), q, std::move(*h)};
   };
   std::vector<std::size_t> used;  // the feature points (indices) that are handles' points after the first
+  // Handle by handle, each with a few choices to fall back on when a later one finds no room.
   std::function<bool(std::size_t)> place = [&](std::size_t handle) -> bool {
     if (handle > genus) return true;
     // The other feature points first, each as a pair (the user's say where the handles go), then
@@ -621,53 +621,54 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     // sector: its loops are relabelled to match.)
     const bool turn_first = handle == 2;
     std::size_t tries = 0;
-    for (const auto& [cs, ct, feature] : attempts)
-    for (std::size_t i = 0; i < cs.size() && i < 4; ++i) {
-      // The source's paths into each sector of its last handle point, shortest first.
-      std::vector<std::pair<double, std::size_t>> into;
-      std::vector<std::vector<std::uint32_t>> paths(into_sectors);
-      std::vector<std::size_t> leaves(into_sectors, 0);
-      for (std::size_t sec = 0; sec < into_sectors; ++sec) {
-        paths[sec] = link(sides[0], cs[i], sec, leaves[sec]);
-        if (paths[sec].size() >= 2) into.push_back({lines_length(sides[0].m, {{paths[sec], {}}}), sec});
+    for (const auto& [cs, ct, feature] : attempts) {
+      for (std::size_t i = 0; i < cs.size() && i < 4; ++i) {
+        // The source's paths into each sector of its last handle point, shortest first.
+        std::vector<std::pair<double, std::size_t>> into;
+        std::vector<std::vector<std::uint32_t>> paths(into_sectors);
+        std::vector<std::size_t> leaves(into_sectors, 0);
+        for (std::size_t sec = 0; sec < into_sectors; ++sec) {
+          paths[sec] = link(sides[0], cs[i], sec, leaves[sec]);
+          if (paths[sec].size() >= 2) into.push_back({lines_length(sides[0].m, {{paths[sec], {}}}), sec});
+        }
+        std::sort(into.begin(), into.end());
+        for (std::size_t j = 0; j < ct.size(); ++j)
+          for (const auto& [len, sec] : into)
+            for (std::size_t turn = 0; turn < (turn_first ? 4u : 1u); ++turn) {
+              const std::size_t sec_t = (sec + turn) % 4;
+              std::size_t leaves_t = 0;
+              std::vector<std::uint32_t> path_t = link(sides[1], ct[j], turn_first ? sec_t : sec, leaves_t);
+              if (path_t.size() < 2) continue;
+              const std::vector<FeatureLine> saved_lines[2] = {sides[0].lines, sides[1].lines};
+              const std::vector<std::uint32_t> saved_handles[2] = {sides[0].handles, sides[1].handles};
+              const std::uint32_t saved_last[2] = {sides[0].last, sides[1].last};
+              if (turn) {  // (sector sec_t of the first point becomes sec)
+                const auto l = relabel({sides[1].lines[0].vertices, sides[1].lines[1].vertices}, turn);
+                sides[1].lines[0].vertices = l[0];
+                sides[1].lines[1].vertices = l[1];
+              }
+              // The target's loops at its new point relabelled so that its path leaves by the source's sector.
+              const auto loops_t = relabel(ct[j].loops, (leaves_t + 4 - leaves[sec]) % 4);
+              const std::string here = "handle " + std::to_string(handle);
+              const std::string to = handle == 2 ? "the first" : "handle " + std::to_string(handle - 1);
+              const std::array<std::vector<std::uint32_t>, 2>* lp[2] = {&cs[i].loops, &loops_t};
+              const std::vector<std::uint32_t>* ls[2] = {&paths[sec], &path_t};
+              const std::uint32_t qs[2] = {cs[i].q, ct[j].q};
+              for (int side = 0; side < 2; ++side) {
+                sides[side].lines.push_back({(*lp[side])[0], "joined: loop 1 of " + here});
+                sides[side].lines.push_back({(*lp[side])[1], "joined: loop 2 of " + here});
+                sides[side].lines.push_back({*ls[side], "joined: " + here + " to " + to});
+                if (feature == SIZE_MAX) sides[side].handles.push_back(qs[side]);
+                sides[side].last = qs[side];
+              }
+              if (feature != SIZE_MAX) used.push_back(feature);
+              if (place(handle + 1)) return true;
+              if (feature != SIZE_MAX) used.pop_back();
+              for (int side = 0; side < 2; ++side)
+                sides[side].lines = saved_lines[side], sides[side].handles = saved_handles[side], sides[side].last = saved_last[side];
+              if (++tries == 6) return false;
+            }
       }
-      std::sort(into.begin(), into.end());
-      for (std::size_t j = 0; j < ct.size(); ++j)
-        for (const auto& [len, sec] : into)
-          for (std::size_t turn = 0; turn < (turn_first ? 4u : 1u); ++turn) {
-            const std::size_t sec_t = (sec + turn) % 4;
-            std::size_t leaves_t = 0;
-            std::vector<std::uint32_t> path_t = link(sides[1], ct[j], turn_first ? sec_t : sec, leaves_t);
-            if (path_t.size() < 2) continue;
-            const std::vector<FeatureLine> saved_lines[2] = {sides[0].lines, sides[1].lines};
-            const std::vector<std::uint32_t> saved_handles[2] = {sides[0].handles, sides[1].handles};
-            const std::uint32_t saved_last[2] = {sides[0].last, sides[1].last};
-            if (turn) {  // (sector sec_t of the first point becomes sec)
-              const auto l = relabel({sides[1].lines[0].vertices, sides[1].lines[1].vertices}, turn);
-              sides[1].lines[0].vertices = l[0];
-              sides[1].lines[1].vertices = l[1];
-            }
-            // The target's loops at its new point relabelled so that its path leaves by the source's sector.
-            const auto loops_t = relabel(ct[j].loops, (leaves_t + 4 - leaves[sec]) % 4);
-            const std::string here = "handle " + std::to_string(handle);
-            const std::string to = handle == 2 ? "the first" : "handle " + std::to_string(handle - 1);
-            const std::array<std::vector<std::uint32_t>, 2>* lp[2] = {&cs[i].loops, &loops_t};
-            const std::vector<std::uint32_t>* ls[2] = {&paths[sec], &path_t};
-            const std::uint32_t qs[2] = {cs[i].q, ct[j].q};
-            for (int side = 0; side < 2; ++side) {
-              sides[side].lines.push_back({(*lp[side])[0], "joined: loop 1 of " + here});
-              sides[side].lines.push_back({(*lp[side])[1], "joined: loop 2 of " + here});
-              sides[side].lines.push_back({*ls[side], "joined: " + here + " to " + to});
-              if (feature == SIZE_MAX) sides[side].handles.push_back(qs[side]);
-              sides[side].last = qs[side];
-            }
-            if (feature != SIZE_MAX) used.push_back(feature);
-            if (place(handle + 1)) return true;
-            if (feature != SIZE_MAX) used.pop_back();
-            for (int side = 0; side < 2; ++side)
-              sides[side].lines = saved_lines[side], sides[side].handles = saved_handles[side], sides[side].last = saved_last[side];
-            if (++tries == 6) return false;
-          }
     }
     return false;
   };
