@@ -169,10 +169,6 @@ std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
   return (std::uint64_t(a) << 32) | b;
 }
 
-int euler_characteristic(const Mesh& m) {
-  return static_cast<int>(m.topology.n_vertices()) - static_cast<int>(m.topology.n_edges()) + static_cast<int>(m.topology.n_faces());
-}
-
 // Arc length positions along a polyline of mesh vertices (closed: one more step back to the start).
 std::vector<double> arc_lengths(const Mesh& m, const std::vector<std::uint32_t>& poly, bool closed) {
   std::vector<double> s(poly.size() + (closed ? 1 : 0), 0.0);

@@ -14,10 +14,6 @@
 namespace meshmorph {
 namespace {
 
-std::int64_t euler_characteristic_of(const Mesh& m) {
-  return std::int64_t(m.topology.n_vertices()) - std::int64_t(m.topology.n_edges()) + std::int64_t(m.topology.n_faces());
-}
-
 // The points' distances to one another along the mesh's edges, over the square root of its area.
 std::vector<std::vector<double>> point_distances(const Mesh& mesh, const std::vector<std::uint32_t>& points) {
   double area = 0;
@@ -76,8 +72,8 @@ std::vector<std::size_t> shortest_order(const std::vector<std::vector<double>>& 
 }
 
 // The lines of one side: the shortest edge path between consecutive points of the order, off the
-// other points and the lines before (`lines`: a torus's loops, else empty; and, where it can, off
-// their neighbours too, so that the lines keep apart). The first line leaves its point only toward
+// other points and the lines before (`lines`: the handles' loops and links, else empty; and, where
+// it can, off their neighbours too, so that the lines keep apart). The first line leaves its point only toward
 // the ring neighbours marked in `first_from` (a sector between the loops), when given. Empty when
 // two points cannot be joined so.
 std::vector<FeatureLine> join(const Mesh& mesh, const Features& f, const std::vector<std::size_t>& order, std::vector<FeatureLine> lines = {},
@@ -110,10 +106,9 @@ std::vector<FeatureLine> join(const Mesh& mesh, const Features& f, const std::ve
   return lines;
 }
 
-double lines_length(const Mesh& mesh, const std::vector<FeatureLine>& lines) {
+double path_length(const Mesh& mesh, const std::vector<std::uint32_t>& path) {
   double l = 0;
-  for (const FeatureLine& line : lines)
-    for (std::size_t i = 0; i + 1 < line.vertices.size(); ++i) l += norm(mesh.positions[line.vertices[i + 1]] - mesh.positions[line.vertices[i]]);
+  for (std::size_t i = 0; i + 1 < path.size(); ++i) l += norm(mesh.positions[path[i + 1]] - mesh.positions[path[i]]);
   return l;
 }
 
@@ -211,8 +206,8 @@ std::vector<std::uint32_t> crossing_loop(const Mesh& mesh, std::uint32_t p, cons
 std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed,
                                                                             std::vector<Homology>& cocycles) {
   const auto& topo = mesh.topology;
-  const std::size_t nv = mesh.positions.size(), ne = topo.n_edges(), nf = topo.n_faces();
-  const std::int64_t chi = std::int64_t(nv) - std::int64_t(ne) + std::int64_t(nf);
+  const std::size_t ne = topo.n_edges(), nf = topo.n_faces();
+  const std::int64_t chi = euler_characteristic(mesh);
   if (chi > 0 || chi < -126 || topo.is_boundary(Vertex(p))) return std::nullopt;  // (closed, genus 1 to 64)
   const std::size_t genus2 = std::size_t(2 - chi);
   const EdgePaths tree = edge_paths(mesh, {p});
@@ -332,7 +327,7 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(cons
     loop.insert(loop.end(), back.begin(), back.end());
     if (loop.size() >= 4 && room(loop) && !separates(mesh, loop)) firsts.push_back(std::move(loop));
   }
-  std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return lines_length(mesh, {{x, {}}}) < lines_length(mesh, {{y, {}}}); });
+  std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return path_length(mesh, x) < path_length(mesh, y); });
   for (std::vector<std::uint32_t>& first : firsts) {
     if (reversed) std::reverse(first.begin(), first.end());
     if (std::vector<std::uint32_t> second = crossing_loop(mesh, p, first, off); !second.empty())
@@ -466,8 +461,8 @@ namespace {
 std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
   const std::size_t k = features.source.points.size();
   if (k < 1 || features.target.points.size() != k || !features.source.lines.empty() || !features.target.lines.empty()) return std::nullopt;
-  auto chi = [](const Mesh& m) { return std::int64_t(m.topology.n_vertices()) - std::int64_t(m.topology.n_edges()) + std::int64_t(m.topology.n_faces()); };
-  const bool handles = chi(source) <= 0 && chi(source) == chi(target) && boundary_loops(source).empty() && boundary_loops(target).empty();
+  const std::int64_t chi = euler_characteristic(source);
+  const bool handles = chi <= 0 && chi == euler_characteristic(target) && boundary_loops(source).empty() && boundary_loops(target).empty();
   if (k < 2 && !handles) return std::nullopt;
   const auto ds = point_distances(source, features.source.points), dt = point_distances(target, features.target.points);
   std::vector<std::vector<double>> cost(k, std::vector<double>(k));
@@ -495,7 +490,7 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
   // is the same under each of four relabellings, which turn its sectors round). New handles' points
   // become feature points. Then the path through the feature points that are no handle's from the
   // first, leaving it in the same sector on both sides.
-  const std::size_t genus = std::size_t((2 - chi(source)) / 2);
+  const std::size_t genus = std::size_t((2 - chi) / 2);
   struct Side {
     const Mesh& m;
     const Features& f;
@@ -511,10 +506,16 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     side.off.assign(side.m.positions.size(), 0);
     for (std::uint32_t v : side.f.points) side.off[v] = 1;
     std::optional<std::array<std::vector<std::uint32_t>, 2>> best;
+    auto pair_length = [&](const std::array<std::vector<std::uint32_t>, 2>& l) {
+      double sum = 0;
+      for (const auto& loop : l)
+        for (std::size_t i = 0; i + 1 < loop.size(); ++i) sum += norm(side.m.positions[loop[i + 1]] - side.m.positions[loop[i]]);
+      return sum;
+    };
     for (bool reversed : {false, true}) {
       std::vector<Homology> cocycles;
       auto loops = first_handle_loops(side.m, side.p, side.off, reversed, cocycles);
-      if (loops && (!best || lines_length(side.m, {{(*loops)[0], {}}, {(*loops)[1], {}}}) < lines_length(side.m, {{(*best)[0], {}}, {(*best)[1], {}}})))
+      if (loops && (!best || pair_length(*loops) < pair_length(*best)))
         best = std::move(loops), side.cocycles = std::move(cocycles);
     }
     if (!best) return std::nullopt;
@@ -553,7 +554,7 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     for (std::size_t i = 0; i < points.size(); i += stride) {
       const double shorter_than = found.size() < 8 ? HUGE_VAL : found[7].length;
       if (auto h = handle_loops(side.m, points[i], blocked, side.cocycles, shorter_than)) {
-        found.push_back({lines_length(side.m, {{(*h)[0], {}}}), points[i], std::move(*h)});
+        found.push_back({path_length(side.m, (*h)[0]), points[i], std::move(*h)});
         std::sort(found.begin(), found.end(), by_length);
         if (found.size() > 8) found.resize(8);
       }
@@ -597,7 +598,7 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     blocked[q] = 0;
     auto h = handle_loops(side.m, q, blocked, side.cocycles);
     if (!h) return std::nullopt;
-    return Found{lines_length(side.m, {{(*h)[0], {}}}), q, std::move(*h)};
+    return Found{path_length(side.m, (*h)[0]), q, std::move(*h)};
   };
   std::vector<std::size_t> used;  // the feature points (indices) that are handles' points after the first
   // Handle by handle, each with a few choices to fall back on when a later one finds no room.
@@ -629,7 +630,7 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
         std::vector<std::size_t> leaves(into_sectors, 0);
         for (std::size_t sec = 0; sec < into_sectors; ++sec) {
           paths[sec] = link(sides[0], cs[i], sec, leaves[sec]);
-          if (paths[sec].size() >= 2) into.push_back({lines_length(sides[0].m, {{paths[sec], {}}}), sec});
+          if (paths[sec].size() >= 2) into.push_back({path_length(sides[0].m, paths[sec]), sec});
         }
         std::sort(into.begin(), into.end());
         for (std::size_t j = 0; j < ct.size(); ++j)
@@ -707,7 +708,7 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
 // target.)
 std::optional<FeaturePairs> join_feature_points(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
   if (auto j = join_one_way(source, target, features)) return j;
-  if (euler_characteristic_of(source) == 2 || !features.pins.empty()) return std::nullopt;  // (pins belong to the source)
+  if (euler_characteristic(source) == 2 || !features.pins.empty()) return std::nullopt;  // (pins belong to the source)
   if (auto j = join_one_way(target, source, turned_round(features))) return turned_round(*j);
   return std::nullopt;
 }

@@ -105,6 +105,11 @@ std::size_t nearest_among(const Mesh& mesh, Vec3 x, std::span<const std::uint32_
   return best;
 }
 
+std::int64_t euler_characteristic(const Mesh& mesh) {
+  const HalfedgeMesh& t = mesh.topology;
+  return std::int64_t(t.n_vertices()) - std::int64_t(t.n_edges()) + std::int64_t(t.n_faces());
+}
+
 std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh) {
   const auto& t = mesh.topology;
   std::vector<char> seen(t.n_halfedges(), 0);

@@ -142,8 +142,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   // (docs/correspond.md, "The disk start"); kept if it is certified and the first is not, or smaller.
   // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 481k, 8.3 times, 3.7 s.
   std::optional<FeaturePairs> joined;
-  const HalfedgeMesh& topo = source.topology;
-  const std::int64_t chi = std::int64_t(topo.n_vertices()) - std::int64_t(topo.n_edges()) + std::int64_t(topo.n_faces());
+  const std::int64_t chi = euler_characteristic(source);
   const bool closed = chi % 2 == 0 && chi <= 2 && boundary_loops(source).empty();
   if (closed && copts.disk_start) joined = join_feature_points(source, target, features);
   // The morph with the joined lines, when certified. (Of genus g the join's choices follow its
@@ -307,8 +306,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   // morph without lines fails, both coarse ones refined flat (to kCoarseFaces faces or more) and
   // the morph made between them, its metamesh then of the inputs as given and certified against
   // them. (Only for a plain run: pins and kept states belong to the inputs' base domains.)
-  const HalfedgeMesh& topo = source.topology;
-  const std::int64_t chi = std::int64_t(topo.n_vertices()) - std::int64_t(topo.n_edges()) + std::int64_t(topo.n_faces());
+  const std::int64_t chi = euler_characteristic(source);
   const bool coarse = source.topology.n_faces() < kCoarseFaces || target.topology.n_faces() < kCoarseFaces;
   const bool plain = options.pins.empty() && features.pins.empty() && !options.reuse && !options.keep_state && !options.incremental &&
                      !options.correspondence_only && features.source.lines.empty() && !features.source.points.empty();

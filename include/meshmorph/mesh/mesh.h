@@ -54,6 +54,9 @@ std::size_t nearest_among(const Mesh& mesh, Vec3 x, std::span<const std::uint32_
 /// The boundary loops as vertex sequences, the surface on the left of each step.
 std::vector<std::vector<std::uint32_t>> boundary_loops(const Mesh& mesh);
 
+/// V - E + F of the mesh's connectivity (2 - 2g - b for one component of genus g with b boundary loops).
+std::int64_t euler_characteristic(const Mesh& mesh);
+
 /// The soup of a mesh: positions, triangles in face order, corner attributes. Inverse of build_mesh
 /// up to unreferenced vertices.
 PolygonSoup to_soup(const Mesh& mesh);
