@@ -201,9 +201,9 @@ std::vector<std::uint32_t> crossing_loop(const Mesh& mesh, std::uint32_t p, cons
 // cut it into one disk. The first: the shortest loop through p that does not separate the surface
 // (two shortest edge paths from p and an edge: Erickson and Har-Peled; the loop's Z/2 homology by
 // tree-cotree, its intersections with the cocycles of the 2g edges left out of both trees). The
-// second: crossing_loop. `reversed` runs the first loop the other way; `cocycles` gets each edge's
-// cocycles. Off the vertices marked in `off` but p. Nothing when there are no such loops.
-std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off, bool reversed,
+// second: crossing_loop. `cocycles` gets each edge's cocycles. Off the vertices marked in `off` but
+// p. Nothing when there are no such loops.
+std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(const Mesh& mesh, std::uint32_t p, const std::vector<char>& off,
                                                                             std::vector<Homology>& cocycles) {
   const auto& topo = mesh.topology;
   const std::size_t ne = topo.n_edges(), nf = topo.n_faces();
@@ -329,7 +329,6 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> first_handle_loops(cons
   }
   std::stable_sort(firsts.begin(), firsts.end(), [&](const auto& x, const auto& y) { return path_length(mesh, x) < path_length(mesh, y); });
   for (std::vector<std::uint32_t>& first : firsts) {
-    if (reversed) std::reverse(first.begin(), first.end());
     if (std::vector<std::uint32_t> second = crossing_loop(mesh, p, first, off); !second.empty())
       return std::array<std::vector<std::uint32_t>, 2>{std::move(first), std::move(second)};
   }
@@ -480,8 +479,8 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     return out;
   }
   // Genus g, both sides together, handle by handle. The first handle: two loops through the order's
-  // first point (first_handle_loops, the shorter of either way round; they cross there alike on
-  // both sides: first out, second out, first in, second in). Each next: two loops through one of
+  // first point (first_handle_loops; they cross there alike on both sides: first out, second out,
+  // first in, second in). Each next: two loops through one of
   // the other feature points when its pair has room for them (in the order), else through a new
   // point off the lines before (handle_loops, of a sample of vertices with room, the shortest first
   // loops first) and a path from it to the point of the handle before, entering that by the same
@@ -505,19 +504,8 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
     side.p = side.last = side.f.points[order[0]];
     side.off.assign(side.m.positions.size(), 0);
     for (std::uint32_t v : side.f.points) side.off[v] = 1;
-    std::optional<std::array<std::vector<std::uint32_t>, 2>> best;
-    auto pair_length = [&](const std::array<std::vector<std::uint32_t>, 2>& l) {
-      double sum = 0;
-      for (const auto& loop : l)
-        for (std::size_t i = 0; i + 1 < loop.size(); ++i) sum += norm(side.m.positions[loop[i + 1]] - side.m.positions[loop[i]]);
-      return sum;
-    };
-    for (bool reversed : {false, true}) {
-      std::vector<Homology> cocycles;
-      auto loops = first_handle_loops(side.m, side.p, side.off, reversed, cocycles);
-      if (loops && (!best || pair_length(*loops) < pair_length(*best)))
-        best = std::move(loops), side.cocycles = std::move(cocycles);
-    }
+    // (Its first loop run the other way gives the same two loops reversed, as long: one way only.)
+    const auto best = first_handle_loops(side.m, side.p, side.off, side.cocycles);
     if (!best) return std::nullopt;
     const std::string name = order[0] < side.f.point_names.size() && !side.f.point_names[order[0]].empty() ? side.f.point_names[order[0]] : "point " + std::to_string(order[0]);
     for (std::size_t l = 0; l < 2; ++l) side.lines.push_back({(*best)[l], "joined: loop " + std::to_string(l + 1) + " at " + name});
