@@ -14,6 +14,7 @@
 #include <fstream>
 #include <numeric>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <set>
 
 #include "meshmorph/correspond/correspond.h"
@@ -233,6 +234,7 @@ TEST(Correspond, ARefinementPastTheBudgetStopsWithAClearError) {
 // placed on a far shorter target loop (ChineseDragon's two holes of 3 edges) puts two base
 // vertices on one point: the base edge between them has no length, its guide none, and the path
 // search's costs were NaN, which never left its queue (the run grew to 24 GB). A clear error now.
+// (With the loops joined by a line the pair is mapped: ShapesWithBoundaryLoopsJoinedLoopToLoop.)
 TEST(Correspond, BaseVerticesOnOnePointStopWithAClearError) {
   const Mesh s = load(test::data_mesh("blade.off")), t = load(test::data_mesh("ChineseDragon-10kv.off"));
   try {
@@ -585,7 +587,7 @@ TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
 }
 
 // Whether edge paths `lines` leave the surface in one piece (its faces joined across the edges
-// off them).
+// off them and off the boundary).
 bool leaves_one_piece(const Mesh& m, const std::vector<std::vector<std::uint32_t>>& lines) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> cut;
   for (const auto& loop : lines)
@@ -600,7 +602,7 @@ bool leaves_one_piece(const Mesh& m, const std::vector<std::vector<std::uint32_t
     Halfedge h = m.topology.halfedge(f);
     for (int c = 0; c < 3; ++c, h = m.topology.next(h)) {
       const Face g = m.topology.face(HalfedgeMesh::opposite(h));
-      if (!seen[g.idx] && !cut.count(std::minmax(m.topology.from_vertex(h).idx, m.topology.to_vertex(h).idx))) seen[g.idx] = 1, ++reached, stack.push_back(g);
+      if (g.valid() && !seen[g.idx] && !cut.count(std::minmax(m.topology.from_vertex(h).idx, m.topology.to_vertex(h).idx))) seen[g.idx] = 1, ++reached, stack.push_back(g);
     }
   }
   return reached == m.topology.n_faces();
@@ -758,6 +760,100 @@ TEST(Correspond, ShapesOfGenus2And3JoinedHandleByHandle) {
     expect_on_target_lines(onto, c.correspondence, g);
     expect_certified(from_mesh, onto, c.correspondence, g);
   }
+}
+
+// Genus 0 with boundary loops (docs/correspond.md, "Joined feature points"): the lion with two
+// one-triangle holes -> the open tube of blade, and holes -> pig (seven loops each), no features.
+// Joined loop to loop: b - 1 lines of mesh edges, each from one loop to another (inside off the
+// boundary, no vertex twice), pairing the loops alike on both sides (a bijection), its ends new
+// feature points on the loops; the lines and the loops leave one piece. From the disk they cut
+// both into, the map is a bijection, each end exact, certified; without them the lion -> blade's
+// paths cannot be laid. A feature point pair on two loops pairs those loops.
+TEST(Correspond, ShapesWithBoundaryLoopsJoinedLoopToLoop) {
+  for (const auto& [a, b] : {std::pair{"ChineseDragon-10kv.off", "blade.off"}, std::pair{"holes.off", "pig.off"}}) {
+    SCOPED_TRACE(std::string(a) + " -> " + b);
+    const Mesh s = load(test::data_mesh(a)), t = load(test::data_mesh(b));
+    const auto ls = boundary_loops(s), lt = boundary_loops(t);
+    ASSERT_EQ(ls.size(), lt.size());
+    const std::size_t nl = ls.size();
+    const std::optional<FeaturePairs> joined = join_feature_points(s, t, {});
+    ASSERT_TRUE(joined.has_value());
+    ASSERT_EQ(joined->source.lines.size(), nl - 1);
+    ASSERT_EQ(joined->source.points.size(), 2 * (nl - 1));
+    auto loop_of = [](const std::vector<std::vector<std::uint32_t>>& loops, std::uint32_t v) {
+      for (std::size_t i = 0; i < loops.size(); ++i)
+        if (std::find(loops[i].begin(), loops[i].end(), v) != loops[i].end()) return i;
+      return loops.size();
+    };
+    std::map<std::size_t, std::size_t> pairing;
+    for (std::size_t i = 0; i < joined->source.points.size(); ++i) {
+      const std::size_t x = loop_of(ls, joined->source.points[i]), y = loop_of(lt, joined->target.points[i]);
+      ASSERT_LT(x, nl);
+      ASSERT_LT(y, nl);
+      if (pairing.count(x)) {
+        EXPECT_EQ(pairing[x], y) << "a loop paired twice";
+      }
+      pairing[x] = y;
+    }
+    std::set<std::size_t> images;
+    for (const auto& [x, y] : pairing) images.insert(y);
+    EXPECT_EQ(pairing.size(), nl);
+    EXPECT_EQ(images.size(), nl);
+    for (const auto& [m, side, loops] : {std::tuple{&s, &joined->source, &ls}, std::tuple{&t, &joined->target, &lt}}) {
+      std::set<std::uint32_t> seen;
+      std::vector<std::vector<std::uint32_t>> all;
+      std::vector<Vertex> ring;
+      for (const FeatureLine& line : side->lines) {
+        const auto& l = line.vertices;
+        ASSERT_GE(l.size(), 2u);
+        EXPECT_NE(loop_of(*loops, l.front()), loop_of(*loops, l.back())) << line.name;
+        EXPECT_LT(loop_of(*loops, l.front()), nl);
+        EXPECT_LT(loop_of(*loops, l.back()), nl);
+        for (std::size_t k = 0; k + 1 < l.size(); ++k) {
+          m->topology.ring(Vertex(l[k]), ring);
+          EXPECT_NE(std::find(ring.begin(), ring.end(), Vertex(l[k + 1])), ring.end()) << "not an edge";
+        }
+        for (std::size_t k = 1; k + 1 < l.size(); ++k) EXPECT_FALSE(m->topology.is_boundary(Vertex(l[k])));
+        for (std::uint32_t v : l) EXPECT_TRUE(seen.insert(v).second) << "a vertex twice";
+        all.push_back(l);
+      }
+      EXPECT_TRUE(leaves_one_piece(*m, all));
+    }
+    const EitherWay c = correspond_either_way(s, t, *joined);
+    EXPECT_EQ(c.correspondence.stats.initial, "disk");
+    const Mesh& from_mesh = c.reversed ? t : s;
+    const Mesh& onto = c.reversed ? s : t;
+    FeaturePairs g = *joined;
+    if (c.reversed) std::swap(g.source, g.target);
+    expect_valid(from_mesh, onto, c.correspondence);
+    for (std::size_t i = 0; i < g.source.points.size(); ++i)
+      EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[g.source.points[i]]) - onto.positions[g.target.points[i]]), 0.0, 1e-12);
+    expect_on_target_lines(onto, c.correspondence, g);
+    expect_certified(from_mesh, onto, c.correspondence, g);
+    if (nl == 2) {
+      EXPECT_THROW(correspond(s, t), SolverError);
+    }
+  }
+  // A pair of points on loops pairs them: holes' first loop with pig's last.
+  const Mesh s = load(test::data_mesh("holes.off")), t = load(test::data_mesh("pig.off"));
+  FeaturePairs f;
+  f.source.points = {boundary_loops(s)[0][0]};
+  f.target.points = {boundary_loops(t).back()[0]};
+  const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
+  ASSERT_TRUE(joined.has_value());
+  EXPECT_EQ(joined->source.points[0], f.source.points[0]);
+  for (std::size_t i = 1; i < joined->source.points.size(); ++i) {
+    const auto& l0 = boundary_loops(s)[0];
+    const bool on_first = std::find(l0.begin(), l0.end(), joined->source.points[i]) != l0.end();
+    const auto& lt = boundary_loops(t).back();
+    EXPECT_EQ(on_first, std::find(lt.begin(), lt.end(), joined->target.points[i]) != lt.end()) << "point " << i;
+  }
+  // Contradicting pairs (one source loop with two target loops) are refused by the correspondence.
+  FeaturePairs bad;
+  bad.source.points = {boundary_loops(s)[0][0], boundary_loops(s)[0][3]};
+  bad.target.points = {boundary_loops(t)[0][0], boundary_loops(t)[1][0]};
+  EXPECT_THROW(correspond(s, t, bad), InputError);
+  EXPECT_FALSE(join_feature_points(s, t, bad).has_value());
 }
 
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired
@@ -1995,6 +2091,13 @@ TEST(CorrespondCli, WritesTheMapAndRefusesBadInput) {
   EXPECT_EQ(sphere.exit_code, 2) << sphere.err;
   EXPECT_NE(sphere.err.find("two feature points or more"), std::string::npos) << sphere.err;
   EXPECT_FALSE(fs::exists(temp_dir() / "nothing.ply"));
+  // Of genus 0 with boundary loops no features are needed: holes -> pig, seven loops joined by six.
+  const fs::path holes_map = temp_dir() / "holes-pig.ply";
+  const auto holes = test::run_cli({"correspond", test::data_mesh("holes.off").string(), test::data_mesh("pig.off").string(), "--join", "--map",
+                                    holes_map.string()});
+  EXPECT_EQ(holes.exit_code, 0) << holes.err;
+  EXPECT_NE(holes.err.find("the boundary loops joined by 6 lines"), std::string::npos) << holes.err;
+  EXPECT_TRUE(fs::exists(holes_map));
 }
 
 // Whether the target turns the other way round: closed meshes say so by the sign of the volume they

@@ -1,8 +1,10 @@
 // The cut-graph disk layouts of the disk start (src/correspond/disk.h) on real meshes: a cow cut
 // along a tree of edge paths and a knotted torus cut along two loops through a point, each layout
 // tiles the polygon of its tour (every face counter-clockwise, the faces' areas summing to the
-// polygon's), the tour runs round the graph once on either side; on a sphere a cycle, two trees
-// or a path off the mesh's edges are refused, on the torus one loop alone.
+// polygon's), the tour runs round the graph once on either side (a boundary edge once, on its
+// face's side); on a sphere a cycle, two trees or a path off the mesh's edges are refused, on the
+// torus one loop alone; an open tube (blade: two boundary loops) is cut into one disk by one path
+// from loop to loop and refused without it, a disk (mushroom) is one by its boundary alone.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -46,9 +48,13 @@ double signed_area(Vec2 a, Vec2 b, Vec2 c) { return 0.5 * cross(b - a, c - a); }
 // The tour: 2E steps, each following the last, every graph edge once each way; every face
 // counter-clockwise, corners in the closed unit disk, the areas summing to the tour's polygon (on
 // the circle at the steps' arc lengths): a tiling of it, so an embedding.
+// With a boundary, its edges are the graph's too, run once, their faces on the left.
 void expect_tiles(const Mesh& m, const std::vector<std::array<std::uint32_t, 2>>& graph, const CutGraphDisk& d) {
   const auto& tour = d.tour();
-  ASSERT_EQ(tour.size(), 2 * graph.size());
+  const auto& topo = m.topology;
+  std::size_t boundary = 0;
+  for (Halfedge h : topo.halfedges()) boundary += topo.is_boundary(h) ? 1 : 0;
+  ASSERT_EQ(tour.size(), 2 * graph.size() + boundary);
   std::map<std::pair<std::uint32_t, std::uint32_t>, int> steps;
   for (std::size_t i = 0; i < tour.size(); ++i) {
     EXPECT_EQ(tour[i].to, tour[(i + 1) % tour.size()].from);
@@ -58,6 +64,11 @@ void expect_tiles(const Mesh& m, const std::vector<std::array<std::uint32_t, 2>>
     EXPECT_EQ((steps[{e[0], e[1]}]), 1);
     EXPECT_EQ((steps[{e[1], e[0]}]), 1);
   }
+  for (Halfedge h : topo.halfedges())
+    if (topo.is_boundary(h)) {  // (a faceless halfedge: the tour runs its twin)
+      EXPECT_EQ((steps[{topo.to_vertex(h).idx, topo.from_vertex(h).idx}]), 1);
+      EXPECT_EQ((steps[{topo.from_vertex(h).idx, topo.to_vertex(h).idx}]), 0);
+    }
   double faces = 0;
   for (std::uint32_t f = 0; f < d.faces(); ++f) {
     const Vec2 p = d.corner(f, 0), q = d.corner(f, 1), r = d.corner(f, 2);
@@ -143,6 +154,51 @@ TEST(CutGraphDisk, AKnottedTorusCutAlongTwoLoopsTilesItsPolygon) {
   for (const auto& s : d->tour()) corners += s.from == l0[0] ? 1 : 0;
   EXPECT_EQ(corners, 4u);
   EXPECT_FALSE(CutGraphDisk::build(faces_of(m), m.positions, one, {l0[0], l0[1]}, edge_length(m)).has_value());
+}
+
+// An open tube (blade, two boundary loops of 120 edges) cut along the path that
+// join_feature_points draws from loop to loop: one disk, its tour the path both ways and each
+// boundary edge once, tiled; without the path the loops are apart (an annulus), refused, and a tour
+// that would start along the boundary into the hole is refused too. A disk (mushroom) is laid out
+// by its boundary alone (Floater's map of a disk).
+TEST(CutGraphDisk, AnOpenTubeCutFromLoopToLoopAndADiskTileTheirPolygons) {
+  const Mesh m = load_mesh(test::data_mesh("blade.off")).mesh;
+  const auto loops = boundary_loops(m);
+  ASSERT_EQ(loops.size(), 2u);
+  const auto joined = join_feature_points(m, m, {});
+  ASSERT_TRUE(joined.has_value());
+  ASSERT_EQ(joined->source.lines.size(), 1u);
+  const auto& path = joined->source.lines[0].vertices;
+  EXPECT_TRUE(m.topology.is_boundary(Vertex(path.front())));
+  EXPECT_TRUE(m.topology.is_boundary(Vertex(path.back())));
+  for (std::size_t i = 1; i + 1 < path.size(); ++i) EXPECT_FALSE(m.topology.is_boundary(Vertex(path[i])));
+  std::vector<std::array<std::uint32_t, 2>> graph;
+  add_path(path, graph);
+  const auto d = CutGraphDisk::build(faces_of(m), m.positions, graph, {path[0], path[1]}, edge_length(m));
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->inverted(), 0u);
+  expect_tiles(m, graph, *d);
+  // The path's ends: each on the circle twice (its loop's two sides of the cut).
+  std::size_t corners = 0;
+  for (const auto& s : d->tour()) corners += s.from == path[0] || s.from == path.back() ? 1 : 0;
+  EXPECT_EQ(corners, 4u);
+  // The loops alone, from a boundary edge the right way round (the surface on the left of the
+  // loop's steps): two faces left, refused. With the path, from that edge: the same tour's length;
+  // the wrong way round, into the hole, refused.
+  const auto& l = loops[0];
+  EXPECT_FALSE(CutGraphDisk::build(faces_of(m), m.positions, {}, {l[0], l[1]}, edge_length(m)).has_value());
+  EXPECT_FALSE(CutGraphDisk::build(faces_of(m), m.positions, graph, {l[1], l[0]}, edge_length(m)).has_value());
+  const auto right_way = CutGraphDisk::build(faces_of(m), m.positions, graph, {l[0], l[1]}, edge_length(m));
+  ASSERT_TRUE(right_way.has_value());
+  EXPECT_EQ(right_way->tour().size(), d->tour().size());
+
+  const Mesh disk = load_mesh(test::data_mesh("mushroom.off")).mesh;
+  const auto dl = boundary_loops(disk);
+  ASSERT_EQ(dl.size(), 1u);
+  const auto dd = CutGraphDisk::build(faces_of(disk), disk.positions, {}, {dl[0][0], dl[0][1]}, edge_length(disk));
+  ASSERT_TRUE(dd.has_value());
+  EXPECT_EQ(dd->inverted(), 0u);
+  expect_tiles(disk, {}, *dd);
 }
 
 }  // namespace

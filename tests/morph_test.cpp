@@ -432,6 +432,22 @@ TEST(Morph, AGenus3PairWithOnePointIsJoinedHandleByHandle) {
   EXPECT_EQ(run.certificate.euler_characteristic, -4);
 }
 
+// Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified
+// at 1.13M faces, 42 times the crossing estimate, when let run); the morph joins the loops by six
+// paths, whose ends become feature points, and is certified from one disk at under a tenth of that.
+TEST(Morph, ShapesWithSevenHolesAreJoinedLoopToLoop) {
+  const Mesh holes = load_mesh(test::data_mesh("holes.off")).mesh, pig = load_mesh(test::data_mesh("pig.off")).mesh;
+  const MorphRun run = run_morph(holes, pig, {});
+  ASSERT_EQ(run.joined_lines.size(), 6u);
+  EXPECT_NE(run.forward_failure.find("without lines"), std::string::npos) << run.forward_failure;
+  EXPECT_EQ(run.correspondence.stats.initial, "disk");
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_EQ(run.certificate.feature_mismatches, 0u);
+  EXPECT_EQ(run.certificate.euler_characteristic, -5);
+  EXPECT_EQ(run.certificate.boundary_loops, 7u);
+  EXPECT_LT(double(run.metamesh.faces.size()), 10.0 * double(run.metamesh_stats.estimate_faces));
+}
+
 // A coarse shape with handles (3torus: 19 vertices, 46 triangles, genus 3) against helmet, one
 // point each: its points cannot be joined (six loops apart do not fit), so the morph refines it
 // flat to 736 faces (the same surface), joins the points there and maps the metamesh back: every

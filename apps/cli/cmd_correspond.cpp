@@ -102,7 +102,8 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
   sub->add_option("--features", o->features, "Features file with point and line pairs (JSON; see docs/formats.md)");
   sub->add_flag("--join", o->join,
                 "Join the feature points by feature lines (a path through them all; of genus g, first two loops per handle, "
-                "linked) before solving: for shapes of different body plans or forms (docs/correspond.md, \"Joined feature points\")");
+                "linked; with boundary loops, through the loops too) before solving: for shapes of different body plans or forms "
+                "(docs/correspond.md, \"Joined feature points\")");
   sub->add_option("--base-size", o->base_size, "Source base domain size (as in `meshmorph maps`)");
   sub->add_option("--map", o->map, "Write MAP.ply: the source mesh with M(s) per vertex (binary PLY; docs/formats.md)")->required();
   sub->add_option("--report", o->report, "Write a JSON report: sizes, alignment, paths, validity, accuracy, time per stage");
@@ -126,10 +127,14 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
               auto joined = join_feature_points(ls.mesh, lt.mesh, features);
               if (!joined)
                 throw InputError(o->features, 0,
-                                 o->features.empty() ? "--join needs --features with feature points"
-                                                     : "--join: needs no feature lines and two feature points or more (one on a closed surface of genus 1 or more), joinable along the edges (of genus g, two loops per handle apart)");
+                                 o->features.empty() ? "--join needs --features with feature points (or, of genus 0, two boundary loops or more)"
+                                                     : "--join: needs no feature lines and two feature points or more (one on a closed surface of genus 1 or more, "
+                                                       "none of genus 0 with two boundary loops or more), joinable along the edges (of genus g, two loops per handle apart)");
+              const bool points = !features.source.points.empty();
               features = std::move(*joined);
-              if (!global.quiet) std::cerr << "correspond: the feature points joined by " << features.source.lines.size() << " lines\n";
+              if (!global.quiet)
+                std::cerr << "correspond: the " << (points ? "feature points" : "boundary loops") << " joined by " << features.source.lines.size()
+                          << (features.source.lines.size() == 1 ? " line\n" : " lines\n");
             }
             CorrespondOptions opts;
             opts.maps.base_size = o->base_size;

@@ -457,7 +457,8 @@ struct Server::Impl {
 
   // The feature points joined by lines (join_feature_points; docs/correspond.md): for shapes of
   // different body plans or forms, whose map then starts from one disk. The lines (and, of genus 2
-  // and more, the handles' points) are added to the features.
+  // and more, the handles' points; with boundary loops, the lines' ends on them) are added to the
+  // features.
   void join_points(httplib::Response& res) {
     std::lock_guard lock(mutex);
     if (!sides[0] || !sides[1]) throw HttpError(400, "load a source and a target mesh first");
@@ -468,7 +469,9 @@ struct Server::Impl {
       throw HttpError(400, e.what());
     }
     const auto joined = join_feature_points(sides[0]->loaded.mesh, sides[1]->loaded.mesh, pairs);
-    if (!joined) throw HttpError(400, "joining the points needs no feature lines and two feature points or more (one on a closed surface of genus 1 or more), joinable along the edges");
+    if (!joined)
+      throw HttpError(400, "joining the points needs no feature lines and two feature points or more (one on a closed surface of genus 1 or more, "
+                           "none of genus 0 with two boundary loops or more), joinable along the edges");
     json text = features;
     json lines = json::array();
     for (std::size_t i = 0; i < joined->source.lines.size(); ++i) {
@@ -478,10 +481,11 @@ struct Server::Impl {
       lines.push_back({{"name", joined->source.lines[i].name}, {"source", source}, {"target", target}});
     }
     text["lines"] = std::move(lines);
-    // (Of genus 2 and more, each handle after the first has a point of its own: a feature point.)
+    // (Of genus 2 and more, each handle after the first has a point of its own, and with boundary
+    // loops each line's end on a loop: feature points.)
     if (!text.contains("points")) text["points"] = json::array();
     for (std::size_t i = pairs.source.points.size(); i < joined->source.points.size(); ++i)
-      text["points"].push_back({{"name", "joined: handle " + std::to_string(i - pairs.source.points.size() + 2)},
+      text["points"].push_back({{"name", i < joined->source.point_names.size() ? joined->source.point_names[i] : "joined: point " + std::to_string(i)},
                                 {"source", sides[0]->loaded.mesh.input_vertex[joined->source.points[i]]},
                                 {"target", sides[1]->loaded.mesh.input_vertex[joined->target.points[i]]}});
     try {

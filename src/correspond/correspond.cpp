@@ -528,21 +528,40 @@ void Builder::build_chains() {
   auto ls = boundary_loops(s_), lt = boundary_loops(t_);
   if (out_.stats.target_reversed)
     for (auto& l : lt) std::reverse(l.begin(), l.end());
-  // Pair loops: one each, or by the nearest aligned centroid.
+  // Pair loops: by the feature points on them, else one each, or by the nearest aligned centroid.
   auto centroid = [](const Mesh& m, const std::vector<std::uint32_t>& l) {
     Vec3 c;
     for (auto v : l) c += m.positions[v];
     return c / double(l.size());
   };
+  auto loop_of = [](const std::vector<std::vector<std::uint32_t>>& loops, std::uint32_t v) {
+    for (std::size_t j = 0; j < loops.size(); ++j)
+      if (std::find(loops[j].begin(), loops[j].end(), v) != loops[j].end()) return j;
+    return loops.size();
+  };
+  std::vector<std::size_t> pair(ls.size(), lt.size());
   std::vector<char> used(lt.size(), 0);
-  for (auto& l : ls) {
-    const Vec3 c = apply_similarity(out_.alignment, centroid(s_, l));
-    std::size_t best = 0;
+  for (std::size_t i = 0; i < fs.points.size(); ++i) {
+    const std::size_t a = loop_of(ls, fs.points[i]), b = loop_of(lt, ft.points[i]);
+    if ((a == ls.size()) != (b == lt.size())) throw InputError("", 0, "feature point " + std::to_string(i) + ": on a boundary on one side only");
+    if (a == ls.size()) continue;
+    if (pair[a] != lt.size() ? pair[a] != b : used[b])
+      throw InputError("", 0, "feature point " + std::to_string(i) + ": pairs boundary loops that other feature points pair otherwise");
+    pair[a] = b, used[b] = 1;
+  }
+  for (std::size_t i = 0; i < ls.size(); ++i) {
+    if (pair[i] != lt.size()) continue;
+    const Vec3 c = apply_similarity(out_.alignment, centroid(s_, ls[i]));
+    std::size_t best = lt.size();
     double bd = 1e300;
     for (std::size_t j = 0; j < lt.size(); ++j)
       if (!used[j] && norm(centroid(t_, lt[j]) - c) < bd) bd = norm(centroid(t_, lt[j]) - c), best = j;
-    if (used[best]) throw InputError("", 0, "boundary loops: cannot pair the loops automatically");
-    used[best] = 1;
+    if (best == lt.size()) throw InputError("", 0, "boundary loops: cannot pair the loops automatically");
+    pair[i] = best, used[best] = 1;
+  }
+  for (std::size_t n = 0; n < ls.size(); ++n) {
+    auto& l = ls[n];
+    const std::size_t best = pair[n];
     Chain ch;
     ch.closed = true;
     ch.name = "boundary loop";
@@ -556,9 +575,7 @@ void Builder::build_chains() {
     // Anchors: paired feature points on the loop; else the target point nearest the start.
     for (std::size_t i = 0; i < fs.points.size(); ++i) {
       const auto si = std::find(ch.source.begin(), ch.source.end(), fs.points[i]);
-      const auto ti = std::find(ch.target.begin(), ch.target.end(), ft.points[i]);
-      if ((si == ch.source.end()) != (ti == ch.target.end()))
-        throw InputError("", 0, "feature point " + std::to_string(i) + ": on a boundary on one side only");
+      const auto ti = std::find(ch.target.begin(), ch.target.end(), ft.points[i]);  // (on the paired loop: above)
       if (si != ch.source.end()) ch.anchors.push_back({as[si - ch.source.begin()], at[ti - ch.target.begin()]});
     }
     if (ch.anchors.empty()) {
@@ -981,7 +998,7 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
 bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at) {
   const auto& fs = features_.source;
   const auto& ft = features_.target;
-  if (fs.lines.empty() || !boundary_loops(s_).empty()) return false;
+  if (fs.lines.empty()) return false;
   // (On a sphere, lines reaching at least three points: one short line leaves the rest of the
   // shapes a disk whose layout crowds their protrusions; the spherical start does better there.
   // Of genus g, CutGraphDisk checks that the lines leave one disk.)
@@ -1027,6 +1044,38 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
     }
   }
   if (source_start[0] == none) return false;
+  // The boundary loops (CutGraphDisk's graph holds them without being given): the source's steps
+  // between consecutive base vertices of a loop's chain, each as long as the target loop's arc
+  // between their images; the target's, its loop's edges. (Both tours run a loop the way of the
+  // chain or both against it: the chains pair the loops the same way round.)
+  for (std::size_t c = fs.lines.size(); c < chains_.size(); ++c) {
+    const Chain& ch = chains_[c];
+    if (!ch.closed || ch.name != "boundary loop") continue;
+    const std::uint32_t label = static_cast<std::uint32_t>(c);
+    const auto& tl = ch.target;
+    std::vector<Vec3> poly;
+    for (std::uint32_t v : tl) poly.push_back(t_.positions[v]);
+    poly.push_back(t_.positions[tl[0]]);
+    const auto arc = arc_lengths(t_, tl, true);
+    const double total = arc.back();
+    auto tau = [&](std::uint32_t b) {
+      const double at = nearest_on_polyline(poly, r_->position(image_[b])).at;
+      const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(at), tl.size() - 1);
+      return arc[k] + (at - double(k)) * (arc[k + 1] - arc[k]);
+    };
+    std::vector<std::uint32_t> chain;
+    for (std::uint32_t v : ch.source)
+      if (const std::int32_t b = out_.source_param.base_vertex_of[v]; b >= 0) chain.push_back(std::uint32_t(b));
+    if (chain.size() < 3) return false;
+    for (std::size_t k = 0; k < chain.size(); ++k) {
+      const std::uint32_t a = chain[k], b = chain[(k + 1) % chain.size()];
+      double d = tau(b) - tau(a);
+      if (d <= 0) d += total;
+      source_step[edge_key(a, b)] = {label, a, d};
+    }
+    for (std::size_t k = 0; k < tl.size(); ++k)
+      target_step[edge_key(tl[k], tl[(k + 1) % tl.size()])] = {label, tl[k], arc[k + 1] - arc[k]};
+  }
   auto length = [](const Steps& steps) {
     return [&steps](std::uint32_t a, std::uint32_t b) {
       const auto it = steps.find(edge_key(a, b));
@@ -1048,16 +1097,19 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
   auto dt = detail::CutGraphDisk::build(target_faces, t_.positions, target_tree, {tl0[0], tl0[1]}, length(target_step));
   if (!dt) return false;
   // The same tours: the lines in the same order and directions on both sides.
-  auto lines_of = [](const std::vector<detail::CutGraphDisk::Step>& tour, const Steps& steps) {
+  // (A step along no line or chain, a boundary edge that is no chain's, makes the tours differ.)
+  auto lines_of = [](const std::vector<detail::CutGraphDisk::Step>& tour, const Steps& steps, std::int64_t unknown) {
     std::vector<std::int64_t> out;
     for (const auto& st : tour) {
-      const Step& step = steps.at(edge_key(st.from, st.to));
+      const auto it = steps.find(edge_key(st.from, st.to));
+      if (it == steps.end()) return std::vector<std::int64_t>{unknown};
+      const Step& step = it->second;
       const std::int64_t label = 2 * std::int64_t(step.line) + (st.from == step.from ? 0 : 1);
       if (out.empty() || out.back() != label) out.push_back(label);
     }
     return out;
   };
-  if (lines_of(ds->tour(), source_step) != lines_of(dt->tour(), target_step)) return false;
+  if (lines_of(ds->tour(), source_step, -1) != lines_of(dt->tour(), target_step, -2)) return false;
   // A grid over the disk for locating points among the target's triangles.
   disk_cells_ = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::sqrt(double(target_faces.size()) / 2)));
   disk_cell_faces_.assign(std::size_t(disk_cells_) * disk_cells_, {});

@@ -54,44 +54,57 @@ std::optional<CutGraphDisk> CutGraphDisk::build(std::span<const std::array<std::
   std::vector<Vertex> ring;
   d.ring_start_.assign(n + 1, 0);
   for (Vertex v : hm.vertices()) {
-    if (hm.is_boundary(v) || hm.is_isolated(v)) return std::nullopt;  // (closed surfaces only)
-    hm.ring(v, ring);
+    if (hm.is_isolated(v)) return std::nullopt;
+    hm.ring(v, ring);  // (a boundary vertex's from one boundary neighbour to the other: the hole last)
     for (Vertex w : ring) d.ring_.push_back(w.idx);
     d.ring_start_[v.idx + 1] = static_cast<std::uint32_t>(d.ring_.size());
   }
-  // The graph: every edge a mesh edge; cut along it the mesh is a disk (Euler characteristic 1)
-  // when its nodes are edges + chi - 1 (a tree on a sphere) and the tour round it is one.
+  // The graph: every edge a mesh edge, the boundary's among them; cut along it the mesh is a disk
+  // (Euler characteristic 1) when its nodes are edges + chi - 1 (a tree on a sphere) and the tour
+  // round it is one: 2 steps per edge, 1 per boundary edge (its inner side).
   std::unordered_set<std::uint64_t> edges;
   d.on_tree_.assign(n, 0);
   for (const auto& e : tree) {
     if (e[0] >= n || e[1] >= n || !edges.insert(key(e[0], e[1])).second) return std::nullopt;
     d.on_tree_[e[0]] = d.on_tree_[e[1]] = 1;
   }
+  std::size_t boundary_edges = 0;
+  for (Halfedge h : hm.halfedges())
+    if (hm.is_boundary(h)) {
+      const std::uint32_t a = hm.from_vertex(h).idx, b = hm.to_vertex(h).idx;
+      edges.insert(key(a, b));
+      d.on_tree_[a] = d.on_tree_[b] = 1;
+      ++boundary_edges;
+    }
   std::size_t nodes = 0;
   for (char c : d.on_tree_) nodes += c ? 1 : 0;
   const std::int64_t chi = std::int64_t(n) - std::int64_t(hm.n_edges()) + std::int64_t(faces.size());
-  if (tree.empty() || std::int64_t(nodes) != std::int64_t(tree.size()) + chi - 1) return std::nullopt;
+  if (edges.empty() || std::int64_t(nodes) != std::int64_t(edges.size()) + chi - 1) return std::nullopt;
+  const std::size_t tour_length = 2 * (edges.size() - boundary_edges) + boundary_edges;
   d.tree_edge_.assign(d.ring_.size(), 0);
   std::size_t marked = 0;
   for (std::uint32_t v = 0; v < n; ++v)
     for (std::uint32_t j = d.ring_start_[v]; j < d.ring_start_[v + 1]; ++j)
       if (edges.count(key(v, d.ring_[j]))) d.tree_edge_[j] = 1, ++marked;
-  if (marked != 2 * tree.size()) return std::nullopt;  // a tree edge that is no mesh edge
-  // The tour: leaving c toward p (p starts the wedge), then at p the wedge that ends at c.
+  if (marked != 2 * edges.size()) return std::nullopt;  // a tree edge that is no mesh edge
+  // The tour: leaving c toward p (p starts the wedge), then at p the wedge that ends at c. (Along
+  // the boundary it runs with the faces on its left: at a boundary vertex, entering from the last
+  // ring neighbour, it leaves by an edge before the hole.)
   d.wedge_xy_.assign(d.ring_.size(), Vec2{});
   std::vector<std::uint32_t> corner_of_step;
   std::uint32_t c = start.from, j = d.ring_index(start.from, start.to);
   if (j == ~0u || !d.tree_edge_[j]) return std::nullopt;
+  if (hm.is_boundary(Vertex(c)) && j + 1 == d.ring_start_[c + 1]) return std::nullopt;  // (along the boundary into the hole)
   const std::uint32_t first = j;
   do {
     const std::uint32_t p = d.ring_[j];
     d.tour_.push_back({c, p});
     corner_of_step.push_back(j);
-    if (d.tour_.size() > 2 * tree.size()) return std::nullopt;
+    if (d.tour_.size() > tour_length) return std::nullopt;
     j = d.wedge(p, d.ring_index(p, c), false);
     c = p;
   } while (j != first);
-  if (d.tour_.size() != 2 * tree.size()) return std::nullopt;  // (more than one face, or two components)
+  if (d.tour_.size() != tour_length) return std::nullopt;  // (more than one face, or two components)
   // Angles by the steps' lengths, counter-clockwise.
   std::vector<double> len(d.tour_.size());
   double total = 0;

@@ -1,5 +1,6 @@
-// A closed mesh cut open along a cut graph of its edges (the feature lines: a tree on a sphere, a
-// graph whose complement is one disk on a surface of genus g), laid out in the unit disk: an
+// A mesh cut open along a cut graph of its edges (the feature lines: a tree on a sphere, a graph
+// whose complement is one disk on a surface of genus g; with the boundary loops, paths joining
+// them), laid out in the unit disk: an
 // initial M0 for dissimilar shapes whose feature lines form such a graph on both meshes.
 // The source base domain and the target mesh, each cut along its side of the lines and laid out
 // with the lines' two sides on the circle at the same angles, give one disk; a source point's
@@ -19,12 +20,14 @@
 
 namespace meshmorph::detail {
 
-/// The layout of a closed triangle mesh cut along a cut graph of its edges in the unit disk: a
-/// connected graph whose complement is one disk (a tree on a sphere; on a surface of genus g, E - V
-/// = 2g - 1 and one face, e.g. two loops through a point of a torus that cross there). The
-/// boundary is the tour round the graph, the cut open side on its left, run counter-clockwise
-/// round the circle; each step a->b of the tour takes an arc in proportion to step(a, b). A vertex
-/// off the graph has one position; a graph vertex one per wedge between its graph edges.
+/// The layout of a triangle mesh cut along a cut graph of its edges in the unit disk: a connected
+/// graph whose complement is one disk (a tree on a sphere; on a surface of genus g, E - V = 2g - 1
+/// and one face, e.g. two loops through a point of a torus that cross there). The mesh's boundary
+/// edges belong to the graph without being given (an annulus: one path from loop to loop). The
+/// boundary is the tour round the graph, the cut open side on its left (a boundary edge's one
+/// side: the tour runs along it with its face on the left), run counter-clockwise round the
+/// circle; each step a->b of the tour takes an arc in proportion to step(a, b). A vertex off the
+/// graph has one position; a graph vertex one per wedge between its graph edges.
 /// ("tree" below: the graph's edges.)
 class CutGraphDisk {
  public:
@@ -32,8 +35,10 @@ class CutGraphDisk {
     std::uint32_t from, to;
   };
   /// Nothing when the tree edges do not cut the mesh into one disk (a cycle on a sphere, two
-  /// components, a separating loop, too few loops for the genus) or the layout fails. `faces`: counter-clockwise triangles; `positions`: for the mean value weights; the tour
-  /// starts along tree edge start.from -> start.to.
+  /// components, a separating loop, too few loops for the genus, boundary loops not joined) or the
+  /// layout fails. `faces`: counter-clockwise triangles; `positions`: for the mean value weights;
+  /// the tour starts along tree edge start.from -> start.to (along a boundary edge, the way its
+  /// face is on the left).
   /// (`inverted`: how many faces of the layout are not counter-clockwise, in floating point.)
   static std::optional<CutGraphDisk> build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
                                           std::span<const std::array<std::uint32_t, 2>> tree, Step start,

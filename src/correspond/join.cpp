@@ -457,10 +457,229 @@ std::optional<std::array<std::vector<std::uint32_t>, 2>> handle_loops(const Mesh
 
 namespace {
 
+// The shortest edge path from a vertex of `from` to one of `to` (both sets apart), off `avoid`
+// (which must not mark them): [a, ..., b], or empty.
+std::vector<std::uint32_t> path_between_sets(const Mesh& mesh, const std::vector<std::uint32_t>& from, const std::vector<std::uint32_t>& to,
+                                             const std::vector<char>& avoid) {
+  if (from.empty() || to.empty()) return {};
+  const EdgePaths p = edge_paths(mesh, from, HUGE_VAL, to.size() == 1 ? to[0] : UINT32_MAX, avoid);
+  std::uint32_t end = UINT32_MAX;
+  for (std::uint32_t w : to)
+    if (p.distance[w] < HUGE_VAL && (end == UINT32_MAX || p.distance[w] < p.distance[end])) end = w;
+  if (end == UINT32_MAX) return {};
+  std::vector<std::uint32_t> path{end};
+  while (p.previous[path.back()] != UINT32_MAX) path.push_back(p.previous[path.back()]);
+  if (path.size() < 2) return {};
+  return {path.rbegin(), path.rend()};
+}
+
+// The join of a surface of genus 0 with boundary loops (an annulus, a sphere with holes): one path
+// through the loops and the feature points off them — a tree whose nodes are the loops and the
+// points, in the order shortest on both meshes together, as for points alone — that cuts the
+// surface into one disk. Each line the shortest edge path between its nodes (off the other loops,
+// points and lines, and where it can off the lines' neighbours); a line's end on a loop becomes a
+// feature point, on both sides. Loops pair by the feature points on them, else by where they lie in
+// their meshes' bounding boxes. A loop's first end on the target is free (the shortest path's);
+// later ends on it, and ends on a loop with feature points, go where the loop's pairs so far map
+// the source end by arc length (the loops run the same way round, the surface on their left: the
+// meshes oriented alike), so that the points on each loop keep their cyclic order. Nothing when the
+// loops or points cannot be joined so.
+std::optional<FeaturePairs> join_bounded(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
+  const Mesh* mesh[2] = {&source, &target};
+  const Features* f[2] = {&features.source, &features.target};
+  std::vector<std::vector<std::uint32_t>> loops[2] = {boundary_loops(source), boundary_loops(target)};
+  const std::size_t nl = loops[0].size();
+  if (nl == 0 || loops[1].size() != nl || nl > 64) return std::nullopt;
+  const std::size_t k = features.source.points.size();
+  std::vector<std::int64_t> loop_of[2];  // per vertex: its loop, or -1
+  std::vector<double> arc[2];            // per boundary vertex: its arc along its loop
+  std::vector<double> loop_length[2];
+  for (int side = 0; side < 2; ++side) {
+    loop_of[side].assign(mesh[side]->positions.size(), -1);
+    arc[side].assign(mesh[side]->positions.size(), 0);
+    for (std::size_t l = 0; l < nl; ++l) {
+      double run = 0;
+      const auto& loop = loops[side][l];
+      for (std::size_t i = 0; i < loop.size(); ++i) {
+        loop_of[side][loop[i]] = std::int64_t(l), arc[side][loop[i]] = run;
+        run += norm(mesh[side]->positions[loop[(i + 1) % loop.size()]] - mesh[side]->positions[loop[i]]);
+      }
+      loop_length[side].push_back(run);
+    }
+  }
+  // Pairs on the loops, (source vertex, target vertex) per source loop; the loops' pairing.
+  std::vector<std::vector<std::array<std::uint32_t, 2>>> anchors(nl);
+  std::vector<std::size_t> pair(nl, nl);
+  std::vector<char> used(nl, 0);
+  std::vector<std::size_t> interior;  // the feature points off the loops
+  for (std::size_t i = 0; i < k; ++i) {
+    const std::int64_t a = loop_of[0][features.source.points[i]], b = loop_of[1][features.target.points[i]];
+    if ((a < 0) != (b < 0)) return std::nullopt;
+    if (a < 0) {
+      interior.push_back(i);
+      continue;
+    }
+    if (pair[std::size_t(a)] != nl ? pair[std::size_t(a)] != std::size_t(b) : used[std::size_t(b)]) return std::nullopt;
+    pair[std::size_t(a)] = std::size_t(b), used[std::size_t(b)] = 1;
+    anchors[std::size_t(a)].push_back({features.source.points[i], features.target.points[i]});
+  }
+  auto place_in_box = [](const Mesh& m, const std::vector<std::uint32_t>& loop) {
+    const BoundingBox box = m.bounding_box();
+    Vec3 c;
+    for (std::uint32_t v : loop) c += m.positions[v];
+    c = c / double(loop.size());
+    Vec3 out;
+    for (int a = 0; a < 3; ++a) out[a] = box.max[a] > box.min[a] ? (c[a] - box.min[a]) / (box.max[a] - box.min[a]) : 0.5;
+    return out;
+  };
+  for (std::size_t l = 0; l < nl; ++l) {
+    if (pair[l] != nl) continue;
+    const Vec3 c = place_in_box(source, loops[0][l]);
+    std::size_t best = nl;
+    double bd = HUGE_VAL;
+    for (std::size_t j = 0; j < nl; ++j)
+      if (!used[j]) {
+        const double d = norm(place_in_box(target, loops[1][j]) - c);
+        if (d < bd) bd = d, best = j;
+      }
+    pair[l] = best, used[best] = 1;
+  }
+  // The nodes: the loops (by source loop), then the points off them; their distances.
+  const std::size_t nn = nl + interior.size();
+  if (nn < 2) return std::nullopt;
+  auto node_vertices = [&](int side, std::size_t node) -> std::vector<std::uint32_t> {
+    if (node >= nl) return {f[side]->points[interior[node - nl]]};
+    return loops[side][side == 0 ? node : pair[node]];
+  };
+  std::vector<std::vector<double>> cost(nn, std::vector<double>(nn, 0));
+  for (int side = 0; side < 2; ++side) {
+    double area = 0;
+    for (Face g : mesh[side]->topology.faces()) area += norm(mesh[side]->face_vector_area(g));
+    const double scale = area > 0 ? 1 / std::sqrt(area) : 1.0;
+    for (std::size_t i = 0; i < nn; ++i) {
+      const EdgePaths p = edge_paths(*mesh[side], node_vertices(side, i));
+      for (std::size_t j = 0; j < nn; ++j) {
+        double d = HUGE_VAL;
+        for (std::uint32_t w : node_vertices(side, j)) d = std::min(d, p.distance[w]);
+        if (!std::isfinite(d)) return std::nullopt;  // (two components)
+        cost[i][j] += d * scale;
+      }
+    }
+  }
+  const std::vector<std::size_t> order = shortest_order(cost);
+  // Where a source loop vertex goes on its paired target loop by the loop's pairs so far (none:
+  // free), among the target loop's vertices strictly between the pairs around it.
+  auto mapped_end = [&](std::size_t l, std::uint32_t v) -> std::optional<std::uint32_t> {
+    const auto& an = anchors[l];
+    const auto& tl = loops[1][pair[l]];
+    const double ls = loop_length[0][l], lt = loop_length[1][pair[l]];
+    auto s_of = [&](std::uint32_t w) { return std::fmod(arc[0][w] - arc[0][an[0][0]] + 2 * ls, ls); };  // from the first pair
+    auto t_of = [&](std::uint32_t w) { return std::fmod(arc[1][w] - arc[1][an[0][1]] + 2 * lt, lt); };
+    const double s = s_of(v);
+    double s0 = 0, s1 = ls, t0 = 0, t1 = lt;  // the pairs around s, relative to the first
+    for (const auto& a : an) {
+      const double sa = s_of(a[0]), ta = t_of(a[1]);
+      if (sa <= s && sa >= s0) s0 = sa, t0 = ta;
+      if (sa > s && sa < s1) s1 = sa, t1 = ta;
+    }
+    if (s1 <= s0 || t1 <= t0) return std::nullopt;
+    const double t = t0 + (s - s0) / (s1 - s0) * (t1 - t0);
+    std::optional<std::uint32_t> best;
+    double bd = HUGE_VAL;
+    for (std::uint32_t w : tl) {
+      const double tw = t_of(w);
+      if (tw > t0 && tw < t1 && std::abs(tw - t) < bd) bd = std::abs(tw - t), best = w;
+    }
+    return best;
+  };
+  FeaturePairs out = features;
+  for (Features* side : {&out.source, &out.target}) side->point_names.resize(side->points.size());  // (the new points named)
+  std::vector<char> off[2], apart[2];
+  for (int side = 0; side < 2; ++side) {
+    off[side].assign(mesh[side]->positions.size(), 0);
+    for (std::uint32_t v : f[side]->points) off[side][v] = 1;
+    for (std::size_t l = 0; l < nl; ++l)
+      for (std::uint32_t v : loops[side][l]) off[side][v] = 1;
+    apart[side] = off[side];
+  }
+  auto name = [&](std::size_t node) {
+    if (node < nl) return "loop " + std::to_string(node + 1);
+    const std::size_t p = interior[node - nl];
+    return p < features.source.point_names.size() && !features.source.point_names[p].empty() ? features.source.point_names[p] : "point " + std::to_string(p);
+  };
+  for (std::size_t i = 0; i + 1 < nn; ++i) {
+    const std::size_t x = order[i], y = order[i + 1];
+    std::vector<std::uint32_t> path[2];
+    for (int side = 0; side < 2; ++side) {
+      const Mesh& m = *mesh[side];
+      // A loop node's ends: its vertices that are no pair's and whose loop neighbours are none
+      // (on the target, the one its pairs map the source's end to, once they have one).
+      auto ends = [&](std::size_t node) -> std::optional<std::vector<std::uint32_t>> {
+        if (node >= nl) return node_vertices(side, node);
+        const std::size_t l = node;
+        if (side == 1 && !anchors[l].empty()) {
+          const std::uint32_t v = path[0][node == x ? 0 : path[0].size() - 1];
+          const auto w = mapped_end(l, v);
+          if (!w) return std::nullopt;
+          return std::vector<std::uint32_t>{*w};
+        }
+        const auto& loop = loops[side][side == 0 ? l : pair[l]];
+        std::vector<char> taken(loop.size(), 0);
+        for (const auto& a : anchors[l])
+          for (std::size_t j = 0; j < loop.size(); ++j)
+            if (loop[j] == a[std::size_t(side)]) taken[j] = 1;
+        std::vector<std::uint32_t> out;
+        for (std::size_t j = 0; j < loop.size(); ++j)
+          if (!taken[j] && !taken[(j + 1) % loop.size()] && !taken[(j + loop.size() - 1) % loop.size()]) out.push_back(loop[j]);
+        return out;
+      };
+      const auto from = ends(x), to = ends(y);
+      if (!from || !to) return std::nullopt;
+      for (const std::vector<char>* avoid : {&apart[side], &off[side]}) {
+        std::vector<char> a = *avoid;
+        for (std::uint32_t v : *from) a[v] = 0;
+        for (std::uint32_t v : *to) a[v] = 0;
+        path[side] = path_between_sets(m, *from, *to, a);
+        if (!path[side].empty()) break;
+      }
+      if (path[side].empty()) return std::nullopt;
+    }
+    for (int side = 0; side < 2; ++side) {
+      const Mesh& m = *mesh[side];
+      const auto& topo = m.topology;
+      for (std::size_t j = 1; j + 1 < path[side].size(); ++j) {
+        off[side][path[side][j]] = apart[side][path[side][j]] = 1;
+        topo.for_each_outgoing(Vertex(path[side][j]), [&](Halfedge h) { apart[side][topo.to_vertex(h).idx] = 1; });
+      }
+    }
+    // The ends on loops: new pairs there, and feature points.
+    for (const auto& [node, at] : {std::pair<std::size_t, std::size_t>{x, 0}, {y, 1}}) {
+      if (node >= nl) continue;
+      const std::uint32_t vs = at == 0 ? path[0].front() : path[0].back(), vt = at == 0 ? path[1].front() : path[1].back();
+      anchors[node].push_back({vs, vt});
+      out.source.points.push_back(vs);
+      out.target.points.push_back(vt);
+      const std::string n = "joined: " + name(node) + " to " + (at == 0 ? name(y) : name(x));
+      out.source.point_names.push_back(n);
+      out.target.point_names.push_back(n);
+    }
+    const std::string line = "joined: " + name(x) + " to " + name(y);
+    out.source.lines.push_back({std::move(path[0]), line});
+    out.target.lines.push_back({std::move(path[1]), line});
+  }
+  return out;
+}
+
 std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target, const FeaturePairs& features) {
   const std::size_t k = features.source.points.size();
-  if (k < 1 || features.target.points.size() != k || !features.source.lines.empty() || !features.target.lines.empty()) return std::nullopt;
+  if (features.target.points.size() != k || !features.source.lines.empty() || !features.target.lines.empty()) return std::nullopt;
   const std::int64_t chi = euler_characteristic(source);
+  if (chi != euler_characteristic(target)) return std::nullopt;
+  if (const std::size_t b = boundary_loops(source).size(); b > 0 || !boundary_loops(target).empty()) {
+    if (std::int64_t(b) != 2 - chi) return std::nullopt;  // (genus 0 only)
+    return join_bounded(source, target, features);
+  }
+  if (k < 1) return std::nullopt;
   const bool handles = chi <= 0 && chi == euler_characteristic(target) && boundary_loops(source).empty() && boundary_loops(target).empty();
   if (k < 2 && !handles) return std::nullopt;
   const auto ds = point_distances(source, features.source.points), dt = point_distances(target, features.target.points);
@@ -681,11 +900,12 @@ std::optional<FeaturePairs> join_one_way(const Mesh& source, const Mesh& target,
   }
   out.source.lines = std::move(sides[0].lines);
   out.target.lines = std::move(sides[1].lines);
+  for (Features* side : {&out.source, &out.target}) side->point_names.resize(side->points.size());  // (the new points named)
   for (std::size_t i = 0; i < sides[0].handles.size(); ++i) {
     out.source.points.push_back(sides[0].handles[i]);
     out.target.points.push_back(sides[1].handles[i]);
-    if (!out.source.point_names.empty()) out.source.point_names.push_back("joined: handle " + std::to_string(i + 2));
-    if (!out.target.point_names.empty()) out.target.point_names.push_back("joined: handle " + std::to_string(i + 2));
+    out.source.point_names.push_back("joined: handle " + std::to_string(i + 2));
+    out.target.point_names.push_back("joined: handle " + std::to_string(i + 2));
   }
   return out;
 }

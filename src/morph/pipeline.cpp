@@ -135,16 +135,18 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   // meshes as given. After a certified first try the second may refine no more than it did, so it
   // stops early when it would be larger. (Not when neither way maps the pair: no pair tried was
   // mapped from the other start then, and the failure took twice as long.)
-  // Feature points but no lines on a closed pair, not certified either way or certified but far
-  // larger than the estimate: once more with the points joined by lines (join_feature_points; of
-  // genus g two loops per handle first),
+  // Feature points but no lines on a closed pair (or a pair of genus 0 with two or more boundary
+  // loops, points or none), not certified either way or certified but far larger than the
+  // estimate: once more with the points joined by lines (join_feature_points; of genus g two loops
+  // per handle first; with boundary loops, paths joining them),
   // which the correspondence cuts both shapes open along into one disk where they differ
   // (docs/correspond.md, "The disk start"); kept if it is certified and the first is not, or smaller.
   // Cow -> dino with six points: 2.25M faces, 39 times the estimate, 17 s; joined 481k, 8.3 times, 3.7 s.
   std::optional<FeaturePairs> joined;
   const std::int64_t chi = euler_characteristic(source);
-  const bool closed = chi % 2 == 0 && chi <= 2 && boundary_loops(source).empty();
-  if (closed && copts.disk_start) joined = join_feature_points(source, target, features);
+  const std::size_t loops = boundary_loops(source).size();
+  const bool closed = chi % 2 == 0 && chi <= 2 && loops == 0;
+  if ((closed || (loops > 0 && std::int64_t(loops) == 2 - chi)) && copts.disk_start) joined = join_feature_points(source, target, features);
   // The morph with the joined lines, when certified. (Of genus g the join's choices follow its
   // source — the handles' loops and where they link — so when its lines fail, the lines joined
   // from the target are tried too: helmet -> elephant with one point each is certified so.)
