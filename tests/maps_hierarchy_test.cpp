@@ -2,10 +2,12 @@
 // its base chart, barycentric coordinates valid), the base domain keeps the topology, features are
 // kept (points as base vertices, lines and boundary loops as base chains), bad features are refused.
 #include <algorithm>
+#include <fstream>
 #include <map>
 #include <random>
 #include <set>
 
+#include "meshmorph/correspond/correspond.h"
 #include "meshmorph/errors.h"
 #include "meshmorph/geometry/barycentric.h"
 #include "meshmorph/maps/inverse.h"
@@ -343,6 +345,56 @@ TEST(Maps, InverseRoundTrips) {
   expect_round_trips(cow.mesh, build_maps(cow.mesh, f));
 }
 
+
+// 3torus (genus 3, 46 triangles) refined flat three times (each triangle into four at its edges'
+// midpoints: 2944 triangles, flat in groups of 64), with the eight lines join_feature_points draws
+// through its highest vertex: fine triangles charted in the fan of a base vertex reach past the
+// fan's outer edges where its ray's vertex is flat (the faces beyond that vertex not in the fan),
+// and two base faces there were bare (Π⁻¹ found no fine triangle over them: an internal error in
+// the morph of elephant onto it). The index carries such triangles into the faces they reach.
+TEST(Maps, TrianglesReachingPastTheirFanAreIndexedWhereTheyReach) {
+  // (Its quads split as fans from their first corner: the charts, and so the bare faces, depend on it.)
+  std::ifstream in(data_mesh("3torus.off"));
+  std::string header;
+  std::size_t nv = 0, nf = 0, ne = 0;
+  in >> header >> nv >> nf >> ne;
+  std::vector<Vec3> positions(nv);
+  for (Vec3& p : positions) in >> p.x >> p.y >> p.z;
+  std::vector<std::array<std::uint32_t, 3>> faces;
+  for (std::size_t f = 0; f < nf; ++f) {
+    std::size_t n = 0;
+    in >> n;
+    std::vector<std::uint32_t> c(n);
+    for (std::uint32_t& v : c) in >> v;
+    for (std::size_t i = 1; i + 1 < n; ++i) faces.push_back({c[0], c[i], c[i + 1]});
+  }
+  ASSERT_EQ(faces.size(), 46u);
+  for (int round = 0; round < 3; ++round) {
+    std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> middle;
+    auto mid = [&](std::uint32_t a, std::uint32_t b) {
+      const auto [it, fresh] = middle.try_emplace(std::minmax(a, b), static_cast<std::uint32_t>(positions.size()));
+      if (fresh) positions.push_back(0.5 * (positions[a] + positions[b]));
+      return it->second;
+    };
+    std::vector<std::array<std::uint32_t, 3>> finer;
+    for (const auto& [a, b, c] : faces) {
+      const std::uint32_t ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+      finer.insert(finer.end(), {{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}});
+    }
+    faces = std::move(finer);
+  }
+  const Mesh m = build_mesh(test::make_soup(positions, faces));
+  ASSERT_EQ(m.topology.n_faces(), 2944u);
+  FeaturePairs point;
+  point.source.points = point.target.points = {static_cast<std::uint32_t>(
+      std::max_element(m.positions.begin(), m.positions.end(), [](Vec3 a, Vec3 b) { return a.z < b.z; }) - m.positions.begin())};
+  const auto joined = join_feature_points(m, m, point);
+  ASSERT_TRUE(joined.has_value());
+  ASSERT_EQ(joined->source.lines.size(), 8u);
+  const Parameterization p = build_maps(m, joined->source);
+  EXPECT_EQ(count_inverted_triangles(m, p), 0u);
+  expect_round_trips(m, p);
+}
 
 // rotor_small (genus 1, flat faces of a few long triangles, so base vertices of higher valence
 // than their fine vertices have triangles) once had fine triangles charted the wrong way round a

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <unordered_map>
 
 #include "level_mesh.h"
 #include "meshmorph/geometry/barycentric.h"
@@ -10,11 +11,88 @@
 
 namespace meshmorph {
 
+namespace {
+
+// Whether triangle q (in a base face's frame (w1, w2)) reaches across the face's edge opposite
+// corner k: a corner strictly beyond the edge's line, and the triangle meeting the edge itself
+// along more than rounding.
+bool reaches_across(const Vec2 (&q)[3], int k) {
+  auto weight = [](Vec2 x, int j) { return j == 0 ? 1 - x.x - x.y : j == 1 ? x.x : x.y; };
+  constexpr double eps = 1e-9;
+  bool beyond = false;
+  for (const Vec2& x : q) beyond = beyond || weight(x, k) < -eps;
+  if (!beyond) return false;
+  // Where the triangle meets the edge's line, as the weight of the edge's next corner.
+  const int j = (k + 1) % 3;
+  double lo = HUGE_VAL, hi = -HUGE_VAL;
+  for (int i = 0; i < 3; ++i) {
+    const Vec2 a = q[i], b = q[(i + 1) % 3];
+    const double la = weight(a, k), lb = weight(b, k);
+    if (la == 0) lo = std::min(lo, weight(a, j)), hi = std::max(hi, weight(a, j));
+    if ((la < 0 && lb > 0) || (la > 0 && lb < 0)) {
+      const double u = la / (la - lb);
+      const double at = (1 - u) * weight(a, j) + u * weight(b, j);
+      lo = std::min(lo, at), hi = std::max(hi, at);
+    }
+  }
+  return std::min(hi, 1.0) - std::max(lo, 0.0) > eps;
+}
+
+}  // namespace
+
 ParameterizationIndex::ParameterizationIndex(const Mesh& mesh, const Parameterization& param) : mesh_(mesh), param_(param) {
   const std::size_t nf = mesh.topology.n_faces(), nb = param.base.faces.size();
+  const auto& base = param.base;
   // Level face ids of the rebuilt base level are the base face ids (added in order).
   detail::LevelMesh level = detail::LevelMesh::from_parameterization(mesh, param);
   detail::LevelMesh::Chart chart;
+  // The base face across each face's edge opposite corner k (none on the boundary).
+  constexpr std::uint32_t none = 0xffffffffu;
+  std::vector<std::array<std::uint32_t, 3>> across(nb, {none, none, none});
+  {
+    std::unordered_map<std::uint64_t, std::pair<std::uint32_t, int>> open;
+    open.reserve(2 * nb);
+    for (std::uint32_t f = 0; f < nb; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = base.faces[f][(k + 1) % 3], b = base.faces[f][(k + 2) % 3];
+        const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
+        if (const auto it = open.find(key); it != open.end()) {
+          across[f][k] = it->second.first, across[it->second.first][it->second.second] = f;
+          open.erase(it);
+        } else {
+          open.emplace(key, std::pair{f, k});
+        }
+      }
+  }
+  // A point of face f's frame in face g's frame, g across f's edge opposite corner k: the two
+  // faces unfolded isometrically about that edge.
+  auto carried = [&](std::uint32_t f, int k, std::uint32_t g, const Vec2 (&q)[3], Vec2 (&out)[3]) {
+    const auto& ff = base.faces[f];
+    const std::uint32_t a = ff[(k + 1) % 3], b = ff[(k + 2) % 3];
+    int d = 0;
+    while (base.faces[g][d] == a || base.faces[g][d] == b) ++d;
+    const Vec3 pa = base.at(mesh.positions, a), pb = base.at(mesh.positions, b);
+    const Vec3 pc = base.at(mesh.positions, ff[k]), pd = base.at(mesh.positions, base.faces[g][d]);
+    // The edge a -> b on the x axis, f's corner above it, g's below.
+    const double l = norm(pb - pa);
+    auto place = [&](Vec3 p, double side) {
+      const double x = dot(pb - pa, p - pa) / l;
+      return Vec2{x, side * norm(cross(pb - pa, p - pa)) / l};
+    };
+    Vec2 at[3];  // f's corners in the unfolding
+    at[k] = place(pc, 1), at[(k + 1) % 3] = {0, 0}, at[(k + 2) % 3] = {l, 0};
+    const Vec2 dd = place(pd, -1);
+    Vec2 gat[3];
+    for (int i = 0; i < 3; ++i) {
+      const std::uint32_t v = base.faces[g][i];
+      gat[i] = v == a ? Vec2{0, 0} : v == b ? Vec2{l, 0} : dd;
+    }
+    for (int i = 0; i < 3; ++i) {
+      const Vec2 x = (1 - q[i].x - q[i].y) * at[0] + q[i].x * at[1] + q[i].y * at[2];
+      const Vec3 w = barycentric_weights(x, gat[0], gat[1], gat[2]);
+      out[i] = {w.y, w.z};
+    }
+  };
   fine_begin_.assign(nf + 1, 0);
   entries_.reserve(nf + nf / 8);
   for (Face t : mesh.topology.faces()) {
@@ -29,6 +107,23 @@ ParameterizationIndex::ParameterizationIndex(const Mesh& mesh, const Parameteriz
         e.corner[k] = {w.y, w.z};
       }
       entries_.push_back(e);
+    }
+    // A fan chart is the isometric unfolding of the faces round its centre: a triangle there may
+    // reach past the fan's outer edges (a corner at a ray whose vertex is flat, the faces beyond
+    // that vertex out of the fan), over faces the chart does not name. Those get it too, carried
+    // across the edge it crosses, face by face, so that every base point has its fine triangle.
+    for (std::size_t i = fine_begin_[t.idx]; i < entries_.size(); ++i) {
+      const Entry e = entries_[i];
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t g = across[e.base_face][k];
+        if (g == none || !reaches_across(e.corner, k)) continue;
+        bool known = false;
+        for (std::size_t j = fine_begin_[t.idx]; j < entries_.size() && !known; ++j) known = entries_[j].base_face == g;
+        if (known) continue;
+        Entry n{t.idx, g, {}};
+        carried(e.base_face, k, g, e.corner, n.corner);
+        entries_.push_back(n);
+      }
     }
   }
   fine_begin_[nf] = static_cast<std::uint32_t>(entries_.size());
