@@ -450,7 +450,7 @@ TEST(Morph, ShapesWithSevenHolesAreJoinedLoopToLoop) {
 
 // A coarse shape with handles (3torus: 19 vertices, 46 triangles, genus 3) against helmet, one
 // point each: its points cannot be joined (six loops apart do not fit), so the morph refines it
-// flat to 736 faces (the same surface), joins the points there and maps the metamesh back: every
+// flat to 2944 faces (the same surface), joins the points there and maps the metamesh back: every
 // metamesh point in a face of 3torus as given, its input vertices among its 19, and the
 // certificate, against the inputs as given, holds.
 TEST(Morph, ACoarseShapeWithHandlesIsRefinedForTheJoinedLines) {
@@ -460,7 +460,7 @@ TEST(Morph, ACoarseShapeWithHandlesIsRefinedForTheJoinedLines) {
   f.target.points = {static_cast<std::uint32_t>(std::max_element(torus3.positions.begin(), torus3.positions.end(), [](Vec3 a, Vec3 b) { return a.z < b.z; }) - torus3.positions.begin())};
   EXPECT_FALSE(join_feature_points(helmet, torus3, f).has_value());
   const MorphRun run = run_morph(helmet, torus3, f);
-  EXPECT_EQ(run.refined_inputs, "target 46 -> 736 faces");
+  EXPECT_EQ(run.refined_inputs, "target 46 -> 2944 faces");
   EXPECT_EQ(run.joined_lines.size(), 8u);
   EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
   EXPECT_EQ(run.certificate.euler_characteristic, -4);
@@ -475,7 +475,7 @@ TEST(Morph, ACoarseShapeWithHandlesIsRefinedForTheJoinedLines) {
   for (std::uint32_t face : run.metamesh.target_face) ASSERT_LT(face, torus3.topology.n_faces());
   nlohmann::json r;
   add_run_to_report(run, r);
-  EXPECT_EQ(r["correspondence"]["refined_inputs"], "target 46 -> 736 faces");
+  EXPECT_EQ(r["correspondence"]["refined_inputs"], "target 46 -> 2944 faces");
 }
 
 // The inverse of the alignment (the rigid morph of a turned-round run uses it).

@@ -230,8 +230,12 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
 }
 
 // Below this many faces a closed shape with handles may be too coarse for the joined lines (3torus,
-// 19 vertices and 46 triangles, cannot hold the six loops of its three handles apart).
+// 19 vertices and 46 triangles, cannot hold the six loops of its three handles apart); such a
+// shape is refined to kRefinedFaces or more. (3torus at 736 faces: 3torus -> elephant 2.73M
+// metamesh faces, 139 times the estimate, in 73 s, elephant -> 3torus not mapped, helmet <->
+// 3torus 348k; at 2944: 149k in 1.2 s, 293k, 154k and 253k.)
 constexpr std::size_t kCoarseFaces = 500;
+constexpr std::size_t kRefinedFaces = 2000;
 
 // Flat midpoint refinement: each triangle into four, the new vertices at its edges' midpoints —
 // the same surface with shorter edges. The input's vertices keep their ids (first).
@@ -305,7 +309,7 @@ void onto_inputs(Metamesh& m, const FlatRefinement* source, const FlatRefinement
 
 MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
   // Closed shapes with handles, one of them coarse, whose feature points cannot be joined: when the
-  // morph without lines fails, both coarse ones refined flat (to kCoarseFaces faces or more) and
+  // morph without lines fails, both coarse ones refined flat (to kRefinedFaces faces or more) and
   // the morph made between them, its metamesh then of the inputs as given and certified against
   // them. (Only for a plain run: pins and kept states belong to the inputs' base domains.)
   const std::int64_t chi = euler_characteristic(source);
@@ -323,8 +327,8 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     why = e.what();
   }
   std::optional<FlatRefinement> rs, rt;
-  if (source.topology.n_faces() < kCoarseFaces) rs = refine_flat(source, kCoarseFaces);
-  if (target.topology.n_faces() < kCoarseFaces) rt = refine_flat(target, kCoarseFaces);
+  if (source.topology.n_faces() < kCoarseFaces) rs = refine_flat(source, kRefinedFaces);
+  if (target.topology.n_faces() < kCoarseFaces) rt = refine_flat(target, kRefinedFaces);
   const Mesh& s = rs ? rs->mesh : source;
   const Mesh& t = rt ? rt->mesh : target;
   if (!join_feature_points(s, t, features)) throw SolverError("correspondence: " + why + "; the feature points cannot be joined by lines, even on the inputs refined");
