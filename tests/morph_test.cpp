@@ -523,6 +523,9 @@ TEST(MorphCli, BadInputIsOneLineAndExitCode2) {
   };
   const std::vector<Case> cases = {
       {{"morph", s, cow, "-o", out}, "genus"},
+      // (Four faces of no area: the metamesh faces over them could not be positive.)
+      {{"morph", test::data_mesh("degtri_sliding.off").string(), test::data_mesh("nefertiti.off").string(), "-o", out},
+       "degtri_sliding.off, line 13) has 4 degenerate faces (no area: face 2, 3, 4, 5)"},
       {{"morph", s, (dir / "missing.off").string(), "-o", out}, "missing.off"},
       {{"morph", s, s}, "nothing to write"},
       {{"morph", s, s, "-o", out, "--schedule", "fast"}, "schedule"},

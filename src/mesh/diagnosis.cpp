@@ -109,7 +109,10 @@ Diagnosis diagnose(PolygonSoup& soup) {
     const Vec3 a = soup.positions[t[0]], b = soup.positions[t[1]], c = soup.positions[t[2]];
     const double longest = std::max({squared_norm(b - a), squared_norm(c - b), squared_norm(a - c)});
     if (norm(cross(b - a, c - a)) <= 1e-12 * longest) {
-      if (d.degenerate_faces.size() < kFirstFew) d.degenerate_faces.push_back(f);
+      if (d.degenerate_faces.size() < kFirstFew) {
+        d.degenerate_faces.push_back(f);
+        d.degenerate_face_lines.push_back(f < soup.face_line.size() ? soup.face_line[f] : 0);
+      }
       ++d.degenerate_face_count;
     }
   }
@@ -267,6 +270,19 @@ std::string morph_incompatibility(const Diagnosis& s, const Diagnosis& t) {
     const char* side = d == &s ? "source" : "target";
     if (!d->usable()) return std::string(side) + " (" + d->path + ") cannot be used: " + d->usability_problem();
   }
+  // (The metamesh faces over a face of no area would have none either: the certificate, every
+  // metamesh face positive inside its input faces, cannot hold.)
+  for (const auto* d : {&s, &t})
+    if (d->degenerate_face_count) {
+      std::string where = d->path;
+      if (!d->degenerate_face_lines.empty() && d->degenerate_face_lines[0] > 0) where += ", line " + std::to_string(d->degenerate_face_lines[0]);
+      std::string ids;
+      for (std::size_t i = 0; i < d->degenerate_faces.size(); ++i) ids += (i ? ", " : "") + std::to_string(d->degenerate_faces[i]);
+      if (d->degenerate_face_count > d->degenerate_faces.size()) ids += ", ...";
+      return std::string(d == &s ? "source" : "target") + " (" + where + ") has " + std::to_string(d->degenerate_face_count) + " degenerate face" +
+             (d->degenerate_face_count > 1 ? "s" : "") + " (no area: face " + ids +
+             "): a morph's faces over them would be degenerate too; remove or repair them";
+    }
   if (s.components.size() != 1 || t.components.size() != 1) {
     auto desc = [](const Diagnosis& d) {
       return std::to_string(d.components.size()) + " connected component" + (d.components.size() == 1 ? "" : "s");

@@ -42,6 +42,7 @@ struct Diagnosis {
   std::vector<std::uint32_t> non_manifold_vertices;  // first few, file ids
   std::size_t degenerate_face_count = 0;
   std::vector<std::uint32_t> degenerate_faces;  // first few face ids
+  std::vector<std::uint32_t> degenerate_face_lines;  // their lines in the file (0 where unknown)
   std::size_t duplicate_vertices = 0;            // used vertices at the position of another used vertex
   std::size_t unreferenced_vertices = 0;
 
