@@ -856,6 +856,28 @@ TEST(Correspond, ShapesWithBoundaryLoopsJoinedLoopToLoop) {
   EXPECT_FALSE(join_feature_points(s, t, bad).has_value());
 }
 
+// Disks of different shapes without features (docs/correspond.md, "With boundary loops"): the
+// boundary alone cuts each into one disk, so the start lays both out in the unit disk by their
+// boundaries (the tours starting at the loop chain's first base vertex and its image); the map
+// is a bijection, certified, and stays near the crossing estimate — from the closest points
+// patch-21 -> nefertiti came out at 95 times it and cylinder_locally_refined -> nefertiti at 8.5.
+TEST(Correspond, DisksOfDifferentShapesStartFromTheirBoundaries) {
+  for (const char* a : {"patch-21.off", "cylinder_locally_refined.off"}) {
+    SCOPED_TRACE(a);
+    const Mesh s0 = load(test::data_mesh(a)), t0 = load(test::data_mesh("nefertiti.off"));
+    const EitherWay e = correspond_either_way(s0, t0, {});  // (cylinder_locally_refined's is made from nefertiti)
+    const Mesh& s = e.reversed ? t0 : s0;
+    const Mesh& t = e.reversed ? s0 : t0;
+    const Correspondence& c = e.correspondence;
+    EXPECT_EQ(c.stats.initial, "disk");
+    expect_valid(s, t, c);
+    MetameshStats stats;
+    const Metamesh m = build_metamesh(s, t, c, &stats);
+    EXPECT_TRUE(certify(s, t, m).holds());
+    EXPECT_LT(double(m.faces.size()), 4.0 * double(stats.estimate_faces));
+  }
+}
+
 // Feature lines (cow against its remesh): two lines along mesh edges on the source, each paired
 // with the path of remesh edges through the remesh vertices nearest to its vertices. Every source vertex of a line
 // maps onto its target polyline, in order along it, the ends exactly; the map is valid, close to

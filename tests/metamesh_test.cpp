@@ -34,8 +34,8 @@ struct Built {
   CorrespondStats correspondence;
 };
 
-Built build(const Mesh& s, const Mesh& t, const FeaturePairs& features = {}) {
-  const Correspondence c = correspond(s, t, features);
+Built build(const Mesh& s, const Mesh& t, const FeaturePairs& features = {}, const CorrespondOptions& options = {}) {
+  const Correspondence c = correspond(s, t, features, {}, options);
   Built b;
   b.correspondence = c.stats;
   const auto t0 = std::chrono::steady_clock::now();
@@ -155,10 +155,13 @@ TEST(Metamesh, FacesTheirDoublesCannotOrientAreWelded) {
 // oriented slivers for unorientable ones — where a target vertex lies 1e-9 off a source edge — and
 // welded that vertex onto a crossing on the edge, which left faces of zero area at P_s: the
 // certificate failed (both ways: `meshmorph morph` makes mannequin-devil -> patch-01 from this
-// correspondence, turned round). Nothing there needs a weld.
+// correspondence, turned round). Nothing there needs a weld. (That correspondence starts from the
+// closest points: the disk start, since made for disks this different, gives another.)
 TEST(Metamesh, ATargetOrientedTheOtherWayIsJudgedByItsOwnOrientation) {
   const Mesh s = load(test::data_mesh("patch-01.off")), t = load(test::data_mesh("mannequin-devil.off"));
-  const Built b = build(s, t);
+  CorrespondOptions closest_points;
+  closest_points.disk_start = false;
+  const Built b = build(s, t, {}, closest_points);
   EXPECT_TRUE(b.correspondence.target_reversed);
   expect_certified(b, s, t);
   EXPECT_EQ(b.stats.unorientable_welded, 0u);

@@ -432,6 +432,18 @@ TEST(Morph, AGenus3PairWithOnePointIsJoinedHandleByHandle) {
   EXPECT_EQ(run.certificate.euler_characteristic, -4);
 }
 
+// Two disks, lion-head -> plane, no features: the disk start's metamesh is not certified either
+// way round (two crossings of the map on one target point) or far too large (9.8M faces); the
+// morph falls back on the closest points' start and is certified near the estimate.
+TEST(Morph, DisksFallBackOnTheClosestPointsWhenTheDiskStartFails) {
+  const Mesh lion = load_mesh(test::data_mesh("lion-head.off")).mesh, plane = load_mesh(test::data_mesh("plane.off")).mesh;
+  const MorphRun run = run_morph(lion, plane, {});
+  EXPECT_EQ(run.correspondence.stats.initial, "closest point");
+  EXPECT_NE(run.forward_failure.find("from the disk start"), std::string::npos) << run.forward_failure;
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_LT(double(run.metamesh.faces.size()), 3.0 * double(run.metamesh_stats.estimate_faces));
+}
+
 // Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified
 // at 1.13M faces, 42 times the crossing estimate, when let run); the morph joins the loops by six
 // paths, whose ends become feature points, and is certified from one disk at under a tenth of that.

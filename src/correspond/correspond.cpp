@@ -998,7 +998,10 @@ bool Builder::place_by_sphere(const std::vector<char>& free, std::vector<Vec3>& 
 bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x, std::vector<SurfacePoint>& at) {
   const auto& fs = features_.source;
   const auto& ft = features_.target;
-  if (fs.lines.empty()) return false;
+  // (Without lines, a disk: the boundary alone cuts it into one, the tours starting where the
+  // loop's chain starts.)
+  const bool by_boundary = fs.lines.empty();
+  if (by_boundary && (euler_characteristic(s_) != 1 || chains_.size() != 1)) return false;
   // (On a sphere, lines reaching at least three points: one short line leaves the rest of the
   // shapes a disk whose layout crowds their protrusions; the spherical start does better there.
   // Of genus g, CutGraphDisk checks that the lines leave one disk.)
@@ -1043,7 +1046,10 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
       target_step[edge_key(tl[k], tl[k + 1])] = {i, tl[k], arc[k + 1] - arc[k]};
     }
   }
-  if (source_start[0] == none) return false;
+  if (source_start[0] == none && !by_boundary) return false;
+  std::array<std::uint32_t, 2> target_start{none, none};
+  double target_start_arc = 0;
+  if (!by_boundary) target_start = {ft.lines[0].vertices[0], ft.lines[0].vertices[1]};
   // The boundary loops (CutGraphDisk's graph holds them without being given): the source's steps
   // between consecutive base vertices of a loop's chain, each as long as the target loop's arc
   // between their images; the target's, its loop's edges. (Both tours run a loop the way of the
@@ -1075,7 +1081,16 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
     }
     for (std::size_t k = 0; k < tl.size(); ++k)
       target_step[edge_key(tl[k], tl[(k + 1) % tl.size()])] = {label, tl[k], arc[k + 1] - arc[k]};
+    if (by_boundary) {  // (the target's tour from the vertex before the first image, at its arc before it)
+      const double t0 = tau(chain[0]);
+      std::size_t k = 0;
+      while (k + 1 < tl.size() && arc[k + 1] <= t0) ++k;
+      source_start = {chain[0], chain[1]};
+      target_start = {tl[k], tl[(k + 1) % tl.size()]};
+      target_start_arc = arc[k] - t0;
+    }
   }
+  if (source_start[0] == none || target_start[0] == none) return false;
   auto length = [](const Steps& steps) {
     return [&steps](std::uint32_t a, std::uint32_t b) {
       const auto it = steps.find(edge_key(a, b));
@@ -1093,8 +1108,8 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
     target_faces.push_back(out_.stats.target_reversed ? std::array<std::uint32_t, 3>{c[0].idx, c[2].idx, c[1].idx}
                                                       : std::array<std::uint32_t, 3>{c[0].idx, c[1].idx, c[2].idx});
   }
-  const auto& tl0 = ft.lines[0].vertices;
-  auto dt = detail::CutGraphDisk::build(target_faces, t_.positions, target_tree, {tl0[0], tl0[1]}, length(target_step));
+  auto dt = detail::CutGraphDisk::build(target_faces, t_.positions, target_tree, {target_start[0], target_start[1]}, length(target_step),
+                                        target_start_arc);
   if (!dt) return false;
   // The same tours: the lines in the same order and directions on both sides.
   // (A step along no line or chain, a boundary edge that is no chain's, makes the tours differ.)

@@ -46,7 +46,7 @@ Vec2 CutGraphDisk::corner(std::uint32_t f, int k) const {
 
 std::optional<CutGraphDisk> CutGraphDisk::build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
                                               std::span<const std::array<std::uint32_t, 2>> tree, Step start,
-                                              const std::function<double(std::uint32_t, std::uint32_t)>& step) {
+                                              const std::function<double(std::uint32_t, std::uint32_t)>& step, double start_arc) {
   const std::size_t n = positions.size();
   CutGraphDisk d;
   d.faces_.assign(faces.begin(), faces.end());
@@ -110,7 +110,7 @@ std::optional<CutGraphDisk> CutGraphDisk::build(std::span<const std::array<std::
   double total = 0;
   for (std::size_t i = 0; i < d.tour_.size(); ++i) total += len[i] = std::max(step(d.tour_[i].from, d.tour_[i].to), 0.0);
   if (!(total > 0)) return std::nullopt;
-  double run = 0;
+  double run = start_arc;
   for (std::size_t i = 0; i < d.tour_.size(); ++i) {
     const double a = 2 * std::numbers::pi * run / total;
     d.wedge_xy_[corner_of_step[i]] = {std::cos(a), std::sin(a)};

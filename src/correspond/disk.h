@@ -40,9 +40,11 @@ class CutGraphDisk {
   /// the tour starts along tree edge start.from -> start.to (along a boundary edge, the way its
   /// face is on the left).
   /// (`inverted`: how many faces of the layout are not counter-clockwise, in floating point.)
+  /// (`start_arc`: where along the tour, in step lengths, the start lies past angle 0; the tour
+  /// from angle 0 then starts before it, e.g. at a point inside the last step.)
   static std::optional<CutGraphDisk> build(std::span<const std::array<std::uint32_t, 3>> faces, std::span<const Vec3> positions,
                                           std::span<const std::array<std::uint32_t, 2>> tree, Step start,
-                                          const std::function<double(std::uint32_t, std::uint32_t)>& step);
+                                          const std::function<double(std::uint32_t, std::uint32_t)>& step, double start_arc = 0);
 
   /// The tour's steps, in order from the start.
   const std::vector<Step>& tour() const { return tour_; }

@@ -207,6 +207,30 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       certified = run.certificate.holds();
     }
   }
+  // From the disk start, not certified either way or far larger than the estimate: once more from
+  // the closest points, kept if certified and the first is not, or smaller. (plane <-> lion-head,
+  // two disks: from the disk the metamesh of plane -> lion-head is not certified — two crossings of
+  // the map on one target point — and lion-head -> plane is 9.8M faces, 187 times the estimate;
+  // from the closest points 95.7k.)
+  if ((!certified || large()) && first_failure.empty() && !skipped && copts.disk_start && run.correspondence.stats.initial == "disk") {
+    CorrespondOptions closest = copts;
+    closest.disk_start = false;
+    if (certified) closest.max_refined_vertices = run.correspondence.stats.refined_vertices;
+    const double first_seconds = seconds_since(t0);
+    try {
+      MorphRun other = either_way(closest, features);
+      if (other.certificate.holds() && (!certified || other.metamesh.faces.size() < run.metamesh.faces.size())) {
+        other.forward_failure = certified ? "from the disk start the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
+                                                std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
+                                                " times the estimate"
+                                          : "from the disk start the metamesh is not certified either way round";
+        other.seconds_forward = first_seconds;
+        run = std::move(other);
+        certified = true;
+      }
+    } catch (const SolverError&) {
+    }
+  }
   if ((certified && !large()) || features.source.points.size() >= 3 || !copts.align) return done(run);
   const std::string used = run.correspondence.stats.alignment;
   CorrespondOptions other = copts;
