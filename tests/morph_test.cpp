@@ -444,6 +444,17 @@ TEST(Morph, DisksFallBackOnTheClosestPointsWhenTheDiskStartFails) {
   EXPECT_LT(double(run.metamesh.faces.size()), 3.0 * double(run.metamesh_stats.estimate_faces));
 }
 
+// blob -> oblong-shuffled (two disks): the map that way is far more distorted, so the morph is made
+// the other way round — whose metamesh is not certified (23k faces not positive) — and then falls
+// back on the first way's map, whose metamesh is.
+TEST(Morph, AReversedMapWhoseMetameshFailsFallsBackOnTheFirstWay) {
+  const Mesh blob = load_mesh(test::data_mesh("blob.off")).mesh, oblong = load_mesh(test::data_mesh("oblong-shuffled.off")).mesh;
+  const MorphRun run = run_morph(blob, oblong, {});
+  EXPECT_FALSE(run.reversed);
+  EXPECT_NE(run.forward_failure.find("made from target to source, the metamesh is not certified"), std::string::npos) << run.forward_failure;
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+}
+
 // Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified
 // at 1.13M faces, 42 times the crossing estimate, when let run); the morph joins the loops by six
 // paths, whose ends become feature points, and is certified from one disk at under a tenth of that.

@@ -45,6 +45,7 @@ EitherWay correspond_either_way(const Mesh& source, const Mesh& target, const Fe
     out.why = distorted ? "the map is far more distorted that way (the traced paths refined the target to " + std::to_string(st.refined_faces) +
                               " faces, the other way round the source to " + std::to_string(back.stats.refined_faces) + ")"
                         : failure;
+    if (distorted) out.first_way = std::move(out.correspondence);
     out.correspondence = std::move(back);
     out.reversed = true;
     return out;

@@ -110,7 +110,20 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       return first;
     }
     overlay_and_certify(first);
-    if (first.certificate.holds() || first.reversed) return first;
+    if (first.certificate.holds()) return first;
+    // (Turned round for the far more distorted map the first way, whose metamesh then holds where
+    // the inverse's does not: blob -> oblong-shuffled.)
+    if (first.reversed && ew.first_way) {
+      MorphRun forward;
+      forward.correspondence = std::move(*ew.first_way);
+      forward.seconds_correspond = first.seconds_forward;
+      overlay_and_certify(forward);
+      if (forward.certificate.holds()) {
+        forward.forward_failure = "made from target to source, the metamesh is not certified";
+        return forward;
+      }
+    }
+    if (first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
     try {

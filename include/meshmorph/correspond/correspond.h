@@ -198,6 +198,9 @@ struct EitherWay {
   bool reversed = false;
   std::string why;            // when reversed: why not from source to target
   double seconds_first = 0;   // the time the way from source to target took
+  /// When reversed because the map from source to target was far more distorted (not failed):
+  /// that map, for a metamesh of the reversed one that is not certified to fall back on.
+  std::optional<Correspondence> first_way;
 };
 /// correspond() of the pair the other way round, from target to source: the target's MAPS (of the
 /// default size: options.maps.base_size is the source's), the features' sides exchanged (no pins).
