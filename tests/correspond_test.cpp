@@ -630,6 +630,22 @@ std::vector<std::pair<std::size_t, int>> cyclic_order(const Mesh& m, std::uint32
 }
 
 // The highest vertex.
+// The map of s -> t with joined lines (either way round): from the disk start, a bijection, every
+// feature point exact, the lines on their target lines, certified.
+void expect_joined_map_from_one_disk(const Mesh& s, const Mesh& t, const FeaturePairs& joined) {
+  const EitherWay c = correspond_either_way(s, t, joined);
+  EXPECT_EQ(c.correspondence.stats.initial, "disk");
+  const Mesh& from_mesh = c.reversed ? t : s;
+  const Mesh& onto = c.reversed ? s : t;
+  FeaturePairs g = joined;  // (in the direction the map was made)
+  if (c.reversed) std::swap(g.source, g.target);
+  expect_valid(from_mesh, onto, c.correspondence);
+  for (std::size_t i = 0; i < g.source.points.size(); ++i)
+    EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[g.source.points[i]]) - onto.positions[g.target.points[i]]), 0.0, 1e-12);
+  expect_on_target_lines(onto, c.correspondence, g);
+  expect_certified(from_mesh, onto, c.correspondence, g);
+}
+
 std::uint32_t top_vertex(const Mesh& m) {
   return static_cast<std::uint32_t>(std::max_element(m.positions.begin(), m.positions.end(), [](Vec3 a, Vec3 b) { return a.z < b.z; }) - m.positions.begin());
 }
@@ -680,16 +696,7 @@ TEST(Correspond, ToriOfDifferentFormJoinedByTwoLoopsStartFromOneDisk) {
     EXPECT_EQ(order[2].first, 0u);
     EXPECT_EQ(order[3].first, 1u);
     EXPECT_EQ(cyclic_order(t, joined->target.points[0], joined->target), order);
-    const EitherWay c = correspond_either_way(s, t, *joined);
-    EXPECT_EQ(c.correspondence.stats.initial, "disk");
-    const Mesh& from_mesh = c.reversed ? t : s;
-    const Mesh& onto = c.reversed ? s : t;
-    FeaturePairs g = *joined;  // (in the direction the map was made)
-    if (c.reversed) std::swap(g.source, g.target);
-    expect_valid(from_mesh, onto, c.correspondence);
-    EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[g.source.points[0]]) - onto.positions[g.target.points[0]]), 0.0, 1e-12);
-    expect_on_target_lines(onto, c.correspondence, g);
-    expect_certified(from_mesh, onto, c.correspondence, g);
+    expect_joined_map_from_one_disk(s, t, *joined);
   }
 }
 
@@ -748,17 +755,7 @@ TEST(Correspond, ShapesOfGenus2And3JoinedHandleByHandle) {
       EXPECT_EQ(again->source.lines[3 * h - 1].vertices.front(), per_handle.source.points[h]);
       EXPECT_EQ(again->target.lines[3 * h - 1].vertices.front(), per_handle.target.points[h]);
     }
-    const EitherWay c = correspond_either_way(s, t, *joined);
-    EXPECT_EQ(c.correspondence.stats.initial, "disk");
-    const Mesh& from_mesh = c.reversed ? t : s;
-    const Mesh& onto = c.reversed ? s : t;
-    FeaturePairs g = *joined;
-    if (c.reversed) std::swap(g.source, g.target);
-    expect_valid(from_mesh, onto, c.correspondence);
-    for (std::size_t i = 0; i < genus; ++i)
-      EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[g.source.points[i]]) - onto.positions[g.target.points[i]]), 0.0, 1e-12);
-    expect_on_target_lines(onto, c.correspondence, g);
-    expect_certified(from_mesh, onto, c.correspondence, g);
+    expect_joined_map_from_one_disk(s, t, *joined);
   }
 }
 
@@ -819,17 +816,7 @@ TEST(Correspond, ShapesWithBoundaryLoopsJoinedLoopToLoop) {
       }
       EXPECT_TRUE(leaves_one_piece(*m, all));
     }
-    const EitherWay c = correspond_either_way(s, t, *joined);
-    EXPECT_EQ(c.correspondence.stats.initial, "disk");
-    const Mesh& from_mesh = c.reversed ? t : s;
-    const Mesh& onto = c.reversed ? s : t;
-    FeaturePairs g = *joined;
-    if (c.reversed) std::swap(g.source, g.target);
-    expect_valid(from_mesh, onto, c.correspondence);
-    for (std::size_t i = 0; i < g.source.points.size(); ++i)
-      EXPECT_NEAR(norm(surface_position(onto, c.correspondence.map[g.source.points[i]]) - onto.positions[g.target.points[i]]), 0.0, 1e-12);
-    expect_on_target_lines(onto, c.correspondence, g);
-    expect_certified(from_mesh, onto, c.correspondence, g);
+    expect_joined_map_from_one_disk(s, t, *joined);
     if (nl == 2) {
       EXPECT_THROW(correspond(s, t), SolverError);
     }
