@@ -266,6 +266,15 @@ TEST_F(CliTest, CheckNamesBothGenera) {
   const auto loops = run_cli({"check", data_mesh("mannequin-devil.off").string(), data_mesh("head.off").string()});
   EXPECT_EQ(loops.exit_code, 2);
   EXPECT_NE(loops.err.find("source has 1 boundary loops, target has 3"), std::string::npos) << loops.err;
+  // Degenerate faces (degtri_sliding: four of no area): usable, but not for a morph.
+  const std::string degenerate = data_mesh("degtri_sliding.off").string();
+  const auto info = run_cli({"info", degenerate});
+  EXPECT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("yes, but not for a morph"), std::string::npos) << info.out;
+  const auto flat = run_cli({"check", degenerate, data_mesh("nefertiti.off").string()});
+  EXPECT_EQ(flat.exit_code, 2);
+  ASSERT_EQ(flat.err_lines().size(), 1u) << flat.err;
+  EXPECT_NE(flat.err.find("degtri_sliding.off, line 13) has 4 degenerate faces"), std::string::npos) << flat.err;
 }
 
 TEST_F(CliTest, JsonOutput) {

@@ -56,7 +56,9 @@ void print_diagnosis(const Diagnosis& d, std::ostream& out) {
   if (d.has_normals) attrs += "normals ";
   if (d.has_colors) attrs += "colours ";
   row("attributes", attrs.empty() ? "none" : attrs.substr(0, attrs.size() - 1));
-  row("usable by meshmorph", d.usable() ? "yes" : "no: " + d.usability_problem());
+  row("usable by meshmorph", !d.usable() ? "no: " + d.usability_problem()
+                             : d.degenerate_face_count ? "yes, but not for a morph (its degenerate faces: a morph's faces over them would have no area)"
+                                                       : "yes");
 }
 
 Command add_info(CLI::App& app, const GlobalOptions& global) {
