@@ -288,6 +288,26 @@ TEST(Serve, OnePointOnShapesOfGenus3IsJoinedHandleByHandle) {
   EXPECT_TRUE(report["certificate"]["holds"].get<bool>()) << report["certificate"];
 }
 
+// Of genus 0 with seven boundary loops each (holes -> pig), no features: Join points joins the
+// loops by six lines, each end on a loop a feature point named for its loops; the map starts from
+// one disk and is certified.
+TEST(Serve, BoundaryLoopsAreJoinedWithoutFeatures) {
+  serve::ServerOptions o;
+  o.source = test::data_mesh("holes.off").string();
+  o.target = test::data_mesh("pig.off").string();
+  Running s(o);
+  const json joined = s.send("POST", "/api/features/join", "", 200)["features"];
+  ASSERT_EQ(joined["lines"].size(), 6u);
+  ASSERT_EQ(joined["points"].size(), 12u);
+  for (const json& p : joined["points"]) EXPECT_EQ(p["name"].get<std::string>().rfind("joined: loop ", 0), 0u) << p;
+  s.send("POST", "/api/morph", R"({"kind": "morph"})", 202);
+  const json job = s.wait_for_job();
+  EXPECT_EQ(job["job"]["state"], "done") << job;
+  const json report = s.get("/api/result/report.json");
+  EXPECT_EQ(report["correspondence"]["initial"], "disk");
+  EXPECT_TRUE(report["certificate"]["holds"].get<bool>()) << report["certificate"];
+}
+
 TEST(Serve, PathsFollowMeshEdges) {
   Running s(sphere_cow());
   const LoadedMesh cow = load_mesh(test::data_mesh("cow.off"));
