@@ -455,6 +455,17 @@ TEST(Morph, AReversedMapWhoseMetameshFailsFallsBackOnTheFirstWay) {
   EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
 }
 
+// plane -> mushroom (two disks): with the default base domain (100 base vertices) the metamesh is
+// not certified from either start either way round (two crossings of the map on one target
+// point); the morph is made once more with a base domain half as large again, and certified.
+TEST(Morph, AnUncertifiedMorphIsMadeAgainWithALargerBaseDomain) {
+  const Mesh plane = load_mesh(test::data_mesh("plane.off")).mesh, mushroom = load_mesh(test::data_mesh("mushroom.off")).mesh;
+  const MorphRun run = run_morph(plane, mushroom, {});
+  EXPECT_NE(run.forward_failure.find("with the default base domain the metamesh is not certified; made with 150 source base vertices"), std::string::npos)
+      << run.forward_failure;
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+}
+
 // Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified
 // at 1.13M faces, 42 times the crossing estimate, when let run); the morph joins the loops by six
 // paths, whose ends become feature points, and is certified from one disk at under a tenth of that.

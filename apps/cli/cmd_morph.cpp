@@ -154,6 +154,8 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             else if (run.reversed && !global.quiet)
               std::cerr << "morph: from " << o->source << " to " << o->target << ": " << run.forward_failure << "; made from " << o->target
                         << " to " << o->source << " instead (the correspondence's inverse; the first way took " << run.seconds_forward << " s)\n";
+            else if (!run.forward_failure.empty() && !global.quiet)  // (the other fallbacks say what they did)
+              std::cerr << "morph: " << run.forward_failure << "\n";
 
             progress("write");
             t0 = std::chrono::steady_clock::now();

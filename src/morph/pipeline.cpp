@@ -92,6 +92,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     overlay_and_certify(run);
     return done(run);
   }
+  std::optional<Correspondence> first_way;  // a map set aside for a distorted one's inverse (either_way)
   // Whichever way maps the pair; a metamesh from source to target that is not certified, the other
   // way round too. The first certified is kept (else the first made).
   // (`skipped`, when given: no metamesh is made for a map that refines more than
@@ -111,18 +112,9 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     }
     overlay_and_certify(first);
     if (first.certificate.holds()) return first;
-    // (Turned round for the far more distorted map the first way, whose metamesh then holds where
-    // the inverse's does not: blob -> oblong-shuffled.)
-    if (first.reversed && ew.first_way) {
-      MorphRun forward;
-      forward.correspondence = std::move(*ew.first_way);
-      forward.seconds_correspond = first.seconds_forward;
-      overlay_and_certify(forward);
-      if (forward.certificate.holds()) {
-        forward.forward_failure = "made from target to source, the metamesh is not certified";
-        return forward;
-      }
-    }
+    // (Turned round for the far more distorted map the first way: that map is kept for the end, when
+    // nothing else is certified — its metamesh may be large: lion-head -> plane's 9.8M faces.)
+    if (first.reversed && ew.first_way) first_way = std::move(ew.first_way);
     if (first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
@@ -237,6 +229,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
                                                 std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
                                                 " times the estimate"
                                           : "from the disk start the metamesh is not certified either way round";
+        other.forward_failure += "; made from the closest points' start";
         other.seconds_forward = first_seconds;
         run = std::move(other);
         certified = true;
@@ -244,7 +237,44 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     } catch (const SolverError&) {
     }
   }
-  if ((certified && !large()) || features.source.points.size() >= 3 || !copts.align) return done(run);
+  // Not certified at all: once more with a source base domain half as large again. (A coincidence
+  // of the overlay that moves with the base domain: plane <-> mushroom, two disks, not certified
+  // with 100 base vertices from either start either way round — two crossings of the map on one
+  // target point — certified with 150.)
+  auto finish = [&](MorphRun& r) -> MorphRun {
+    if (r.certificate.holds()) return done(r);
+    // The map from source to target set aside for its distortion, when its inverse's metamesh was
+    // not certified (blob -> oblong-shuffled: that one has 23k faces not positive, this 580k faces
+    // certified).
+    if (first_way) {
+      MorphRun forward;
+      forward.correspondence = std::move(*first_way);
+      first_way.reset();
+      const double first_seconds = seconds_since(t0);
+      overlay_and_certify(forward);
+      if (forward.certificate.holds()) {
+        forward.forward_failure = "made from target to source, the metamesh is not certified; made from source to target after all";
+        forward.seconds_forward = first_seconds;
+        return done(forward);
+      }
+    }
+    if (options.base_size != 0) return done(r);
+    CorrespondOptions larger = copts;
+    larger.maps.base_size = default_base_size(source.positions.size()) * 3 / 2;
+    const double first_seconds = seconds_since(t0);
+    try {
+      MorphRun again = either_way(larger, features);
+      if (again.certificate.holds()) {
+        again.forward_failure = "with the default base domain the metamesh is not certified; made with " + std::to_string(larger.maps.base_size) +
+                                " source base vertices";
+        again.seconds_forward = first_seconds;
+        return done(again);
+      }
+    } catch (const SolverError&) {
+    }
+    return done(r);
+  };
+  if ((certified && !large()) || features.source.points.size() >= 3 || !copts.align) return finish(run);
   const std::string used = run.correspondence.stats.alignment;
   CorrespondOptions other = copts;
   other.alignment_start = used == "icp" ? CorrespondOptions::AlignmentStart::principal_axes : CorrespondOptions::AlignmentStart::as_given;
@@ -263,7 +293,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     }
   } catch (const SolverError&) {
   }
-  return done(run);
+  return finish(run);
 }
 
 // Below this many faces a closed shape with handles may be too coarse for the joined lines (3torus,
