@@ -300,7 +300,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
 // 19 vertices and 46 triangles, cannot hold the six loops of its three handles apart); such a
 // shape is refined to kRefinedFaces or more. (3torus at 736 faces: 3torus -> elephant 2.73M
 // metamesh faces, 139 times the estimate, in 73 s, elephant -> 3torus not mapped, helmet <->
-// 3torus 348k; at 2944: 149k in 1.2 s, 293k, 154k and 253k.)
+// 3torus 348k; at 2944: 234k in 2.8 s, 234k, 248k and 187k.)
 constexpr std::size_t kCoarseFaces = 500;
 constexpr std::size_t kRefinedFaces = 2000;
 
