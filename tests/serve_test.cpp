@@ -259,6 +259,28 @@ TEST(Serve, FeaturePointsAreJoinedByLines) {
   EXPECT_EQ(s.get("/api/result/report.json")["correspondence"]["initial"], "disk");
 }
 
+// Every joined line's ends are feature points, on both sides.
+void expect_line_ends_among_points(const json& joined) {
+  for (const char* side : {"source", "target"}) {
+    std::set<std::int64_t> points;
+    for (const json& p : joined["points"]) points.insert(p[side].get<std::int64_t>());
+    for (const json& l : joined["lines"]) {
+      EXPECT_TRUE(points.count(l[side].front().get<std::int64_t>())) << l["name"];
+      EXPECT_TRUE(points.count(l[side].back().get<std::int64_t>())) << l["name"];
+    }
+  }
+}
+
+// A morph job on the server's features: done, its map from one disk, certified.
+void expect_morph_from_one_disk(Running& s) {
+  s.send("POST", "/api/morph", R"({"kind": "morph"})", 202);
+  const json job = s.wait_for_job();
+  EXPECT_EQ(job["job"]["state"], "done") << job;
+  const json report = s.get("/api/result/report.json");
+  EXPECT_EQ(report["correspondence"]["initial"], "disk");
+  EXPECT_TRUE(report["certificate"]["holds"].get<bool>()) << report["certificate"];
+}
+
 // Of genus 3 with one point each (elephant -> helmet): eight lines, two loops per handle, and the
 // handles' two points added to the features, every line's ends among them; the map then starts
 // from one disk and is certified.
@@ -272,20 +294,8 @@ TEST(Serve, OnePointOnShapesOfGenus3IsJoinedHandleByHandle) {
   ASSERT_EQ(joined["lines"].size(), 8u);
   ASSERT_EQ(joined["points"].size(), 3u);
   EXPECT_EQ(joined["points"][1]["name"], "joined: handle 2");
-  for (const char* side : {"source", "target"}) {
-    std::set<std::int64_t> points;
-    for (const json& p : joined["points"]) points.insert(p[side].get<std::int64_t>());
-    for (const json& l : joined["lines"]) {
-      EXPECT_TRUE(points.count(l[side].front().get<std::int64_t>())) << l["name"];
-      EXPECT_TRUE(points.count(l[side].back().get<std::int64_t>())) << l["name"];
-    }
-  }
-  s.send("POST", "/api/morph", R"({"kind": "morph"})", 202);
-  const json job = s.wait_for_job();
-  EXPECT_EQ(job["job"]["state"], "done") << job;
-  const json report = s.get("/api/result/report.json");
-  EXPECT_EQ(report["correspondence"]["initial"], "disk");
-  EXPECT_TRUE(report["certificate"]["holds"].get<bool>()) << report["certificate"];
+  expect_line_ends_among_points(joined);
+  expect_morph_from_one_disk(s);
 }
 
 // Of genus 0 with seven boundary loops each (holes -> pig), no features: Join points joins the
@@ -300,12 +310,8 @@ TEST(Serve, BoundaryLoopsAreJoinedWithoutFeatures) {
   ASSERT_EQ(joined["lines"].size(), 6u);
   ASSERT_EQ(joined["points"].size(), 12u);
   for (const json& p : joined["points"]) EXPECT_EQ(p["name"].get<std::string>().rfind("joined: loop ", 0), 0u) << p;
-  s.send("POST", "/api/morph", R"({"kind": "morph"})", 202);
-  const json job = s.wait_for_job();
-  EXPECT_EQ(job["job"]["state"], "done") << job;
-  const json report = s.get("/api/result/report.json");
-  EXPECT_EQ(report["correspondence"]["initial"], "disk");
-  EXPECT_TRUE(report["certificate"]["holds"].get<bool>()) << report["certificate"];
+  expect_line_ends_among_points(joined);
+  expect_morph_from_one_disk(s);
 }
 
 TEST(Serve, PathsFollowMeshEdges) {

@@ -151,6 +151,14 @@ PolylinePoint nearest_on_polyline(const std::vector<Vec3>& line, Vec3 x) {
   return out;
 }
 
+// The arc length along polyline `line` (its vertices' arcs `arc`, one per point) of its point
+// nearest to x.
+double arc_of_nearest(const std::vector<Vec3>& line, const std::vector<double>& arc, Vec3 x) {
+  const double at = nearest_on_polyline(line, x).at;
+  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(at), line.size() - 2);
+  return arc[k] + (at - double(k)) * (arc[k + 1] - arc[k]);
+}
+
 // Area-weighted vertex normals (not normalized).
 std::vector<Vec3> vertex_normals(const Mesh& m) {
   std::vector<Vec3> n(m.positions.size());
@@ -1025,11 +1033,7 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
     std::vector<Vec3> poly;
     for (std::uint32_t v : tl) poly.push_back(t_.positions[v]);
     const auto arc = arc_lengths(t_, tl, false);
-    auto tau = [&](std::uint32_t b) {
-      const double at = nearest_on_polyline(poly, r_->position(image_[b])).at;
-      const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(at), tl.size() - 2);
-      return arc[k] + (at - double(k)) * (arc[k + 1] - arc[k]);
-    };
+    auto tau = [&](std::uint32_t b) { return arc_of_nearest(poly, arc, r_->position(image_[b])); };
     std::vector<std::uint32_t> chain;
     std::vector<double> chain_tau;
     const auto& sl = fs.lines[i].vertices;
@@ -1046,17 +1050,16 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
       target_step[edge_key(tl[k], tl[k + 1])] = {i, tl[k], arc[k + 1] - arc[k]};
     }
   }
-  if (source_start[0] == none && !by_boundary) return false;
   std::array<std::uint32_t, 2> target_start{none, none};
   double target_start_arc = 0;
   if (!by_boundary) target_start = {ft.lines[0].vertices[0], ft.lines[0].vertices[1]};
-  // The boundary loops (CutGraphDisk's graph holds them without being given): the source's steps
-  // between consecutive base vertices of a loop's chain, each as long as the target loop's arc
-  // between their images; the target's, its loop's edges. (Both tours run a loop the way of the
-  // chain or both against it: the chains pair the loops the same way round.)
+  // The boundary loops, the chains after the lines' (CutGraphDisk's graph holds them without
+  // being given): the source's steps between consecutive base vertices of a loop's chain, each as
+  // long as the target loop's arc between their images; the target's, its loop's edges. (Both
+  // tours run a loop the way of the chain or both against it: the chains pair the loops the same
+  // way round.)
   for (std::size_t c = fs.lines.size(); c < chains_.size(); ++c) {
     const Chain& ch = chains_[c];
-    if (!ch.closed || ch.name != "boundary loop") continue;
     const std::uint32_t label = static_cast<std::uint32_t>(c);
     const auto& tl = ch.target;
     std::vector<Vec3> poly;
@@ -1064,11 +1067,7 @@ bool Builder::place_by_disk(const std::vector<char>& free, std::vector<Vec3>& x,
     poly.push_back(t_.positions[tl[0]]);
     const auto arc = arc_lengths(t_, tl, true);
     const double total = arc.back();
-    auto tau = [&](std::uint32_t b) {
-      const double at = nearest_on_polyline(poly, r_->position(image_[b])).at;
-      const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(at), tl.size() - 1);
-      return arc[k] + (at - double(k)) * (arc[k + 1] - arc[k]);
-    };
+    auto tau = [&](std::uint32_t b) { return arc_of_nearest(poly, arc, r_->position(image_[b])); };
     std::vector<std::uint32_t> chain;
     for (std::uint32_t v : ch.source)
       if (const std::int32_t b = out_.source_param.base_vertex_of[v]; b >= 0) chain.push_back(std::uint32_t(b));

@@ -239,19 +239,26 @@ Diagnosis diagnose(PolygonSoup& soup) {
   return d;
 }
 
+namespace {
+
+// The first few ids of a list (pairs as a-b), ", ..." when there are more than listed.
+template <class List>
+std::string ids(const List& list, std::size_t total) {
+  std::string s;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (i) s += ", ";
+    if constexpr (std::is_same_v<std::decay_t<decltype(list[i])>, std::array<std::uint32_t, 2>>)
+      s += std::to_string(list[i][0]) + "-" + std::to_string(list[i][1]);
+    else
+      s += std::to_string(list[i]);
+  }
+  if (total > list.size()) s += ", ...";
+  return s;
+}
+
+}  // namespace
+
 std::string Diagnosis::usability_problem() const {
-  auto ids = [](const auto& list, std::size_t total) {
-    std::string s;
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      if (i) s += ", ";
-      if constexpr (std::is_same_v<std::decay_t<decltype(list[i])>, std::array<std::uint32_t, 2>>)
-        s += std::to_string(list[i][0]) + "-" + std::to_string(list[i][1]);
-      else
-        s += std::to_string(list[i]);
-    }
-    if (total > list.size()) s += ", ...";
-    return s;
-  };
   if (faces == 0) return "the file has no faces";
   if (non_manifold_edge_count)
     return std::to_string(non_manifold_edge_count) + " non-manifold edge" + (non_manifold_edge_count > 1 ? "s" : "") +
@@ -276,11 +283,8 @@ std::string morph_incompatibility(const Diagnosis& s, const Diagnosis& t) {
     if (d->degenerate_face_count) {
       std::string where = d->path;
       if (!d->degenerate_face_lines.empty() && d->degenerate_face_lines[0] > 0) where += ", line " + std::to_string(d->degenerate_face_lines[0]);
-      std::string ids;
-      for (std::size_t i = 0; i < d->degenerate_faces.size(); ++i) ids += (i ? ", " : "") + std::to_string(d->degenerate_faces[i]);
-      if (d->degenerate_face_count > d->degenerate_faces.size()) ids += ", ...";
       return std::string(d == &s ? "source" : "target") + " (" + where + ") has " + std::to_string(d->degenerate_face_count) + " degenerate face" +
-             (d->degenerate_face_count > 1 ? "s" : "") + " (no area: face " + ids +
+             (d->degenerate_face_count > 1 ? "s" : "") + " (no area: face " + ids(d->degenerate_faces, d->degenerate_face_count) +
              "): a morph's faces over them would be degenerate too; remove or repair them";
     }
   if (s.components.size() != 1 || t.components.size() != 1) {
