@@ -55,6 +55,7 @@ add_library(meshmorph
   src/mesh/edge_paths.cpp
   src/mesh/polygon_soup.cpp
   src/mesh/diagnosis.cpp
+  src/mesh/refine.cpp
   src/io/file.cpp
   src/io/mesh_io.cpp
   src/io/obj.cpp

@@ -413,6 +413,22 @@ TEST(Maps, TrianglesAreJudgedInTheArcTheyLieIn) {
   }
 }
 
+// elephant-with-holes (genus 3, 106 boundary loops) once ended with two fine triangles charted in
+// no fan: removing a boundary vertex closes its open ring by a new boundary edge, which made a
+// lower-numbered vertex the centre of triangles nearby — whose charts there were not valid, and
+// were not checked, the closing edge not being counted among the new edges. The hierarchy was
+// taken as valid and Π⁻¹ stopped on an internal error ("fine face 1331 has no valid chart"); the
+// morph of the mesh against itself with it. Now the closing edge is rechecked like any new edge.
+TEST(Maps, ABoundaryVertexRemovalRechecksWhatItsClosingEdgeRecentres) {
+  const LoadedMesh lm = load_mesh(data_mesh("elephant-with-holes.off"));
+  for (std::size_t size : {std::size_t(0), std::size_t(755)}) {
+    SCOPED_TRACE(size);
+    const Parameterization p = build_maps(lm.mesh, {}, sized(size));
+    expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
+    expect_round_trips(lm.mesh, p);
+  }
+}
+
 TEST(Maps, SmoothingLowersDistortionAndKeepsTheProof) {
   for (const char* file : {"armadillo.off", "mannequin-devil.off", "knot1.off"}) {
     SCOPED_TRACE(file);

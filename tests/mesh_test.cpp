@@ -5,9 +5,11 @@
 #include <set>
 
 #include "meshmorph/errors.h"
+#include "meshmorph/io/mesh_io.h"
 #include "meshmorph/mesh/diagnosis.h"
 #include "meshmorph/mesh/edge_paths.h"
 #include "meshmorph/mesh/mesh.h"
+#include "meshmorph/mesh/refine.h"
 #include "test_meshes.h"
 
 namespace meshmorph {
@@ -348,6 +350,67 @@ TEST(NearestAmong, TheNearestOfAListAgainstAScan) {
   }
   const Vec3 far{1e3, -1e3, 1e3};
   EXPECT_EQ(nearest_among(m, far, loop), scan(far));
+}
+
+// A refinement is of the input: its first vertices the input's, every face inside its parent face
+// (corner weights in [0, 1] summing to 1, positions those weights of the parent's corners),
+// positively oriented there, the faces of each parent tiling it (their areas in weight space sum
+// to the parent's), a closed manifold of the input's Euler characteristic. Returns the median of
+// the faces' longest edge squared over area (4/sqrt 3 = 2.31 for an equilateral triangle).
+double expect_refinement_of(const Mesh& in, const Refinement& r) {
+  const Mesh& m = r.mesh;
+  EXPECT_EQ(r.input_vertices, in.positions.size());
+  for (std::size_t v = 0; v < in.positions.size(); ++v) EXPECT_EQ(m.positions[v], in.positions[v]);
+  EXPECT_EQ(euler_characteristic(m), euler_characteristic(in));
+  EXPECT_TRUE(boundary_loops(m).empty());
+  const double diagonal = norm(in.bounding_box().max - in.bounding_box().min);
+  std::vector<double> tiled(in.topology.n_faces(), 0.0), shape;
+  for (Face f : m.topology.faces()) {
+    const Face parent(r.parent[f.idx]);
+    const auto pc = in.topology.face_vertices(parent);
+    const auto c = m.topology.face_vertices(f);
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 w = r.corners[f.idx][k];
+      EXPECT_GE(std::min({w.x, w.y, w.z}), 0.0);
+      EXPECT_NEAR(w.x + w.y + w.z, 1.0, 1e-12);
+      const Vec3 at = w.x * in.positions[pc[0].idx] + w.y * in.positions[pc[1].idx] + w.z * in.positions[pc[2].idx];
+      EXPECT_LT(norm(m.positions[c[k].idx] - at), 1e-12 * diagonal) << "face " << f.idx << " corner " << k;
+    }
+    const auto& w = r.corners[f.idx];
+    const double twice = (w[1].y - w[0].y) * (w[2].z - w[0].z) - (w[2].y - w[0].y) * (w[1].z - w[0].z);
+    EXPECT_GT(twice, 0.0) << "face " << f.idx << " is not positive in its parent";
+    tiled[parent.idx] += twice;
+    const Vec3 a = m.positions[c[0].idx], b = m.positions[c[1].idx], d = m.positions[c[2].idx];
+    shape.push_back(std::pow(std::max({norm(b - a), norm(d - b), norm(a - d)}), 2) / norm(m.face_vector_area(f)));
+  }
+  for (Face f : in.topology.faces()) EXPECT_NEAR(tiled[f.idx], 1.0, 1e-12) << "parent " << f.idx;
+  std::nth_element(shape.begin(), shape.begin() + shape.size() / 2, shape.end());
+  return shape[shape.size() / 2];
+}
+
+// Refined within its faces, mpi_triang (fans of long slivers, one face 14 long and 3e-6 high) and
+// 3torus (46 faces) are tiled by triangles near equilateral where their faces allow, about as many
+// as asked for; refined flat, each triangle stays similar to its parent (mpi_triang's median face
+// has 2.8 times the longest edge squared over area of the one refined within: 10.4 against 3.7).
+// A face of no area cannot be refined within.
+TEST(Refine, WithinFacesTilesEachFaceWithTrianglesOfGoodShape) {
+  for (const char* name : {"mpi_triang.off", "3torus.off"}) {
+    SCOPED_TRACE(name);
+    const Mesh in = build_mesh(read_soup(data_mesh(name)));
+    const Refinement within = refine_within_faces(in, 3000);
+    EXPECT_GT(within.mesh.topology.n_faces(), 2400u);
+    EXPECT_LT(within.mesh.topology.n_faces(), 4500u);
+    const double within_shape = expect_refinement_of(in, within);
+    EXPECT_LT(within_shape, 4.0);
+    const Refinement flat = refine_flat(in, 2000);
+    EXPECT_GE(flat.mesh.topology.n_faces(), 2000u);
+    const double flat_shape = expect_refinement_of(in, flat);
+    if (std::string(name) == "mpi_triang.off") {
+      EXPECT_GT(flat_shape, 2.5 * within_shape);
+    }
+  }
+  const Mesh degenerate = build_mesh(read_soup(data_mesh("degtri_sliding.off")));
+  EXPECT_THROW(refine_within_faces(degenerate, 3000), std::invalid_argument);
 }
 
 }  // namespace

@@ -110,6 +110,24 @@ TEST(Metamesh, ReusesTheCorrespondencesIndexOnlyWhenItStillFits) {
   EXPECT_FALSE(m.faces.empty());
 }
 
+// An overlay told to stop past a multiple of the crossing estimate: knot1 against its remesh makes
+// about 1.1 times the estimate, so it stops past half of it (MetameshTooLarge, a SolverError)
+// and not past 2 times, where it equals the overlay without a limit.
+TEST(Metamesh, StopsPastTheRatioOfTheEstimateItIsGiven) {
+  const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off", 3000));
+  const Correspondence c = correspond(s, t);
+  MetameshStats free_stats;
+  const Metamesh free = build_metamesh(s, t, c, &free_stats);
+  ASSERT_GT(double(free.faces.size()), 0.5 * double(free_stats.estimate_faces));
+  ASSERT_LT(double(free.faces.size()), 2.0 * double(free_stats.estimate_faces));
+  MetameshOptions half;
+  half.max_estimate_ratio = 0.5;
+  EXPECT_THROW(build_metamesh(s, t, c, nullptr, half), MetameshTooLarge);
+  MetameshOptions twice;
+  twice.max_estimate_ratio = 2;
+  EXPECT_EQ(build_metamesh(s, t, c, nullptr, twice).faces, free.faces);
+}
+
 // A mesh morphed into itself: every target vertex lands within rounding of its source twin.
 // (sphere: needles thinner than rounding are flipped; knot1: target vertices snapped onto source ones;
 // cow: the weld folds a sliver strip into a flap, which is removed)

@@ -432,16 +432,22 @@ TEST(Morph, AGenus3PairWithOnePointIsJoinedHandleByHandle) {
   EXPECT_EQ(run.certificate.euler_characteristic, -4);
 }
 
-// Two disks, lion-head -> plane, no features: the disk start's metamesh is not certified either
-// way round (two crossings of the map on one target point) or far too large (9.8M faces); the
-// morph falls back on the closest points' start and is certified near the estimate.
+// Two disks, lion-head <-> plane, no features: the disk start's metamesh is not certified either
+// way round (two crossings of the map on one target point) or far too large (9.8M faces, 187
+// times the estimate: stopped past 64 times); the morph falls back on the closest points' start
+// and is certified near the estimate.
 TEST(Morph, DisksFallBackOnTheClosestPointsWhenTheDiskStartFails) {
   const Mesh lion = load_mesh(test::data_mesh("lion-head.off")).mesh, plane = load_mesh(test::data_mesh("plane.off")).mesh;
-  const MorphRun run = run_morph(lion, plane, {});
-  EXPECT_EQ(run.correspondence.stats.initial, "closest point");
-  EXPECT_NE(run.forward_failure.find("from the disk start"), std::string::npos) << run.forward_failure;
-  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
-  EXPECT_LT(double(run.metamesh.faces.size()), 3.0 * double(run.metamesh_stats.estimate_faces));
+  for (const bool from_lion : {true, false}) {
+    SCOPED_TRACE(from_lion ? "lion-head -> plane" : "plane -> lion-head");
+    const MorphRun run = from_lion ? run_morph(lion, plane, {}) : run_morph(plane, lion, {});
+    EXPECT_EQ(run.correspondence.stats.initial, "closest point");
+    EXPECT_NE(run.forward_failure.find(from_lion ? "from the disk start the metamesh is not certified" : "from the disk start the metamesh is past 64 times"),
+              std::string::npos)
+        << run.forward_failure;
+    EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+    EXPECT_LT(double(run.metamesh.faces.size()), 3.0 * double(run.metamesh_stats.estimate_faces));
+  }
 }
 
 // blob -> oblong-shuffled (two disks): the map that way is far more distorted, so the morph is made
@@ -484,9 +490,10 @@ TEST(Morph, ShapesWithSevenHolesAreJoinedLoopToLoop) {
 
 // A coarse shape with handles (3torus: 19 vertices, 46 triangles, genus 3) against helmet, one
 // point each: its points cannot be joined (six loops apart do not fit), so the morph refines it
-// flat to 2944 faces (the same surface), joins the points there and maps the metamesh back: every
-// metamesh point in a face of 3torus as given, its input vertices among its 19, and the
-// certificate, against the inputs as given, holds.
+// (the same surface: flat to 2944 faces, 187k metamesh faces, 8 times the estimate; within its
+// faces to 3044, 73.8k faces, 4.7 times, and to 5992, 75.7k, 3.3 times: the smallest kept), joins
+// the points there and maps the metamesh back: every metamesh point in a face of 3torus as given,
+// its input vertices among its 19, and the certificate, against the inputs as given, holds.
 TEST(Morph, ACoarseShapeWithHandlesIsRefinedForTheJoinedLines) {
   const Mesh helmet = load_mesh(test::data_mesh("helmet.off")).mesh, torus3 = load_mesh(test::data_mesh("3torus.off")).mesh;
   FeaturePairs f;
@@ -494,7 +501,8 @@ TEST(Morph, ACoarseShapeWithHandlesIsRefinedForTheJoinedLines) {
   f.target.points = {static_cast<std::uint32_t>(std::max_element(torus3.positions.begin(), torus3.positions.end(), [](Vec3 a, Vec3 b) { return a.z < b.z; }) - torus3.positions.begin())};
   EXPECT_FALSE(join_feature_points(helmet, torus3, f).has_value());
   const MorphRun run = run_morph(helmet, torus3, f);
-  EXPECT_EQ(run.refined_inputs, "target 46 -> 2944 faces");
+  EXPECT_EQ(run.refined_inputs, "within their faces: target 46 -> 3044 faces");
+  EXPECT_LT(run.metamesh.faces.size(), 100000u);
   EXPECT_EQ(run.joined_lines.size(), 8u);
   EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
   EXPECT_EQ(run.certificate.euler_characteristic, -4);
@@ -509,7 +517,42 @@ TEST(Morph, ACoarseShapeWithHandlesIsRefinedForTheJoinedLines) {
   for (std::uint32_t face : run.metamesh.target_face) ASSERT_LT(face, torus3.topology.n_faces());
   nlohmann::json r;
   add_run_to_report(run, r);
-  EXPECT_EQ(r["correspondence"]["refined_inputs"], "target 46 -> 2944 faces");
+  EXPECT_EQ(r["correspondence"]["refined_inputs"], run.refined_inputs);
+}
+
+// mpi_triang (a CAD torus of 180 faces, fans of long slivers) and hole (a torus of 40), one point
+// each: not mapped as given nor refined flat (each sliver into four slivers; the traced paths
+// cannot be laid), mapped between both refined within their faces (even triangles of good shape
+// but near the slivers' sharp corners) and certified against the inputs as given, within 4 times
+// the estimate.
+TEST(Morph, CoarseSliversAreRefinedWithinTheirFaces) {
+  const Mesh mpi = load_mesh(test::data_mesh("mpi_triang.off")).mesh, hole = load_mesh(test::data_mesh("hole.off")).mesh;
+  FeaturePairs f;
+  f.source.points = {19};
+  f.target.points = {13};
+  const MorphRun run = run_morph(mpi, hole, f);
+  EXPECT_EQ(run.refined_inputs, "within their faces: source 180 -> 4020 faces, target 40 -> 3044 faces");
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_EQ(run.certificate.euler_characteristic, 0);
+  EXPECT_EQ(run.certificate.feature_mismatches, 0u);
+  EXPECT_LT(double(run.metamesh.faces.size()), 4.0 * double(run.metamesh_stats.estimate_faces));
+  EXPECT_NE(run.forward_failure.find("on the inputs as given the map failed"), std::string::npos) << run.forward_failure;
+  for (std::size_t v = 0; v < run.metamesh.source_point.size(); ++v) {
+    ASSERT_LT(run.metamesh.source_point[v].face, mpi.topology.n_faces());
+    ASSERT_LT(run.metamesh.target_point[v].face, hole.topology.n_faces());
+  }
+}
+
+// elephant-with-holes (genus 3, 106 boundary loops, no partner in libcgal-demo) against itself:
+// certified with its Euler characteristic and loops (before the MAPS fix of a boundary vertex's
+// closing edge, docs/maps.md: an internal error of Π⁻¹).
+TEST(Morph, AShapeWithHandlesAndManyHolesAgainstItself) {
+  const Mesh m = load_mesh(test::data_mesh("elephant-with-holes.off")).mesh;
+  const MorphRun run = run_morph(m, m, {});
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_EQ(run.certificate.euler_characteristic, -110);
+  EXPECT_EQ(run.certificate.boundary_loops, 106u);
+  EXPECT_LT(double(run.metamesh.faces.size()), 4.0 * double(run.metamesh_stats.estimate_faces));
 }
 
 // The inverse of the alignment (the rigid morph of a turned-round run uses it).

@@ -146,7 +146,7 @@ Command add_morph(CLI::App& app, const GlobalOptions& global) {
             const Metamesh& m = run.metamesh;
             const Certificate& cert = run.certificate;
             if (!run.joined_lines.empty() && !global.quiet)
-              std::cerr << "morph: " << (o->join ? std::string() : run.forward_failure + "; ") << "made with the feature points joined by " << run.joined_lines.size()
+              std::cerr << "morph: " << (o->join && run.refined_inputs.empty() ? std::string() : run.forward_failure + "; ") << "made with the feature points joined by " << run.joined_lines.size()
                         << (run.joined_lines.size() == 1 ? " line" : " lines") << " (the report names them)"
                         << (run.reversed ? ", from " + o->target + " to " + o->source + " (the correspondence's inverse)" : std::string()) << "\n";
             else if (run.second_start && !global.quiet)

@@ -435,6 +435,7 @@ class Hierarchy {
       }
     if (k == 3 && !boundary && level_.has_face(ring_[0], ring_[1], ring_[2])) return ++stats_.refused_link, false;
     removed_ = v;
+    removed_boundary_ = boundary;
 
     // Where the points of the old faces (and v itself) land: flattened linearly in their old face,
     // located in the new triangles.
@@ -623,7 +624,11 @@ class Hierarchy {
     for (const auto& tri : tris_)
       for (int e = 0; e < 3; ++e) {
         const std::uint32_t a = tri[e], b = tri[(e + 1) % 3];
-        if (detail::wrap(a + 1, ring_.size()) != b && detail::wrap(b + 1, ring_.size()) != a) diagonal_.push_back({ring_[a], ring_[b]});
+        const std::size_t k = ring_.size();
+        // (A boundary vertex's ring is open: the edge closing it, its last vertex to its first, is
+        // new too — the boundary edge that replaces v's two.)
+        const bool closing = removed_boundary_ && ((a == k - 1 && b == 0) || (a == 0 && b == k - 1));
+        if ((detail::wrap(a + 1, k) != b && detail::wrap(b + 1, k) != a) || closing) diagonal_.push_back({ring_[a], ring_[b]});
       }
     for (auto w : ring_) {
       bool has_diagonal = false;
@@ -785,6 +790,7 @@ class Hierarchy {
   };
   std::vector<MoveMark> move_mark_;
   std::uint32_t removed_ = kNone;  // the vertex being removed
+  bool removed_boundary_ = false;  // ... and whether it is on the boundary (its ring open)
   std::vector<std::uint64_t> refused_;  // #V: fingerprint at the last refusal
   std::vector<RingMeasures> measure_;     // #V: removal priority inputs, valid at measure_version_
   std::vector<std::uint32_t> measure_version_;

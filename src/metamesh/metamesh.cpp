@@ -1829,9 +1829,13 @@ Metamesh Overlay::run(MetameshStats* stats) {
   m.source_position.reserve(vertices), m.target_position.reserve(vertices), m.source_point.reserve(vertices);
   m.target_point.reserve(vertices), m.source_vertex.reserve(vertices), m.target_vertex.reserve(vertices);
   done_.reserve(vertices);
+  const double most = options_.max_estimate_ratio > 0 ? std::max(options_.max_estimate_ratio * double(estimate), double(options_.max_faces_floor)) : HUGE_VAL;
   for (std::uint32_t f = 0; f < nb; ++f) {
     overlay_face(f, m);
     pieces_[f] = {}, points_[f] = {}, interior_[f] = {}, region_tris_[f] = {};
+    if (double(m.faces.size()) > most)
+      throw MetameshTooLarge("metamesh: past " + std::to_string(m.faces.size()) + " faces after " + std::to_string(f + 1) + " of " +
+                             std::to_string(nb) + " base faces, more than " + std::to_string(options_.max_estimate_ratio) + " times the estimate");
     if (options_.on_progress && (f % 64 == 0 || f + 1 == nb)) options_.on_progress(double(f + 1) / double(nb));
   }
   for (std::size_t v = 0; v < s_.positions.size(); ++v)

@@ -1,11 +1,11 @@
 #include "meshmorph/morph/pipeline.h"
 
+#include "meshmorph/mesh/refine.h"
+
 #include <algorithm>
 #include <chrono>
-#include <numeric>
 #include <optional>
 #include <string>
-#include <unordered_map>
 
 namespace meshmorph {
 namespace {
@@ -29,6 +29,13 @@ double stage_start(std::string_view stage) {
 // A certified metamesh more than this many times the crossing estimate (pairs of similar shapes
 // come within 1.2) makes the morph try ICP's other start too (run_morph).
 constexpr double kLargeMetamesh = 4;
+// A first metamesh from the disk start past this many times the estimate and kDiskCapFaces is not
+// finished while the closest points' start is left to try (run_morph_once); it is made after all
+// when that start gives no better. (The twelve disks' 132 pairs: lion-head -> plane's 9.8M faces
+// stop, 187 times; at 64 times alone oblong-shuffled -> patch-21's 494k, 124 times, stopped too,
+// and took 48 s against 2 s, the closest points' start failing.)
+constexpr double kDiskCap = 64;
+constexpr std::size_t kDiskCapFaces = 2'000'000;
 
 // With feature points that join_feature_points can join, a map refining the target past this many
 // times the inputs' faces (similar shapes: 1-3; cow -> dino with six points 48) goes straight to
@@ -51,16 +58,19 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   copts.reuse = options.reuse;
   copts.keep_state = options.keep_state;
   copts.incremental = options.incremental;
+  copts.max_refined_vertices = options.max_refined_vertices;
   copts.on_stage = [&](std::string_view s) { report(s, stage_start(s)); };
   copts.maps.on_level = [&](std::size_t, std::size_t) { check_cancel(); };  // MAPS is long on big meshes: check per level
   copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
   // The metamesh of out.correspondence (from target to source when out.reversed: its sides are
   // exchanged after), and its certificate.
+  double disk_cap = 0;  // MetameshOptions::max_estimate_ratio for a map from the disk start (below)
   auto overlay_and_certify = [&](MorphRun& out) {
     require_bijection(out.correspondence);
     report("metamesh", m0);
     MetameshOptions mopts;
     mopts.on_progress = [&](double fr) { report("metamesh", m0 + (m1 - m0) * fr); };
+    if (out.correspondence.stats.initial == "disk") mopts.max_estimate_ratio = disk_cap, mopts.max_faces_floor = kDiskCapFaces;
     auto t0 = std::chrono::steady_clock::now();
     out.metamesh = out.reversed ? swap_sides(build_metamesh(target, source, out.correspondence, &out.metamesh_stats, mopts))
                                 : build_metamesh(source, target, out.correspondence, &out.metamesh_stats, mopts);
@@ -123,6 +133,8 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       back.reversed = true;
       back.seconds_correspond = seconds_since(t1);
       overlay_and_certify(back);
+    } catch (const MetameshTooLarge&) {
+      throw;
     } catch (const SolverError&) {
       return first;
     }
@@ -183,16 +195,28 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   }
   std::string first_failure;
   bool skipped = false;
+  // Without lines to fall back on, the first try's metamesh from the disk start stops past
+  // kDiskCap times the estimate and kDiskCapFaces (below, the closest points' start is tried then; lion-head ->
+  // plane's disk start made 9.8M faces, 187 times, in 10 s and 2 GB before the closest points'
+  // 95.7k replaced it).
+  bool capped = false;
   try {
     // (With lines to fall back on, the first try stops at that refinement too.)
     CorrespondOptions first = copts;
     if (joined) first.max_refined_vertices = kJoinWhenRefined * (source.topology.n_faces() + target.topology.n_faces()) / 2;
+    if (!joined && copts.disk_start) disk_cap = kDiskCap;
     run = either_way(first, features, joined ? &skipped : nullptr);
+  } catch (const MetameshTooLarge&) {
+    capped = true;
   } catch (const SolverError& e) {
-    if (!joined) throw;
+    if (!joined) {
+      disk_cap = 0;
+      throw;
+    }
     first_failure = e.what();
   }
-  bool certified = first_failure.empty() && !skipped && run.certificate.holds();
+  disk_cap = 0;
+  bool certified = first_failure.empty() && !skipped && !capped && run.certificate.holds();
   auto large = [&] { return certified && double(run.metamesh.faces.size()) > kLargeMetamesh * double(run.metamesh_stats.estimate_faces); };
   if (joined && (!certified || large())) {
     const double first_seconds = seconds_since(t0);
@@ -217,24 +241,33 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   // two disks: from the disk the metamesh of plane -> lion-head is not certified — two crossings of
   // the map on one target point — and lion-head -> plane is 9.8M faces, 187 times the estimate;
   // from the closest points 95.7k.)
-  if ((!certified || large()) && first_failure.empty() && !skipped && copts.disk_start && run.correspondence.stats.initial == "disk") {
+  // (The disk start's metamesh stopped past kDiskCap: made after all when the closest points'
+  // start is not certified, or is far larger than the estimate too — the smaller kept.)
+  if (capped || ((!certified || large()) && first_failure.empty() && !skipped && copts.disk_start && run.correspondence.stats.initial == "disk")) {
     CorrespondOptions closest = copts;
     closest.disk_start = false;
     if (certified) closest.max_refined_vertices = run.correspondence.stats.refined_vertices;
     const double first_seconds = seconds_since(t0);
+    std::optional<MorphRun> other;
     try {
-      MorphRun other = either_way(closest, features);
-      if (other.certificate.holds() && (!certified || other.metamesh.faces.size() < run.metamesh.faces.size())) {
-        other.forward_failure = certified ? "from the disk start the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
-                                                std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
-                                                " times the estimate"
-                                          : "from the disk start the metamesh is not certified either way round";
-        other.forward_failure += "; made from the closest points' start";
-        other.seconds_forward = first_seconds;
-        run = std::move(other);
-        certified = true;
-      }
+      other = either_way(closest, features);
     } catch (const SolverError&) {
+    }
+    const bool other_certified = other && other->certificate.holds();
+    if (capped && (!other_certified || double(other->metamesh.faces.size()) > kLargeMetamesh * double(other->metamesh_stats.estimate_faces))) {
+      run = either_way(copts, features);
+      certified = run.certificate.holds();
+    }
+    if (other_certified && (!certified || other->metamesh.faces.size() < run.metamesh.faces.size())) {
+      other->forward_failure = capped      ? "from the disk start the metamesh is past " + std::to_string(int(kDiskCap)) + " times the estimate"
+                               : certified ? "from the disk start the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
+                                                 std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
+                                                 " times the estimate"
+                                           : "from the disk start the metamesh is not certified either way round";
+      other->forward_failure += "; made from the closest points' start";
+      other->seconds_forward = first_seconds;
+      run = std::move(*other);
+      certified = true;
     }
   }
   // Not certified at all: once more with a source base domain half as large again. (A coincidence
@@ -298,67 +331,29 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
 
 // Below this many faces a closed shape with handles may be too coarse for the joined lines (3torus,
 // 19 vertices and 46 triangles, cannot hold the six loops of its three handles apart); such a
-// shape is refined to kRefinedFaces or more. (3torus at 736 faces: 3torus -> elephant 2.73M
+// shape is refined (kRefinements). (Refined flat: 3torus at 736 faces: 3torus -> elephant 2.73M
 // metamesh faces, 139 times the estimate, in 73 s, elephant -> 3torus not mapped, helmet <->
 // 3torus 348k; at 2944: 234k in 2.8 s, 234k, 248k and 187k.)
 constexpr std::size_t kCoarseFaces = 500;
-constexpr std::size_t kRefinedFaces = 2000;
-
-// Flat midpoint refinement: each triangle into four, the new vertices at its edges' midpoints —
-// the same surface with shorter edges. The input's vertices keep their ids (first).
-struct FlatRefinement {
-  Mesh mesh;
-  std::vector<std::uint32_t> parent;         // per face: the input face it lies in
-  std::vector<std::array<Vec3, 3>> corners;  // per face: its corners' barycentric weights in the parent
-  std::size_t input_vertices = 0;
+// The refinements of coarse inputs tried in turn: flat (each triangle into four, to 2000 faces or
+// more), then within the faces to about 3000 and 6000 faces (even triangles of good shape where
+// the faces allow: mpi_triang's fans of long slivers, not mapped refined flat against hole, elk,
+// knot, knot1 and rotor_small, are mapped so against all twelve other tori).
+struct RefinementWay {
+  bool within;
+  std::size_t faces;
 };
-
-FlatRefinement refine_flat(const Mesh& m, std::size_t min_faces) {
-  FlatRefinement r;
-  r.input_vertices = m.positions.size();
-  std::vector<Vec3> positions = m.positions;
-  std::vector<std::array<std::uint32_t, 3>> faces;
-  for (Face f : m.topology.faces()) {
-    const auto c = m.topology.face_vertices(f);
-    faces.push_back({c[0].idx, c[1].idx, c[2].idx});
-    r.parent.push_back(f.idx);
-    r.corners.push_back({Vec3{1, 0, 0}, Vec3{0, 1, 0}, Vec3{0, 0, 1}});
-  }
-  while (faces.size() < min_faces) {
-    std::unordered_map<std::uint64_t, std::uint32_t> middle;
-    auto mid = [&](std::uint32_t a, std::uint32_t b) {
-      const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
-      const auto [it, fresh] = middle.try_emplace(key, static_cast<std::uint32_t>(positions.size()));
-      if (fresh) positions.push_back(0.5 * (positions[a] + positions[b]));
-      return it->second;
-    };
-    std::vector<std::array<std::uint32_t, 3>> finer;
-    std::vector<std::uint32_t> parent;
-    std::vector<std::array<Vec3, 3>> corners;
-    for (std::size_t i = 0; i < faces.size(); ++i) {
-      const auto [a, b, c] = faces[i];
-      const std::uint32_t ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
-      const auto& [wa, wb, wc] = r.corners[i];
-      const Vec3 wab = 0.5 * (wa + wb), wbc = 0.5 * (wb + wc), wca = 0.5 * (wc + wa);
-      finer.insert(finer.end(), {{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}});
-      corners.insert(corners.end(), {{wa, wab, wca}, {wab, wb, wbc}, {wca, wbc, wc}, {wab, wbc, wca}});
-      parent.insert(parent.end(), 4, r.parent[i]);
-    }
-    faces = std::move(finer);
-    r.parent = std::move(parent);
-    r.corners = std::move(corners);
-  }
-  r.mesh.topology = HalfedgeMesh::from_triangles(positions.size(), faces);
-  r.mesh.positions = std::move(positions);
-  r.mesh.input_vertex.resize(r.mesh.positions.size());
-  std::iota(r.mesh.input_vertex.begin(), r.mesh.input_vertex.end(), 0u);
-  return r;
-}
+constexpr RefinementWay kRefinements[] = {{false, 2000}, {true, 3000}, {true, 6000}};
+// The traced paths of a morph between refined inputs may refine the target to this many vertices
+// per face of both (refined) inputs. (pinion_small -> mpi_triang refined within to 3000 faces:
+// turned round, 865k refined faces, a metamesh of 7.45M faces, 365 times the estimate, not
+// certified, after 232 s.)
+constexpr std::size_t kRefinedBudget = 16;
 
 // A metamesh of refined inputs as a metamesh of the inputs: its points in the input faces, the
 // refinement's new vertices no input vertex.
-void onto_inputs(Metamesh& m, const FlatRefinement* source, const FlatRefinement* target) {
-  auto side = [&](const FlatRefinement& r, std::vector<SurfacePoint>& points, std::vector<std::int32_t>& vertex, std::vector<std::uint32_t>& face) {
+void onto_inputs(Metamesh& m, const Refinement* source, const Refinement* target) {
+  auto side = [&](const Refinement& r, std::vector<SurfacePoint>& points, std::vector<std::int32_t>& vertex, std::vector<std::uint32_t>& face) {
     for (std::size_t v = 0; v < points.size(); ++v) {
       SurfacePoint& p = points[v];
       const auto& w = r.corners[p.face];
@@ -375,40 +370,77 @@ void onto_inputs(Metamesh& m, const FlatRefinement* source, const FlatRefinement
 }  // namespace
 
 MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
-  // Closed shapes with handles, one of them coarse, whose feature points cannot be joined: when the
-  // morph without lines fails, both coarse ones refined flat (to kRefinedFaces faces or more) and
-  // the morph made between them, its metamesh then of the inputs as given and certified against
-  // them. (Only for a plain run: pins and kept states belong to the inputs' base domains.)
+  // Closed shapes with handles, one of them coarse: when the morph of the inputs as given is not
+  // certified, or far larger than the estimate, the coarse ones are refined (kRefinements, in turn)
+  // and the morph made between them, its metamesh then of the inputs as given and certified against
+  // them. Kept: the first certified that is smaller than every one before and within
+  // kLargeMetamesh of its estimate, else the smallest certified (in faces: a refined pair's
+  // estimate is larger — P -> pipe as given 9 030 faces, 7.4 times the estimate, refined flat
+  // 124k, 3.5 times). (Only for a plain run: pins and kept states belong to the inputs' base domains.)
   const std::int64_t chi = euler_characteristic(source);
   const bool coarse = source.topology.n_faces() < kCoarseFaces || target.topology.n_faces() < kCoarseFaces;
   const bool plain = options.pins.empty() && features.pins.empty() && !options.reuse && !options.keep_state && !options.incremental &&
                      !options.correspondence_only && features.source.lines.empty() && !features.source.points.empty();
-  if (!(coarse && plain && chi <= 0 && boundary_loops(source).empty() && !join_feature_points(source, target, features)))
-    return run_morph_once(source, target, features, options);
-  std::string why;
+  if (!(coarse && plain && chi <= 0 && boundary_loops(source).empty())) return run_morph_once(source, target, features, options);
+  const auto started = std::chrono::steady_clock::now();
+  auto large = [](const MorphRun& r) { return double(r.metamesh.faces.size()) > kLargeMetamesh * double(r.metamesh_stats.estimate_faces); };
+  std::optional<MorphRun> best, first;  // the smallest certified; the first made
+  std::string why, error;
   try {
     MorphRun run = run_morph_once(source, target, features, options);
-    if (run.certificate.holds()) return run;
-    why = "the metamesh is not certified";
+    if (run.certificate.holds() && !large(run)) return run;
+    why = run.certificate.holds() ? "the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
+                                        std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) + " times the estimate"
+                                  : "the metamesh is not certified";
+    (run.certificate.holds() ? best : first) = std::move(run);
   } catch (const SolverError& e) {
-    why = e.what();
+    error = e.what();
+    why = "the map failed (" + error + ")";
   }
-  std::optional<FlatRefinement> rs, rt;
-  if (source.topology.n_faces() < kCoarseFaces) rs = refine_flat(source, kRefinedFaces);
-  if (target.topology.n_faces() < kCoarseFaces) rt = refine_flat(target, kRefinedFaces);
-  const Mesh& s = rs ? rs->mesh : source;
-  const Mesh& t = rt ? rt->mesh : target;
-  if (!join_feature_points(s, t, features)) throw SolverError("correspondence: " + why + "; the feature points cannot be joined by lines, even on the inputs refined");
-  MorphRun run = run_morph_once(s, t, features, options);
-  onto_inputs(run.metamesh, rs ? &*rs : nullptr, rt ? &*rt : nullptr);
-  run.certificate = certify(source, target, run.metamesh, &features);
-  auto said = [](const char* name, const Mesh& from, const std::optional<FlatRefinement>& r) {
-    return r ? std::string(name) + " " + std::to_string(from.topology.n_faces()) + " -> " + std::to_string(r->mesh.topology.n_faces()) + " faces" : std::string();
-  };
-  run.refined_inputs = said("source", source, rs) + (rs && rt ? ", " : "") + said("target", target, rt);
-  run.forward_failure = "the inputs as given are too coarse for the joined lines (" + why + "): refined flat, " + run.refined_inputs +
-                        (run.forward_failure.empty() ? "" : "; then " + run.forward_failure);
-  return run;
+  for (const RefinementWay& way : kRefinements) {
+    if (options.cancel && options.cancel->load(std::memory_order_relaxed)) throw Cancelled();
+    auto refine = [&](const Mesh& m) -> std::optional<Refinement> {
+      if (m.topology.n_faces() >= kCoarseFaces) return std::nullopt;
+      if (!way.within) return refine_flat(m, way.faces);
+      try {
+        return refine_within_faces(m, way.faces);
+      } catch (const std::invalid_argument&) {  // (a face too thin for its points)
+        return std::nullopt;
+      }
+    };
+    const std::optional<Refinement> rs = refine(source), rt = refine(target);
+    if (!rs && !rt) continue;
+    const Mesh& s = rs ? rs->mesh : source;
+    const Mesh& t = rt ? rt->mesh : target;
+    MorphRunOptions budget = options;
+    budget.max_refined_vertices = kRefinedBudget * (s.topology.n_faces() + t.topology.n_faces());
+    const double before = seconds_since(started);
+    MorphRun run;
+    try {
+      run = run_morph_once(s, t, features, budget);
+    } catch (const SolverError&) {
+      continue;
+    }
+    onto_inputs(run.metamesh, rs ? &*rs : nullptr, rt ? &*rt : nullptr);
+    run.certificate = certify(source, target, run.metamesh, &features);
+    auto said = [](const char* name, const Mesh& from, const std::optional<Refinement>& r) {
+      return r ? std::string(name) + " " + std::to_string(from.topology.n_faces()) + " -> " + std::to_string(r->mesh.topology.n_faces()) + " faces" : std::string();
+    };
+    run.refined_inputs = std::string(way.within ? "within their faces: " : "flat: ") + said("source", source, rs) + (rs && rt ? ", " : "") + said("target", target, rt);
+    run.forward_failure = "on the inputs as given " + why + "; made between them refined " + run.refined_inputs +
+                          (run.forward_failure.empty() ? "" : "; then " + run.forward_failure);
+    run.seconds_forward += before;
+    if (run.certificate.holds()) {
+      if (best && run.metamesh.faces.size() >= best->metamesh.faces.size()) continue;
+      if (!large(run)) return run;
+      best = std::move(run);
+    } else if (!first) {
+      first = std::move(run);
+    }
+  }
+  if (best) return std::move(*best);
+  if (first) return std::move(*first);
+  throw SolverError(error + "; not mapped on the inputs refined either");
 }
 
 nlohmann::json certificate_json(const Certificate& c) {

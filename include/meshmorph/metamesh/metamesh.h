@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "meshmorph/correspond/correspond.h"
+#include "meshmorph/errors.h"
 
 namespace meshmorph {
 
@@ -49,6 +50,17 @@ struct MetameshOptions {
   /// where that is exact (docs/morph.md); false: every base face by a constrained triangulation,
   /// the reference the direct overlay is tested against.
   bool direct = true;
+  /// When positive, the overlay stops (MetameshTooLarge) as soon as it has made more than this many
+  /// times the crossing estimate's faces, and more than `max_faces_floor`: for a caller with
+  /// another map to try.
+  double max_estimate_ratio = 0;
+  std::size_t max_faces_floor = 0;
+};
+
+/// Thrown by build_metamesh past MetameshOptions::max_estimate_ratio.
+class MetameshTooLarge : public SolverError {
+ public:
+  using SolverError::SolverError;
 };
 
 /// Overlays the source (by Π_s) and the target (by its embedding in the source base faces) face by

@@ -31,6 +31,7 @@ struct MorphRunOptions {
   const Correspondence* reuse = nullptr;  // an earlier run's correspondence of the same inputs (CorrespondOptions::reuse)
   bool keep_state = false;   // CorrespondOptions::keep_state (the editor: its next run reuses this one)
   bool incremental = false;  // CorrespondOptions::incremental (the editor's re-solve after a pin)
+  std::size_t max_refined_vertices = 0;  // CorrespondOptions::max_refined_vertices (0: its default)
   /// Progress: the stage running ("maps", "align", "trace", "embed", "dense map", "metamesh",
   /// "certificate") and the share of the whole run done, in [0, 1]. Called from the running thread.
   std::function<void(std::string_view stage, double fraction)> on_progress;
@@ -51,9 +52,10 @@ struct MorphRun {
   /// Made with the feature points joined by these lines (join_feature_points; source side) after
   /// the map without them was not certified or far larger than the estimate; forward_failure says which.
   std::vector<FeatureLine> joined_lines;
-  /// Made between the inputs refined flat (each triangle into four, the new vertices at the edges'
-  /// midpoints: the same surfaces) because one was too coarse for the joined lines; says how. The
-  /// metamesh and the certificate are of the inputs as given, the correspondence of the refined.
+  /// Made between the inputs refined (the same surfaces: flat, each triangle into four, or within
+  /// their faces, refine_within_faces) because one was coarse and the morph of the inputs as given
+  /// was not certified or far larger than the estimate; says how. The metamesh and the certificate
+  /// are of the inputs as given, the correspondence of the refined.
   std::string refined_inputs;
   std::string forward_failure;
   double seconds_forward = 0;  // when reversed: the time the way from source to target took
