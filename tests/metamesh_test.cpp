@@ -110,21 +110,22 @@ TEST(Metamesh, ReusesTheCorrespondencesIndexOnlyWhenItStillFits) {
   EXPECT_FALSE(m.faces.empty());
 }
 
-// An overlay told to stop past a multiple of the crossing estimate: knot1 against its remesh makes
-// about 1.1 times the estimate, so it stops past half of it (MetameshTooLarge, a SolverError)
-// and not past 2 times, where it equals the overlay without a limit.
-TEST(Metamesh, StopsPastTheRatioOfTheEstimateItIsGiven) {
+// An overlay told to stop past a number of faces: knot1 against its remesh makes about 1.1 times
+// the crossing estimate; told half the estimate it stops (MetameshTooLarge, a SolverError), told
+// twice it is the overlay without a limit.
+TEST(Metamesh, StopsPastTheFacesItIsGiven) {
   const Mesh s = load(test::data_mesh("knot1.off")), t = load(remeshed("knot1.off", 3000));
   const Correspondence c = correspond(s, t);
   MetameshStats free_stats;
   const Metamesh free = build_metamesh(s, t, c, &free_stats);
+  EXPECT_EQ(free_stats.estimate_faces, crossing_estimate_faces(s.topology.n_faces(), t.topology.n_faces()));
   ASSERT_GT(double(free.faces.size()), 0.5 * double(free_stats.estimate_faces));
   ASSERT_LT(double(free.faces.size()), 2.0 * double(free_stats.estimate_faces));
   MetameshOptions half;
-  half.max_estimate_ratio = 0.5;
+  half.max_faces = free_stats.estimate_faces / 2;
   EXPECT_THROW(build_metamesh(s, t, c, nullptr, half), MetameshTooLarge);
   MetameshOptions twice;
-  twice.max_estimate_ratio = 2;
+  twice.max_faces = 2 * free_stats.estimate_faces;
   EXPECT_EQ(build_metamesh(s, t, c, nullptr, twice).faces, free.faces);
 }
 

@@ -1822,20 +1822,18 @@ Metamesh Overlay::run(MetameshStats* stats) {
   // Room for the size the crossing estimate predicts and a margin (similar pairs come within 1.12
   // of it): growing these arrays by doubling touched twice the memory, and fresh pages cost their
   // zeroing.
-  const double ns = double(s_.topology.n_faces()), nt = double(t_.topology.n_faces());
-  const auto estimate = static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));
+  const std::size_t estimate = crossing_estimate_faces(s_.topology.n_faces(), t_.topology.n_faces());
   const std::size_t faces = estimate + estimate / 4, vertices = faces / 2 + 64;
   m.faces.reserve(faces), m.source_face.reserve(faces), m.target_face.reserve(faces);
   m.source_position.reserve(vertices), m.target_position.reserve(vertices), m.source_point.reserve(vertices);
   m.target_point.reserve(vertices), m.source_vertex.reserve(vertices), m.target_vertex.reserve(vertices);
   done_.reserve(vertices);
-  const double most = options_.max_estimate_ratio > 0 ? std::max(options_.max_estimate_ratio * double(estimate), double(options_.max_faces_floor)) : HUGE_VAL;
   for (std::uint32_t f = 0; f < nb; ++f) {
     overlay_face(f, m);
     pieces_[f] = {}, points_[f] = {}, interior_[f] = {}, region_tris_[f] = {};
-    if (double(m.faces.size()) > most)
-      throw MetameshTooLarge("metamesh: past " + std::to_string(m.faces.size()) + " faces after " + std::to_string(f + 1) + " of " +
-                             std::to_string(nb) + " base faces, more than " + std::to_string(options_.max_estimate_ratio) + " times the estimate");
+    if (options_.max_faces && m.faces.size() > options_.max_faces)
+      throw MetameshTooLarge("metamesh: past " + std::to_string(options_.max_faces) + " faces after " + std::to_string(f + 1) + " of " +
+                             std::to_string(nb) + " base faces (the estimate " + std::to_string(estimate) + ")");
     if (options_.on_progress && (f % 64 == 0 || f + 1 == nb)) options_.on_progress(double(f + 1) / double(nb));
   }
   for (std::size_t v = 0; v < s_.positions.size(); ++v)
@@ -2137,6 +2135,11 @@ std::size_t flip_needles(const Mesh& source, const Mesh& target, Metamesh& m, in
 }
 
 }  // namespace
+
+std::size_t crossing_estimate_faces(std::size_t source_faces, std::size_t target_faces) {
+  const double ns = double(source_faces), nt = double(target_faces);
+  return static_cast<std::size_t>(ns + nt + 2 * 3.3 * std::sqrt(ns * nt));
+}
 
 Metamesh build_metamesh(const Mesh& source, const Mesh& target, const Correspondence& c, MetameshStats* stats,
                         const MetameshOptions& options) {

@@ -64,13 +64,17 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
   // The metamesh of out.correspondence (from target to source when out.reversed: its sides are
   // exchanged after), and its certificate.
-  double disk_cap = 0;  // MetameshOptions::max_estimate_ratio for a map from the disk start (below)
+  bool disk_cap = false;  // a map from the disk start stops its overlay past kDiskCap (below)
   auto overlay_and_certify = [&](MorphRun& out) {
     require_bijection(out.correspondence);
     report("metamesh", m0);
     MetameshOptions mopts;
     mopts.on_progress = [&](double fr) { report("metamesh", m0 + (m1 - m0) * fr); };
-    if (out.correspondence.stats.initial == "disk") mopts.max_estimate_ratio = disk_cap, mopts.max_faces_floor = kDiskCapFaces;
+    mopts.max_faces = options.max_metamesh_faces;
+    if (disk_cap && out.correspondence.stats.initial == "disk") {
+      const auto cap = std::max(static_cast<std::size_t>(kDiskCap * double(crossing_estimate_faces(source.topology.n_faces(), target.topology.n_faces()))), kDiskCapFaces);
+      mopts.max_faces = mopts.max_faces ? std::min(mopts.max_faces, cap) : cap;
+    }
     auto t0 = std::chrono::steady_clock::now();
     out.metamesh = out.reversed ? swap_sides(build_metamesh(target, source, out.correspondence, &out.metamesh_stats, mopts))
                                 : build_metamesh(source, target, out.correspondence, &out.metamesh_stats, mopts);
@@ -204,18 +208,15 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     // (With lines to fall back on, the first try stops at that refinement too.)
     CorrespondOptions first = copts;
     if (joined) first.max_refined_vertices = kJoinWhenRefined * (source.topology.n_faces() + target.topology.n_faces()) / 2;
-    if (!joined && copts.disk_start) disk_cap = kDiskCap;
+    disk_cap = !joined && copts.disk_start;
     run = either_way(first, features, joined ? &skipped : nullptr);
   } catch (const MetameshTooLarge&) {
     capped = true;
   } catch (const SolverError& e) {
-    if (!joined) {
-      disk_cap = 0;
-      throw;
-    }
+    if (!joined) throw;
     first_failure = e.what();
   }
-  disk_cap = 0;
+  disk_cap = false;
   bool certified = first_failure.empty() && !skipped && !capped && run.certificate.holds();
   auto large = [&] { return certified && double(run.metamesh.faces.size()) > kLargeMetamesh * double(run.metamesh_stats.estimate_faces); };
   if (joined && (!certified || large())) {
@@ -414,6 +415,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     const Mesh& t = rt ? rt->mesh : target;
     MorphRunOptions budget = options;
     budget.max_refined_vertices = kRefinedBudget * (s.topology.n_faces() + t.topology.n_faces());
+    if (best) budget.max_metamesh_faces = best->metamesh.faces.size();  // (only a smaller one is kept)
     const double before = seconds_since(started);
     MorphRun run;
     try {

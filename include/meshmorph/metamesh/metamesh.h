@@ -51,13 +51,15 @@ struct MetameshOptions {
   /// the reference the direct overlay is tested against.
   bool direct = true;
   /// When positive, the overlay stops (MetameshTooLarge) as soon as it has made more than this many
-  /// times the crossing estimate's faces, and more than `max_faces_floor`: for a caller with
-  /// another map to try.
-  double max_estimate_ratio = 0;
-  std::size_t max_faces_floor = 0;
+  /// faces: for a caller with another map to try, or a smaller metamesh already.
+  std::size_t max_faces = 0;
 };
 
-/// Thrown by build_metamesh past MetameshOptions::max_estimate_ratio.
+/// The crossing estimate of a metamesh's faces (docs/DESIGN.md, "Numbers to keep in view"):
+/// F_s + F_t + 2 * 3.3 * sqrt(F_s F_t), which pairs of similar shapes come within 1.2 of.
+std::size_t crossing_estimate_faces(std::size_t source_faces, std::size_t target_faces);
+
+/// Thrown by build_metamesh past MetameshOptions::max_faces.
 class MetameshTooLarge : public SolverError {
  public:
   using SolverError::SolverError;

@@ -32,6 +32,7 @@ struct MorphRunOptions {
   bool keep_state = false;   // CorrespondOptions::keep_state (the editor: its next run reuses this one)
   bool incremental = false;  // CorrespondOptions::incremental (the editor's re-solve after a pin)
   std::size_t max_refined_vertices = 0;  // CorrespondOptions::max_refined_vertices (0: its default)
+  std::size_t max_metamesh_faces = 0;    // MetameshOptions::max_faces of every overlay (0: none)
   /// Progress: the stage running ("maps", "align", "trace", "embed", "dense map", "metamesh",
   /// "certificate") and the share of the whole run done, in [0, 1]. Called from the running thread.
   std::function<void(std::string_view stage, double fraction)> on_progress;
