@@ -172,10 +172,6 @@ std::vector<Vec3> vertex_normals(const Mesh& m) {
 double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
-std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
-  if (a > b) std::swap(a, b);
-  return (std::uint64_t(a) << 32) | b;
-}
 
 // Arc length positions along a polyline of mesh vertices (closed: one more step back to the start).
 std::vector<double> arc_lengths(const Mesh& m, const std::vector<std::uint32_t>& poly, bool closed) {

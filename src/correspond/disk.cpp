@@ -12,11 +12,6 @@
 #include "meshmorph/mesh/halfedge_mesh.h"
 
 namespace meshmorph::detail {
-namespace {
-
-std::uint64_t key(std::uint32_t a, std::uint32_t b) { return (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b); }
-
-}  // namespace
 
 std::uint32_t CutGraphDisk::ring_index(std::uint32_t v, std::uint32_t w) const {
   for (std::uint32_t j = ring_start_[v]; j < ring_start_[v + 1]; ++j)
@@ -65,14 +60,14 @@ std::optional<CutGraphDisk> CutGraphDisk::build(std::span<const std::array<std::
   std::unordered_set<std::uint64_t> edges;
   d.on_tree_.assign(n, 0);
   for (const auto& e : tree) {
-    if (e[0] >= n || e[1] >= n || !edges.insert(key(e[0], e[1])).second) return std::nullopt;
+    if (e[0] >= n || e[1] >= n || !edges.insert(edge_key(e[0], e[1])).second) return std::nullopt;
     d.on_tree_[e[0]] = d.on_tree_[e[1]] = 1;
   }
   std::size_t boundary_edges = 0;
   for (Halfedge h : hm.halfedges())
     if (hm.is_boundary(h)) {
       const std::uint32_t a = hm.from_vertex(h).idx, b = hm.to_vertex(h).idx;
-      edges.insert(key(a, b));
+      edges.insert(edge_key(a, b));
       d.on_tree_[a] = d.on_tree_[b] = 1;
       ++boundary_edges;
     }
@@ -85,7 +80,7 @@ std::optional<CutGraphDisk> CutGraphDisk::build(std::span<const std::array<std::
   std::size_t marked = 0;
   for (std::uint32_t v = 0; v < n; ++v)
     for (std::uint32_t j = d.ring_start_[v]; j < d.ring_start_[v + 1]; ++j)
-      if (edges.count(key(v, d.ring_[j]))) d.tree_edge_[j] = 1, ++marked;
+      if (edges.count(edge_key(v, d.ring_[j]))) d.tree_edge_[j] = 1, ++marked;
   if (marked != 2 * edges.size()) return std::nullopt;  // a tree edge that is no mesh edge
   // The tour: leaving c toward p (p starts the wedge), then at p the wedge that ends at c. (Along
   // the boundary it runs with the faces on its left: at a boundary vertex, entering from the last

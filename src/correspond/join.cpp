@@ -118,7 +118,7 @@ bool separates(const Mesh& mesh, const std::vector<std::uint32_t>& loop) {
   const auto& topo = mesh.topology;
   std::unordered_set<std::uint64_t> cut;
   for (std::size_t i = 0; i + 1 < loop.size(); ++i)
-    cut.insert((std::uint64_t(std::min(loop[i], loop[i + 1])) << 32) | std::max(loop[i], loop[i + 1]));
+    cut.insert(edge_key(loop[i], loop[i + 1]));
   std::vector<char> seen(topo.n_faces(), 0);
   std::vector<Face> stack{Face(0)};
   seen[0] = 1;
@@ -130,7 +130,7 @@ bool separates(const Mesh& mesh, const std::vector<std::uint32_t>& loop) {
     for (int c = 0; c < 3; ++c, h = topo.next(h)) {
       const std::uint32_t a = topo.from_vertex(h).idx, b = topo.to_vertex(h).idx;
       const Face g = topo.face(HalfedgeMesh::opposite(h));
-      if (!g.valid() || seen[g.idx] || cut.count((std::uint64_t(std::min(a, b)) << 32) | std::max(a, b))) continue;
+      if (!g.valid() || seen[g.idx] || cut.count(edge_key(a, b))) continue;
       seen[g.idx] = 1, ++reached;
       stack.push_back(g);
     }

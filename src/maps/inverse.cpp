@@ -55,7 +55,7 @@ ParameterizationIndex::ParameterizationIndex(const Mesh& mesh, const Parameteriz
     for (std::uint32_t f = 0; f < nb; ++f)
       for (int k = 0; k < 3; ++k) {
         const std::uint32_t a = base.faces[f][(k + 1) % 3], b = base.faces[f][(k + 2) % 3];
-        const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
+        const std::uint64_t key = edge_key(a, b);
         if (const auto it = open.find(key); it != open.end()) {
           across[f][k] = it->second.first, across[it->second.first][it->second.second] = f;
           open.erase(it);

@@ -16,8 +16,6 @@ namespace meshmorph {
 
 namespace {
 
-std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) { return (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b); }
-
 Refinement finished(std::vector<Vec3> positions, const std::vector<std::array<std::uint32_t, 3>>& faces, Refinement r) {
   r.mesh.topology = HalfedgeMesh::from_triangles(positions.size(), faces);
   r.mesh.positions = std::move(positions);

@@ -94,10 +94,6 @@ struct FastPathFailed {};
 constexpr std::uint32_t none = 0xffffffffu;
 constexpr double kOnEdge = 1e-14;  // a Π weight this small is a point on the base edge
 
-std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
-  if (a > b) std::swap(a, b);
-  return (std::uint64_t(a) << 32) | b;
-}
 
 // The point at parameter u from corner k to corner k+1 of a base face, in its frame; exact when u
 // is a quantized parameter.
@@ -546,7 +542,7 @@ void Overlay::source_pieces() {
         auto crossing = [&](int j, double s, int end) {
           const auto& bf = base.faces[f];
           const std::uint32_t a = bf[j], b = bf[(j + 1) % 3];
-          const std::uint32_t be = base_edge_.at(pair_key(a, b));
+          const std::uint32_t be = base_edge_.at(edge_key(a, b));
           const std::uint64_t key = key_crossing(fe, be);
           auto it = crossing_t_.find(key);
           if (it == crossing_t_.end()) {
@@ -1802,7 +1798,7 @@ Metamesh Overlay::run(MetameshStats* stats) {
   const auto& base = param_.base;
   const std::size_t nb = base.faces.size();
   for (const auto& bf : base.faces)
-    for (int k = 0; k < 3; ++k) base_edge_.emplace(pair_key(bf[k], bf[(k + 1) % 3]), static_cast<std::uint32_t>(base_edge_.size()));
+    for (int k = 0; k < 3; ++k) base_edge_.emplace(edge_key(bf[k], bf[(k + 1) % 3]), static_cast<std::uint32_t>(base_edge_.size()));
   if (base_edge_.size() >= (1u << 24) || s_.topology.n_edges() >= (std::size_t(1) << 38))
     throw InputError("metamesh: the base domain is too large");
   source_id_.assign(s_.positions.size(), -1);

@@ -44,6 +44,12 @@ constexpr std::size_t kDiskCapFaces = 2'000'000;
 // at 8; a map refining past 8 makes a metamesh past kLargeMetamesh anyway.)
 constexpr std::size_t kJoinWhenRefined = 8;
 
+// "N faces, K times the estimate" of a run's metamesh, for the reasons a fallback gives.
+std::string size_said(const MorphRun& r) {
+  return std::to_string(r.metamesh.faces.size()) + " faces, " +
+         std::to_string(r.metamesh.faces.size() / std::max<std::size_t>(1, r.metamesh_stats.estimate_faces)) + " times the estimate";
+}
+
 MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePairs& features, const MorphRunOptions& options) {
   auto check_cancel = [&] {
     if (options.cancel && options.cancel->load(std::memory_order_relaxed)) throw Cancelled();
@@ -224,9 +230,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     if (auto j = with_joined(); j && (!certified || j->metamesh.faces.size() < run.metamesh.faces.size())) {
       j->forward_failure = !first_failure.empty() ? "without lines the traced paths wound past " + std::to_string(kJoinWhenRefined) + " times the inputs' faces"
                           : skipped ? "without lines the traced paths refined the target to " + std::to_string(run.correspondence.stats.refined_faces) + " faces"
-                          : certified ? "without lines the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
-                                            std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
-                                            " times the estimate"
+                          : certified ? "without lines the metamesh is " + size_said(run)
                                       : "without lines the metamesh is not certified either way round";
       j->seconds_forward = first_seconds;
       return done(*j);
@@ -261,9 +265,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     }
     if (other_certified && (!certified || other->metamesh.faces.size() < run.metamesh.faces.size())) {
       other->forward_failure = capped      ? "from the disk start the metamesh is past " + std::to_string(int(kDiskCap)) + " times the estimate"
-                               : certified ? "from the disk start the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
-                                                 std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
-                                                 " times the estimate"
+                               : certified ? "from the disk start the metamesh is " + size_said(run)
                                            : "from the disk start the metamesh is not certified either way round";
       other->forward_failure += "; made from the closest points' start";
       other->seconds_forward = first_seconds;
@@ -318,9 +320,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     MorphRun second = either_way(other, features);
     if (second.certificate.holds() && (!certified || second.metamesh.faces.size() < run.metamesh.faces.size())) {
       second.second_start = true;
-      second.forward_failure = certified ? "the metamesh from ICP's first start (" + used + ") is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
-                                               std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) +
-                                               " times the estimate"
+      second.forward_failure = certified ? "the metamesh from ICP's first start (" + used + ") is " + size_said(run)
                                          : "the metamesh from ICP's first start (" + used + ") is not certified either way round";
       second.seconds_forward = first_seconds;
       return done(second);
@@ -390,9 +390,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
   try {
     MorphRun run = run_morph_once(source, target, features, options);
     if (run.certificate.holds() && !large(run)) return run;
-    why = run.certificate.holds() ? "the metamesh is " + std::to_string(run.metamesh.faces.size()) + " faces, " +
-                                        std::to_string(run.metamesh.faces.size() / std::max<std::size_t>(1, run.metamesh_stats.estimate_faces)) + " times the estimate"
-                                  : "the metamesh is not certified";
+    why = run.certificate.holds() ? "the metamesh is " + size_said(run) : "the metamesh is not certified";
     (run.certificate.holds() ? best : first) = std::move(run);
   } catch (const SolverError& e) {
     error = e.what();

@@ -121,4 +121,9 @@ class HalfedgeMesh {
   std::vector<Halfedge> face_halfedge_;    // #F
 };
 
+/// One key per undirected edge {a, b} (either order), for hash sets and maps of vertex pairs.
+constexpr std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {
+  return a < b ? (std::uint64_t(a) << 32) | b : (std::uint64_t(b) << 32) | a;
+}
+
 }  // namespace meshmorph

@@ -55,7 +55,7 @@ struct MetameshOptions {
   std::size_t max_faces = 0;
 };
 
-/// The crossing estimate of a metamesh's faces (docs/DESIGN.md, "Numbers to keep in view"):
+/// The crossing estimate of a metamesh's faces (../shared/DESIGN.md, "Numbers to keep in view"):
 /// F_s + F_t + 2 * 3.3 * sqrt(F_s F_t), which pairs of similar shapes come within 1.2 of.
 std::size_t crossing_estimate_faces(std::size_t source_faces, std::size_t target_faces);
 
