@@ -429,6 +429,45 @@ TEST(Maps, ABoundaryVertexRemovalRechecksWhatItsClosingEdgeRecentres) {
   }
 }
 
+// plane (a flat square, 841 vertices) once lost its corners into flat base faces: removing a
+// corner, flattened with its right angle doubled, closes its ring with a face on its two boundary
+// neighbours and its diagonal neighbour, which are collinear in space (quality 1.3e-5); the fine
+// triangles charted in it, and at 100 base vertices five around a vertex nearby, were squeezed to
+// a line up to rounding (angle distortion 1e300, two source edges' crossings with the target on one
+// point of the base domain: plane <-> mushroom's metamesh not positive at P_t). Such removals are
+// refused now, unless a face they replace was as flat.
+TEST(Maps, ASquareCornerIsNotRemovedIntoAFlatFace) {
+  const LoadedMesh lm = load_mesh(data_mesh("plane.off"));
+  for (std::size_t size : {std::size_t(800), std::size_t(100)}) {
+    SCOPED_TRACE(size);
+    const Parameterization p = build_maps(lm.mesh, {}, sized(size));
+    EXPECT_GT(p.stats.refused_sliver, 0u);
+    expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
+    expect_round_trips(lm.mesh, p);
+    const Distortion d = measure_distortion(lm.mesh, p);
+    EXPECT_LT(d.angle_max, 20.0);  // (before: 1e300 at 100 base vertices, 6.3e4 at 800; now 13.3 and 1)
+    EXPECT_LT(d.angle_mean, 1.2);  // (3e297 and 314 before)
+    // Every fine triangle keeps a shape in its chart: the chart's shape quality against its own in
+    // space (4e-14 at worst before).
+    const ParameterizationIndex index(lm.mesh, p);
+    auto quality = [](Vec3 a, Vec3 b, Vec3 c) {
+      return 4 * std::sqrt(3.0) * 0.5 * norm(cross(b - a, c - a)) / (squared_norm(b - a) + squared_norm(c - b) + squared_norm(a - c));
+    };
+    double worst = 1;
+    for (Face f : lm.mesh.topology.faces()) {
+      const auto fv = lm.mesh.topology.face_vertices(f);
+      const auto& e = index.charts(f.idx).front();
+      const auto& bf = p.base.faces[e.base_face];
+      Vec3 q[3];
+      for (int k = 0; k < 3; ++k)
+        q[k] = (1 - e.corner[k].x - e.corner[k].y) * lm.mesh.positions[p.base.vertex[bf[0]]] + e.corner[k].x * lm.mesh.positions[p.base.vertex[bf[1]]] +
+               e.corner[k].y * lm.mesh.positions[p.base.vertex[bf[2]]];
+      worst = std::min(worst, quality(q[0], q[1], q[2]) / quality(lm.mesh.positions[fv[0].idx], lm.mesh.positions[fv[1].idx], lm.mesh.positions[fv[2].idx]));
+    }
+    EXPECT_GT(worst, 0.1);
+  }
+}
+
 TEST(Maps, SmoothingLowersDistortionAndKeepsTheProof) {
   for (const char* file : {"armadillo.off", "mannequin-devil.off", "knot1.off"}) {
     SCOPED_TRACE(file);

@@ -432,44 +432,41 @@ TEST(Morph, AGenus3PairWithOnePointIsJoinedHandleByHandle) {
   EXPECT_EQ(run.certificate.euler_characteristic, -4);
 }
 
-// Two disks, lion-head <-> plane, no features: the disk start's metamesh is not certified either
-// way round (two crossings of the map on one target point) or far too large (9.8M faces, 187
-// times the estimate: stopped past 64 times); the morph falls back on the closest points' start
-// and is certified near the estimate.
-TEST(Morph, DisksFallBackOnTheClosestPointsWhenTheDiskStartFails) {
-  const Mesh lion = load_mesh(test::data_mesh("lion-head.off")).mesh, plane = load_mesh(test::data_mesh("plane.off")).mesh;
-  for (const bool from_lion : {true, false}) {
-    SCOPED_TRACE(from_lion ? "lion-head -> plane" : "plane -> lion-head");
-    const MorphRun run = from_lion ? run_morph(lion, plane, {}) : run_morph(plane, lion, {});
-    EXPECT_EQ(run.correspondence.stats.initial, "closest point");
-    EXPECT_NE(run.forward_failure.find(from_lion ? "from the disk start the metamesh is not certified" : "from the disk start the metamesh is past 64 times"),
-              std::string::npos)
-        << run.forward_failure;
-    EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
-    EXPECT_LT(double(run.metamesh.faces.size()), 3.0 * double(run.metamesh_stats.estimate_faces));
+// plane, a flat square, once lost its corners into flat base faces (MAPS: test
+// Maps.ASquareCornerIsNotRemovedIntoAFlatFace), and its morphs against other disks failed their
+// certificate — two crossings of the map on one target point: lion-head -> plane and plane <->
+// mushroom not positive at P_t — or came out far too large (plane -> lion-head 9.8M faces, 187
+// times the estimate, plane <-> mannequin-devil 930k) until fallbacks (the closest points' start,
+// a larger base domain) found a map. Now every one is certified from the disk start near the
+// estimate, with the default base domain, either way round.
+TEST(Morph, APlaneAgainstOtherDisksIsCertifiedFromTheDiskStart) {
+  const Mesh plane = load_mesh(test::data_mesh("plane.off")).mesh;
+  for (const char* name : {"lion-head.off", "mushroom.off"}) {
+    const Mesh other = load_mesh(test::data_mesh(name)).mesh;
+    for (const bool from_plane : {true, false}) {
+      SCOPED_TRACE(std::string(from_plane ? "plane -> " : "to plane from ") + name);
+      const MorphRun run = from_plane ? run_morph(plane, other, {}) : run_morph(other, plane, {});
+      EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+      EXPECT_EQ(run.correspondence.stats.initial, "disk");
+      const Mesh& mapped = from_plane != run.reversed ? plane : other;  // (whose MAPS the correspondence has)
+      EXPECT_EQ(run.correspondence.source_param.base.vertex.size(), default_base_size(mapped.positions.size()));
+      EXPECT_EQ(run.forward_failure.find("base domain"), std::string::npos) << run.forward_failure;
+      EXPECT_LT(double(run.metamesh.faces.size()), 1.5 * double(run.metamesh_stats.estimate_faces));
+    }
   }
 }
 
 // blob -> oblong-shuffled (two disks): the map that way is far more distorted, so the morph is made
-// the other way round — whose metamesh is not certified (23k faces not positive) — and then falls
-// back on the first way's map, whose metamesh is.
-TEST(Morph, AReversedMapWhoseMetameshFailsFallsBackOnTheFirstWay) {
+// the other way round — whose metamesh is certified but 1.36M faces, 319 times the estimate — and
+// then from the first way's map after all, whose metamesh stops past that and is 580k.
+TEST(Morph, AReversedMapFarLargerThanTheFirstWayFallsBackOnIt) {
   const Mesh blob = load_mesh(test::data_mesh("blob.off")).mesh, oblong = load_mesh(test::data_mesh("oblong-shuffled.off")).mesh;
   const MorphRun run = run_morph(blob, oblong, {});
   EXPECT_FALSE(run.reversed);
-  EXPECT_NE(run.forward_failure.find("made from target to source, the metamesh is not certified"), std::string::npos) << run.forward_failure;
+  EXPECT_NE(run.forward_failure.find("made from target to source, the metamesh is "), std::string::npos) << run.forward_failure;
+  EXPECT_NE(run.forward_failure.find("made from source to target after all"), std::string::npos) << run.forward_failure;
   EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
-}
-
-// plane -> mushroom (two disks): with the default base domain (100 base vertices) the metamesh is
-// not certified from either start either way round (two crossings of the map on one target
-// point); the morph is made once more with a base domain half as large again, and certified.
-TEST(Morph, AnUncertifiedMorphIsMadeAgainWithALargerBaseDomain) {
-  const Mesh plane = load_mesh(test::data_mesh("plane.off")).mesh, mushroom = load_mesh(test::data_mesh("mushroom.off")).mesh;
-  const MorphRun run = run_morph(plane, mushroom, {});
-  EXPECT_NE(run.forward_failure.find("with the default base domain the metamesh is not certified; made with 150 source base vertices"), std::string::npos)
-      << run.forward_failure;
-  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_LT(run.metamesh.faces.size(), 1'000'000u);
 }
 
 // Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified

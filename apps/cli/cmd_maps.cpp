@@ -149,7 +149,7 @@ Command add_maps(CLI::App& app, const GlobalOptions& global) {
                   {"smoothing_moves", p.stats.smoothing_moves},
                   {"refused", {{"valence", p.stats.refused_valence}, {"flatten", p.stats.refused_flatten},
                                {"retriangulation", p.stats.refused_retriangulation}, {"link", p.stats.refused_link},
-                               {"fold", p.stats.refused_fold}}},
+                               {"fold", p.stats.refused_fold}, {"sliver", p.stats.refused_sliver}}},
                   {"distortion", {{"angle", {{"mean", d.angle_mean}, {"p95", d.angle_p95}, {"max", d.angle_max}}},
                                   {"area", {{"mean", d.area_mean}, {"p95", d.area_p95}, {"max", d.area_max}}}}},
                   {"inverse_index_entries", index.entries()},

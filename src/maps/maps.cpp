@@ -20,6 +20,11 @@ using detail::LevelMesh;
 
 enum class Role : std::uint8_t { free, line, boundary, fixed };
 
+// A removal is refused whose new faces include one of a shape quality (4√3·area / the sum of the
+// squared edges: 1 equilateral, 0 flat) below this in space, and below the worst of the faces it
+// replaces. (plane's square corner, removed: 1.3e-5; horizons' worst charts come out 1e-4 at 1e-4.)
+constexpr double kSliverQuality = 1e-3;
+
 class Hierarchy {
  public:
   // `mesh` is the local copy (see LocalOrder), `input_id` its vertices' ids in the input mesh.
@@ -434,6 +439,28 @@ class Hierarchy {
         if ((!ring_edge || closing) && level_.has_edge(ring_[a], ring_[b])) return ++stats_.refused_link, false;
       }
     if (k == 3 && !boundary && level_.has_face(ring_[0], ring_[1], ring_[2])) return ++stats_.refused_link, false;
+    // No new face flat in space where the flattening is not: a face of nearly collinear corners
+    // (plane's square corner, whose two triangles' far corners and diagonal neighbour are
+    // collinear, flattened with its angle doubled) charts its points along a line, and the rounding
+    // there squeezes later levels' fine triangles to nothing (plane <-> mushroom: two crossings of
+    // the map on one target point). Unless one of the old faces was as flat.
+    {
+      auto quality = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+        const Vec3 pa = mesh_.positions[a], pb = mesh_.positions[b], pc = mesh_.positions[c];
+        const double l = squared_norm(pb - pa) + squared_norm(pc - pb) + squared_norm(pa - pc);
+        return l > 0 ? 4 * std::sqrt(3.0) * 0.5 * norm(cross(pb - pa, pc - pa)) / l : 0.0;
+      };
+      double worst_new = 1;
+      for (const auto& t : tris_) worst_new = std::min(worst_new, quality(ring_[t[0]], ring_[t[1]], ring_[t[2]]));
+      if (worst_new < kSliverQuality) {
+        double worst_old = 1;
+        for (auto f : ring_faces_) {
+          const auto& t = level_.face(f);
+          worst_old = std::min(worst_old, quality(t[0], t[1], t[2]));
+        }
+        if (worst_new < worst_old) return ++stats_.refused_sliver, false;
+      }
+    }
     removed_ = v;
     removed_boundary_ = boundary;
 

@@ -29,20 +29,17 @@ double stage_start(std::string_view stage) {
 // A certified metamesh more than this many times the crossing estimate (pairs of similar shapes
 // come within 1.2) makes the morph try ICP's other start too (run_morph).
 constexpr double kLargeMetamesh = 4;
-// A first metamesh from the disk start past this many times the estimate and kDiskCapFaces is not
-// finished while the closest points' start is left to try (run_morph_once); it is made after all
-// when that start gives no better. (The twelve disks' 132 pairs: lion-head -> plane's 9.8M faces
-// stop, 187 times; at 64 times alone oblong-shuffled -> patch-21's 494k, 124 times, stopped too,
-// and took 48 s against 2 s, the closest points' start failing.)
-constexpr double kDiskCap = 64;
-constexpr std::size_t kDiskCapFaces = 2'000'000;
-
 // With feature points that join_feature_points can join, a map refining the target past this many
 // times the inputs' faces (similar shapes: 1-3; cow -> dino with six points 48) goes straight to
 // the joined lines, before its metamesh is made; the first try's budget is the same. (At 16 the
 // hard pairs spent twice as long on the map without lines: armadillo -> bunny00 24.7 s -> 13.7 s
 // at 8; a map refining past 8 makes a metamesh past kLargeMetamesh anyway.)
 constexpr std::size_t kJoinWhenRefined = 8;
+
+// A certified metamesh past kLargeMetamesh times its crossing estimate.
+bool far_larger(const MorphRun& r) {
+  return r.certificate.holds() && double(r.metamesh.faces.size()) > kLargeMetamesh * double(r.metamesh_stats.estimate_faces);
+}
 
 // "N faces, K times the estimate" of a run's metamesh, for the reasons a fallback gives.
 std::string size_said(const MorphRun& r) {
@@ -70,17 +67,14 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   copts.poll = check_cancel;  // and per traced edge, embedded region and relaxation step
   // The metamesh of out.correspondence (from target to source when out.reversed: its sides are
   // exchanged after), and its certificate.
-  bool disk_cap = false;  // a map from the disk start stops its overlay past kDiskCap (below)
-  auto overlay_and_certify = [&](MorphRun& out) {
+  // (`stop_past`, when given: the overlay stops past that many faces too.)
+  auto overlay_and_certify = [&](MorphRun& out, std::size_t stop_past = 0) {
     require_bijection(out.correspondence);
     report("metamesh", m0);
     MetameshOptions mopts;
     mopts.on_progress = [&](double fr) { report("metamesh", m0 + (m1 - m0) * fr); };
     mopts.max_faces = options.max_metamesh_faces;
-    if (disk_cap && out.correspondence.stats.initial == "disk") {
-      const auto cap = std::max(static_cast<std::size_t>(kDiskCap * double(crossing_estimate_faces(source.topology.n_faces(), target.topology.n_faces()))), kDiskCapFaces);
-      mopts.max_faces = mopts.max_faces ? std::min(mopts.max_faces, cap) : cap;
-    }
+    if (stop_past) mopts.max_faces = mopts.max_faces ? std::min(mopts.max_faces, stop_past) : stop_past;
     auto t0 = std::chrono::steady_clock::now();
     out.metamesh = out.reversed ? swap_sides(build_metamesh(target, source, out.correspondence, &out.metamesh_stats, mopts))
                                 : build_metamesh(source, target, out.correspondence, &out.metamesh_stats, mopts);
@@ -112,7 +106,6 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     overlay_and_certify(run);
     return done(run);
   }
-  std::optional<Correspondence> first_way;  // a map set aside for a distorted one's inverse (either_way)
   // Whichever way maps the pair; a metamesh from source to target that is not certified, the other
   // way round too. The first certified is kept (else the first made).
   // (`skipped`, when given: no metamesh is made for a map that refines more than
@@ -131,10 +124,27 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       return first;
     }
     overlay_and_certify(first);
+    // Made the other way round for the first way's distortion, and not certified, or certified but
+    // far larger than the estimate: the first way's metamesh too (stopped past the reversed one's
+    // faces when that is certified), kept if it is certified (blob -> oblong-shuffled, two disks:
+    // turned round 1.36M faces, 319 times the estimate; the first way 580k).
+    if (first.reversed && ew.first_way && (!first.certificate.holds() || far_larger(first))) {
+      MorphRun forward;
+      forward.correspondence = std::move(*ew.first_way);
+      forward.seconds_correspond = ew.seconds_first;
+      try {
+        overlay_and_certify(forward, first.certificate.holds() ? first.metamesh.faces.size() : 0);
+      } catch (const MetameshTooLarge&) {
+        if (!first.certificate.holds()) throw;
+        return first;
+      }
+      if (!forward.certificate.holds()) return first;
+      forward.forward_failure = "made from target to source, the metamesh is " +
+                                (first.certificate.holds() ? size_said(first) : std::string("not certified")) + "; made from source to target after all";
+      forward.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
+      return forward;
+    }
     if (first.certificate.holds()) return first;
-    // (Turned round for the far more distorted map the first way: that map is kept for the end, when
-    // nothing else is certified — its metamesh may be large: lion-head -> plane's 9.8M faces.)
-    if (first.reversed && ew.first_way) first_way = std::move(ew.first_way);
     if (first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
@@ -205,26 +215,17 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   }
   std::string first_failure;
   bool skipped = false;
-  // Without lines to fall back on, the first try's metamesh from the disk start stops past
-  // kDiskCap times the estimate and kDiskCapFaces (below, the closest points' start is tried then; lion-head ->
-  // plane's disk start made 9.8M faces, 187 times, in 10 s and 2 GB before the closest points'
-  // 95.7k replaced it).
-  bool capped = false;
   try {
     // (With lines to fall back on, the first try stops at that refinement too.)
     CorrespondOptions first = copts;
     if (joined) first.max_refined_vertices = kJoinWhenRefined * (source.topology.n_faces() + target.topology.n_faces()) / 2;
-    disk_cap = !joined && copts.disk_start;
     run = either_way(first, features, joined ? &skipped : nullptr);
-  } catch (const MetameshTooLarge&) {
-    capped = true;
   } catch (const SolverError& e) {
     if (!joined) throw;
     first_failure = e.what();
   }
-  disk_cap = false;
-  bool certified = first_failure.empty() && !skipped && !capped && run.certificate.holds();
-  auto large = [&] { return certified && double(run.metamesh.faces.size()) > kLargeMetamesh * double(run.metamesh_stats.estimate_faces); };
+  bool certified = first_failure.empty() && !skipped && run.certificate.holds();
+  auto large = [&] { return certified && far_larger(run); };
   if (joined && (!certified || large())) {
     const double first_seconds = seconds_since(t0);
     if (auto j = with_joined(); j && (!certified || j->metamesh.faces.size() < run.metamesh.faces.size())) {
@@ -241,76 +242,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       certified = run.certificate.holds();
     }
   }
-  // From the disk start, not certified either way or far larger than the estimate: once more from
-  // the closest points, kept if certified and the first is not, or smaller. (plane <-> lion-head,
-  // two disks: from the disk the metamesh of plane -> lion-head is not certified — two crossings of
-  // the map on one target point — and lion-head -> plane is 9.8M faces, 187 times the estimate;
-  // from the closest points 95.7k.)
-  // (The disk start's metamesh stopped past kDiskCap: made after all when the closest points'
-  // start is not certified, or is far larger than the estimate too — the smaller kept.)
-  if (capped || ((!certified || large()) && first_failure.empty() && !skipped && copts.disk_start && run.correspondence.stats.initial == "disk")) {
-    CorrespondOptions closest = copts;
-    closest.disk_start = false;
-    if (certified) closest.max_refined_vertices = run.correspondence.stats.refined_vertices;
-    const double first_seconds = seconds_since(t0);
-    std::optional<MorphRun> other;
-    try {
-      other = either_way(closest, features);
-    } catch (const SolverError&) {
-    }
-    const bool other_certified = other && other->certificate.holds();
-    if (capped && (!other_certified || double(other->metamesh.faces.size()) > kLargeMetamesh * double(other->metamesh_stats.estimate_faces))) {
-      run = either_way(copts, features);
-      certified = run.certificate.holds();
-    }
-    if (other_certified && (!certified || other->metamesh.faces.size() < run.metamesh.faces.size())) {
-      other->forward_failure = capped      ? "from the disk start the metamesh is past " + std::to_string(int(kDiskCap)) + " times the estimate"
-                               : certified ? "from the disk start the metamesh is " + size_said(run)
-                                           : "from the disk start the metamesh is not certified either way round";
-      other->forward_failure += "; made from the closest points' start";
-      other->seconds_forward = first_seconds;
-      run = std::move(*other);
-      certified = true;
-    }
-  }
-  // Not certified at all: once more with a source base domain half as large again. (A coincidence
-  // of the overlay that moves with the base domain: plane <-> mushroom, two disks, not certified
-  // with 100 base vertices from either start either way round — two crossings of the map on one
-  // target point — certified with 150.)
-  auto finish = [&](MorphRun& r) -> MorphRun {
-    if (r.certificate.holds()) return done(r);
-    // The map from source to target set aside for its distortion, when its inverse's metamesh was
-    // not certified (blob -> oblong-shuffled: that one has 23k faces not positive, this 580k faces
-    // certified).
-    if (first_way) {
-      MorphRun forward;
-      forward.correspondence = std::move(*first_way);
-      first_way.reset();
-      const double first_seconds = seconds_since(t0);
-      overlay_and_certify(forward);
-      if (forward.certificate.holds()) {
-        forward.forward_failure = "made from target to source, the metamesh is not certified; made from source to target after all";
-        forward.seconds_forward = first_seconds;
-        return done(forward);
-      }
-    }
-    if (options.base_size != 0) return done(r);
-    CorrespondOptions larger = copts;
-    larger.maps.base_size = default_base_size(source.positions.size()) * 3 / 2;
-    const double first_seconds = seconds_since(t0);
-    try {
-      MorphRun again = either_way(larger, features);
-      if (again.certificate.holds()) {
-        again.forward_failure = "with the default base domain the metamesh is not certified; made with " + std::to_string(larger.maps.base_size) +
-                                " source base vertices";
-        again.seconds_forward = first_seconds;
-        return done(again);
-      }
-    } catch (const SolverError&) {
-    }
-    return done(r);
-  };
-  if ((certified && !large()) || features.source.points.size() >= 3 || !copts.align) return finish(run);
+  if ((certified && !large()) || features.source.points.size() >= 3 || !copts.align) return done(run);
   const std::string used = run.correspondence.stats.alignment;
   CorrespondOptions other = copts;
   other.alignment_start = used == "icp" ? CorrespondOptions::AlignmentStart::principal_axes : CorrespondOptions::AlignmentStart::as_given;
@@ -327,7 +259,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     }
   } catch (const SolverError&) {
   }
-  return finish(run);
+  return done(run);
 }
 
 // Below this many faces a closed shape with handles may be too coarse for the joined lines (3torus,
@@ -384,12 +316,11 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
                      !options.correspondence_only && features.source.lines.empty() && !features.source.points.empty();
   if (!(coarse && plain && chi <= 0 && boundary_loops(source).empty())) return run_morph_once(source, target, features, options);
   const auto started = std::chrono::steady_clock::now();
-  auto large = [](const MorphRun& r) { return double(r.metamesh.faces.size()) > kLargeMetamesh * double(r.metamesh_stats.estimate_faces); };
   std::optional<MorphRun> best, first;  // the smallest certified; the first made
   std::string why, error;
   try {
     MorphRun run = run_morph_once(source, target, features, options);
-    if (run.certificate.holds() && !large(run)) return run;
+    if (run.certificate.holds() && !far_larger(run)) return run;
     why = run.certificate.holds() ? "the metamesh is " + size_said(run) : "the metamesh is not certified";
     (run.certificate.holds() ? best : first) = std::move(run);
   } catch (const SolverError& e) {
@@ -432,7 +363,7 @@ MorphRun run_morph(const Mesh& source, const Mesh& target, const FeaturePairs& f
     run.seconds_forward += before;
     if (run.certificate.holds()) {
       if (best && run.metamesh.faces.size() >= best->metamesh.faces.size()) continue;
-      if (!large(run)) return run;
+      if (!far_larger(run)) return run;
       best = std::move(run);
     } else if (!first) {
       first = std::move(run);

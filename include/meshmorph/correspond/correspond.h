@@ -199,7 +199,8 @@ struct EitherWay {
   std::string why;            // when reversed: why not from source to target
   double seconds_first = 0;   // the time the way from source to target took
   /// When reversed because the map from source to target was far more distorted (not failed):
-  /// that map, for a metamesh of the reversed one that is not certified to fall back on.
+  /// that map, to fall back on when the reversed one's metamesh is not certified or far larger
+  /// than the estimate (run_morph).
   std::optional<Correspondence> first_way;
 };
 /// correspond() of the pair the other way round, from target to source: the target's MAPS (of the

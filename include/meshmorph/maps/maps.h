@@ -66,6 +66,7 @@ struct MapsStats {
   std::size_t refused_retriangulation = 0;  // no valid constrained triangulation of the hole
   std::size_t refused_link = 0;      // a new edge exists already (the link condition)
   std::size_t refused_fold = 0;      // a fine triangle would fold in its base chart
+  std::size_t refused_sliver = 0;    // a new face nearly flat in space, flatter than the old (kSliverQuality)
   std::size_t smoothing_moves = 0;   // parameter points moved by the smoothing (0 if it was not kept)
 };
 
