@@ -446,7 +446,7 @@ TEST(Maps, ASquareCornerIsNotRemovedIntoAFlatFace) {
     expect_round_trips(lm.mesh, p);
     const Distortion d = measure_distortion(lm.mesh, p);
     EXPECT_LT(d.angle_max, 20.0);  // (before: 1e300 at 100 base vertices, 6.3e4 at 800; now 13.3 and 1)
-    EXPECT_LT(d.angle_mean, 1.2);  // (3e297 and 314 before)
+    EXPECT_LT(d.angle_mean, 1.2);  // (3e297 and 314 before; now 1.08 and 1)
     // Every fine triangle keeps a shape in its chart: the chart's shape quality against its own in
     // space (4e-14 at worst before).
     const ParameterizationIndex index(lm.mesh, p);
@@ -466,6 +466,19 @@ TEST(Maps, ASquareCornerIsNotRemovedIntoAFlatFace) {
     }
     EXPECT_GT(worst, 0.1);
   }
+}
+
+// boeing (a CAD model: 122 pieces, boundaries with sharp spikes) once ended with a winding off by
+// 1.1e-6 at a boundary vertex: a spike's removal, flattened by z^a with a ≈ 10, had put two
+// boundary vertices 0.13 apart 3e-11 apart on their base edge (a chart angle of 1.6e-11), and
+// `meshmorph maps` stopped on an internal error. Such flattenings are refused (test
+// OneRing.ASharpSpikeWithNeighboursFarApartIsNotFlattened).
+TEST(Maps, ABoundarySpikeIsNotFlattenedOntoAPoint) {
+  const LoadedMesh lm = load_mesh(data_mesh("boeing.off"));
+  const Parameterization p = build_maps(lm.mesh, {}, sized(0));
+  EXPECT_EQ(count_inverted_triangles(lm.mesh, p), 0u);
+  expect_valid_maps(lm.mesh, lm.diagnosis, {}, p);
+  expect_round_trips(lm.mesh, p);
 }
 
 TEST(Maps, SmoothingLowersDistortionAndKeepsTheProof) {

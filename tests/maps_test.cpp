@@ -58,6 +58,30 @@ TEST(OneRing, ConeApexOpensToAFullDisk) {
   }
 }
 
+// A boundary spike (a wedge of π/10, a = 10): neighbours at radii 1 and 0.5 are drawn together by
+// 0.5^9 = 2e-3, still a chart; at 1 and 0.1 by 1e-9 (boeing's spikes), which is refused — the
+// faces at the spike would be slivers no later level undoes. The same radii at a flat boundary
+// vertex (a = 1) are kept as they are.
+TEST(OneRing, ASharpSpikeWithNeighboursFarApartIsNotFlattened) {
+  auto wedge = [](double angle, double near, double far) {
+    const int k = 3;
+    std::vector<Vec3> ring;
+    for (int i = 0; i < k; ++i) {
+      const double t = angle * i / (k - 1), r = i == 1 ? near : far;
+      ring.push_back({r * std::cos(t), r * std::sin(t), 0});
+    }
+    return flatten_one_ring({0, 0, 0}, ring, true);
+  };
+  const double spike = std::numbers::pi / 10;
+  const FlattenedRing kept = wedge(spike, 0.5, 1.0);
+  EXPECT_TRUE(kept.valid);
+  EXPECT_NEAR(kept.exponent, 10.0, 1e-12);
+  EXPECT_NEAR(std::hypot(kept.points[1].x, kept.points[1].y), std::pow(0.5, 10.0), 1e-15);
+  EXPECT_FALSE(wedge(spike, 0.1, 1.0).valid);
+  EXPECT_FALSE(wedge(spike, 1.0, 0.1).valid);  // (the far one in the middle)
+  EXPECT_TRUE(wedge(std::numbers::pi, 0.1, 1.0).valid);
+}
+
 // On every vertex of real meshes (closed and with boundary): the flattening is star-shaped
 // around the origin, its angles add to 2π (π at the boundary), and the hole it leaves has a
 // constrained Delaunay triangulation of K − 2 positive triangles, which covers the origin (the

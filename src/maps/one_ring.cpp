@@ -1,5 +1,6 @@
 #include "meshmorph/maps/one_ring.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -9,6 +10,10 @@
 namespace meshmorph {
 
 namespace {
+
+// The least a flattening may draw a neighbour in against the farthest, beyond the ring's own
+// proportions (below).
+constexpr double kFlattenSqueeze = 1e-3;
 
 // The shared work: angles at v between consecutive neighbours, then neighbour k at radius
 // r_k^a and angle scale[sector]·φ_k, sectors separated at the indices in `cuts`.
@@ -49,6 +54,14 @@ FlattenedRing flatten(Vec3 center, std::span<const Vec3> ring, bool closed, std:
   if (!closed) f.points[k - 1] = {-std::pow(radius[k - 1], f.exponent), 0.0};
   if (split) f.points[split] = {-std::pow(radius[split], f.exponent), 0.0};
   f.valid = true;
+  // z^a with a > 1 draws the near neighbours in towards v by (r / r_max)^(a - 1) against the far:
+  // past kFlattenSqueeze the faces at v turn to slivers that the levels above cannot undo
+  // (boeing's boundary spikes, a ≈ 10: two boundary vertices 0.13 apart came out 3e-11 apart on
+  // their base edge, a winding off by 1.1e-6, `meshmorph maps` stopped on an internal error).
+  if (f.exponent > 1) {
+    const double lo = *std::min_element(radius, radius + k), hi = *std::max_element(radius, radius + k);
+    if (!(std::pow(lo / hi, f.exponent - 1) >= kFlattenSqueeze)) f.valid = false;
+  }
   for (std::size_t i = 0; i < n_angles; ++i) {
     const double s = scale[split && i >= split ? 1 : 0];
     if (!(s * angle[i] < std::numbers::pi) || orient2d({0, 0}, f.points[i], f.points[i + 1 < k ? i + 1 : 0]) <= 0) f.valid = false;

@@ -62,7 +62,7 @@ struct MapsStats {
   std::vector<std::size_t> level_vertices;  // vertices per level, finest first
   std::size_t removed = 0;
   std::size_t refused_valence = 0;   // valence above max_valence
-  std::size_t refused_flatten = 0;   // the flattening is not a valid chart (an angle a·θ >= π)
+  std::size_t refused_flatten = 0;   // the flattening is not a valid chart (an angle a·θ >= π), or z^a draws a neighbour in past 1e-3
   std::size_t refused_retriangulation = 0;  // no valid constrained triangulation of the hole
   std::size_t refused_link = 0;      // a new edge exists already (the link condition)
   std::size_t refused_fold = 0;      // a fine triangle would fold in its base chart
