@@ -456,17 +456,22 @@ TEST(Morph, APlaneAgainstOtherDisksIsCertifiedFromTheDiskStart) {
   }
 }
 
-// blob -> oblong-shuffled (two disks): the map that way is far more distorted, so the morph is made
-// the other way round — whose metamesh is certified but 1.36M faces, 319 times the estimate — and
-// then from the first way's map after all, whose metamesh stops past that and is 580k.
-TEST(Morph, AReversedMapFarLargerThanTheFirstWayFallsBackOnIt) {
+// blob <-> oblong-shuffled (two disks): the map from oblong-shuffled's base domain makes a
+// certified metamesh of 1.36M faces, 319 times the estimate; the one from blob's 580k. From blob
+// the map is far more distorted, so the morph is made the other way round, and then from the
+// first way's map after all; from oblong-shuffled the morph is made as given, and then the other
+// way round. Either way each second overlay stops past the first one's faces.
+TEST(Morph, AMetameshFarLargerThanTheEstimateIsMadeTheOtherWayRoundToo) {
   const Mesh blob = load_mesh(test::data_mesh("blob.off")).mesh, oblong = load_mesh(test::data_mesh("oblong-shuffled.off")).mesh;
-  const MorphRun run = run_morph(blob, oblong, {});
-  EXPECT_FALSE(run.reversed);
-  EXPECT_NE(run.forward_failure.find("made from target to source, the metamesh is "), std::string::npos) << run.forward_failure;
-  EXPECT_NE(run.forward_failure.find("made from source to target after all"), std::string::npos) << run.forward_failure;
-  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
-  EXPECT_LT(run.metamesh.faces.size(), 1'000'000u);
+  for (const bool from_blob : {true, false}) {
+    SCOPED_TRACE(from_blob ? "blob -> oblong-shuffled" : "oblong-shuffled -> blob");
+    const MorphRun run = from_blob ? run_morph(blob, oblong, {}) : run_morph(oblong, blob, {});
+    EXPECT_EQ(run.reversed, !from_blob);
+    EXPECT_NE(run.forward_failure.find(from_blob ? "made from target to source, the metamesh is " : "the metamesh is "), std::string::npos) << run.forward_failure;
+    EXPECT_NE(run.forward_failure.find(" times the estimate"), std::string::npos) << run.forward_failure;
+    EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+    EXPECT_LT(run.metamesh.faces.size(), 1'000'000u);
+  }
 }
 
 // Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified

@@ -110,7 +110,12 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
   // way round too. The first certified is kept (else the first made).
   // (`skipped`, when given: no metamesh is made for a map that refines more than
   // kJoinWhenRefined times the inputs' faces, and it is set.)
-  auto either_way = [&](const CorrespondOptions& o, const FeaturePairs& pairs, bool* skipped = nullptr) {
+  // (`far`: a certified metamesh far larger than the estimate is tried the other way round too —
+  // for the first try without lines only: the joined lines' and the other starts' maps are tries
+  // of their own, and their overlays the other way round can be slow to stop: knot -> rotor's
+  // joined lines' map the first way overlaid for 25 s and stopped past the 160k faces of the one
+  // turned round.)
+  auto either_way = [&](const CorrespondOptions& o, const FeaturePairs& pairs, bool* skipped = nullptr, bool far = false) {
     auto t1 = std::chrono::steady_clock::now();
     EitherWay ew = correspond_either_way(source, target, pairs, o);
     MorphRun first;
@@ -128,7 +133,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     // far larger than the estimate: the first way's metamesh too (stopped past the reversed one's
     // faces when that is certified), kept if it is certified (blob -> oblong-shuffled, two disks:
     // turned round 1.36M faces, 319 times the estimate; the first way 580k).
-    if (first.reversed && ew.first_way && (!first.certificate.holds() || far_larger(first))) {
+    if (first.reversed && ew.first_way && (!first.certificate.holds() || (far && far_larger(first)))) {
       MorphRun forward;
       forward.correspondence = std::move(*ew.first_way);
       forward.seconds_correspond = ew.seconds_first;
@@ -144,22 +149,32 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       forward.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
       return forward;
     }
-    if (first.certificate.holds()) return first;
-    if (first.reversed) return first;
+    // Not certified, or certified but far larger than the estimate: the other way round too,
+    // kept if certified and smaller (its map inserting no more than twice the vertices this one
+    // did, its overlay stopped past this one's faces). (oblong-shuffled -> blob, two disks: 1.36M faces, 319 times
+    // the estimate; from blob to oblong-shuffled 580k.)
+    const bool held = first.certificate.holds();
+    if ((held && !(far && far_larger(first))) || first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
     try {
-      back.correspondence = correspond_turned_round(source, target, pairs, o);
+      CorrespondOptions ob = o;
+      if (held) {  // (the source refined by twice the vertices the target was)
+        const std::size_t inserted = first.correspondence.stats.refined_vertices - std::min(first.correspondence.stats.refined_vertices, target.positions.size());
+        ob.max_refined_vertices = source.positions.size() + 2 * inserted;
+      }
+      back.correspondence = correspond_turned_round(source, target, pairs, ob);
       back.reversed = true;
       back.seconds_correspond = seconds_since(t1);
-      overlay_and_certify(back);
+      overlay_and_certify(back, held ? first.metamesh.faces.size() : 0);
     } catch (const MetameshTooLarge&) {
+      if (held) return first;
       throw;
     } catch (const SolverError&) {
       return first;
     }
     if (!back.certificate.holds()) return first;
-    back.forward_failure = "the metamesh is not certified";
+    back.forward_failure = held ? "the metamesh is " + size_said(first) : "the metamesh is not certified";
     back.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
     return back;
   };
@@ -219,7 +234,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     // (With lines to fall back on, the first try stops at that refinement too.)
     CorrespondOptions first = copts;
     if (joined) first.max_refined_vertices = kJoinWhenRefined * (source.topology.n_faces() + target.topology.n_faces()) / 2;
-    run = either_way(first, features, joined ? &skipped : nullptr);
+    run = either_way(first, features, joined ? &skipped : nullptr, true);
   } catch (const SolverError& e) {
     if (!joined) throw;
     first_failure = e.what();
