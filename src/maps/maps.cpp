@@ -22,7 +22,8 @@ enum class Role : std::uint8_t { free, line, boundary, fixed };
 
 // A removal is refused whose new faces include one of a shape quality (4√3·area / the sum of the
 // squared edges: 1 equilateral, 0 flat) below this in space, and below the worst of the faces it
-// replaces. (plane's square corner, removed: 1.3e-5; horizons' worst charts come out 1e-4 at 1e-4.)
+// replaces. (plane's square corner, removed: 1.3e-5; at 1e-4 horizons kept faces whose fine
+// triangles were charted at 5.6e-5 of their shape.)
 constexpr double kSliverQuality = 1e-3;
 
 class Hierarchy {

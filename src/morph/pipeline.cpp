@@ -149,10 +149,10 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       forward.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
       return forward;
     }
-    // Not certified, or certified but far larger than the estimate: the other way round too,
-    // kept if certified and smaller (its map inserting no more than twice the vertices this one
-    // did, its overlay stopped past this one's faces). (oblong-shuffled -> blob, two disks: 1.36M faces, 319 times
-    // the estimate; from blob to oblong-shuffled 580k.)
+    // Not certified, or certified but far larger than the estimate: the other way round too, kept
+    // if certified and smaller (its map inserting no more than twice the vertices this one did,
+    // its overlay stopped past this one's faces). (oblong-shuffled -> blob, two disks: 1.36M
+    // faces, 319 times the estimate; from blob to oblong-shuffled 580k.)
     const bool held = first.certificate.holds();
     if ((held && !(far && far_larger(first))) || first.reversed) return first;
     MorphRun back;
@@ -161,7 +161,8 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       CorrespondOptions ob = o;
       if (held) {  // (the source refined by twice the vertices the target was)
         const std::size_t inserted = first.correspondence.stats.refined_vertices - std::min(first.correspondence.stats.refined_vertices, target.positions.size());
-        ob.max_refined_vertices = source.positions.size() + 2 * inserted;
+        const std::size_t budget = source.positions.size() + 2 * inserted;
+        ob.max_refined_vertices = o.max_refined_vertices ? std::min(o.max_refined_vertices, budget) : budget;
       }
       back.correspondence = correspond_turned_round(source, target, pairs, ob);
       back.reversed = true;
