@@ -129,31 +129,37 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       return first;
     }
     overlay_and_certify(first);
+    const bool held = first.certificate.holds();
+    // Another map's metamesh in place of `first`'s: stopped past first's faces when that is
+    // certified (then false: no smaller); true when certified.
+    auto certified_instead = [&](MorphRun& other) {
+      try {
+        overlay_and_certify(other, held ? first.metamesh.faces.size() : 0);
+      } catch (const MetameshTooLarge&) {
+        if (held) return false;
+        throw;
+      }
+      if (!other.certificate.holds()) return false;
+      other.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
+      return true;
+    };
     // Made the other way round for the first way's distortion, and not certified, or certified but
-    // far larger than the estimate: the first way's metamesh too (stopped past the reversed one's
-    // faces when that is certified), kept if it is certified (blob -> oblong-shuffled, two disks:
-    // turned round 1.36M faces, 319 times the estimate; the first way 580k).
-    if (first.reversed && ew.first_way && (!first.certificate.holds() || (far && far_larger(first)))) {
+    // far larger than the estimate: the first way's metamesh too, kept if it is certified
+    // (blob -> oblong-shuffled, two disks: turned round 1.36M faces, 319 times the estimate; the
+    // first way 580k).
+    if (first.reversed && ew.first_way && (!held || (far && far_larger(first)))) {
       MorphRun forward;
       forward.correspondence = std::move(*ew.first_way);
       forward.seconds_correspond = ew.seconds_first;
-      try {
-        overlay_and_certify(forward, first.certificate.holds() ? first.metamesh.faces.size() : 0);
-      } catch (const MetameshTooLarge&) {
-        if (!first.certificate.holds()) throw;
-        return first;
-      }
-      if (!forward.certificate.holds()) return first;
-      forward.forward_failure = "made from target to source, the metamesh is " +
-                                (first.certificate.holds() ? size_said(first) : std::string("not certified")) + "; made from source to target after all";
-      forward.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
+      if (!certified_instead(forward)) return first;
+      forward.forward_failure = "made from target to source, the metamesh is " + (held ? size_said(first) : std::string("not certified")) +
+                                "; made from source to target after all";
       return forward;
     }
     // Not certified, or certified but far larger than the estimate: the other way round too, kept
-    // if certified and smaller (its map inserting no more than twice the vertices this one did,
-    // its overlay stopped past this one's faces). (oblong-shuffled -> blob, two disks: 1.36M
-    // faces, 319 times the estimate; from blob to oblong-shuffled 580k.)
-    const bool held = first.certificate.holds();
+    // if certified and smaller (its map inserting no more than twice the vertices this one did).
+    // (oblong-shuffled -> blob, two disks: 1.36M faces, 319 times the estimate; from blob to
+    // oblong-shuffled 580k.)
     if ((held && !(far && far_larger(first))) || first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
@@ -167,16 +173,13 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       back.correspondence = correspond_turned_round(source, target, pairs, ob);
       back.reversed = true;
       back.seconds_correspond = seconds_since(t1);
-      overlay_and_certify(back, held ? first.metamesh.faces.size() : 0);
+      if (!certified_instead(back)) return first;
     } catch (const MetameshTooLarge&) {
-      if (held) return first;
       throw;
     } catch (const SolverError&) {
       return first;
     }
-    if (!back.certificate.holds()) return first;
     back.forward_failure = held ? "the metamesh is " + size_said(first) : "the metamesh is not certified";
-    back.seconds_forward = first.seconds_correspond + first.seconds_metamesh + first.seconds_certificate;
     return back;
   };
   // Not certified either way, or certified but far larger than the crossing estimate says a map
