@@ -586,6 +586,34 @@ TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
   expect_on_target_lines(s, r, back);
 }
 
+// From the disk start every base edge's path is the straight segment of the disk between its
+// ends, inserted into the refined target crossing by crossing, where that segment keeps the base
+// domain's cyclic orders (cow -> dino's joined lines: all but the chains' and a few; traced by A*
+// before, the paths between 15 images crowded into one triangle of the dino's head wound round
+// each other, and that triangle held 253k of the metamesh's 481k faces). Checked from the result:
+// a path of the disk's has no vertex inside a target face that is not on a target edge — each
+// crossing splits an edge — so its interior vertices lie on target edges (or are images), and
+// the metamesh is small and spread.
+TEST(Correspond, TheDiskStartsPathsAreItsSegmentsExactly) {
+  const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("dino.off"));
+  const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-dino.features.json"), s, t);
+  const std::optional<FeaturePairs> joined = join_feature_points(s, t, f);
+  ASSERT_TRUE(joined.has_value());
+  const Correspondence c = correspond(s, t, *joined);
+  ASSERT_EQ(c.stats.initial, "disk");
+  expect_valid(s, t, c);
+  const std::size_t free_paths = c.stats.paths - c.stats.forced_paths;
+  EXPECT_GE(c.stats.exact_paths, free_paths * 9 / 10) << c.stats.exact_paths << " of " << free_paths;
+  EXPECT_LT(c.stats.refined_faces, 8 * t.topology.n_faces());
+  const Metamesh m = build_metamesh(s, t, c);
+  const Certificate cert = certify(s, t, m, &*joined);
+  EXPECT_TRUE(cert.holds()) << (cert.failures.empty() ? "" : cert.failures.front());
+  std::vector<std::size_t> per_target(t.topology.n_faces(), 0);
+  for (std::uint32_t g : m.target_face) ++per_target[g];
+  EXPECT_LT(*std::max_element(per_target.begin(), per_target.end()), m.faces.size() / 5);  // (9.8k of 95.7k; 253k of 481k before)
+  EXPECT_LT(m.faces.size(), 150'000u);
+}
+
 // Whether edge paths `lines` leave the surface in one piece (its faces joined across the edges
 // off them and off the boundary).
 bool leaves_one_piece(const Mesh& m, const std::vector<std::vector<std::uint32_t>>& lines) {

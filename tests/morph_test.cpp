@@ -401,9 +401,11 @@ TEST(Morph, FeaturePointsOnDissimilarShapesAreJoinedByLines) {
   EXPECT_EQ(run.correspondence.stats.initial, "disk");
   EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
   EXPECT_EQ(run.certificate.feature_mismatches, 0u);
-  EXPECT_LT(run.metamesh.faces.size(), 10 * run.metamesh_stats.estimate_faces);
+  // (8.3 times the estimate, 481k faces, until the disk start's paths were its segments exactly.)
+  EXPECT_LT(run.metamesh.faces.size(), 2 * run.metamesh_stats.estimate_faces);
   nlohmann::json r;
   add_run_to_report(run, r);
+  EXPECT_EQ(r["correspondence"]["exact_paths"], run.correspondence.stats.exact_paths);
   ASSERT_TRUE(r["correspondence"].contains("joined_lines"));
   EXPECT_EQ(r["correspondence"]["joined_lines"].size(), 5u);
   MorphRunOptions first;
@@ -456,22 +458,19 @@ TEST(Morph, APlaneAgainstOtherDisksIsCertifiedFromTheDiskStart) {
   }
 }
 
-// blob <-> oblong-shuffled (two disks): the map from oblong-shuffled's base domain makes a
-// certified metamesh of 1.36M faces, 319 times the estimate; the one from blob's 580k. From blob
-// the map is far more distorted, so the morph is made the other way round, and then from the
-// first way's map after all; from oblong-shuffled the morph is made as given, and then the other
-// way round. Either way each second overlay stops past the first one's faces.
+// triceratops -> dino (closed genus 0, no features, the spherical start): the first way's metamesh
+// is certified at 1.78M faces, 30 times the estimate; made the other way round too (its map
+// inserting at most twice the vertices, its overlay stopped past the first's faces) it is 1.29M,
+// and that is kept. (Until the disk start's paths were its segments exactly, blob <->
+// oblong-shuffled, two disks, showed it: 1.36M faces one way, 580k the other; both 13.7k now.)
 TEST(Morph, AMetameshFarLargerThanTheEstimateIsMadeTheOtherWayRoundToo) {
-  const Mesh blob = load_mesh(test::data_mesh("blob.off")).mesh, oblong = load_mesh(test::data_mesh("oblong-shuffled.off")).mesh;
-  for (const bool from_blob : {true, false}) {
-    SCOPED_TRACE(from_blob ? "blob -> oblong-shuffled" : "oblong-shuffled -> blob");
-    const MorphRun run = from_blob ? run_morph(blob, oblong, {}) : run_morph(oblong, blob, {});
-    EXPECT_EQ(run.reversed, !from_blob);
-    EXPECT_NE(run.forward_failure.find(from_blob ? "made from target to source, the metamesh is " : "the metamesh is "), std::string::npos) << run.forward_failure;
-    EXPECT_NE(run.forward_failure.find(" times the estimate"), std::string::npos) << run.forward_failure;
-    EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
-    EXPECT_LT(run.metamesh.faces.size(), 1'000'000u);
-  }
+  const Mesh tri = load_mesh(test::data_mesh("triceratops.off")).mesh, dino = load_mesh(test::data_mesh("dino.off")).mesh;
+  const MorphRun run = run_morph(tri, dino, {});
+  EXPECT_TRUE(run.reversed);
+  EXPECT_NE(run.forward_failure.find("the metamesh is "), std::string::npos) << run.forward_failure;
+  EXPECT_NE(run.forward_failure.find(" times the estimate"), std::string::npos) << run.forward_failure;
+  EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_LT(run.metamesh.faces.size(), 1'500'000u);
 }
 
 // Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified
@@ -522,23 +521,28 @@ TEST(Morph, ACoarseShapeWithHandlesIsRefinedForTheJoinedLines) {
   EXPECT_EQ(r["correspondence"]["refined_inputs"], run.refined_inputs);
 }
 
-// mpi_triang (a CAD torus of 180 faces, fans of long slivers) and hole (a torus of 40), one point
-// each: not mapped as given nor refined flat (each sliver into four slivers; the traced paths
-// cannot be laid), mapped between both refined within their faces (even triangles of good shape
-// but near the slivers' sharp corners) and certified against the inputs as given, within 4 times
-// the estimate.
-TEST(Morph, CoarseSliversAreRefinedWithinTheirFaces) {
+// mpi_triang (a CAD torus of 180 faces, fans of long slivers: one 1 long and 3e-7 high, 14 from
+// the origin) and hole (a torus of 40), one point each: not mapped as given, mapped between both
+// refined flat (each sliver into four slivers) and certified against the inputs as given, within
+// 4 times the estimate. Until the disk start's paths were its segments exactly the paths on the
+// flat refinement could not be laid, and refined within their faces the metamesh had 57.7k faces;
+// now 47.7k, and the certificate holds on those slivers because a metamesh vertex on an edge that
+// borders one is the double nearest the edge's line (rounded per coordinate, the faces tiling a
+// sliver missed its area by up to 1.8e-9 of it).
+TEST(Morph, CoarseSliversAreMappedOnTheirRefinement) {
   const Mesh mpi = load_mesh(test::data_mesh("mpi_triang.off")).mesh, hole = load_mesh(test::data_mesh("hole.off")).mesh;
   FeaturePairs f;
   f.source.points = {19};
   f.target.points = {13};
   const MorphRun run = run_morph(mpi, hole, f);
-  EXPECT_EQ(run.refined_inputs, "within their faces: source 180 -> 4020 faces, target 40 -> 3044 faces");
+  EXPECT_EQ(run.refined_inputs, "flat: source 180 -> 2880 faces, target 40 -> 2560 faces");
   EXPECT_TRUE(run.certificate.holds()) << (run.certificate.failures.empty() ? "" : run.certificate.failures[0]);
+  EXPECT_LE(run.certificate.source.max_area_error, 1e-9);
   EXPECT_EQ(run.certificate.euler_characteristic, 0);
   EXPECT_EQ(run.certificate.feature_mismatches, 0u);
   EXPECT_LT(double(run.metamesh.faces.size()), 4.0 * double(run.metamesh_stats.estimate_faces));
   EXPECT_NE(run.forward_failure.find("on the inputs as given the map failed"), std::string::npos) << run.forward_failure;
+  EXPECT_GT(run.correspondence.stats.exact_paths, run.correspondence.stats.paths / 2);
   for (std::size_t v = 0; v < run.metamesh.source_point.size(); ++v) {
     ASSERT_LT(run.metamesh.source_point[v].face, mpi.topology.n_faces());
     ASSERT_LT(run.metamesh.target_point[v].face, hole.topology.n_faces());

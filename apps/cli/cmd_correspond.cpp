@@ -177,7 +177,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
                                                            lt.mesh.positions[features.target.points[i]]) / diag);
             const auto& st = c.stats;
             std::cout << "correspondence: " << (reversed ? "from target to source, " : "") << c.source_param.base.vertex.size() << " base vertices, " << st.paths << " paths ("
-                      << st.forced_paths << " along features and boundaries), target refined to " << st.refined_vertices << " vertices\n"
+                      << st.forced_paths << " along features and boundaries" << (st.exact_paths ? ", " + std::to_string(st.exact_paths) + " the disk's segments exactly" : std::string()) << "), target refined to " << st.refined_vertices << " vertices\n"
                       << "alignment: " << st.alignment << ", ICP residual " << st.icp_rms / diag << " of the diagonal\n"
                       << "initial M0: " << st.initial << "\n"
                       << "validity: " << st.flipped << " flipped triangles, " << st.unmapped << " unmapped vertices; " << st.guided_regions
@@ -196,7 +196,7 @@ Command add_correspond(CLI::App& app, const GlobalOptions& global) {
                   {"initial", {{"method", st.initial}, {"relax_iterations", st.relax_iterations}, {"retried", st.retried}}},
                   {"alignment", {{"method", st.alignment}, {"icp_iterations", st.icp_iterations}, {"icp_rms", st.icp_rms},
                                  {"target_reversed", st.target_reversed}}},
-                  {"paths", {{"traced", st.paths}, {"forced", st.forced_paths}, {"retries", st.path_retries}}},
+                  {"paths", {{"traced", st.paths}, {"forced", st.forced_paths}, {"exact", st.exact_paths}, {"retries", st.path_retries}}},
                   {"refined_target", {{"vertices", st.refined_vertices}, {"faces", st.refined_faces}}},
                   {"guided_regions", st.guided_regions},
                   {"flipped_triangles", st.flipped},

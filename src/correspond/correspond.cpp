@@ -312,6 +312,10 @@ class Builder {
                         std::vector<SurfacePoint>& at);
   void ensure_room();
   void ensure_room(std::uint32_t b);
+  Vec2 layout_corner(std::uint32_t f, int k) const;
+  Vec2 layout_copy(std::uint32_t v, Vec2 p) const;
+  bool insert_disk_path(std::uint32_t e);
+  void insert_disk_paths();
   void split_chords(const std::vector<std::uint32_t>& around);
   std::vector<std::uint32_t> sector(std::uint32_t b, std::uint32_t toward);
   void build_guide(std::uint32_t e);
@@ -890,7 +894,7 @@ void Builder::place_images() {
   if (!sphere_ && !disk_) relax(free, x, at);
   for (std::uint32_t b = 0; b < nb; ++b) {
     if (!free[b]) continue;
-    const std::uint32_t v = insert_point(at[b]);
+    const std::uint32_t v = insert_point(at[b], disk_);  // (from the disk exactly there: its paths are the disk's segments)
     blocked_.resize(r_->n_vertices(), 0);
     image_[b] = v;
     blocked_[v] = 1;
@@ -1281,6 +1285,137 @@ void Builder::relax_on_surface(const std::vector<char>& free, const std::vector<
   }
   for (std::uint32_t b = 0; b < nb; ++b)
     if (free[b]) x[b] = surface_position(t_, at[b]);
+}
+
+// Refined face f's corner k in the target's disk layout (its weights in its target face, whose
+// layout corners run the other way round when the target is reversed, as the refined faces do).
+Vec2 Builder::layout_corner(std::uint32_t f, int k) const {
+  const Vec3 w = r_->parent_bary(f)[k];
+  const std::uint32_t p = r_->parent(f);
+  const bool rev = out_.stats.target_reversed;
+  return w.x * disk_target_->corner(p, 0) + w.y * disk_target_->corner(p, rev ? 2 : 1) + w.z * disk_target_->corner(p, rev ? 1 : 2);
+}
+
+// The target layout's copy of refined vertex v nearest to the source layout's p (an image on a
+// line has one per side; on its target edge it lies on the chord between the edge's ends, not on
+// the circle as the source layout's chain vertex does).
+Vec2 Builder::layout_copy(std::uint32_t v, Vec2 p) const {
+  Vec2 best{1e300, 1e300};
+  std::vector<std::uint32_t> ring;
+  r_->ring(v, ring);
+  for (std::uint32_t w : ring)
+    if (const std::uint32_t x = r_->find_halfedge(v, w); x != RefinedMesh::none)
+      if (const Vec2 q = layout_corner(x / 3, int(x % 3)); dot(q - p, q - p) < dot(best - p, best - p)) best = q;
+  return best;
+}
+
+// From the disk start, base edge e's path as its guide exactly: the straight segment of the disk
+// between its ends' positions, through the target's layout, inserted into the refined target by
+// splitting every refined edge it crosses at the crossing (each split joins the crossing to the
+// one before, in the face between them). The segments of the source base domain's layout do not
+// cross (it is an embedding), nor do they cross the target lines, so no path winds: traced by
+// A*, paths between images crowded into one target triangle (cow -> dino's joined lines put 15 of
+// 131 base vertices, a horn's, into one triangle of the dino's head) wound round each other to
+// 160 times their guides' length, and that one triangle held 253k of the metamesh's 481k faces.
+// The path's parameters are the crossings' along the segment, where the base edge's points are
+// carried. False, with nothing recorded (the edge is traced by A* then; the splits made stay),
+// where the segment passes through a refined vertex or along an edge, or meets a path or the
+// target's boundary.
+bool Builder::insert_disk_path(std::uint32_t e) {
+  const std::uint32_t a = g_.edges[e][0], b = g_.edges[e][1];
+  const std::uint32_t va = image_[a], vb = image_[b];
+  constexpr double near = 1e-9;
+  auto len = [](Vec2 v) { return std::sqrt(dot(v, v)); };
+  std::vector<std::uint32_t> ring;
+  const Vec2 pa = layout_copy(va, disk_source_->seen_from(a, b)), pb = layout_copy(vb, disk_source_->seen_from(b, a));
+  const Vec2 d = pb - pa;
+  const double dd = dot(d, d);
+  if (!(dd > 0) || !(len(pa) < 2) || !(len(pb) < 2)) return false;
+  std::vector<std::uint32_t> path{va};
+  std::vector<double> u{0.0};
+  std::uint32_t cur = va;
+  for (std::size_t guard = 0; guard < 100000 && cur != vb; ++guard) {
+    // The face at cur (at cur's copy on the segment) whose corner there holds the direction to pb;
+    // or the edge from cur to vb itself.
+    const Vec2 pc = cur == va ? pa : pa + u.back() * d;
+    std::uint32_t h = RefinedMesh::none;
+    bool to_vb = false;
+    r_->ring(cur, ring);
+    for (std::uint32_t w : ring) {
+      const std::uint32_t x = r_->find_halfedge(cur, w);
+      if (x == RefinedMesh::none) continue;
+      const std::uint32_t f = x / 3;
+      const int k = int(x % 3);
+      const Vec2 p0 = layout_corner(f, k), p1 = layout_corner(f, (k + 1) % 3), p2 = layout_corner(f, (k + 2) % 3);
+      if (len(p0 - pc) > near) continue;  // (another copy of cur)
+      if (w == vb && len(p1 - pb) <= near) to_vb = true;
+      else if (orient2d(p0, p1, pb) > 0 && orient2d(p0, pb, p2) > 0) h = x;
+    }
+    if (to_vb) {
+      if (path_edges_.count(edge_key(cur, vb))) return false;
+      path.push_back(vb);
+      u.push_back(1.0);
+      break;
+    }
+    if (h == RefinedMesh::none) return false;
+    const std::uint32_t f = h / 3;
+    const int k = int(h % 3);
+    const std::uint32_t across = 3 * f + (k + 1) % 3;  // the edge opposite cur
+    const std::uint32_t x = r_->from(across), y = r_->to(across);
+    if (x == vb || y == vb) return false;  // (vb a corner there but at another copy)
+    const Vec2 p0 = layout_corner(f, k), p1 = layout_corner(f, (k + 1) % 3), p2 = layout_corner(f, (k + 2) % 3);
+    if (orient2d(p1, p2, pb) > 0) return false;  // (pb inside a face that does not hold vb)
+    const std::uint32_t o = r_->opposite(across);
+    if (o == RefinedMesh::none || path_edges_.count(edge_key(x, y))) return false;
+    // (Across a target edge the face beyond must continue the layout, not be a cut's other side.)
+    if (len(layout_corner(o / 3, int(o % 3)) - p2) > near || len(layout_corner(o / 3, int((o % 3 + 1) % 3)) - p1) > near) return false;
+    const Vec2 q = pb - p0, r = p2 - p1, s1 = p1 - p0;
+    const double t = -cross(q, s1) / cross(q, r);
+    if (!(t > near && t < 1 - near)) return false;
+    const double along = dot((1 - t) * p1 + t * p2 - pa, d) / dd;
+    if (!(along > u.back() && along < 1)) return false;
+    cur = r_->split_edge(across, t);
+    blocked_.resize(r_->n_vertices(), 0);
+    path.push_back(cur);
+    u.push_back(along);
+  }
+  if (path.back() != vb) return false;
+  record_path(e, path);
+  forced_t_[e] = std::move(u);
+  return true;
+}
+
+// Every base edge's path from the disk start as its guide exactly (insert_disk_path), where it can
+// be; the others are traced. The images are where the source layout puts them, but the chains'
+// images lie on the target layout's chords, inside the circle (and a free image just inside the
+// circle outside it goes to its nearest point): drawn at those places a base face can turn over
+// (dino -> cow's joined lines: one of 358, its corners up to 1.7e-4 off), and a segment beside
+// it would leave a base vertex on the wrong side. The edges at the corners of such faces are traced.
+void Builder::insert_disk_paths() {
+  const auto& base = out_.source_param.base;
+  std::vector<char> turned(image_.size(), 0);
+  for (std::uint32_t f = 0; f < base.faces.size(); ++f) {
+    Vec2 p[3];
+    for (int k = 0; k < 3; ++k) p[k] = layout_copy(image_[base.faces[f][k]], disk_source_->corner(f, k));
+    if (orient2d(p[0], p[1], p[2]) <= 0)
+      for (std::uint32_t b : base.faces[f]) turned[b] = 1;
+  }
+  std::size_t exact = 0;
+  for (std::uint32_t e = 0; e < g_.edges.size(); ++e) {
+    if (traced_[e] || turned[g_.edges[e][0]] || turned[g_.edges[e][1]]) continue;
+    poll();
+    if (!insert_disk_path(e)) continue;
+    ++exact;
+    // (Next to a path, as trace() marks: the paths traced after keep off.)
+    std::vector<std::uint32_t> ring;
+    near_.resize(r_->n_vertices(), 0);
+    for (std::uint32_t p : paths_[e]) {
+      r_->ring(p, ring);
+      for (std::uint32_t w : ring) near_[w] = 1;
+    }
+  }
+  near_.resize(r_->n_vertices(), 0);
+  out_.stats.exact_paths = exact;
 }
 
 // Every image needs more free neighbours than base edges: split the edges of its link (each split
@@ -2036,11 +2171,13 @@ void Builder::full_solve() {
     disk_ = false;
     out_.stats.initial = "closest point";
     out_.stats.relax_iterations = 0;
+    out_.stats.exact_paths = 0;
     try {
       // Chain vertices (feature lines, boundary loops) first: their paths are forced.
       build_chains();
       for (const Chain& c : chains_) place_chain(c);
       place_images();
+      if (disk_) insert_disk_paths();
       ensure_room();
       {
         std::vector<std::uint32_t> all(r_->n_vertices());
@@ -2129,6 +2266,8 @@ void Builder::save_state() {
   st->sphere = sphere_;
   st->sphere_image = std::move(sphere_image_);
   st->chord_guides = chord_guides_ || disk_;  // (a re-solve keeps no disk: chords between the images)
+  blocked_.resize(r_->n_vertices(), 0);
+  near_.resize(r_->n_vertices(), 0);  // (per refined vertex: the splits after the last path too)
   st->refined = std::move(r_);
   st->blocked = std::move(blocked_);
   st->near = std::move(near_);

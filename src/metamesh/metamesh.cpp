@@ -36,6 +36,73 @@
 namespace meshmorph {
 namespace {
 
+// A sliver: its longest edge squared at least 10^4 times its area.
+bool is_sliver(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const double longest2 = std::max({squared_norm(b - a), squared_norm(c - b), squared_norm(a - c)});
+  return !(longest2 < 1e4 * norm(cross(b - a, c - a)) / 2);
+}
+
+// The point at weights w of triangle (a, b, c). On an edge (one weight zero) that borders a
+// sliver: of the double points around it (each coordinate rounded down or up), the nearest to the
+// edge's line. Each coordinate rounded alone can put the point half a unit in the last place off
+// the line, and on a sliver that changes the area of the metamesh faces tiling it past the
+// certificate's 1e-9: mpi_triang's faces 1 long and 3e-7 high, 14 from the origin, were tiled to
+// 1.2e-9 with one metamesh vertex on an edge, 3e-10 with it on the line's nearest double.
+// Elsewhere, where rounding stays far below the tolerance, the weighted sum in doubles: the
+// overlay's repairs of faces that their doubles cannot orient were made for it (with the nearest
+// doubles everywhere, cactus -> camel kept one such face).
+// (`thin`: per corner, whether the edge opposite it borders a sliver, this face or the one across;
+// `across`: per corner, the corner of the face across that edge opposite it, or nullptr.)
+Vec3 weighted_point(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& w, const std::array<char, 3>& thin,
+                    const std::array<const Vec3*, 3>& across) {
+  const int zero = w.x == 0 ? 0 : w.y == 0 ? 1 : w.z == 0 ? 2 : -1;
+  if (zero < 0 || (w.x == 0) + (w.y == 0) + (w.z == 0) != 1 || !thin[zero]) return w.x * a + w.y * b + w.z * c;
+  using L = long double;
+  const Vec3* corner[3] = {&a, &b, &c};
+  const Vec3& u = *corner[(zero + 1) % 3];
+  const Vec3& v = *corner[(zero + 2) % 3];
+  const L wu = zero == 0 ? w.y : zero == 1 ? w.z : w.x, wv = zero == 0 ? w.z : zero == 1 ? w.x : w.y;
+  L p[3], d[3];
+  for (int k = 0; k < 3; ++k) p[k] = wu * L(u[k]) + wv * L(v[k]), d[k] = L(v[k]) - L(u[k]);
+  // Per coordinate the doubles from two below to two above it.
+  constexpr int kSteps = 5;
+  double x[3][kSteps];
+  for (int k = 0; k < 3; ++k) {
+    double r = double(p[k]);
+    if (L(r) > p[k]) r = std::nextafter(r, -HUGE_VAL);  // (r: the double at or below)
+    x[k][2] = r;
+    x[k][1] = std::nextafter(r, -HUGE_VAL), x[k][0] = std::nextafter(x[k][1], -HUGE_VAL);
+    x[k][3] = std::nextafter(r, HUGE_VAL), x[k][4] = std::nextafter(x[k][3], HUGE_VAL);
+  }
+  // The area of the faces tiling an input face changes with a boundary point's distance from the
+  // edge's line in that face's plane: judged in both faces' planes (the certificate's measure).
+  auto unit_normal = [](const Vec3& x, const Vec3& y, const Vec3& z, L out[3]) {
+    const L e[3] = {L(y.x) - L(x.x), L(y.y) - L(x.y), L(y.z) - L(x.z)}, f[3] = {L(z.x) - L(x.x), L(z.y) - L(x.y), L(z.z) - L(x.z)};
+    out[0] = e[1] * f[2] - e[2] * f[1], out[1] = e[2] * f[0] - e[0] * f[2], out[2] = e[0] * f[1] - e[1] * f[0];
+    const L n = std::sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2]);
+    for (int k = 0; k < 3; ++k) out[k] = n > 0 ? out[k] / n : 0;
+  };
+  L n1[3], n2[3];
+  unit_normal(a, b, c, n1);
+  const Vec3* o = across[zero];
+  if (o) unit_normal(v, u, *o, n2);
+  Vec3 best = w.x * a + w.y * b + w.z * c;
+  L best_off = -1, best_near = 0;
+  for (int i0 = 0; i0 < kSteps; ++i0)
+    for (int i1 = 0; i1 < kSteps; ++i1)
+      for (int i2 = 0; i2 < kSteps; ++i2) {
+        const double y[3] = {x[0][i0], x[1][i1], x[2][i2]};
+        L q[3], cr[3];
+        for (int k = 0; k < 3; ++k) q[k] = L(y[k]) - L(u[k]);
+        cr[0] = q[1] * d[2] - q[2] * d[1], cr[1] = q[2] * d[0] - q[0] * d[2], cr[2] = q[0] * d[1] - q[1] * d[0];
+        const L s1 = std::abs(cr[0] * n1[0] + cr[1] * n1[1] + cr[2] * n1[2]), s2 = o ? std::abs(cr[0] * n2[0] + cr[1] * n2[1] + cr[2] * n2[2]) : 0;
+        const L off = std::max(s1, s2);
+        const L near = (L(y[0]) - p[0]) * (L(y[0]) - p[0]) + (L(y[1]) - p[1]) * (L(y[1]) - p[1]) + (L(y[2]) - p[2]) * (L(y[2]) - p[2]);
+        if (best_off < 0 || off < best_off || (off == best_off && near < best_near)) best_off = off, best_near = near, best = {y[0], y[1], y[2]};
+      }
+  return best;
+}
+
 struct VertexInfo {
   std::int32_t local = -1;  // index into the face's local vertices
   Vec2 x;                   // its coordinates, rounded (to follow constraints; never for decisions of topology)
@@ -367,6 +434,15 @@ class Overlay {
   // Each input face's corners, flat (the commit asks per vertex; through the half-edges that was
   // a chain of dependent loads).
   std::vector<std::array<Vertex, 3>> source_fv_, target_fv_;
+  // Per input face, per corner i: whether the edge opposite it borders a sliver, and the vertex of
+  // the face across it opposite it (or -1) (weighted_point).
+  std::vector<std::array<char, 3>> source_thin_, target_thin_;
+  std::vector<std::array<std::int32_t, 3>> source_across_, target_across_;
+  std::array<const Vec3*, 3> across_points(const Mesh& mesh, const std::array<std::int32_t, 3>& across) const {
+    std::array<const Vec3*, 3> out{};
+    for (int k = 0; k < 3; ++k) out[k] = across[k] >= 0 ? &mesh.positions[across[k]] : nullptr;
+    return out;
+  }
   std::unordered_map<std::uint32_t, Vec2> snap_;  // refined target vertices moved onto a source vertex
   std::vector<char> snapped_;                     // #RV: in snap_ (looked up only then: a hash look-up per corner was 1% of a morph)
   std::vector<std::uint32_t> across_;    // 3 #RF: the refined triangle across edge k (corner k to k + 1) of each, or none
@@ -1761,7 +1837,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         // A crossing: on its fine edge, at the parameter along it.
         const Vec3 w = m.source_point[v].bary;
         m.source_point[v].face = sf.idx;
-        m.source_position[v] = w.x * s_.positions[sv[0].idx] + w.y * s_.positions[sv[1].idx] + w.z * s_.positions[sv[2].idx];
+        m.source_position[v] = weighted_point(s_.positions[sv[0].idx], s_.positions[sv[1].idx], s_.positions[sv[2].idx], w, source_thin_[sf.idx], across_points(s_, source_across_[sf.idx]));
       } else {
         Vec2 corner[3];
         bool found = false;
@@ -1773,7 +1849,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         if (!found) throw InvariantError("metamesh: a source triangle has no chart in its base face");
         const Vec3 w = clamp_normalize(barycentric_weights(x, corner[0], corner[1], corner[2]));
         m.source_point[v] = {sf.idx, w};
-        m.source_position[v] = w.x * s_.positions[sv[0].idx] + w.y * s_.positions[sv[1].idx] + w.z * s_.positions[sv[2].idx];
+        m.source_position[v] = weighted_point(s_.positions[sv[0].idx], s_.positions[sv[1].idx], s_.positions[sv[2].idx], w, source_thin_[sf.idx], across_points(s_, source_across_[sf.idx]));
       }
       // Target side.
       const Face pf(static_cast<std::uint32_t>(tl));
@@ -1785,7 +1861,7 @@ void Overlay::commit(std::uint32_t f, const LocalOverlay& local, Metamesh& m) {
         m.target_position[v] = t_.positions[r];
       } else {
         w = local_target_weights(f, local, local.faces[fi][k], pf.idx);
-        m.target_position[v] = w.x * t_.positions[tv[0].idx] + w.y * t_.positions[tv[1].idx] + w.z * t_.positions[tv[2].idx];
+        m.target_position[v] = weighted_point(t_.positions[tv[0].idx], t_.positions[tv[1].idx], t_.positions[tv[2].idx], w, target_thin_[pf.idx], across_points(t_, target_across_[pf.idx]));
       }
       m.target_point[v] = {pf.idx, w};
       if (m.source_vertex[v] >= 0 && m.target_vertex[v] >= 0) ++coincident_;
@@ -1806,6 +1882,31 @@ Metamesh Overlay::run(MetameshStats* stats) {
   for (const auto& [mesh, fv] : {std::pair{&s_, &source_fv_}, std::pair{&t_, &target_fv_}}) {
     fv->resize(mesh->topology.n_faces());
     for (Face f : mesh->topology.faces()) (*fv)[f.idx] = mesh->topology.face_vertices(f);
+  }
+  for (const auto& [mesh, thin, across] : {std::tuple{&s_, &source_thin_, &source_across_}, std::tuple{&t_, &target_thin_, &target_across_}}) {
+    const auto& topo = mesh->topology;
+    std::vector<char> sliver(topo.n_faces());
+    for (Face f : topo.faces()) {
+      const auto v = topo.face_vertices(f);
+      const Vec3 a = mesh->positions[v[0].idx], b = mesh->positions[v[1].idx], c = mesh->positions[v[2].idx];
+      sliver[f.idx] = is_sliver(a, b, c);
+    }
+    thin->assign(topo.n_faces(), {0, 0, 0});
+    across->assign(topo.n_faces(), {-1, -1, -1});
+    for (Face f : topo.faces()) {
+      const auto v = topo.face_vertices(f);
+      Halfedge h = topo.halfedge(f);
+      for (int k = 0; k < 3; ++k, h = topo.next(h)) {
+        const Halfedge oh = HalfedgeMesh::opposite(h);
+        const Face o = topo.face(oh);
+        const bool t = sliver[f.idx] || (o.valid() && sliver[o.idx]);
+        for (int i = 0; i < 3; ++i)  // (the corner opposite h)
+          if (v[i] != topo.from_vertex(h) && v[i] != topo.to_vertex(h)) {
+            (*thin)[f.idx][i] = t;
+            if (o.valid()) (*across)[f.idx][i] = static_cast<std::int32_t>(topo.to_vertex(topo.next(oh)).idx);
+          }
+      }
+    }
   }
   pieces_.assign(nb, {});
   interior_.assign(nb, {});

@@ -421,7 +421,7 @@ void add_run_to_report(const MorphRun& run, nlohmann::json& r) {
   r["metamesh"] = {{"vertices", m.source_position.size()}, {"faces", m.faces.size()},       {"intersections", ms.intersections},
                    {"coincident", ms.coincident},          {"welded", ms.welded},           {"flaps_removed", ms.flaps_removed}, {"redone_overlays", ms.redone_faces}, {"refined_cells", ms.refined_cells}, {"needles_flipped", ms.needles_flipped}, {"unorientable_welded", ms.unorientable_welded},
                    {"triangulated_overlays", ms.triangulated_overlays}, {"exact_base_faces", ms.exact_faces},   {"estimate_faces", ms.estimate_faces}};
-  r["correspondence"] = {{"direction", run.reversed ? "target to source" : "source to target"}, {"second_start", run.second_start}, {"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths},
+  r["correspondence"] = {{"direction", run.reversed ? "target to source" : "source to target"}, {"second_start", run.second_start}, {"base_vertices", c.source_param.base.vertex.size()}, {"alignment", st.alignment}, {"initial", st.initial}, {"retried", st.retried}, {"paths", st.paths}, {"exact_paths", st.exact_paths},
                          {"refined_target_faces", st.refined_faces}, {"flipped", st.flipped}, {"reused_maps_and_alignment", st.reused},
                          {"resolve", st.resolve}, {"resolved_regions", st.resolved_regions}};
   if (!run.refined_inputs.empty()) r["correspondence"]["refined_inputs"] = run.refined_inputs;

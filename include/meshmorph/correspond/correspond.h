@@ -106,6 +106,7 @@ struct CorrespondStats {
   std::string retried;  // why M0 was placed a second time (closest points, relaxed), or "" (docs/correspond.md)
   std::size_t paths = 0;             // traced base edges (= source base edges)
   std::size_t forced_paths = 0;      // of them, along feature lines and boundary loops
+  std::size_t exact_paths = 0;       // of them, from the disk start: its straight segments exactly
   std::size_t path_retries = 0;      // paths that needed local refinement before they could be traced
   std::size_t refined_vertices = 0;  // target vertices after refinement (originals + inserted)
   std::size_t refined_faces = 0;
