@@ -410,7 +410,7 @@ class Builder {
   std::vector<char> guided_;           // per region: embedded toward the closest-point guide
   std::vector<std::uint32_t> region_;  // per refined face: its region (after embedding, or as the reused result left it)
   std::vector<std::vector<double>> edge_t_;  // per base edge: edge_parameter() of its path
-  std::vector<std::vector<double>> forced_t_;  // per base edge along a chain: its path's parameters from Π_s (else empty)
+  std::vector<std::vector<double>> forced_t_;  // per base edge along a chain: its path's parameters from Π_s; from the disk's segment exactly: along it (else empty)
   // Dijkstra scratch
   std::vector<double> dist_;
   std::vector<std::uint32_t> prev_, stamp_;
