@@ -43,14 +43,14 @@ bool is_sliver(const Vec3& a, const Vec3& b, const Vec3& c) {
 }
 
 // The point at weights w of triangle (a, b, c). On an edge (one weight zero) that borders a
-// sliver: of the double points around it (each coordinate rounded down or up), the nearest to the
-// edge's line. Each coordinate rounded alone can put the point half a unit in the last place off
-// the line, and on a sliver that changes the area of the metamesh faces tiling it past the
-// certificate's 1e-9: mpi_triang's faces 1 long and 3e-7 high, 14 from the origin, were tiled to
-// 1.2e-9 with one metamesh vertex on an edge, 3e-10 with it on the line's nearest double.
-// Elsewhere, where rounding stays far below the tolerance, the weighted sum in doubles: the
-// overlay's repairs of faces that their doubles cannot orient were made for it (with the nearest
-// doubles everywhere, cactus -> camel kept one such face).
+// sliver: of the 125 double points within two units in the last place of it in each coordinate,
+// the one least far from the edge's line in the planes of both faces beside it, on which the areas
+// of the metamesh faces tiling them depend. Rounded coordinate by coordinate, such a point can lie
+// half a unit off the line, and on a sliver that changes the area past the certificate's 1e-9:
+// mpi_triang's faces 1 long and 3e-7 high, 14 from the origin, were tiled to within 1.0-1.9e-9 of
+// their areas (mpi_triang -> hole now 5.9e-11). Elsewhere, where rounding stays far below the
+// tolerance, the weighted sum in doubles: the overlay's repairs of faces that their doubles cannot
+// orient were made for it (with the nearest doubles everywhere, cactus -> camel kept one such face).
 // (`thin`: per corner, whether the edge opposite it borders a sliver, this face or the one across;
 // `across`: per corner, the corner of the face across that edge opposite it, or nullptr.)
 Vec3 weighted_point(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& w, const std::array<char, 3>& thin,
