@@ -473,6 +473,29 @@ TEST(Morph, AMetameshFarLargerThanTheEstimateIsMadeTheOtherWayRoundToo) {
   EXPECT_LT(run.metamesh.faces.size(), 1'500'000u);
 }
 
+// Disks from the disk start, no features. mannequin-devil -> plane: the first map, aligned by the
+// principal axes, is certified at 262k faces, 3.8 times the estimate; made the other way round
+// from the same start (not the turned-round pair's own choice, the meshes as given: 299k) it is
+// 55k, 0.8 times, and kept. nefertiti -> plane is made the other way round for the first way's
+// distortion, 27.8k faces, past 3 times the estimate; the first way's map then gives 14.9k, and
+// that is kept.
+TEST(Morph, DisksPastThreeTimesTheEstimateAreMadeTheOtherWayRoundToo) {
+  const Mesh mannequin = load_mesh(test::data_mesh("mannequin-devil.off")).mesh, plane = load_mesh(test::data_mesh("plane.off")).mesh,
+             nefertiti = load_mesh(test::data_mesh("nefertiti.off")).mesh;
+  const MorphRun a = run_morph(mannequin, plane, {});
+  EXPECT_EQ(a.correspondence.stats.initial, "disk");
+  EXPECT_TRUE(a.reversed);
+  EXPECT_NE(a.forward_failure.find("the metamesh is "), std::string::npos) << a.forward_failure;
+  EXPECT_TRUE(a.certificate.holds()) << (a.certificate.failures.empty() ? "" : a.certificate.failures[0]);
+  EXPECT_LT(double(a.metamesh.faces.size()), 1.5 * double(a.metamesh_stats.estimate_faces));
+  const MorphRun b = run_morph(nefertiti, plane, {});
+  EXPECT_FALSE(b.reversed);
+  EXPECT_NE(b.forward_failure.find("made from target to source, the metamesh is "), std::string::npos) << b.forward_failure;
+  EXPECT_NE(b.forward_failure.find("made from source to target after all"), std::string::npos) << b.forward_failure;
+  EXPECT_TRUE(b.certificate.holds()) << (b.certificate.failures.empty() ? "" : b.certificate.failures[0]);
+  EXPECT_LT(double(b.metamesh.faces.size()), 3.0 * double(b.metamesh_stats.estimate_faces));
+}
+
 // Spheres with seven holes (holes -> pig), no features: without lines the map winds (certified
 // at 1.13M faces, 42 times the crossing estimate, when let run); the morph joins the loops by six
 // paths, whose ends become feature points, and is certified from one disk at under a tenth of that.

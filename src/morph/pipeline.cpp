@@ -36,10 +36,13 @@ constexpr double kLargeMetamesh = 4;
 // at 8; a map refining past 8 makes a metamesh past kLargeMetamesh anyway.)
 constexpr std::size_t kJoinWhenRefined = 8;
 
-// A certified metamesh past kLargeMetamesh times its crossing estimate.
-bool far_larger(const MorphRun& r) {
-  return r.certificate.holds() && double(r.metamesh.faces.size()) > kLargeMetamesh * double(r.metamesh_stats.estimate_faces);
+// A certified metamesh past `times` (kLargeMetamesh) its crossing estimate.
+bool far_larger(const MorphRun& r, double times = kLargeMetamesh) {
+  return r.certificate.holds() && double(r.metamesh.faces.size()) > times * double(r.metamesh_stats.estimate_faces);
 }
+// The first try without lines is made the other way round too past this many times the estimate
+// (either_way's `far`).
+constexpr double kTurnRoundMetamesh = 3;
 
 // "N faces, K times the estimate" of a run's metamesh, for the reasons a fallback gives.
 std::string size_said(const MorphRun& r) {
@@ -147,7 +150,7 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     // far larger than the estimate: the first way's metamesh too, kept if it is certified
     // (blob -> oblong-shuffled, two disks: turned round 1.36M faces, 319 times the estimate; the
     // first way 580k).
-    if (first.reversed && ew.first_way && (!held || (far && far_larger(first)))) {
+    if (first.reversed && ew.first_way && (!held || (far && far_larger(first, kTurnRoundMetamesh)))) {
       MorphRun forward;
       forward.correspondence = std::move(*ew.first_way);
       forward.seconds_correspond = ew.seconds_first;
@@ -160,11 +163,17 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
     // if certified and smaller (its map inserting no more than twice the vertices this one did).
     // (oblong-shuffled -> blob, two disks: 1.36M faces, 319 times the estimate; from blob to
     // oblong-shuffled 580k.)
-    if ((held && !(far && far_larger(first))) || first.reversed) return first;
+    if ((held && !(far && far_larger(first, kTurnRoundMetamesh))) || first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
     try {
       CorrespondOptions ob = o;
+      // (From the start the first way's alignment took, not the turned-round pair's own choice:
+      // mannequin-devil -> plane aligned by its principal axes, 262k faces; plane ->
+      // mannequin-devil from the meshes as given, its own choice, 299k; from the axes 55k.)
+      if (o.alignment_start == CorrespondOptions::AlignmentStart::automatic && pairs.source.points.size() < 3)
+        ob.alignment_start = first.correspondence.stats.alignment == "icp" ? CorrespondOptions::AlignmentStart::as_given
+                                                                           : CorrespondOptions::AlignmentStart::principal_axes;
       if (held) {  // (the source refined by twice the vertices the target was)
         const std::size_t inserted = first.correspondence.stats.refined_vertices - std::min(first.correspondence.stats.refined_vertices, target.positions.size());
         const std::size_t budget = source.positions.size() + 2 * inserted;
