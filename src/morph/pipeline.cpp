@@ -40,8 +40,10 @@ constexpr std::size_t kJoinWhenRefined = 8;
 bool far_larger(const MorphRun& r, double times = kLargeMetamesh) {
   return r.certificate.holds() && double(r.metamesh.faces.size()) > times * double(r.metamesh_stats.estimate_faces);
 }
-// The first try without lines is made the other way round too past this many times the estimate
-// (either_way's `far`).
+// A certified metamesh of the first try without lines past this many times the estimate is made
+// the other way round too (either_way's `far`; 4 until the disk start's paths were its segments
+// exactly, which made most maps from one disk smaller than 4 times and left some between 3 and 4
+// that the other way round makes far smaller: mannequin-devil -> plane 262k -> 55.0k).
 constexpr double kTurnRoundMetamesh = 3;
 
 // "N faces, K times the estimate" of a run's metamesh, for the reasons a fallback gives.
@@ -147,9 +149,9 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
       return true;
     };
     // Made the other way round for the first way's distortion, and not certified, or certified but
-    // far larger than the estimate: the first way's metamesh too, kept if it is certified
-    // (blob -> oblong-shuffled, two disks: turned round 1.36M faces, 319 times the estimate; the
-    // first way 580k).
+    // past kTurnRoundMetamesh times the estimate: the first way's metamesh too, kept if it is
+    // certified and smaller (nefertiti -> plane, two disks: turned round 27.8k faces, past 3 times
+    // the estimate; the first way 14.9k).
     if (first.reversed && ew.first_way && (!held || (far && far_larger(first, kTurnRoundMetamesh)))) {
       MorphRun forward;
       forward.correspondence = std::move(*ew.first_way);
@@ -159,18 +161,18 @@ MorphRun run_morph_once(const Mesh& source, const Mesh& target, const FeaturePai
                                 "; made from source to target after all";
       return forward;
     }
-    // Not certified, or certified but far larger than the estimate: the other way round too, kept
-    // if certified and smaller (its map inserting no more than twice the vertices this one did).
-    // (oblong-shuffled -> blob, two disks: 1.36M faces, 319 times the estimate; from blob to
-    // oblong-shuffled 580k.)
+    // Not certified, or certified but past kTurnRoundMetamesh times the estimate: the other way
+    // round too, kept if certified and smaller (its map inserting no more than twice the vertices
+    // this one did). (triceratops -> dino: 1.78M faces, 30 times the estimate; from dino 1.29M.)
     if ((held && !(far && far_larger(first, kTurnRoundMetamesh))) || first.reversed) return first;
     MorphRun back;
     t1 = std::chrono::steady_clock::now();
     try {
       CorrespondOptions ob = o;
-      // (From the start the first way's alignment took, not the turned-round pair's own choice:
-      // mannequin-devil -> plane aligned by its principal axes, 262k faces; plane ->
-      // mannequin-devil from the meshes as given, its own choice, 299k; from the axes 55k.)
+      // (Aligned from the start the first way's alignment took, not the turned-round pair's own
+      // choice: mannequin-devil -> plane by its principal axes, 262k faces, 3.8 times the
+      // estimate; plane -> mannequin-devil from the meshes as given, its own choice, 299k; from
+      // the axes 55.0k.)
       if (o.alignment_start == CorrespondOptions::AlignmentStart::automatic && pairs.source.points.size() < 3)
         ob.alignment_start = first.correspondence.stats.alignment == "icp" ? CorrespondOptions::AlignmentStart::as_given
                                                                            : CorrespondOptions::AlignmentStart::principal_axes;
