@@ -591,9 +591,8 @@ TEST(Correspond, DissimilarShapesWithJoinedPointsStartFromOneDisk) {
 // domain's cyclic orders (cow -> dino's joined lines: all but the chains' and a few; traced by A*
 // before, the paths between 15 images crowded into one triangle of the dino's head wound round
 // each other, and that triangle held 253k of the metamesh's 481k faces). Checked from the result:
-// a path of the disk's has no vertex inside a target face that is not on a target edge — each
-// crossing splits an edge — so its interior vertices lie on target edges (or are images), and
-// the metamesh is small and spread.
+// the share of exact paths, the refined target's size, and a metamesh certified, small and
+// spread over the target's faces.
 TEST(Correspond, TheDiskStartsPathsAreItsSegmentsExactly) {
   const Mesh s = load(test::data_mesh("cow.off")), t = load(test::data_mesh("dino.off"));
   const FeaturePairs f = feature_pairs(read_feature_file(std::string(MESHMORPH_SOURCE_DIR) + "/examples/cow-dino.features.json"), s, t);

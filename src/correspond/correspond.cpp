@@ -321,6 +321,7 @@ class Builder {
   void build_guide(std::uint32_t e);
   bool trace(std::uint32_t e);
   void record_path(std::uint32_t e, std::vector<std::uint32_t> path);
+  void mark_near(std::uint32_t e);
   SurfacePoint refined_point(std::uint32_t v) const;
   bool trace_or_refine(std::uint32_t e);
   void trace_all();
@@ -766,6 +767,16 @@ void Builder::record_path(std::uint32_t e, std::vector<std::uint32_t> path) {
   first_steps_[b].push_back({path[path.size() - 2], a});
   traced_[e] = 1;
   paths_[e] = std::move(path);
+}
+
+// The refined vertices next to e's path are next to a path (trace()'s cost keeps off them).
+void Builder::mark_near(std::uint32_t e) {
+  std::vector<std::uint32_t> ring;
+  near_.resize(r_->n_vertices(), 0);
+  for (std::uint32_t p : paths_[e]) {
+    r_->ring(p, ring);
+    for (std::uint32_t w : ring) near_[w] = 1;
+  }
 }
 
 // A refined vertex as a point of the target (from one of its faces).
@@ -1339,6 +1350,7 @@ bool Builder::insert_disk_path(std::uint32_t e) {
     // or the edge from cur to vb itself.
     const Vec2 pc = cur == va ? pa : pa + u.back() * d;
     std::uint32_t h = RefinedMesh::none;
+    Vec2 p0, p1, p2;  // (h's face's corners from cur)
     bool to_vb = false;
     r_->ring(cur, ring);
     for (std::uint32_t w : ring) {
@@ -1346,10 +1358,10 @@ bool Builder::insert_disk_path(std::uint32_t e) {
       if (x == RefinedMesh::none) continue;
       const std::uint32_t f = x / 3;
       const int k = int(x % 3);
-      const Vec2 p0 = layout_corner(f, k), p1 = layout_corner(f, (k + 1) % 3), p2 = layout_corner(f, (k + 2) % 3);
-      if (len(p0 - pc) > near) continue;  // (another copy of cur)
-      if (w == vb && len(p1 - pb) <= near) to_vb = true;
-      else if (orient2d(p0, p1, pb) > 0 && orient2d(p0, pb, p2) > 0) h = x;
+      const Vec2 q0 = layout_corner(f, k), q1 = layout_corner(f, (k + 1) % 3), q2 = layout_corner(f, (k + 2) % 3);
+      if (len(q0 - pc) > near) continue;  // (another copy of cur)
+      if (w == vb && len(q1 - pb) <= near) to_vb = true;
+      else if (orient2d(q0, q1, pb) > 0 && orient2d(q0, pb, q2) > 0) h = x, p0 = q0, p1 = q1, p2 = q2;
     }
     if (to_vb) {
       if (path_edges_.count(edge_key(cur, vb))) return false;
@@ -1358,12 +1370,9 @@ bool Builder::insert_disk_path(std::uint32_t e) {
       break;
     }
     if (h == RefinedMesh::none) return false;
-    const std::uint32_t f = h / 3;
-    const int k = int(h % 3);
-    const std::uint32_t across = 3 * f + (k + 1) % 3;  // the edge opposite cur
+    const std::uint32_t across = RefinedMesh::next(h);  // the edge opposite cur
     const std::uint32_t x = r_->from(across), y = r_->to(across);
     if (x == vb || y == vb) return false;  // (vb a corner there but at another copy)
-    const Vec2 p0 = layout_corner(f, k), p1 = layout_corner(f, (k + 1) % 3), p2 = layout_corner(f, (k + 2) % 3);
     if (orient2d(p1, p2, pb) > 0) return false;  // (pb inside a face that does not hold vb)
     const std::uint32_t o = r_->opposite(across);
     if (o == RefinedMesh::none || path_edges_.count(edge_key(x, y))) return false;
@@ -1406,13 +1415,7 @@ void Builder::insert_disk_paths() {
     poll();
     if (!insert_disk_path(e)) continue;
     ++exact;
-    // (Next to a path, as trace() marks: the paths traced after keep off.)
-    std::vector<std::uint32_t> ring;
-    near_.resize(r_->n_vertices(), 0);
-    for (std::uint32_t p : paths_[e]) {
-      r_->ring(p, ring);
-      for (std::uint32_t w : ring) near_[w] = 1;
-    }
+    mark_near(e);  // (as trace() does: the paths traced after keep off)
   }
   near_.resize(r_->n_vertices(), 0);
   out_.stats.exact_paths = exact;
@@ -1598,11 +1601,7 @@ bool Builder::trace(std::uint32_t e) {
   std::reverse(path.begin(), path.end());
   record_path(e, path);
   split_chords(paths_[e]);
-  near_.resize(r_->n_vertices(), 0);
-  for (std::uint32_t p : paths_[e]) {
-    r_->ring(p, ring);
-    for (std::uint32_t w : ring) near_[w] = 1;
-  }
+  mark_near(e);
   return true;
 }
 

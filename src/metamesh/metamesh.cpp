@@ -86,7 +86,7 @@ Vec3 weighted_point(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& w, 
   unit_normal(a, b, c, n1);
   const Vec3* o = across[zero];
   if (o) unit_normal(v, u, *o, n2);
-  Vec3 best = w.x * a + w.y * b + w.z * c;
+  Vec3 best;
   L best_off = -1, best_near = 0;
   for (int i0 = 0; i0 < kSteps; ++i0)
     for (int i1 = 0; i1 < kSteps; ++i1)
